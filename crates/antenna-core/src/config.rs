@@ -1,0 +1,688 @@
+//! The one configuration type. TOML on the robot, the same object (as a dict) in Python.
+//!
+//! Every struct rejects unknown keys, every section may be omitted (its defaults are the
+//! paper's antenna), and [`Config::validate`] rejects non-physical values with the dotted key
+//! that holds them.
+
+use serde::{Deserialize, Serialize};
+
+use crate::{beam_theory, paper};
+
+/// A configuration that could not be read or is not physical. `key` is the dotted path of the
+/// offending entry (empty when the document itself is malformed).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("invalid configuration{}: {message}", if key.is_empty() { String::new() } else { format!(" key `{key}`") })]
+pub struct ConfigError {
+    pub key: String,
+    pub message: String,
+}
+
+impl ConfigError {
+    fn at(key: impl Into<String>, message: impl Into<String>) -> Self {
+        Self {
+            key: key.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// The whole antenna: beam, motors, sensors, simulation and the objects around it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    pub beam: BeamConfig,
+    pub motors: MotorsConfig,
+    pub sensors: SensorsConfig,
+    pub simulation: SimulationConfig,
+    pub contact: ContactConfig,
+    /// Rigid objects placed in the world frame (used by the twin).
+    pub objects: Vec<ObjectConfig>,
+}
+
+/// The flexible beam (Table 1), with the Young modulus calibrated to eq. (2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BeamConfig {
+    pub length_m: f64,
+    /// Outer radius; contact is detected against the beam's surface.
+    pub radius_m: f64,
+    pub density_kg_per_m: f64,
+    pub young_modulus_pa: f64,
+    pub second_moment_m4: f64,
+    pub damping: DampingConfig,
+}
+
+impl Default for BeamConfig {
+    fn default() -> Self {
+        let targets: Vec<f64> = paper::EQ2_MODES
+            .iter()
+            .map(|m| m.natural_frequency())
+            .collect();
+        Self {
+            length_m: paper::BEAM_LENGTH_M,
+            radius_m: paper::BEAM_RADIUS_M,
+            density_kg_per_m: paper::BEAM_DENSITY_KG_PER_M,
+            young_modulus_pa: beam_theory::calibrate_young_modulus(
+                paper::BEAM_SECOND_MOMENT_M4,
+                paper::BEAM_DENSITY_KG_PER_M,
+                paper::BEAM_LENGTH_M,
+                &targets,
+            ),
+            second_moment_m4: paper::BEAM_SECOND_MOMENT_M4,
+            damping: DampingConfig::default(),
+        }
+    }
+}
+
+impl BeamConfig {
+    pub fn flexural_rigidity(&self) -> f64 {
+        self.young_modulus_pa * self.second_moment_m4
+    }
+    pub fn mass_kg(&self) -> f64 {
+        self.density_kg_per_m * self.length_m
+    }
+    pub fn uniform(&self) -> beam_theory::UniformBeam {
+        beam_theory::UniformBeam {
+            flexural_rigidity: self.flexural_rigidity(),
+            density: self.density_kg_per_m,
+            length: self.length_m,
+        }
+    }
+}
+
+/// Modal damping of the beam.
+///
+/// The first three modes get exactly `mode_damping_ratios` (from the poles of eq. 2). Higher
+/// modes follow stiffness-proportional damping matched at mode 3, zeta_k = zeta_3 omega_k /
+/// omega_3: the light damping measured on the first modes carries on upwards, and the
+/// mesh's highest (non-physical) modes are damped out rather than ringing.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DampingConfig {
+    /// When false the beam is undamped (for energy-conservation checks).
+    pub enabled: bool,
+    pub mode_damping_ratios: [f64; 3],
+}
+
+impl Default for DampingConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            mode_damping_ratios: paper::EQ2_MODES.map(|m| m.damping_ratio()),
+        }
+    }
+}
+
+/// The two servomotors (Table 2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MotorsConfig {
+    pub azimuth: MotorConfig,
+    pub attitude: MotorConfig,
+}
+
+impl Default for MotorsConfig {
+    fn default() -> Self {
+        Self {
+            azimuth: MotorConfig::from_table2(&paper::MOTOR_AZIMUTH),
+            attitude: MotorConfig::from_table2(&paper::MOTOR_ATTITUDE),
+        }
+    }
+}
+
+impl MotorsConfig {
+    pub fn get(&self, i: usize) -> &MotorConfig {
+        if i == 0 {
+            &self.azimuth
+        } else {
+            &self.attitude
+        }
+    }
+}
+
+/// One motor of eq. (1), motor side of the gear, and its travel limits (beam side).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MotorConfig {
+    pub gain_nm_per_v: f64,
+    pub rotor_inertia_kg_m2: f64,
+    pub viscous_friction_nm_s_per_rad: f64,
+    /// Coulomb friction expressed as the voltage that balances it.
+    pub coulomb_friction_v: f64,
+    pub saturation_v: f64,
+    pub gear_ratio: f64,
+    /// Travel at which the limit switches close (beam side, rad).
+    pub limit_min_rad: f64,
+    pub limit_max_rad: f64,
+}
+
+impl MotorConfig {
+    fn from_table2(t: &paper::MotorTable2) -> Self {
+        Self {
+            gain_nm_per_v: t.gain_nm_per_v,
+            rotor_inertia_kg_m2: t.inertia_kg_m2,
+            viscous_friction_nm_s_per_rad: t.viscous_nm_s_per_rad,
+            coulomb_friction_v: t.coulomb_v,
+            saturation_v: t.saturation_v,
+            gear_ratio: t.gear_ratio,
+            limit_min_rad: -std::f64::consts::FRAC_PI_2,
+            limit_max_rad: std::f64::consts::FRAC_PI_2,
+        }
+    }
+}
+
+impl Default for MotorConfig {
+    fn default() -> Self {
+        Self::from_table2(&paper::MOTOR_AZIMUTH)
+    }
+}
+
+/// Encoders and the 6-axis force/torque sensor.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensorsConfig {
+    pub encoder: EncoderConfig,
+    pub force_torque: ForceTorqueConfig,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EncoderConfig {
+    /// Quantisation step of the beam-side motor angle (rad).
+    pub resolution_rad: f64,
+}
+
+impl Default for EncoderConfig {
+    fn default() -> Self {
+        Self {
+            resolution_rad: paper::ENCODER_RESOLUTION_RAD,
+        }
+    }
+}
+
+/// ATI Mini40 (SI-40-2) in the rotated frame X', Y', Z'. Arrays are (x', y', z').
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ForceTorqueConfig {
+    pub force_resolution_n: [f64; 3],
+    pub torque_resolution_nm: [f64; 3],
+    pub force_range_n: [f64; 3],
+    pub torque_range_nm: [f64; 3],
+    /// Master switch for noise and bias (off gives the noise-free sensor of a pure simulation).
+    pub noise_enabled: bool,
+    /// Standard deviation of the white noise at the sample rate.
+    pub force_noise_std_n: [f64; 3],
+    pub torque_noise_std_nm: [f64; 3],
+    /// Standard deviation of the band-limited torque noise (0 disables it).
+    pub band_noise_std_nm: f64,
+    /// Band of that noise (the paper saw its torques very noisy from 50 to 80 Hz).
+    pub band_noise_hz: [f64; 2],
+    pub force_bias_n: [f64; 3],
+    pub torque_bias_nm: [f64; 3],
+    /// Seed of the noise; the same seed gives bit-identical runs.
+    pub seed: u64,
+}
+
+impl Default for ForceTorqueConfig {
+    fn default() -> Self {
+        Self {
+            force_resolution_n: [1.0 / 100.0, 1.0 / 100.0, 1.0 / 50.0],
+            torque_resolution_nm: [1.0 / 4000.0; 3],
+            force_range_n: [40.0, 40.0, 120.0],
+            torque_range_nm: [2.0; 3],
+            noise_enabled: true,
+            force_noise_std_n: [0.015; 3],
+            torque_noise_std_nm: [0.0004; 3],
+            band_noise_std_nm: 0.0,
+            band_noise_hz: [50.0, 80.0],
+            force_bias_n: [0.0; 3],
+            torque_bias_nm: [0.0; 3],
+            seed: 0,
+        }
+    }
+}
+
+/// Which beam model the twin integrates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum PlantKind {
+    /// Euler-Bernoulli finite elements (Hermite cubic, consistent mass).
+    #[default]
+    FiniteElement,
+    /// The three modes of eq. (2): fast, for sweeps of thousands of runs.
+    Modal,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimulationConfig {
+    pub plant: PlantKind,
+    /// Number of finite elements along the beam.
+    pub elements: usize,
+    /// Control period: one tick of the twin (s).
+    pub tick_s: f64,
+    /// Substeps per tick while the beam is in or near contact.
+    pub contact_substeps: usize,
+    pub gravity_m_s2: f64,
+    /// Motor angles at start, beam side (rad).
+    pub initial_theta_rad: [f64; 2],
+    /// Start from the static sag under gravity instead of a straight beam.
+    pub start_at_rest_under_gravity: bool,
+}
+
+impl Default for SimulationConfig {
+    fn default() -> Self {
+        Self {
+            plant: PlantKind::FiniteElement,
+            elements: 100,
+            tick_s: paper::SAMPLE_TIME_S,
+            contact_substeps: 10,
+            gravity_m_s2: paper::GRAVITY_M_S2,
+            initial_theta_rad: [0.0, 0.0],
+            start_at_rest_under_gravity: true,
+        }
+    }
+}
+
+/// Penalty contact between the beam's surface and rigid objects.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ContactConfig {
+    pub stiffness_n_per_m: f64,
+    pub damping_n_s_per_m: f64,
+    /// Coulomb friction coefficient (0 disables friction).
+    pub friction_coefficient: f64,
+    /// Slip speed below which friction is regularised (linear in speed).
+    pub friction_regularisation_m_s: f64,
+}
+
+impl Default for ContactConfig {
+    fn default() -> Self {
+        Self {
+            stiffness_n_per_m: 1.0e4,
+            damping_n_s_per_m: 1.0,
+            friction_coefficient: 0.0,
+            friction_regularisation_m_s: 1.0e-3,
+        }
+    }
+}
+
+/// A rigid object in the world frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ObjectConfig {
+    /// Half-space below the plane through `point_m` with outward `normal`.
+    Plane { point_m: [f64; 3], normal: [f64; 3] },
+    /// A finite solid cylinder: base centre, axis direction (from the base), radius, length.
+    Cylinder {
+        base_m: [f64; 3],
+        axis: [f64; 3],
+        radius_m: f64,
+        length_m: f64,
+    },
+    /// The slotted cylinder of Fig. 10b: a groove of depth `slot_depth_m` cut all around
+    /// between `slot_bottom_m` and `slot_top_m` above the base.
+    SlottedCylinder {
+        base_m: [f64; 3],
+        axis: [f64; 3],
+        radius_m: f64,
+        length_m: f64,
+        slot_bottom_m: f64,
+        slot_top_m: f64,
+        slot_depth_m: f64,
+    },
+    /// A box: centre, half extents along its own axes, and its yaw (about Z) then pitch (about
+    /// the new Y) in rad.
+    Box {
+        center_m: [f64; 3],
+        half_extents_m: [f64; 3],
+        yaw_rad: f64,
+        pitch_rad: f64,
+    },
+}
+
+impl Config {
+    /// Parse a TOML document and validate it.
+    pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
+        let config: Config = toml::from_str(text)
+            .map_err(|e| ConfigError::at("", e.to_string().trim().to_string()))?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// Parse a JSON document (the shape Python's `to_dict` gives) and validate it.
+    pub fn from_json_str(text: &str) -> Result<Self, ConfigError> {
+        let config: Config =
+            serde_json::from_str(text).map_err(|e| ConfigError::at("", e.to_string()))?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string(self).expect("a Config always serialises")
+    }
+
+    pub fn to_json_string(&self) -> String {
+        serde_json::to_string(self).expect("a Config always serialises")
+    }
+
+    /// Reject non-physical values, naming the key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let b = &self.beam;
+        positive("beam.length_m", b.length_m)?;
+        positive("beam.radius_m", b.radius_m)?;
+        positive("beam.density_kg_per_m", b.density_kg_per_m)?;
+        positive("beam.young_modulus_pa", b.young_modulus_pa)?;
+        positive("beam.second_moment_m4", b.second_moment_m4)?;
+        for (i, z) in b.damping.mode_damping_ratios.iter().enumerate() {
+            let key = format!("beam.damping.mode_damping_ratios[{i}]");
+            finite(&key, *z)?;
+            if !(0.0..1.0).contains(z) {
+                return Err(ConfigError::at(key, format!("must be in [0, 1), got {z}")));
+            }
+        }
+        for (name, m) in [
+            ("azimuth", &self.motors.azimuth),
+            ("attitude", &self.motors.attitude),
+        ] {
+            let k = |f: &str| format!("motors.{name}.{f}");
+            positive(&k("gain_nm_per_v"), m.gain_nm_per_v)?;
+            positive(&k("rotor_inertia_kg_m2"), m.rotor_inertia_kg_m2)?;
+            non_negative(
+                &k("viscous_friction_nm_s_per_rad"),
+                m.viscous_friction_nm_s_per_rad,
+            )?;
+            non_negative(&k("coulomb_friction_v"), m.coulomb_friction_v)?;
+            positive(&k("saturation_v"), m.saturation_v)?;
+            positive(&k("gear_ratio"), m.gear_ratio)?;
+            finite(&k("limit_min_rad"), m.limit_min_rad)?;
+            finite(&k("limit_max_rad"), m.limit_max_rad)?;
+            if m.limit_min_rad >= m.limit_max_rad {
+                return Err(ConfigError::at(
+                    k("limit_max_rad"),
+                    "must be greater than limit_min_rad",
+                ));
+            }
+        }
+        if name_is_attitude_out_of_range(&self.motors.attitude) {
+            return Err(ConfigError::at(
+                "motors.attitude.limit_max_rad",
+                "attitude travel must stay within (-pi/2, pi/2): the azimuthal plane degenerates at the vertical",
+            ));
+        }
+        positive(
+            "sensors.encoder.resolution_rad",
+            self.sensors.encoder.resolution_rad,
+        )?;
+        let ft = &self.sensors.force_torque;
+        for i in 0..3 {
+            positive(
+                &format!("sensors.force_torque.force_resolution_n[{i}]"),
+                ft.force_resolution_n[i],
+            )?;
+            positive(
+                &format!("sensors.force_torque.torque_resolution_nm[{i}]"),
+                ft.torque_resolution_nm[i],
+            )?;
+            positive(
+                &format!("sensors.force_torque.force_range_n[{i}]"),
+                ft.force_range_n[i],
+            )?;
+            positive(
+                &format!("sensors.force_torque.torque_range_nm[{i}]"),
+                ft.torque_range_nm[i],
+            )?;
+            non_negative(
+                &format!("sensors.force_torque.force_noise_std_n[{i}]"),
+                ft.force_noise_std_n[i],
+            )?;
+            non_negative(
+                &format!("sensors.force_torque.torque_noise_std_nm[{i}]"),
+                ft.torque_noise_std_nm[i],
+            )?;
+            finite(
+                &format!("sensors.force_torque.force_bias_n[{i}]"),
+                ft.force_bias_n[i],
+            )?;
+            finite(
+                &format!("sensors.force_torque.torque_bias_nm[{i}]"),
+                ft.torque_bias_nm[i],
+            )?;
+        }
+        non_negative(
+            "sensors.force_torque.band_noise_std_nm",
+            ft.band_noise_std_nm,
+        )?;
+        let s = &self.simulation;
+        positive("simulation.tick_s", s.tick_s)?;
+        let nyquist = 0.5 / s.tick_s;
+        let [lo, hi] = ft.band_noise_hz;
+        positive("sensors.force_torque.band_noise_hz[0]", lo)?;
+        if !(hi > lo && hi < nyquist) {
+            return Err(ConfigError::at(
+                "sensors.force_torque.band_noise_hz[1]",
+                format!(
+                    "must lie between the low edge {lo} Hz and the Nyquist frequency {nyquist} Hz, got {hi}"
+                ),
+            ));
+        }
+        if s.elements == 0 || s.elements > 2000 {
+            return Err(ConfigError::at(
+                "simulation.elements",
+                format!("must be in 1..=2000, got {}", s.elements),
+            ));
+        }
+        if s.contact_substeps == 0 || s.contact_substeps > 1000 {
+            return Err(ConfigError::at(
+                "simulation.contact_substeps",
+                format!("must be in 1..=1000, got {}", s.contact_substeps),
+            ));
+        }
+        non_negative("simulation.gravity_m_s2", s.gravity_m_s2)?;
+        for i in 0..2 {
+            finite(
+                &format!("simulation.initial_theta_rad[{i}]"),
+                s.initial_theta_rad[i],
+            )?;
+        }
+        let c = &self.contact;
+        positive("contact.stiffness_n_per_m", c.stiffness_n_per_m)?;
+        non_negative("contact.damping_n_s_per_m", c.damping_n_s_per_m)?;
+        non_negative("contact.friction_coefficient", c.friction_coefficient)?;
+        positive(
+            "contact.friction_regularisation_m_s",
+            c.friction_regularisation_m_s,
+        )?;
+        for (i, o) in self.objects.iter().enumerate() {
+            o.validate(&format!("objects[{i}]"))?;
+        }
+        Ok(())
+    }
+}
+
+fn name_is_attitude_out_of_range(m: &MotorConfig) -> bool {
+    let half_pi = std::f64::consts::FRAC_PI_2;
+    m.limit_min_rad < -half_pi - 1e-12 || m.limit_max_rad > half_pi + 1e-12
+}
+
+impl ObjectConfig {
+    fn validate(&self, key: &str) -> Result<(), ConfigError> {
+        let k = |f: &str| format!("{key}.{f}");
+        match self {
+            ObjectConfig::Plane { point_m, normal } => {
+                finite3(&k("point_m"), point_m)?;
+                direction(&k("normal"), normal)
+            }
+            ObjectConfig::Cylinder {
+                base_m,
+                axis,
+                radius_m,
+                length_m,
+            } => {
+                finite3(&k("base_m"), base_m)?;
+                direction(&k("axis"), axis)?;
+                positive(&k("radius_m"), *radius_m)?;
+                positive(&k("length_m"), *length_m)
+            }
+            ObjectConfig::SlottedCylinder {
+                base_m,
+                axis,
+                radius_m,
+                length_m,
+                slot_bottom_m,
+                slot_top_m,
+                slot_depth_m,
+            } => {
+                finite3(&k("base_m"), base_m)?;
+                direction(&k("axis"), axis)?;
+                positive(&k("radius_m"), *radius_m)?;
+                positive(&k("length_m"), *length_m)?;
+                non_negative(&k("slot_bottom_m"), *slot_bottom_m)?;
+                finite(&k("slot_top_m"), *slot_top_m)?;
+                if !(slot_top_m > slot_bottom_m && slot_top_m <= length_m) {
+                    return Err(ConfigError::at(
+                        k("slot_top_m"),
+                        "must lie above slot_bottom_m and within the length",
+                    ));
+                }
+                positive(&k("slot_depth_m"), *slot_depth_m)?;
+                if slot_depth_m >= radius_m {
+                    return Err(ConfigError::at(
+                        k("slot_depth_m"),
+                        "must be smaller than the radius",
+                    ));
+                }
+                Ok(())
+            }
+            ObjectConfig::Box {
+                center_m,
+                half_extents_m,
+                yaw_rad,
+                pitch_rad,
+            } => {
+                finite3(&k("center_m"), center_m)?;
+                for (i, h) in half_extents_m.iter().enumerate() {
+                    positive(&format!("{key}.half_extents_m[{i}]"), *h)?;
+                }
+                finite(&k("yaw_rad"), *yaw_rad)?;
+                finite(&k("pitch_rad"), *pitch_rad)
+            }
+        }
+    }
+}
+
+fn finite(key: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(ConfigError::at(
+            key,
+            format!("must be a finite number, got {v}"),
+        ))
+    }
+}
+
+fn positive(key: &str, v: f64) -> Result<(), ConfigError> {
+    finite(key, v)?;
+    if v > 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError::at(key, format!("must be positive, got {v}")))
+    }
+}
+
+fn non_negative(key: &str, v: f64) -> Result<(), ConfigError> {
+    finite(key, v)?;
+    if v >= 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError::at(
+            key,
+            format!("must not be negative, got {v}"),
+        ))
+    }
+}
+
+fn finite3(key: &str, v: &[f64; 3]) -> Result<(), ConfigError> {
+    for (i, x) in v.iter().enumerate() {
+        finite(&format!("{key}[{i}]"), *x)?;
+    }
+    Ok(())
+}
+
+fn direction(key: &str, v: &[f64; 3]) -> Result<(), ConfigError> {
+    finite3(key, v)?;
+    let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    if n > 1e-9 {
+        Ok(())
+    } else {
+        Err(ConfigError::at(key, "must be a non-zero direction"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_round_trip_through_toml_and_json() {
+        let c = Config::default();
+        c.validate().unwrap();
+        assert_eq!(Config::from_toml_str(&c.to_toml_string()).unwrap(), c);
+        assert_eq!(Config::from_json_str(&c.to_json_string()).unwrap(), c);
+    }
+
+    #[test]
+    fn empty_document_is_the_paper_antenna() {
+        assert_eq!(Config::from_toml_str("").unwrap(), Config::default());
+    }
+
+    #[test]
+    fn calibrated_modulus_is_near_table1() {
+        let e = Config::default().beam.young_modulus_pa;
+        assert!((118e9..125e9).contains(&e), "{e}");
+    }
+
+    #[test]
+    fn unknown_key_is_named() {
+        let err = Config::from_toml_str("[beam]\nlenght_m = 1.0\n").unwrap_err();
+        assert!(err.message.contains("lenght_m"), "{err}");
+    }
+
+    #[test]
+    fn non_physical_values_are_named() {
+        let err = Config::from_toml_str("[beam]\nlength_m = -1.0\n").unwrap_err();
+        assert_eq!(err.key, "beam.length_m");
+        let err = Config::from_toml_str("[simulation]\nelements = 0\n").unwrap_err();
+        assert_eq!(err.key, "simulation.elements");
+        let err = Config::from_json_str(r#"{"beam": {"radius_m": NaN}}"#).unwrap_err();
+        assert!(
+            err.message.contains("NaN") || err.message.contains("expected"),
+            "{err}"
+        );
+        let mut c = Config::default();
+        c.beam.young_modulus_pa = f64::NAN;
+        assert_eq!(c.validate().unwrap_err().key, "beam.young_modulus_pa");
+    }
+
+    #[test]
+    fn objects_parse_with_their_kind_and_reject_bad_geometry() {
+        let text = r#"
+[[objects]]
+kind = "cylinder"
+base_m = [0.5, 0.3, -0.2]
+axis = [0.0, 0.0, 1.0]
+radius_m = 0.02
+length_m = 0.4
+"#;
+        let c = Config::from_toml_str(text).unwrap();
+        assert!(matches!(c.objects[0], ObjectConfig::Cylinder { .. }));
+        let bad = text.replace("radius_m = 0.02", "radius_m = 0.0");
+        assert_eq!(
+            Config::from_toml_str(&bad).unwrap_err().key,
+            "objects[0].radius_m"
+        );
+        let unknown = text.replace("radius_m", "radius");
+        assert!(Config::from_toml_str(&unknown).is_err());
+    }
+}

@@ -1,0 +1,22 @@
+//! The algorithms of the 2-DOF robotic sensing antenna (Feliu-Batlle et al., Sensors 2017).
+//!
+//! Pure code: no I/O, no threads, no clocks. Time enters as data (the sample time, the tick
+//! index). Every numerical block is a value built by `new(params) -> Result<Self, _>` and
+//! advanced by `step`.
+//!
+//! - [`config`]: the one configuration type, whose defaults are the paper's antenna.
+//! - [`paper`]: the paper's identified numbers (eq. 2, Tables 1-2), in one place.
+//! - [`beam_theory`]: analytic clamped-free Euler-Bernoulli results (eq. 9 and friends).
+//! - [`frames`]: the world frame X, Y, Z and the rotated sensor frame X', Y', Z'.
+//! - [`filters`]: small discrete filters (biquads, Butterworth band-pass design).
+
+// Numerical code indexes several arrays by one counter; iterator chains would hide that.
+#![allow(clippy::needless_range_loop)]
+
+pub mod beam_theory;
+pub mod config;
+pub mod filters;
+pub mod frames;
+pub mod paper;
+
+pub use config::{Config, ConfigError};

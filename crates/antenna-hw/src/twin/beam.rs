@@ -1,0 +1,80 @@
+//! What the twin needs from a beam model, in one plane of bending.
+//!
+//! Both planes (azimuthal deflection along Y', attitude deflection along Z') use the same
+//! model: the beam is uniform and the planes are decoupled in its linear dynamics, as in
+//! section 3.1.2 of the paper. The model's coordinates `q` are the deflection relative to the
+//! rigid line rotated by the motors, so that the absolute transverse displacement of the point
+//! at arc length x is `x theta + w(x)`; its equation of motion is
+//!
+//! `M q'' + C q' + K q = f - m_r alpha`,
+//!
+//! with `alpha` the base's angular acceleration in that plane and `m_r` the coupling of the
+//! rigid rotation into the beam's coordinates (the consistent-mass image of the field `x`).
+
+/// Which coordinates carry the deflection at one arc length, and with which weights.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Interpolation {
+    pub dofs: [usize; 4],
+    pub value: [f64; 4],
+    pub slope: [f64; 4],
+    pub count: usize,
+}
+
+impl Interpolation {
+    #[inline]
+    pub fn deflection(&self, q: &[f64]) -> f64 {
+        (0..self.count)
+            .map(|i| self.value[i] * q[self.dofs[i]])
+            .sum()
+    }
+    #[inline]
+    pub fn slope_of(&self, q: &[f64]) -> f64 {
+        (0..self.count)
+            .map(|i| self.slope[i] * q[self.dofs[i]])
+            .sum()
+    }
+}
+
+/// Step sizes for which a model keeps its Newmark iteration matrix factorised.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StepSlot {
+    /// One whole tick.
+    Tick = 0,
+    /// One contact substep.
+    Substep = 1,
+}
+
+/// A discretised beam in one bending plane.
+pub trait BeamModel: Send {
+    /// Number of coordinates per plane.
+    fn dofs(&self) -> usize;
+    fn length(&self) -> f64;
+    /// Mass of the model, t^T M t (kg).
+    fn mass(&self) -> f64;
+    /// First moment about the base, int rho x dx as the model sees it (kg m).
+    fn first_moment(&self) -> f64;
+    /// Rigid inertia about the base as the model sees it (kg m^2).
+    fn rigid_inertia(&self) -> f64;
+    /// Coupling of the rigid rotation into the coordinates, m_r.
+    fn rigid_coupling(&self) -> &[f64];
+    /// Coupling of a rigid translation into the coordinates, m_t (for the base force).
+    fn translation_coupling(&self) -> &[f64];
+    /// Generalised load of a uniform transverse load of 1 N/m.
+    fn unit_load(&self) -> &[f64];
+    /// out = K u + C v.
+    fn internal_force(&self, u: &[f64], v: &[f64], out: &mut [f64]);
+    fn mul_mass(&self, x: &[f64], out: &mut [f64]);
+    fn mul_stiffness(&self, x: &[f64], out: &mut [f64]);
+    /// Prepare the Newmark iteration matrix M + gamma h C + beta h^2 K for a slot.
+    fn prepare_step(&mut self, slot: StepSlot, h: f64, beta: f64, gamma: f64);
+    /// Solve with the matrix prepared for `slot`, in place. Allocation free.
+    fn solve(&self, slot: StepSlot, rhs: &mut [f64]);
+    /// Solve K q = f in place (static deflection).
+    fn solve_static(&self, rhs: &mut [f64]);
+    /// Interpolation of the deflection at arc length s in [0, l].
+    fn interpolate(&self, s: f64) -> Interpolation;
+    /// Arc lengths that split the beam into segments for contact search (starts at 0, ends at l).
+    fn segment_bounds(&self) -> &[f64];
+    /// Natural frequencies of the first modes of the clamped beam (rad/s), as many as known.
+    fn natural_frequencies(&self) -> &[f64];
+}

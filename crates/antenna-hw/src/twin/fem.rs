@@ -1,0 +1,440 @@
+//! Euler-Bernoulli finite elements: Hermite cubic elements with consistent mass, clamped at
+//! the base, in one bending plane.
+
+use antenna_core::config::{BeamConfig, DampingConfig};
+use nalgebra::DMatrix;
+
+use super::banded::{BandCholesky, SymBand};
+use super::beam::{BeamModel, Interpolation, StepSlot};
+
+/// Number of clamped-beam modes computed at construction (the damped ones and a margin).
+const MODES_COMPUTED: usize = 6;
+/// Modes whose damping ratio is set exactly.
+const DAMPED_MODES: usize = 3;
+
+/// The finite-element beam of one plane.
+#[derive(Debug, Clone)]
+pub struct FiniteElementBeam {
+    elements: usize,
+    element_length: f64,
+    length: f64,
+    mass: SymBand<3>,
+    stiffness: SymBand<3>,
+    stiffness_factor: BandCholesky<3>,
+    rigid_coupling: Vec<f64>,
+    translation_coupling: Vec<f64>,
+    unit_load: Vec<f64>,
+    total_mass: f64,
+    first_moment: f64,
+    rigid_inertia: f64,
+    frequencies: Vec<f64>,
+    segment_bounds: Vec<f64>,
+    /// Damping C = b K + U diag(d) U^T with U = M Phi (first modes, mass-normalised).
+    stiffness_damping: f64,
+    modal_u: Vec<Vec<f64>>,
+    modal_d: Vec<f64>,
+    steps: [Option<StepMatrix>; 2],
+}
+
+/// S = B + U E U^T with B banded; S^-1 r = y - Z W U^T y where y = B^-1 r.
+#[derive(Debug, Clone)]
+struct StepMatrix {
+    banded: BandCholesky<3>,
+    z: Vec<Vec<f64>>,
+    w: DMatrix<f64>,
+}
+
+/// The beam could not be discretised.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("finite-element beam: {0}")]
+pub struct FemError(pub String);
+
+impl FiniteElementBeam {
+    pub fn new(beam: &BeamConfig, elements: usize) -> Result<Self, FemError> {
+        if elements == 0 {
+            return Err(FemError("at least one element is needed".into()));
+        }
+        let n = 2 * elements;
+        let le = beam.length_m / elements as f64;
+        let ei = beam.flexural_rigidity();
+        let rho = beam.density_kg_per_m;
+        let ke = element_stiffness(ei, le);
+        let me = element_mass(rho, le);
+        let load_e = [le / 2.0, le * le / 12.0, le / 2.0, -le * le / 12.0];
+        let mut mass = SymBand::<3>::zeros(n);
+        let mut stiffness = SymBand::<3>::zeros(n);
+        let mut rigid_coupling = vec![0.0; n];
+        let mut translation_coupling = vec![0.0; n];
+        let mut unit_load = vec![0.0; n];
+        let (mut total_mass, mut first_moment, mut rigid_inertia) = (0.0, 0.0, 0.0);
+        for e in 0..elements {
+            let xa = e as f64 * le;
+            let r = [xa, 1.0, xa + le, 1.0];
+            let t = [1.0, 0.0, 1.0, 0.0];
+            let dofs = element_dofs(e);
+            for a in 0..4 {
+                let (mut mr, mut mt) = (0.0, 0.0);
+                for b in 0..4 {
+                    mr += me[a][b] * r[b];
+                    mt += me[a][b] * t[b];
+                    total_mass += t[a] * me[a][b] * t[b];
+                    first_moment += t[a] * me[a][b] * r[b];
+                    rigid_inertia += r[a] * me[a][b] * r[b];
+                }
+                let Some(ga) = dofs[a] else { continue };
+                rigid_coupling[ga] += mr;
+                translation_coupling[ga] += mt;
+                unit_load[ga] += load_e[a];
+                for b in 0..=a {
+                    if let Some(gb) = dofs[b] {
+                        mass.add(ga, gb, me[a][b]);
+                        stiffness.add(ga, gb, ke[a][b]);
+                    }
+                }
+            }
+        }
+        let stiffness_factor = stiffness
+            .cholesky()
+            .map_err(|e| FemError(format!("stiffness: {e}")))?;
+        let (frequencies, modes) =
+            lowest_modes(&mass, &stiffness, &stiffness_factor, MODES_COMPUTED.min(n));
+        let mut model = Self {
+            elements,
+            element_length: le,
+            length: beam.length_m,
+            mass,
+            stiffness,
+            stiffness_factor,
+            rigid_coupling,
+            translation_coupling,
+            unit_load,
+            total_mass,
+            first_moment,
+            rigid_inertia,
+            frequencies,
+            segment_bounds: (0..=elements).map(|e| e as f64 * le).collect(),
+            stiffness_damping: 0.0,
+            modal_u: Vec::new(),
+            modal_d: Vec::new(),
+            steps: [None, None],
+        };
+        model.set_damping(&beam.damping, &modes);
+        Ok(model)
+    }
+
+    /// Damping rule (see [`DampingConfig`]): exact ratios on the first three modes,
+    /// stiffness-proportional above, matched at mode 3.
+    fn set_damping(&mut self, damping: &DampingConfig, modes: &[Vec<f64>]) {
+        if !damping.enabled {
+            return;
+        }
+        let k_damped = DAMPED_MODES.min(modes.len());
+        let last = k_damped - 1;
+        let b = 2.0 * damping.mode_damping_ratios[last] / self.frequencies[last];
+        self.stiffness_damping = b;
+        let n = self.dofs();
+        for k in 0..k_damped {
+            let w = self.frequencies[k];
+            let d = 2.0 * damping.mode_damping_ratios[k] * w - b * w * w;
+            let mut u = vec![0.0; n];
+            self.mass.mul_vec(&modes[k], &mut u);
+            self.modal_u.push(u);
+            self.modal_d.push(d);
+        }
+    }
+
+    pub fn elements(&self) -> usize {
+        self.elements
+    }
+
+    /// Damping ratio that the damping model gives a clamped-beam mode of frequency `omega`
+    /// that is not one of the exactly damped ones.
+    pub fn stiffness_proportional_ratio(&self, omega: f64) -> f64 {
+        0.5 * self.stiffness_damping * omega
+    }
+}
+
+fn element_dofs(e: usize) -> [Option<usize>; 4] {
+    let a = if e == 0 {
+        [None, None]
+    } else {
+        [Some(2 * (e - 1)), Some(2 * (e - 1) + 1)]
+    };
+    [a[0], a[1], Some(2 * e), Some(2 * e + 1)]
+}
+
+fn element_stiffness(ei: f64, l: f64) -> [[f64; 4]; 4] {
+    let k = ei / l.powi(3);
+    let (l2, l1) = (l * l, l);
+    [
+        [12.0 * k, 6.0 * l1 * k, -12.0 * k, 6.0 * l1 * k],
+        [6.0 * l1 * k, 4.0 * l2 * k, -6.0 * l1 * k, 2.0 * l2 * k],
+        [-12.0 * k, -6.0 * l1 * k, 12.0 * k, -6.0 * l1 * k],
+        [6.0 * l1 * k, 2.0 * l2 * k, -6.0 * l1 * k, 4.0 * l2 * k],
+    ]
+}
+
+fn element_mass(rho: f64, l: f64) -> [[f64; 4]; 4] {
+    let m = rho * l / 420.0;
+    let l2 = l * l;
+    [
+        [156.0 * m, 22.0 * l * m, 54.0 * m, -13.0 * l * m],
+        [22.0 * l * m, 4.0 * l2 * m, 13.0 * l * m, -3.0 * l2 * m],
+        [54.0 * m, 13.0 * l * m, 156.0 * m, -22.0 * l * m],
+        [-13.0 * l * m, -3.0 * l2 * m, -22.0 * l * m, 4.0 * l2 * m],
+    ]
+}
+
+/// Hermite cubic shape functions on an element of length `l` at xi in [0, 1]: values and
+/// derivatives with respect to arc length.
+pub(crate) fn hermite(xi: f64, l: f64) -> ([f64; 4], [f64; 4]) {
+    let (x2, x3) = (xi * xi, xi * xi * xi);
+    let value = [
+        1.0 - 3.0 * x2 + 2.0 * x3,
+        l * (xi - 2.0 * x2 + x3),
+        3.0 * x2 - 2.0 * x3,
+        l * (x3 - x2),
+    ];
+    let slope = [
+        (-6.0 * xi + 6.0 * x2) / l,
+        1.0 - 4.0 * xi + 3.0 * x2,
+        (6.0 * xi - 6.0 * x2) / l,
+        3.0 * x2 - 2.0 * xi,
+    ];
+    (value, slope)
+}
+
+/// Lowest `count` eigenpairs of K phi = w^2 M phi by subspace iteration with the banded
+/// factor of K; modes are mass-normalised. O(n) per iteration, so fine meshes stay cheap.
+fn lowest_modes(
+    mass: &SymBand<3>,
+    stiffness: &SymBand<3>,
+    stiffness_factor: &BandCholesky<3>,
+    count: usize,
+) -> (Vec<f64>, Vec<Vec<f64>>) {
+    let n = mass.size();
+    let q = (2 * count).max(count + 4).min(n);
+    // Deterministic start vectors.
+    let mut seed: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut x: Vec<Vec<f64>> = (0..q)
+        .map(|_| {
+            (0..n)
+                .map(|_| {
+                    seed = seed
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
+                    (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+                })
+                .collect()
+        })
+        .collect();
+    let mut eigenvalues = vec![0.0; q];
+    let mut tmp = vec![0.0; n];
+    for _ in 0..200 {
+        let y: Vec<Vec<f64>> = x
+            .iter()
+            .map(|xj| {
+                let mut yj = vec![0.0; n];
+                mass.mul_vec(xj, &mut yj);
+                stiffness_factor.solve_in_place(&mut yj);
+                yj
+            })
+            .collect();
+        let mut kr = DMatrix::<f64>::zeros(q, q);
+        let mut mr = DMatrix::<f64>::zeros(q, q);
+        for j in 0..q {
+            stiffness.mul_vec(&y[j], &mut tmp);
+            for i in 0..q {
+                kr[(i, j)] = dot(&y[i], &tmp);
+            }
+            mass.mul_vec(&y[j], &mut tmp);
+            for i in 0..q {
+                mr[(i, j)] = dot(&y[i], &tmp);
+            }
+        }
+        let kr = (&kr + kr.transpose()) * 0.5;
+        let mr = (&mr + mr.transpose()) * 0.5;
+        let l = mr
+            .clone()
+            .cholesky()
+            .expect("Ritz mass matrix is positive definite")
+            .l();
+        let l_inv = l.clone().try_inverse().expect("invertible Cholesky factor");
+        let a = &l_inv * kr * l_inv.transpose();
+        let eig = nalgebra::SymmetricEigen::new((&a + a.transpose()) * 0.5);
+        let mut order: Vec<usize> = (0..q).collect();
+        order.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
+        let qmat = l_inv.transpose() * &eig.eigenvectors;
+        let new_x: Vec<Vec<f64>> = order
+            .iter()
+            .map(|&c| {
+                (0..n)
+                    .map(|r| (0..q).map(|k| y[k][r] * qmat[(k, c)]).sum())
+                    .collect()
+            })
+            .collect();
+        let new_eigs: Vec<f64> = order.iter().map(|&c| eig.eigenvalues[c]).collect();
+        let converged = new_eigs[..count]
+            .iter()
+            .zip(&eigenvalues[..count])
+            .all(|(a, b)| (a - b).abs() <= 1e-13 * a.abs());
+        x = new_x;
+        eigenvalues = new_eigs;
+        if converged {
+            break;
+        }
+    }
+    let freqs = eigenvalues[..count]
+        .iter()
+        .map(|l| l.max(0.0).sqrt())
+        .collect();
+    x.truncate(count);
+    (freqs, x)
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+impl BeamModel for FiniteElementBeam {
+    fn dofs(&self) -> usize {
+        2 * self.elements
+    }
+    fn length(&self) -> f64 {
+        self.length
+    }
+    fn mass(&self) -> f64 {
+        self.total_mass
+    }
+    fn first_moment(&self) -> f64 {
+        self.first_moment
+    }
+    fn rigid_inertia(&self) -> f64 {
+        self.rigid_inertia
+    }
+    fn rigid_coupling(&self) -> &[f64] {
+        &self.rigid_coupling
+    }
+    fn translation_coupling(&self) -> &[f64] {
+        &self.translation_coupling
+    }
+    fn unit_load(&self) -> &[f64] {
+        &self.unit_load
+    }
+
+    fn internal_force(&self, u: &[f64], v: &[f64], out: &mut [f64]) {
+        // K u + b K v + U D U^T v = K (u + b v) + U D U^T v, one banded product.
+        let b = self.stiffness_damping;
+        if b == 0.0 && self.modal_u.is_empty() {
+            self.stiffness.mul_vec(u, out);
+            return;
+        }
+        // Reuse `out` as the combined displacement; a copy keeps this allocation free.
+        debug_assert_eq!(out.len(), u.len());
+        self.stiffness.mul_vec_combined(u, v, b, out);
+        for (uk, dk) in self.modal_u.iter().zip(&self.modal_d) {
+            let c = dk * dot(uk, v);
+            for (o, x) in out.iter_mut().zip(uk) {
+                *o += c * x;
+            }
+        }
+    }
+
+    fn mul_mass(&self, x: &[f64], out: &mut [f64]) {
+        self.mass.mul_vec(x, out);
+    }
+    fn mul_stiffness(&self, x: &[f64], out: &mut [f64]) {
+        self.stiffness.mul_vec(x, out);
+    }
+
+    fn prepare_step(&mut self, slot: StepSlot, h: f64, beta: f64, gamma: f64) {
+        let band = self.mass.combine(
+            1.0,
+            &self.stiffness,
+            gamma * h * self.stiffness_damping + beta * h * h,
+        );
+        let banded = band
+            .cholesky()
+            .expect("M + c K is positive definite for a valid beam");
+        let z: Vec<Vec<f64>> = self
+            .modal_u
+            .iter()
+            .map(|u| {
+                let mut z = u.clone();
+                banded.solve_in_place(&mut z);
+                z
+            })
+            .collect();
+        let m = z.len();
+        // W = (I + E U^T Z)^-1 E with E = gamma h diag(d).
+        let e = DMatrix::from_diagonal(&nalgebra::DVector::from_iterator(
+            m,
+            self.modal_d.iter().map(|d| gamma * h * d),
+        ));
+        let mut utz = DMatrix::<f64>::zeros(m, m);
+        for i in 0..m {
+            for j in 0..m {
+                utz[(i, j)] = dot(&self.modal_u[i], &z[j]);
+            }
+        }
+        let cap = DMatrix::<f64>::identity(m, m) + &e * utz;
+        let w = cap.try_inverse().expect("capacitance matrix is invertible") * e;
+        self.steps[slot as usize] = Some(StepMatrix { banded, z, w });
+    }
+
+    fn solve(&self, slot: StepSlot, rhs: &mut [f64]) {
+        let step = self.steps[slot as usize]
+            .as_ref()
+            .expect("prepare_step was called for this slot");
+        step.banded.solve_in_place(rhs);
+        let m = step.z.len();
+        if m == 0 {
+            return;
+        }
+        let mut uty = [0.0; DAMPED_MODES];
+        for (i, u) in self.modal_u.iter().enumerate() {
+            uty[i] = dot(u, rhs);
+        }
+        for j in 0..m {
+            let c: f64 = (0..m).map(|i| step.w[(j, i)] * uty[i]).sum();
+            for (r, z) in rhs.iter_mut().zip(&step.z[j]) {
+                *r -= c * z;
+            }
+        }
+    }
+
+    fn solve_static(&self, rhs: &mut [f64]) {
+        self.stiffness_factor.solve_in_place(rhs);
+    }
+
+    fn interpolate(&self, s: f64) -> Interpolation {
+        let le = self.element_length;
+        let e = ((s / le).floor() as isize).clamp(0, self.elements as isize - 1) as usize;
+        let xi = ((s - e as f64 * le) / le).clamp(0.0, 1.0);
+        let (value, slope) = hermite(xi, le);
+        if e == 0 {
+            Interpolation {
+                dofs: [0, 1, 0, 0],
+                value: [value[2], value[3], 0.0, 0.0],
+                slope: [slope[2], slope[3], 0.0, 0.0],
+                count: 2,
+            }
+        } else {
+            let d = 2 * (e - 1);
+            Interpolation {
+                dofs: [d, d + 1, d + 2, d + 3],
+                value,
+                slope,
+                count: 4,
+            }
+        }
+    }
+
+    fn segment_bounds(&self) -> &[f64] {
+        &self.segment_bounds
+    }
+
+    fn natural_frequencies(&self) -> &[f64] {
+        &self.frequencies
+    }
+}

@@ -1,0 +1,98 @@
+//! What the real sensors would report: quantised encoders, and a force/torque sensor with the
+//! Mini40's resolution and range, seeded white noise, optional band-limited noise and bias.
+
+use antenna_core::config::{EncoderConfig, ForceTorqueConfig};
+use antenna_core::filters::{Biquad, butterworth_bandpass};
+use rand_chacha::ChaCha8Rng;
+use rand_core::SeedableRng;
+use rand_distr::{Distribution, StandardNormal};
+
+use crate::hardware::Wrench;
+
+#[derive(Debug, Clone)]
+pub struct SensorModel {
+    encoder: EncoderConfig,
+    ft: ForceTorqueConfig,
+    rng: ChaCha8Rng,
+    band: [[Biquad; 2]; 3],
+    tick_s: f64,
+}
+
+/// Round to the nearest multiple of `step`.
+#[inline]
+fn quantise(x: f64, step: f64) -> f64 {
+    (x / step).round() * step
+}
+
+impl SensorModel {
+    pub fn new(encoder: &EncoderConfig, ft: &ForceTorqueConfig, tick_s: f64) -> Self {
+        let band = butterworth_bandpass(ft.band_noise_hz[0], ft.band_noise_hz[1], tick_s);
+        Self {
+            encoder: encoder.clone(),
+            ft: ft.clone(),
+            rng: ChaCha8Rng::seed_from_u64(ft.seed),
+            band: [band; 3],
+            tick_s,
+        }
+    }
+
+    /// Back to the state right after construction (same seed, filters at rest).
+    pub fn reset(&mut self) {
+        *self = Self::new(&self.encoder, &self.ft, self.tick_s);
+    }
+
+    pub fn encoders(&self, theta: [f64; 2]) -> [f64; 2] {
+        theta.map(|t| quantise(t, self.encoder.resolution_rad))
+    }
+
+    /// Measure a true wrench; returns the reading and whether a channel saturated.
+    pub fn measure(&mut self, truth: &Wrench) -> (Wrench, bool) {
+        let ft = &self.ft;
+        let mut force = truth.force_n;
+        let mut torque = truth.torque_nm;
+        if ft.noise_enabled {
+            for i in 0..3 {
+                let n: f64 = StandardNormal.sample(&mut self.rng);
+                force[i] += ft.force_bias_n[i] + ft.force_noise_std_n[i] * n;
+            }
+            for i in 0..3 {
+                let n: f64 = StandardNormal.sample(&mut self.rng);
+                torque[i] += ft.torque_bias_nm[i] + ft.torque_noise_std_nm[i] * n;
+            }
+            if ft.band_noise_std_nm > 0.0 {
+                // The band-pass keeps about sqrt(bandwidth / Nyquist) of white noise's std;
+                // scale so that the band noise has the configured std.
+                let nyquist = 0.5 / self.tick_s;
+                let gain = ((nyquist) / (ft.band_noise_hz[1] - ft.band_noise_hz[0])).sqrt();
+                for (i, sections) in self.band.iter_mut().enumerate() {
+                    let n: f64 = StandardNormal.sample(&mut self.rng);
+                    let first = sections[0].step(n);
+                    let filtered = sections[1].step(first);
+                    torque[i] += ft.band_noise_std_nm * gain * filtered;
+                }
+            }
+        }
+        let mut saturated = false;
+        for i in 0..3 {
+            let range = ft.force_range_n[i];
+            if force[i].abs() >= range {
+                saturated = true;
+                force[i] = force[i].clamp(-range, range);
+            }
+            force[i] = quantise(force[i], ft.force_resolution_n[i]);
+            let range = ft.torque_range_nm[i];
+            if torque[i].abs() >= range {
+                saturated = true;
+                torque[i] = torque[i].clamp(-range, range);
+            }
+            torque[i] = quantise(torque[i], ft.torque_resolution_nm[i]);
+        }
+        (
+            Wrench {
+                force_n: force,
+                torque_nm: torque,
+            },
+            saturated,
+        )
+    }
+}

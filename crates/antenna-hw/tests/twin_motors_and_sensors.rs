@@ -1,0 +1,241 @@
+//! Motors (eq. 1, Table 2), sensors, determinism and bad input.
+
+mod common;
+
+use antenna_core::config::Config;
+use antenna_hw::twin::{Plant, TwinError};
+use antenna_hw::{Hardware, HardwareError, MotorCommand};
+use common::*;
+
+#[test]
+fn coulomb_friction_sticks_below_the_friction_voltage_and_moves_above() {
+    let c = quiet_config();
+    let coulomb = c.motors.azimuth.coulomb_friction_v;
+    // Below: not a single encoder count in a second.
+    let mut t = plant(c.clone());
+    for _ in 0..1000 {
+        t.step_voltage([0.9 * coulomb, 0.0]).unwrap();
+    }
+    assert_eq!(t.truth().theta_rad[0], 0.0);
+    assert!(t.truth().motor_stuck[0]);
+    // Above: it moves. Over 20 ms (a twentieth of mode 1's period) the flexible beam has not
+    // followed yet, so the motor accelerates between the rigid-beam bound
+    // n K (V - V_c) / (n^2 J + J_beam) and the bare-motor bound n K (V - V_c) / (n^2 J).
+    let volts = 1.5 * coulomb;
+    let mut t = plant(c.clone());
+    let m = &c.motors.azimuth;
+    let n = m.gear_ratio;
+    let torque = n * m.gain_nm_per_v * (volts - coulomb);
+    let rigid = torque / (n * n * m.rotor_inertia_kg_m2 + c.beam.uniform().base_inertia());
+    let bare = torque / (n * n * m.rotor_inertia_kg_m2);
+    for _ in 0..20 {
+        t.step_voltage([volts, 0.0]).unwrap();
+    }
+    let theta = t.truth().theta_rad[0];
+    let travel = |a: f64| 0.5 * a * 0.02_f64.powi(2);
+    assert!(!t.truth().motor_stuck[0]);
+    assert!(
+        theta > travel(rigid) && theta < travel(bare),
+        "theta {theta} not in [{}, {}]",
+        travel(rigid),
+        travel(bare)
+    );
+    // Releasing the voltage: friction stops it and it sticks again.
+    for _ in 0..2000 {
+        t.step_voltage([0.0, 0.0]).unwrap();
+    }
+    assert!(t.truth().motor_stuck[0]);
+    assert_eq!(t.truth().theta_rate_rad_s[0], 0.0);
+}
+
+#[test]
+fn attitude_motor_holds_the_beam_against_gravity_and_voltage_saturates() {
+    let c = quiet_config();
+    let mut t = plant(c.clone());
+    for _ in 0..200 {
+        t.step_voltage([0.0, 0.0]).unwrap();
+    }
+    assert_eq!(
+        t.truth().theta_rad[1],
+        0.0,
+        "gravity torque is below the Coulomb torque"
+    );
+    t.step_voltage([5.0, -5.0]).unwrap();
+    assert_eq!(
+        t.truth().voltage_v,
+        [
+            c.motors.azimuth.saturation_v,
+            -c.motors.attitude.saturation_v
+        ]
+    );
+    assert_eq!(t.truth().voltage_saturated, [true, true]);
+}
+
+#[test]
+fn a_voltage_driven_move_shakes_the_beam_and_the_sensor_sees_the_coupling_torque() {
+    let c = quiet_config();
+    let mut t = plant(c);
+    let mut max_deflection: f64 = 0.0;
+    for k in 0..1500 {
+        let v = if k < 150 {
+            1.0
+        } else if k < 300 {
+            -1.0
+        } else {
+            0.0
+        };
+        t.step_voltage([v, 0.0]).unwrap();
+        max_deflection = max_deflection.max(t.truth().tip_deflection_m[0].abs());
+        let truth = t.truth();
+        // The sensor's Z' torque is minus the coupling torque (frames.rs).
+        assert!((truth.wrench.torque_nm[2] + truth.coupling_torque_nm[0]).abs() < 1e-12);
+    }
+    assert!(max_deflection > 1e-3, "{max_deflection}");
+    assert!(t.truth().theta_rad[0] > 0.05);
+}
+
+#[test]
+fn encoders_are_quantised_and_the_sensor_has_mini40_resolution() {
+    let mut c = Config::default();
+    c.simulation.initial_theta_rad = [0.123456, 0.0];
+    let t = plant(c.clone());
+    let e = t.frame().encoder_rad[0];
+    let res = c.sensors.encoder.resolution_rad;
+    assert!(((e / res) - (e / res).round()).abs() < 1e-9);
+    assert!((e - 0.123456).abs() <= res / 2.0);
+    let w = t.frame().wrench;
+    for i in 0..3 {
+        let r = c.sensors.force_torque.torque_resolution_nm[i];
+        assert!(((w.torque_nm[i] / r) - (w.torque_nm[i] / r).round()).abs() < 1e-6);
+    }
+}
+
+#[test]
+fn sensor_noise_has_the_configured_spread_and_band() {
+    let mut c = Config::default();
+    c.sensors.force_torque.torque_noise_std_nm = [0.0; 3];
+    c.sensors.force_torque.band_noise_std_nm = 0.002;
+    let mut t = plant(c.clone());
+    let truth_y = t.truth().wrench.torque_nm[1];
+    let mut samples = Vec::new();
+    for _ in 0..20_000 {
+        let m = hold(&t);
+        t.step_prescribed(m).unwrap();
+        samples.push(t.frame().wrench.torque_nm[1] - truth_y);
+    }
+    let samples = &samples[1000..];
+    let mean = samples.iter().sum::<f64>() / samples.len() as f64;
+    let std =
+        (samples.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / samples.len() as f64).sqrt();
+    assert!((std / 0.002 - 1.0).abs() < 0.15, "band noise std {std}");
+    // Band-limited: consecutive samples are strongly correlated (a 65 Hz carrier at 1 kHz).
+    let lag1: f64 = samples
+        .windows(2)
+        .map(|w| (w[0] - mean) * (w[1] - mean))
+        .sum::<f64>()
+        / samples.len() as f64
+        / (std * std);
+    let expected = (2.0 * std::f64::consts::PI * 65.0e-3).cos();
+    assert!(
+        (lag1 - expected).abs() < 0.1,
+        "lag-1 correlation {lag1} vs {expected}"
+    );
+}
+
+#[test]
+fn the_same_seed_gives_bit_identical_runs_and_another_seed_differs() {
+    let run = |seed: u64| {
+        let mut c = Config::default();
+        c.sensors.force_torque.seed = seed;
+        c.sensors.force_torque.band_noise_std_nm = 0.001;
+        c.objects.push(plane([0.0, 0.3, 0.0], [0.0, -1.0, 0.0]));
+        let mut t = plant(c);
+        let mut out = Vec::new();
+        for k in 0..800 {
+            t.step_voltage([if k < 300 { 1.0 } else { 0.0 }, 0.2])
+                .unwrap();
+            let f = t.frame();
+            out.extend(
+                f.wrench
+                    .torque_nm
+                    .iter()
+                    .chain(&f.wrench.force_n)
+                    .chain(&f.encoder_rad)
+                    .map(|x| x.to_bits()),
+            );
+            out.extend(t.truth().tip_position_m.iter().map(|x| x.to_bits()));
+        }
+        out
+    };
+    assert_eq!(run(7), run(7));
+    assert_ne!(run(7), run(8));
+}
+
+#[test]
+fn bad_input_is_refused_without_advancing() {
+    let mut t = plant(quiet_config());
+    let before = *t.truth();
+    let err = t
+        .write_command(&MotorCommand {
+            voltage_v: [f64::NAN, 0.0],
+        })
+        .unwrap_err();
+    assert!(matches!(
+        err,
+        HardwareError::NonFiniteCommand { index: 0, .. }
+    ));
+    assert!(matches!(
+        t.step_voltage([0.0, f64::INFINITY]),
+        Err(TwinError::Input(_))
+    ));
+    assert_eq!(t.truth().tick, before.tick);
+    let mut c = quiet_config();
+    c.beam.length_m = -1.0;
+    let err = Plant::new(c).unwrap_err();
+    assert!(err.to_string().contains("beam.length_m"), "{err}");
+    let mut c = quiet_config();
+    c.simulation.elements = 0;
+    assert!(
+        Plant::new(c)
+            .unwrap_err()
+            .to_string()
+            .contains("simulation.elements")
+    );
+    let bad_object = antenna_core::config::ObjectConfig::Plane {
+        point_m: [0.0; 3],
+        normal: [0.0; 3],
+    };
+    assert!(
+        t.add_object(bad_object)
+            .unwrap_err()
+            .to_string()
+            .contains("normal")
+    );
+}
+
+#[test]
+fn modal_plant_matches_the_finite_element_plant_in_slow_motion() {
+    let c = quiet_config();
+    let mut fem = plant(c.clone());
+    let mut modal = modal(c.clone());
+    let f = fem.natural_frequencies();
+    let m = modal.natural_frequencies();
+    for k in 0..3 {
+        assert!((f[k] / m[k] - 1.0).abs() < 1e-3);
+    }
+    // Static sag: three modes carry almost all of it.
+    let (a, b) = (
+        fem.truth().tip_deflection_m[1],
+        modal.truth().tip_deflection_m[1],
+    );
+    assert!((a / b - 1.0).abs() < 0.01, "{a} vs {b}");
+    let mut worst: f64 = 0.0;
+    for k in 1..=2000 {
+        let mo = quintic(0, 0.785, 1.2, k as f64 * 1e-3);
+        fem.step_prescribed(mo).unwrap();
+        modal.step_prescribed(mo).unwrap();
+        let d = fem.truth().tip_deflection_m[0] - modal.truth().tip_deflection_m[0];
+        worst = worst.max(d.abs());
+    }
+    assert!(worst < 1e-3, "tip deflections differ by {worst} m");
+}
