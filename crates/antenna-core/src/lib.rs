@@ -9,6 +9,7 @@
 //! - [`beam_theory`]: analytic clamped-free Euler-Bernoulli results (eq. 9 and friends).
 //! - [`frames`]: the world frame X, Y, Z and the rotated sensor frame X', Y', Z'.
 //! - [`filters`]: small discrete filters (biquads, Butterworth band-pass design).
+//! - [`trajectory`]: smooth point-to-point references with analytic derivatives.
 
 // Numerical code indexes several arrays by one counter; iterator chains would hide that.
 #![allow(clippy::needless_range_loop)]
@@ -18,5 +19,6 @@ pub mod config;
 pub mod filters;
 pub mod frames;
 pub mod paper;
+pub mod trajectory;
 
 pub use config::{Config, ConfigError};

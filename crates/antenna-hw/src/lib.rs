@@ -11,4 +11,4 @@ pub mod hardware;
 pub mod twin;
 
 pub use hardware::{Hardware, HardwareError, LimitSwitches, MotorCommand, SensorFrame, Wrench};
-pub use twin::{GroundTruth, Plant, Twin, TwinError};
+pub use twin::{Batch, GroundTruth, Plant, PrescribedMotion, Recording, Twin, TwinError};

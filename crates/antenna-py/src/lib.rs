@@ -1,1 +1,337 @@
+//! PyO3 bindings: conversions and error mapping only. Every number is computed by
+//! `antenna-core` and `antenna-hw`.
 
+use antenna_core::config::{Config as CoreConfig, ConfigError as CoreConfigError, ObjectConfig};
+use antenna_hw::twin::{Batch, Plant, PrescribedMotion, Recording, SIGNALS_BOOL, SIGNALS_F64, SIGNALS_I64, TwinError};
+use numpy::{IntoPyArray, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::create_exception;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+create_exception!(_engine, ConfigError, PyValueError, "A configuration that could not be read or is not physical.");
+create_exception!(_engine, InputError, PyValueError, "An input the engine refuses (NaN, wrong shape, out of range).");
+
+fn config_err(e: CoreConfigError) -> PyErr {
+    ConfigError::new_err(e.to_string())
+}
+
+fn twin_err(e: TwinError) -> PyErr {
+    match e {
+        TwinError::Config(c) => config_err(c),
+        other => InputError::new_err(other.to_string()),
+    }
+}
+
+fn to_json(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<String> {
+    py.import("json")?.call_method1("dumps", (obj,))?.extract()
+}
+
+fn from_json<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
+    py.import("json")?.call_method1("loads", (text,))
+}
+
+/// Recursively merge `patch` into `base` (objects merge, everything else replaces).
+fn merge(base: &mut serde_json::Value, patch: serde_json::Value) {
+    match (base, patch) {
+        (serde_json::Value::Object(b), serde_json::Value::Object(p)) => {
+            for (k, v) in p {
+                merge(b.entry(k).or_insert(serde_json::Value::Null), v);
+            }
+        }
+        (b, p) => *b = p,
+    }
+}
+
+/// The antenna's configuration; its defaults are the paper's antenna.
+#[pyclass(module = "antenna._engine", frozen, eq, skip_from_py_object)]
+#[derive(Clone, PartialEq)]
+struct Config {
+    inner: CoreConfig,
+}
+
+#[pymethods]
+impl Config {
+    /// The paper's antenna.
+    #[new]
+    fn new() -> Self {
+        Self { inner: CoreConfig::default() }
+    }
+
+    #[staticmethod]
+    fn default() -> Self {
+        Self::new()
+    }
+
+    #[staticmethod]
+    fn from_toml(text: &str) -> PyResult<Self> {
+        CoreConfig::from_toml_str(text).map(|inner| Self { inner }).map_err(config_err)
+    }
+
+    #[staticmethod]
+    fn load(path: std::path::PathBuf) -> PyResult<Self> {
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| ConfigError::new_err(format!("cannot read {}: {e}", path.display())))?;
+        Self::from_toml(&text)
+    }
+
+    #[staticmethod]
+    fn from_dict(py: Python<'_>, data: &Bound<'_, PyDict>) -> PyResult<Self> {
+        let text = to_json(py, data.as_any())?;
+        CoreConfig::from_json_str(&text).map(|inner| Self { inner }).map_err(config_err)
+    }
+
+    fn to_toml(&self) -> String {
+        self.inner.to_toml_string()
+    }
+
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        from_json(py, &self.inner.to_json_string())
+    }
+
+    /// A copy with `overrides` (a nested dict, e.g. {"beam": {"length_m": 0.5}}) merged in.
+    fn updated(&self, py: Python<'_>, overrides: &Bound<'_, PyDict>) -> PyResult<Self> {
+        let mut base: serde_json::Value =
+            serde_json::from_str(&self.inner.to_json_string()).map_err(|e| ConfigError::new_err(e.to_string()))?;
+        let patch: serde_json::Value = serde_json::from_str(&to_json(py, overrides.as_any())?)
+            .map_err(|e| ConfigError::new_err(e.to_string()))?;
+        merge(&mut base, patch);
+        CoreConfig::from_json_str(&base.to_string()).map(|inner| Self { inner }).map_err(config_err)
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Config(plant={:?}, elements={}, objects={})", self.inner.simulation.plant, self.inner.simulation.elements, self.inner.objects.len())
+    }
+}
+
+/// The digital twin of the antenna.
+#[pyclass(module = "antenna._engine")]
+struct Twin {
+    plant: Plant,
+}
+
+fn recording_to_dict<'py>(py: Python<'py>, rec: Recording) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    let t = rec.ticks;
+    for ((name, k), data) in SIGNALS_F64.iter().zip(rec.f64s) {
+        let a = data.into_pyarray(py);
+        let a = if *k == 1 { a.into_any() } else { a.reshape([t, *k])?.into_any() };
+        out.set_item(*name, a)?;
+    }
+    for ((name, k), data) in SIGNALS_BOOL.iter().zip(rec.bools) {
+        let a = data.into_pyarray(py);
+        let a = if *k == 1 { a.into_any() } else { a.reshape([t, *k])?.into_any() };
+        out.set_item(*name, a)?;
+    }
+    for ((name, _), data) in SIGNALS_I64.iter().zip(rec.i64s) {
+        out.set_item(*name, data.into_pyarray(py))?;
+    }
+    let p = rec.point_arc_lengths_m.len();
+    out.set_item("point_arc_lengths_m", rec.point_arc_lengths_m.into_pyarray(py))?;
+    out.set_item("point_positions_m", rec.point_positions_m.into_pyarray(py).reshape([t, p, 3])?)?;
+    Ok(out)
+}
+
+fn rows2(a: &PyReadonlyArray2<'_, f64>, name: &str, ticks: Option<usize>) -> PyResult<Vec<[f64; 2]>> {
+    let v = a.as_array();
+    if v.ncols() != 2 || ticks.is_some_and(|t| t != v.nrows()) {
+        return Err(InputError::new_err(format!("{name} must have shape (ticks, 2), got {:?}", v.shape())));
+    }
+    Ok(v.rows().into_iter().map(|r| [r[0], r[1]]).collect())
+}
+
+fn points(a: Option<PyReadonlyArray1<'_, f64>>) -> PyResult<Vec<f64>> {
+    let p: Vec<f64> = a.map(|a| a.as_array().to_vec()).unwrap_or_default();
+    if p.iter().any(|x| !x.is_finite()) {
+        return Err(InputError::new_err("points must be finite arc lengths"));
+    }
+    Ok(p)
+}
+
+#[pymethods]
+impl Twin {
+    #[new]
+    #[pyo3(signature = (config = None))]
+    fn new(config: Option<&Config>) -> PyResult<Self> {
+        let inner = config.map(|c| c.inner.clone()).unwrap_or_default();
+        Plant::new(inner).map(|plant| Self { plant }).map_err(twin_err)
+    }
+
+    #[getter]
+    fn config(&self) -> Config {
+        Config { inner: self.plant.config().clone() }
+    }
+
+    #[getter]
+    fn tick(&self) -> u64 {
+        self.plant.truth().tick
+    }
+
+    #[getter]
+    fn time_s(&self) -> f64 {
+        self.plant.truth().time_s
+    }
+
+    #[getter]
+    fn tick_s(&self) -> f64 {
+        self.plant.config().simulation.tick_s
+    }
+
+    #[getter]
+    fn dofs_per_plane(&self) -> usize {
+        self.plant.dofs_per_plane()
+    }
+
+    /// Natural frequencies of the first clamped-beam modes of the model (rad/s).
+    fn natural_frequencies<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
+        self.plant.natural_frequencies().into_pyarray(py)
+    }
+
+    /// Place a rigid object (a dict in the configuration's `objects` format).
+    fn add_object(&mut self, py: Python<'_>, object: &Bound<'_, PyDict>) -> PyResult<()> {
+        let text = to_json(py, object.as_any())?;
+        let obj: ObjectConfig = serde_json::from_str(&text).map_err(|e| ConfigError::new_err(format!("object: {e}")))?;
+        self.plant.add_object(obj).map_err(twin_err)
+    }
+
+    fn clear_objects(&mut self) {
+        self.plant.clear_objects();
+    }
+
+    /// Back to the initial state (objects stay, noise reseeded).
+    fn reset(&mut self) {
+        self.plant.reset();
+    }
+
+    /// Run one tick per row of `voltages` (shape (ticks, 2), volts). Releases the GIL.
+    #[pyo3(signature = (voltages, points = None))]
+    fn run_voltages<'py>(
+        &mut self,
+        py: Python<'py>,
+        voltages: PyReadonlyArray2<'py, f64>,
+        points: Option<PyReadonlyArray1<'py, f64>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let v = rows2(&voltages, "voltages", None)?;
+        let p = self::points(points)?;
+        let plant = &mut self.plant;
+        let rec = py.detach(|| plant.run(Batch::Voltages(&v), &p)).map_err(twin_err)?;
+        recording_to_dict(py, rec)
+    }
+
+    /// Run one tick per row with the motor motion imposed: angles (ticks, 2), and optionally
+    /// rates and accelerations (central differences of the angles when omitted). Releases the GIL.
+    #[pyo3(signature = (theta, rate = None, accel = None, points = None))]
+    fn run_prescribed<'py>(
+        &mut self,
+        py: Python<'py>,
+        theta: PyReadonlyArray2<'py, f64>,
+        rate: Option<PyReadonlyArray2<'py, f64>>,
+        accel: Option<PyReadonlyArray2<'py, f64>>,
+        points: Option<PyReadonlyArray1<'py, f64>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let th = rows2(&theta, "theta", None)?;
+        let t = th.len();
+        let dt = self.plant.config().simulation.tick_s;
+        let start = self.plant.truth().theta_rad;
+        let rate = match rate {
+            Some(r) => rows2(&r, "rate", Some(t))?,
+            None => differentiate(start, &th, dt),
+        };
+        let accel = match accel {
+            Some(a) => rows2(&a, "accel", Some(t))?,
+            None => differentiate(self.plant.truth().theta_rate_rad_s, &rate, dt),
+        };
+        let motion: Vec<PrescribedMotion> = (0..t)
+            .map(|k| PrescribedMotion { theta_rad: th[k], rate_rad_s: rate[k], accel_rad_s2: accel[k] })
+            .collect();
+        let p = self::points(points)?;
+        let plant = &mut self.plant;
+        let rec = py.detach(|| plant.run(Batch::Prescribed(&motion), &p)).map_err(twin_err)?;
+        recording_to_dict(py, rec)
+    }
+
+    /// World position of the point at arc length `s` (m).
+    fn point_position<'py>(&self, py: Python<'py>, s: f64) -> Bound<'py, numpy::PyArray1<f64>> {
+        self.plant.point_position(s).to_vec().into_pyarray(py)
+    }
+
+    /// World positions of `n` points evenly spread along the beam, shape (n, 3).
+    #[pyo3(signature = (n = 50))]
+    fn beam_shape<'py>(&self, py: Python<'py>, n: usize) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+        if n < 2 {
+            return Err(InputError::new_err("beam_shape needs at least 2 points"));
+        }
+        let l = self.plant.config().beam.length_m;
+        let data: Vec<f64> = (0..n).flat_map(|i| self.plant.point_position(l * i as f64 / (n - 1) as f64)).collect();
+        data.into_pyarray(py).reshape([n, 3])
+    }
+
+    /// Impose a deflection (plane 0: azimuth, 1: attitude) in the model's coordinates.
+    fn set_deflection(&mut self, plane: usize, q: PyReadonlyArray1<'_, f64>, qd: PyReadonlyArray1<'_, f64>) -> PyResult<()> {
+        let (q, qd) = (q.as_array().to_vec(), qd.as_array().to_vec());
+        self.plant.set_deflection(plane, &q, &qd).map_err(twin_err)
+    }
+
+    /// Model coordinates of the static deflection under a transverse tip force (N).
+    fn tip_load_deflection<'py>(&self, py: Python<'py>, plane: usize, force_n: f64) -> Bound<'py, numpy::PyArray1<f64>> {
+        self.plant.tip_load_deflection(plane, force_n).into_pyarray(py)
+    }
+
+    /// Kinetic plus elastic energy of the deflection (J).
+    fn deflection_energy(&self) -> f64 {
+        self.plant.deflection_energy()
+    }
+}
+
+/// Backward-difference derivative of rows, starting from `first` (the value before row 0).
+fn differentiate(first: [f64; 2], rows: &[[f64; 2]], dt: f64) -> Vec<[f64; 2]> {
+    let mut prev = first;
+    rows.iter()
+        .map(|r| {
+            let d = [(r[0] - prev[0]) / dt, (r[1] - prev[1]) / dt];
+            prev = *r;
+            d
+        })
+        .collect()
+}
+
+/// The modes of the paper's identified model, eq. (2): natural frequency (rad/s), damping
+/// ratio and residue (N m/rad) of each.
+#[pyfunction]
+fn paper_eq2_modes() -> Vec<(f64, f64, f64)> {
+    antenna_core::paper::EQ2_MODES.iter().map(|m| (m.natural_frequency(), m.damping_ratio(), m.residue_nm_per_rad)).collect()
+}
+
+/// A smooth point-to-point move from `start` to `end` in `duration` s, sampled at `times` (s):
+/// columns are position, velocity, acceleration, jerk and snap.
+#[pyfunction]
+fn point_to_point<'py>(
+    py: Python<'py>,
+    start: f64,
+    end: f64,
+    duration: f64,
+    times: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+    let m = antenna_core::trajectory::PointToPoint::new(start, end, duration).map_err(|e| InputError::new_err(e.to_string()))?;
+    let t = times.as_array();
+    let data: Vec<f64> = t
+        .iter()
+        .flat_map(|&t| {
+            let s = m.sample(t);
+            [s.position, s.velocity, s.acceleration, s.jerk, s.snap]
+        })
+        .collect();
+    data.into_pyarray(py).reshape([t.len(), 5])
+}
+
+#[pymodule]
+fn _engine(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Config>()?;
+    m.add_class::<Twin>()?;
+    m.add_function(wrap_pyfunction!(paper_eq2_modes, m)?)?;
+    m.add_function(wrap_pyfunction!(point_to_point, m)?)?;
+    m.add("ConfigError", m.py().get_type::<ConfigError>())?;
+    m.add("InputError", m.py().get_type::<InputError>())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -31,6 +31,7 @@ mod beam;
 mod fem;
 mod modal;
 mod objects;
+mod recording;
 mod sensors;
 
 pub use banded::{BandCholesky, NotPositiveDefinite, SymBand};
@@ -38,6 +39,7 @@ pub use beam::{BeamModel, Interpolation, StepSlot};
 pub use fem::{FemError, FiniteElementBeam};
 pub use modal::ModalBeam;
 pub use objects::{Object, SurfaceDistance};
+pub use recording::{Recording, SIGNALS_BOOL, SIGNALS_F64, SIGNALS_I64};
 pub use sensors::SensorModel;
 
 use antenna_core::config::{Config, ConfigError, ObjectConfig, PlantKind};
@@ -311,6 +313,38 @@ impl Plant {
     }
     pub fn tip_load_deflection(&self, plane: usize, force_n: f64) -> Vec<f64> {
         dispatch!(self, t => t.tip_load_deflection(plane, force_n))
+    }
+}
+
+/// A batch of ticks to run: voltages, or imposed motor motion.
+#[derive(Debug, Clone, Copy)]
+pub enum Batch<'a> {
+    /// Voltages per tick, [v1, v2].
+    Voltages(&'a [[f64; 2]]),
+    /// Imposed motion per tick.
+    Prescribed(&'a [PrescribedMotion]),
+}
+
+impl Plant {
+    /// Run a batch of ticks and record every signal, the ground truth, and the world positions of
+    /// the beam points at `point_arc_lengths_m`. Stops at the first bad input with an error
+    /// naming the tick; the ticks run so far stay in the twin.
+    pub fn run(&mut self, batch: Batch<'_>, point_arc_lengths_m: &[f64]) -> Result<Recording, TwinError> {
+        let ticks = match batch {
+            Batch::Voltages(v) => v.len(),
+            Batch::Prescribed(m) => m.len(),
+        };
+        let mut rec = Recording::with_capacity(ticks, point_arc_lengths_m);
+        for k in 0..ticks {
+            let result = match batch {
+                Batch::Voltages(v) => self.step_voltage(v[k]),
+                Batch::Prescribed(m) => self.step_prescribed(m[k]),
+            };
+            result.map_err(|e| TwinError::Input(format!("tick {k} of the batch: {e}")))?;
+            let (frame, truth) = (*self.frame(), *self.truth());
+            rec.push(&frame, &truth, point_arc_lengths_m.iter().map(|&s| self.point_position(s)));
+        }
+        Ok(rec)
     }
 }
 

@@ -1,0 +1,32 @@
+"""A 2-DOF robotic sensing antenna: the Rust engine, from Python.
+
+Everything numerical runs in the compiled engine (``antenna._engine``); this package adds
+experiments, the paper's reproductions, plots and the command line.
+
+>>> import antenna
+>>> twin = antenna.Twin(antenna.Config())
+>>> twin.natural_frequencies()[:3]  # doctest: +SKIP
+array([ 16.4...,  103.2...,  289.1...])
+"""
+
+from antenna._engine import (
+    Config,
+    ConfigError,
+    InputError,
+    Twin,
+    __version__,
+    paper_eq2_modes,
+    point_to_point,
+)
+from antenna import objects
+
+__all__ = [
+    "Config",
+    "ConfigError",
+    "InputError",
+    "Twin",
+    "__version__",
+    "objects",
+    "paper_eq2_modes",
+    "point_to_point",
+]

@@ -1,0 +1,6 @@
+#!/usr/bin/env bash
+# Set up and run every test: the Rust workspace, then the Python suite.
+set -euo pipefail
+. "$(dirname "${BASH_SOURCE[0]}")/setup.sh"
+cargo test --workspace --locked
+python -m pytest
