@@ -276,7 +276,7 @@ impl Default for SimulationConfig {
             plant: PlantKind::FiniteElement,
             elements: 100,
             tick_s: paper::SAMPLE_TIME_S,
-            contact_substeps: 10,
+            contact_substeps: 4,
             gravity_m_s2: paper::GRAVITY_M_S2,
             initial_theta_rad: [0.0, 0.0],
             start_at_rest_under_gravity: true,

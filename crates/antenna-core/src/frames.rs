@@ -23,8 +23,11 @@ use nalgebra::{Matrix3, Vector3};
 /// Rotation from the rotated frame X', Y', Z' to the world frame: its columns are X', Y', Z'
 /// expressed in world coordinates.
 pub fn rotated_to_world(theta1: f64, theta2: f64) -> Matrix3<f64> {
-    let (s1, c1) = theta1.sin_cos();
-    let (s2, c2) = theta2.sin_cos();
+    rotated_to_world_trig(theta1.sin_cos(), theta2.sin_cos())
+}
+
+/// [`rotated_to_world`] from the sines and cosines (s1, c1), (s2, c2) of the motor angles.
+pub fn rotated_to_world_trig((s1, c1): (f64, f64), (s2, c2): (f64, f64)) -> Matrix3<f64> {
     Matrix3::new(
         c2 * c1,
         -s1,
@@ -41,7 +44,8 @@ pub fn rotated_to_world(theta1: f64, theta2: f64) -> Matrix3<f64> {
 /// Spherical angles (azimuth phi1, elevation phi2) of a world point seen from the base, the
 /// tip angles of the paper.
 pub fn spherical_angles(p: &Vector3<f64>) -> (f64, f64) {
-    let horizontal = p.x.hypot(p.y);
+    // (sqrt of the sum, not hypot: these are lengths of a metre, and hypot is slow.)
+    let horizontal = (p.x * p.x + p.y * p.y).sqrt();
     (p.y.atan2(p.x), p.z.atan2(horizontal))
 }
 

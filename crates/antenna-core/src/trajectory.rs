@@ -33,19 +33,31 @@ impl PointToPoint {
             return Err(TrajectoryError("start and end must be finite".into()));
         }
         if !(duration.is_finite() && duration > 0.0) {
-            return Err(TrajectoryError(format!("duration must be positive, got {duration}")));
+            return Err(TrajectoryError(format!(
+                "duration must be positive, got {duration}"
+            )));
         }
-        Ok(Self { start, end, duration })
+        Ok(Self {
+            start,
+            end,
+            duration,
+        })
     }
 
     /// The reference at time t (s) from the start; constant before and after the move.
     pub fn sample(&self, t: f64) -> ReferenceSample {
         let d = self.end - self.start;
         if t <= 0.0 {
-            return ReferenceSample { position: self.start, ..Default::default() };
+            return ReferenceSample {
+                position: self.start,
+                ..Default::default()
+            };
         }
         if t >= self.duration {
-            return ReferenceSample { position: self.end, ..Default::default() };
+            return ReferenceSample {
+                position: self.end,
+                ..Default::default()
+            };
         }
         let tau = t / self.duration;
         let t2 = tau * tau;
@@ -89,7 +101,10 @@ mod tests {
             let s = m.sample(t);
             assert!(s.velocity.abs() + s.acceleration.abs() + s.jerk.abs() + s.snap.abs() < 1e-9);
         }
-        assert!((m.sample(0.6).position - 0.5).abs() < 1e-12, "symmetric about the middle");
+        assert!(
+            (m.sample(0.6).position - 0.5).abs() < 1e-12,
+            "symmetric about the middle"
+        );
         assert!(PointToPoint::new(0.0, 1.0, 0.0).is_err());
     }
 }

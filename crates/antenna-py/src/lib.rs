@@ -2,15 +2,27 @@
 //! `antenna-core` and `antenna-hw`.
 
 use antenna_core::config::{Config as CoreConfig, ConfigError as CoreConfigError, ObjectConfig};
-use antenna_hw::twin::{Batch, Plant, PrescribedMotion, Recording, SIGNALS_BOOL, SIGNALS_F64, SIGNALS_I64, TwinError};
+use antenna_hw::twin::{
+    Batch, Plant, PrescribedMotion, Recording, SIGNALS_BOOL, SIGNALS_F64, SIGNALS_I64, TwinError,
+};
 use numpy::{IntoPyArray, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-create_exception!(_engine, ConfigError, PyValueError, "A configuration that could not be read or is not physical.");
-create_exception!(_engine, InputError, PyValueError, "An input the engine refuses (NaN, wrong shape, out of range).");
+create_exception!(
+    _engine,
+    ConfigError,
+    PyValueError,
+    "A configuration that could not be read or is not physical."
+);
+create_exception!(
+    _engine,
+    InputError,
+    PyValueError,
+    "An input the engine refuses (NaN, wrong shape, out of range)."
+);
 
 fn config_err(e: CoreConfigError) -> PyErr {
     ConfigError::new_err(e.to_string())
@@ -55,7 +67,9 @@ impl Config {
     /// The paper's antenna.
     #[new]
     fn new() -> Self {
-        Self { inner: CoreConfig::default() }
+        Self {
+            inner: CoreConfig::default(),
+        }
     }
 
     #[staticmethod]
@@ -65,7 +79,9 @@ impl Config {
 
     #[staticmethod]
     fn from_toml(text: &str) -> PyResult<Self> {
-        CoreConfig::from_toml_str(text).map(|inner| Self { inner }).map_err(config_err)
+        CoreConfig::from_toml_str(text)
+            .map(|inner| Self { inner })
+            .map_err(config_err)
     }
 
     #[staticmethod]
@@ -78,7 +94,9 @@ impl Config {
     #[staticmethod]
     fn from_dict(py: Python<'_>, data: &Bound<'_, PyDict>) -> PyResult<Self> {
         let text = to_json(py, data.as_any())?;
-        CoreConfig::from_json_str(&text).map(|inner| Self { inner }).map_err(config_err)
+        CoreConfig::from_json_str(&text)
+            .map(|inner| Self { inner })
+            .map_err(config_err)
     }
 
     fn to_toml(&self) -> String {
@@ -91,16 +109,23 @@ impl Config {
 
     /// A copy with `overrides` (a nested dict, e.g. {"beam": {"length_m": 0.5}}) merged in.
     fn updated(&self, py: Python<'_>, overrides: &Bound<'_, PyDict>) -> PyResult<Self> {
-        let mut base: serde_json::Value =
-            serde_json::from_str(&self.inner.to_json_string()).map_err(|e| ConfigError::new_err(e.to_string()))?;
+        let mut base: serde_json::Value = serde_json::from_str(&self.inner.to_json_string())
+            .map_err(|e| ConfigError::new_err(e.to_string()))?;
         let patch: serde_json::Value = serde_json::from_str(&to_json(py, overrides.as_any())?)
             .map_err(|e| ConfigError::new_err(e.to_string()))?;
         merge(&mut base, patch);
-        CoreConfig::from_json_str(&base.to_string()).map(|inner| Self { inner }).map_err(config_err)
+        CoreConfig::from_json_str(&base.to_string())
+            .map(|inner| Self { inner })
+            .map_err(config_err)
     }
 
     fn __repr__(&self) -> String {
-        format!("Config(plant={:?}, elements={}, objects={})", self.inner.simulation.plant, self.inner.simulation.elements, self.inner.objects.len())
+        format!(
+            "Config(plant={:?}, elements={}, objects={})",
+            self.inner.simulation.plant,
+            self.inner.simulation.elements,
+            self.inner.objects.len()
+        )
     }
 }
 
@@ -115,27 +140,48 @@ fn recording_to_dict<'py>(py: Python<'py>, rec: Recording) -> PyResult<Bound<'py
     let t = rec.ticks;
     for ((name, k), data) in SIGNALS_F64.iter().zip(rec.f64s) {
         let a = data.into_pyarray(py);
-        let a = if *k == 1 { a.into_any() } else { a.reshape([t, *k])?.into_any() };
+        let a = if *k == 1 {
+            a.into_any()
+        } else {
+            a.reshape([t, *k])?.into_any()
+        };
         out.set_item(*name, a)?;
     }
     for ((name, k), data) in SIGNALS_BOOL.iter().zip(rec.bools) {
         let a = data.into_pyarray(py);
-        let a = if *k == 1 { a.into_any() } else { a.reshape([t, *k])?.into_any() };
+        let a = if *k == 1 {
+            a.into_any()
+        } else {
+            a.reshape([t, *k])?.into_any()
+        };
         out.set_item(*name, a)?;
     }
     for ((name, _), data) in SIGNALS_I64.iter().zip(rec.i64s) {
         out.set_item(*name, data.into_pyarray(py))?;
     }
     let p = rec.point_arc_lengths_m.len();
-    out.set_item("point_arc_lengths_m", rec.point_arc_lengths_m.into_pyarray(py))?;
-    out.set_item("point_positions_m", rec.point_positions_m.into_pyarray(py).reshape([t, p, 3])?)?;
+    out.set_item(
+        "point_arc_lengths_m",
+        rec.point_arc_lengths_m.into_pyarray(py),
+    )?;
+    out.set_item(
+        "point_positions_m",
+        rec.point_positions_m.into_pyarray(py).reshape([t, p, 3])?,
+    )?;
     Ok(out)
 }
 
-fn rows2(a: &PyReadonlyArray2<'_, f64>, name: &str, ticks: Option<usize>) -> PyResult<Vec<[f64; 2]>> {
+fn rows2(
+    a: &PyReadonlyArray2<'_, f64>,
+    name: &str,
+    ticks: Option<usize>,
+) -> PyResult<Vec<[f64; 2]>> {
     let v = a.as_array();
     if v.ncols() != 2 || ticks.is_some_and(|t| t != v.nrows()) {
-        return Err(InputError::new_err(format!("{name} must have shape (ticks, 2), got {:?}", v.shape())));
+        return Err(InputError::new_err(format!(
+            "{name} must have shape (ticks, 2), got {:?}",
+            v.shape()
+        )));
     }
     Ok(v.rows().into_iter().map(|r| [r[0], r[1]]).collect())
 }
@@ -154,12 +200,16 @@ impl Twin {
     #[pyo3(signature = (config = None))]
     fn new(config: Option<&Config>) -> PyResult<Self> {
         let inner = config.map(|c| c.inner.clone()).unwrap_or_default();
-        Plant::new(inner).map(|plant| Self { plant }).map_err(twin_err)
+        Plant::new(inner)
+            .map(|plant| Self { plant })
+            .map_err(twin_err)
     }
 
     #[getter]
     fn config(&self) -> Config {
-        Config { inner: self.plant.config().clone() }
+        Config {
+            inner: self.plant.config().clone(),
+        }
     }
 
     #[getter]
@@ -190,7 +240,8 @@ impl Twin {
     /// Place a rigid object (a dict in the configuration's `objects` format).
     fn add_object(&mut self, py: Python<'_>, object: &Bound<'_, PyDict>) -> PyResult<()> {
         let text = to_json(py, object.as_any())?;
-        let obj: ObjectConfig = serde_json::from_str(&text).map_err(|e| ConfigError::new_err(format!("object: {e}")))?;
+        let obj: ObjectConfig = serde_json::from_str(&text)
+            .map_err(|e| ConfigError::new_err(format!("object: {e}")))?;
         self.plant.add_object(obj).map_err(twin_err)
     }
 
@@ -214,7 +265,9 @@ impl Twin {
         let v = rows2(&voltages, "voltages", None)?;
         let p = self::points(points)?;
         let plant = &mut self.plant;
-        let rec = py.detach(|| plant.run(Batch::Voltages(&v), &p)).map_err(twin_err)?;
+        let rec = py
+            .detach(|| plant.run(Batch::Voltages(&v), &p))
+            .map_err(twin_err)?;
         recording_to_dict(py, rec)
     }
 
@@ -242,11 +295,17 @@ impl Twin {
             None => differentiate(self.plant.truth().theta_rate_rad_s, &rate, dt),
         };
         let motion: Vec<PrescribedMotion> = (0..t)
-            .map(|k| PrescribedMotion { theta_rad: th[k], rate_rad_s: rate[k], accel_rad_s2: accel[k] })
+            .map(|k| PrescribedMotion {
+                theta_rad: th[k],
+                rate_rad_s: rate[k],
+                accel_rad_s2: accel[k],
+            })
             .collect();
         let p = self::points(points)?;
         let plant = &mut self.plant;
-        let rec = py.detach(|| plant.run(Batch::Prescribed(&motion), &p)).map_err(twin_err)?;
+        let rec = py
+            .detach(|| plant.run(Batch::Prescribed(&motion), &p))
+            .map_err(twin_err)?;
         recording_to_dict(py, rec)
     }
 
@@ -257,24 +316,42 @@ impl Twin {
 
     /// World positions of `n` points evenly spread along the beam, shape (n, 3).
     #[pyo3(signature = (n = 50))]
-    fn beam_shape<'py>(&self, py: Python<'py>, n: usize) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+    fn beam_shape<'py>(
+        &self,
+        py: Python<'py>,
+        n: usize,
+    ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
         if n < 2 {
             return Err(InputError::new_err("beam_shape needs at least 2 points"));
         }
         let l = self.plant.config().beam.length_m;
-        let data: Vec<f64> = (0..n).flat_map(|i| self.plant.point_position(l * i as f64 / (n - 1) as f64)).collect();
+        let data: Vec<f64> = (0..n)
+            .flat_map(|i| self.plant.point_position(l * i as f64 / (n - 1) as f64))
+            .collect();
         data.into_pyarray(py).reshape([n, 3])
     }
 
     /// Impose a deflection (plane 0: azimuth, 1: attitude) in the model's coordinates.
-    fn set_deflection(&mut self, plane: usize, q: PyReadonlyArray1<'_, f64>, qd: PyReadonlyArray1<'_, f64>) -> PyResult<()> {
+    fn set_deflection(
+        &mut self,
+        plane: usize,
+        q: PyReadonlyArray1<'_, f64>,
+        qd: PyReadonlyArray1<'_, f64>,
+    ) -> PyResult<()> {
         let (q, qd) = (q.as_array().to_vec(), qd.as_array().to_vec());
         self.plant.set_deflection(plane, &q, &qd).map_err(twin_err)
     }
 
     /// Model coordinates of the static deflection under a transverse tip force (N).
-    fn tip_load_deflection<'py>(&self, py: Python<'py>, plane: usize, force_n: f64) -> Bound<'py, numpy::PyArray1<f64>> {
-        self.plant.tip_load_deflection(plane, force_n).into_pyarray(py)
+    fn tip_load_deflection<'py>(
+        &self,
+        py: Python<'py>,
+        plane: usize,
+        force_n: f64,
+    ) -> Bound<'py, numpy::PyArray1<f64>> {
+        self.plant
+            .tip_load_deflection(plane, force_n)
+            .into_pyarray(py)
     }
 
     /// Kinetic plus elastic energy of the deflection (J).
@@ -299,7 +376,16 @@ fn differentiate(first: [f64; 2], rows: &[[f64; 2]], dt: f64) -> Vec<[f64; 2]> {
 /// ratio and residue (N m/rad) of each.
 #[pyfunction]
 fn paper_eq2_modes() -> Vec<(f64, f64, f64)> {
-    antenna_core::paper::EQ2_MODES.iter().map(|m| (m.natural_frequency(), m.damping_ratio(), m.residue_nm_per_rad)).collect()
+    antenna_core::paper::EQ2_MODES
+        .iter()
+        .map(|m| {
+            (
+                m.natural_frequency(),
+                m.damping_ratio(),
+                m.residue_nm_per_rad,
+            )
+        })
+        .collect()
 }
 
 /// A smooth point-to-point move from `start` to `end` in `duration` s, sampled at `times` (s):
@@ -312,7 +398,8 @@ fn point_to_point<'py>(
     duration: f64,
     times: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
-    let m = antenna_core::trajectory::PointToPoint::new(start, end, duration).map_err(|e| InputError::new_err(e.to_string()))?;
+    let m = antenna_core::trajectory::PointToPoint::new(start, end, duration)
+        .map_err(|e| InputError::new_err(e.to_string()))?;
     let t = times.as_array();
     let data: Vec<f64> = t
         .iter()

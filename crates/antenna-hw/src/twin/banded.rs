@@ -1,63 +1,119 @@
-//! Symmetric banded matrices and their Cholesky factorisation.
+//! Symmetric block-tridiagonal matrices with 2 x 2 blocks, and their block Cholesky (LDL^T)
+//! factorisation.
 //!
 //! The finite-element matrices of a Hermite beam couple each node's two degrees of freedom
-//! with its neighbours' only, so they have half-bandwidth 3. Storing the lower band keeps a
-//! factorisation and a solve at O(n) with no allocation after construction.
+//! (deflection, slope) with the neighbouring nodes' only: a banded matrix of half-bandwidth 3
+//! whose band is made of 2 x 2 blocks. Working block by block keeps a factorisation and a
+//! solve at O(n), allocation free, and shortens the chain of dependent operations that bounds
+//! the speed of a triangular solve (one 2 x 2 block per node instead of one row per unknown).
+//! Coordinates are ordered node by node: (w_0, w'_0, w_1, w'_1, ...).
 
-/// A symmetric matrix of size `n` with half-bandwidth `BW`, lower band stored row by row:
-/// entry (i, j) with i - BW <= j <= i lives at `i * (BW + 1) + (j + BW - i)`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SymBand<const BW: usize> {
-    n: usize,
-    data: Vec<f64>,
+/// A symmetric 2 x 2 block (a, b; b, c).
+type Sym2 = [f64; 3];
+/// A general 2 x 2 block, row major.
+type Mat2 = [f64; 4];
+
+#[inline]
+fn sym_mul(s: &Sym2, x: [f64; 2]) -> [f64; 2] {
+    [s[0] * x[0] + s[1] * x[1], s[1] * x[0] + s[2] * x[1]]
+}
+#[inline]
+fn mat_mul(m: &Mat2, x: [f64; 2]) -> [f64; 2] {
+    [m[0] * x[0] + m[1] * x[1], m[2] * x[0] + m[3] * x[1]]
+}
+#[inline]
+fn mat_t_mul(m: &Mat2, x: [f64; 2]) -> [f64; 2] {
+    [m[0] * x[0] + m[2] * x[1], m[1] * x[0] + m[3] * x[1]]
 }
 
-impl<const BW: usize> SymBand<BW> {
-    pub fn zeros(n: usize) -> Self {
+/// A symmetric block-tridiagonal matrix: diagonal blocks D_i and couplings E_i between node i
+/// (rows) and node i + 1 (columns).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BlockTridiagonal {
+    diag: Vec<Sym2>,
+    off: Vec<Mat2>,
+}
+
+impl BlockTridiagonal {
+    /// The zero matrix with `nodes` blocks (size 2 * nodes).
+    pub fn zeros(nodes: usize) -> Self {
         Self {
-            n,
-            data: vec![0.0; n * (BW + 1)],
+            diag: vec![[0.0; 3]; nodes],
+            off: vec![[0.0; 4]; nodes.saturating_sub(1)],
         }
     }
 
     pub fn size(&self) -> usize {
-        self.n
+        2 * self.diag.len()
     }
 
-    #[inline]
-    fn index(i: usize, j: usize) -> usize {
-        debug_assert!(j <= i && i - j <= BW);
-        i * (BW + 1) + (j + BW - i)
+    /// Add `v` to entry (i, j) (and so to (j, i)); the entry must lie in the block band.
+    pub fn add(&mut self, i: usize, j: usize, v: f64) {
+        let (i, j) = if i <= j { (i, j) } else { (j, i) };
+        let (bi, bj) = (i / 2, j / 2);
+        if bi == bj {
+            let k = (i % 2) + (j % 2);
+            self.diag[bi][k] += v;
+        } else {
+            assert_eq!(bj, bi + 1, "entry ({i}, {j}) outside the block band");
+            self.off[bi][2 * (i % 2) + (j % 2)] += v;
+        }
     }
 
     /// Entry (i, j) of the symmetric matrix (zero outside the band).
     pub fn get(&self, i: usize, j: usize) -> f64 {
-        let (i, j) = if i >= j { (i, j) } else { (j, i) };
-        if i - j > BW {
-            0.0
+        let (i, j) = if i <= j { (i, j) } else { (j, i) };
+        let (bi, bj) = (i / 2, j / 2);
+        if bi == bj {
+            self.diag[bi][(i % 2) + (j % 2)]
+        } else if bj == bi + 1 {
+            self.off[bi][2 * (i % 2) + (j % 2)]
         } else {
-            self.data[Self::index(i, j)]
+            0.0
         }
-    }
-
-    /// Add `v` to entry (i, j) (and so to (j, i)).
-    pub fn add(&mut self, i: usize, j: usize, v: f64) {
-        let (i, j) = if i >= j { (i, j) } else { (j, i) };
-        assert!(i - j <= BW, "entry ({i}, {j}) outside the band");
-        self.data[Self::index(i, j)] += v;
     }
 
     /// `a * self + b * other`.
     pub fn combine(&self, a: f64, other: &Self, b: f64) -> Self {
-        assert_eq!(self.n, other.n);
-        Self {
-            n: self.n,
-            data: self
-                .data
-                .iter()
-                .zip(&other.data)
-                .map(|(x, y)| a * x + b * y)
-                .collect(),
+        let mix = |x: &[f64], y: &[f64], out: &mut [f64]| {
+            for ((o, x), y) in out.iter_mut().zip(x).zip(y) {
+                *o = a * x + b * y;
+            }
+        };
+        let mut out = self.clone();
+        for (o, (x, y)) in out.diag.iter_mut().zip(self.diag.iter().zip(&other.diag)) {
+            mix(x, y, o);
+        }
+        for (o, (x, y)) in out.off.iter_mut().zip(self.off.iter().zip(&other.off)) {
+            mix(x, y, o);
+        }
+        out
+    }
+
+    /// `out = self * (x + b y)`, without forming the sum.
+    pub fn mul_vec_combined(&self, x: &[f64], y: &[f64], b: f64, out: &mut [f64]) {
+        let n = self.diag.len();
+        assert!(x.len() == 2 * n && y.len() == 2 * n && out.len() == 2 * n);
+        let (xs, ys) = (x.chunks_exact(2), y.chunks_exact(2));
+        let mut prev = [0.0; 2];
+        let mut prev_off: Mat2 = [0.0; 4];
+        let mut cur = [x[0] + b * y[0], x[1] + b * y[1]];
+        let mut rest = xs.zip(ys).skip(1);
+        for (i, o) in out.chunks_exact_mut(2).enumerate() {
+            let next = rest
+                .next()
+                .map(|(xn, yn)| [xn[0] + b * yn[0], xn[1] + b * yn[1]]);
+            let d = sym_mul(&self.diag[i], cur);
+            let lower = mat_t_mul(&prev_off, prev);
+            let (upper, off) = match next {
+                Some(nx) => (mat_mul(&self.off[i], nx), self.off[i]),
+                None => ([0.0; 2], [0.0; 4]),
+            };
+            o[0] = d[0] + lower[0] + upper[0];
+            o[1] = d[1] + lower[1] + upper[1];
+            prev = cur;
+            prev_off = off;
+            cur = next.unwrap_or([0.0; 2]);
         }
     }
 
@@ -66,55 +122,66 @@ impl<const BW: usize> SymBand<BW> {
         self.mul_vec_combined(x, x, 0.0, out);
     }
 
-    /// `out = self * (x + b y)`, without forming the sum.
-    pub fn mul_vec_combined(&self, x: &[f64], y: &[f64], b: f64, out: &mut [f64]) {
-        let n = self.n;
-        debug_assert!(x.len() == n && y.len() == n && out.len() == n);
-        out.fill(0.0);
-        for i in 0..n {
-            let row = &self.data[i * (BW + 1)..(i + 1) * (BW + 1)];
-            let zi = x[i] + b * y[i];
-            let mut acc = row[BW] * zi;
-            for j in i.saturating_sub(BW)..i {
-                let a = row[j + BW - i];
-                acc += a * (x[j] + b * y[j]);
-                out[j] += a * zi;
-            }
-            out[i] += acc;
-        }
-    }
-
-    /// Quadratic form x^T A y.
-    pub fn form(&self, x: &[f64], y: &[f64]) -> f64 {
-        let mut tmp = vec![0.0; self.n];
-        self.mul_vec(y, &mut tmp);
-        x.iter().zip(&tmp).map(|(a, b)| a * b).sum()
-    }
-
-    /// Cholesky factorisation A = L L^T; fails if A is not positive definite.
-    pub fn cholesky(&self) -> Result<BandCholesky<BW>, NotPositiveDefinite> {
-        let n = self.n;
-        let mut l = self.data.clone();
-        for i in 0..n {
-            let j0 = i.saturating_sub(BW);
-            for j in j0..=i {
-                let mut sum = l[Self::index(i, j)];
-                let k0 = j0.max(j.saturating_sub(BW));
-                for k in k0..j {
-                    sum -= l[Self::index(i, k)] * l[Self::index(j, k)];
-                }
-                if i == j {
-                    if sum.is_nan() || sum <= 0.0 || sum.is_infinite() {
-                        return Err(NotPositiveDefinite { row: i });
-                    }
-                    l[Self::index(i, i)] = sum.sqrt();
-                } else {
-                    l[Self::index(i, j)] = sum / l[Self::index(j, j)];
-                }
+    /// x^T A x, allocation free.
+    pub fn quadratic_form(&self, x: &[f64]) -> f64 {
+        let n = self.diag.len();
+        assert_eq!(x.len(), 2 * n);
+        let (mut diag_sum, mut off_sum) = (0.0, 0.0);
+        for (i, xi) in x.chunks_exact(2).enumerate() {
+            let d = &self.diag[i];
+            diag_sum += d[0] * xi[0] * xi[0] + 2.0 * d[1] * xi[0] * xi[1] + d[2] * xi[1] * xi[1];
+            if i + 1 < n {
+                let e = &self.off[i];
+                let (u, v) = (x[2 * i + 2], x[2 * i + 3]);
+                off_sum += xi[0] * (e[0] * u + e[1] * v) + xi[1] * (e[2] * u + e[3] * v);
             }
         }
-        let inv_diag = (0..n).map(|i| 1.0 / l[Self::index(i, i)]).collect();
-        Ok(BandCholesky { n, l, inv_diag })
+        diag_sum + 2.0 * off_sum
+    }
+
+    /// Block Cholesky (LDL^T) factorisation; fails if the matrix is not positive definite.
+    pub fn factor(&self) -> Result<BlockFactor, NotPositiveDefinite> {
+        let n = self.diag.len();
+        let mut schur_inv = Vec::with_capacity(n);
+        let mut lower = Vec::with_capacity(n);
+        let mut upper = Vec::with_capacity(n);
+        let mut s: Sym2 = self.diag[0];
+        for i in 0..n {
+            if i > 0 {
+                // S_i = D_i - E^T S_{i-1}^-1 E with E = off[i - 1].
+                let e = &self.off[i - 1];
+                let si: &Sym2 = &schur_inv[i - 1];
+                // G = E^T S^-1 (2 x 2), L_{i,i-1}.
+                let g: Mat2 = [
+                    e[0] * si[0] + e[2] * si[1],
+                    e[0] * si[1] + e[2] * si[2],
+                    e[1] * si[0] + e[3] * si[1],
+                    e[1] * si[1] + e[3] * si[2],
+                ];
+                let d = &self.diag[i];
+                s = [
+                    d[0] - (g[0] * e[0] + g[1] * e[2]),
+                    d[1] - (g[0] * e[1] + g[1] * e[3]),
+                    d[2] - (g[2] * e[1] + g[3] * e[3]),
+                ];
+                lower.push(g);
+            }
+            let det = s[0] * s[2] - s[1] * s[1];
+            if s[0].is_nan() || s[0] <= 0.0 || det.is_nan() || det <= 0.0 || !det.is_finite() {
+                return Err(NotPositiveDefinite { row: 2 * i });
+            }
+            schur_inv.push([s[2] / det, -s[1] / det, s[0] / det]);
+        }
+        for i in 0..n.saturating_sub(1) {
+            // H_i = S_i^-1 E_i = G_{i+1}^T.
+            let g = &lower[i];
+            upper.push([g[0], g[2], g[1], g[3]]);
+        }
+        Ok(BlockFactor {
+            schur_inv,
+            lower,
+            upper,
+        })
     }
 }
 
@@ -125,38 +192,67 @@ pub struct NotPositiveDefinite {
     pub row: usize,
 }
 
-/// The Cholesky factor of a [`SymBand`].
+/// The block LDL^T factor: Schur complement inverses S_i^-1, L_{i,i-1} = E^T S^-1 and its
+/// transpose.
 #[derive(Debug, Clone, PartialEq)]
-pub struct BandCholesky<const BW: usize> {
-    n: usize,
-    l: Vec<f64>,
-    inv_diag: Vec<f64>,
+pub struct BlockFactor {
+    schur_inv: Vec<Sym2>,
+    lower: Vec<Mat2>,
+    upper: Vec<Mat2>,
 }
 
-impl<const BW: usize> BandCholesky<BW> {
+impl BlockFactor {
     /// Solve A x = b in place.
     pub fn solve_in_place(&self, b: &mut [f64]) {
-        let n = self.n;
-        debug_assert_eq!(b.len(), n);
-        // Forward: L y = b.
-        for i in 0..n {
-            let row = &self.l[i * (BW + 1)..(i + 1) * (BW + 1)];
-            let j0 = i.saturating_sub(BW);
-            let mut sum = b[i];
-            for j in j0..i {
-                sum -= row[j + BW - i] * b[j];
-            }
-            b[i] = sum * self.inv_diag[i];
+        let n = self.schur_inv.len();
+        debug_assert_eq!(b.len(), 2 * n);
+        let mut prev = [b[0], b[1]];
+        for i in 1..n {
+            let g = mat_mul(&self.lower[i - 1], prev);
+            prev = [b[2 * i] - g[0], b[2 * i + 1] - g[1]];
+            b[2 * i] = prev[0];
+            b[2 * i + 1] = prev[1];
         }
-        // Backward: L^T x = y.
-        for i in (0..n).rev() {
-            let xi = b[i] * self.inv_diag[i];
-            b[i] = xi;
-            let row = &self.l[i * (BW + 1)..(i + 1) * (BW + 1)];
-            let j0 = i.saturating_sub(BW);
-            for j in j0..i {
-                b[j] -= row[j + BW - i] * xi;
-            }
+        let mut next = sym_mul(&self.schur_inv[n - 1], [b[2 * n - 2], b[2 * n - 1]]);
+        b[2 * n - 2] = next[0];
+        b[2 * n - 1] = next[1];
+        for i in (0..n - 1).rev() {
+            let c = sym_mul(&self.schur_inv[i], [b[2 * i], b[2 * i + 1]]);
+            let h = mat_mul(&self.upper[i], next);
+            next = [c[0] - h[0], c[1] - h[1]];
+            b[2 * i] = next[0];
+            b[2 * i + 1] = next[1];
+        }
+    }
+
+    /// Solve A x = b and A y = c together: two independent chains interleave, so two solves
+    /// cost about one.
+    pub fn solve_pair_in_place(&self, b: &mut [f64], c: &mut [f64]) {
+        let n = self.schur_inv.len();
+        debug_assert!(b.len() == 2 * n && c.len() == 2 * n);
+        let (mut pb, mut pc) = ([b[0], b[1]], [c[0], c[1]]);
+        for i in 1..n {
+            let l = &self.lower[i - 1];
+            let (gb, gc) = (mat_mul(l, pb), mat_mul(l, pc));
+            pb = [b[2 * i] - gb[0], b[2 * i + 1] - gb[1]];
+            pc = [c[2 * i] - gc[0], c[2 * i + 1] - gc[1]];
+            b[2 * i..2 * i + 2].copy_from_slice(&pb);
+            c[2 * i..2 * i + 2].copy_from_slice(&pc);
+        }
+        let last = &self.schur_inv[n - 1];
+        let mut nb = sym_mul(last, [b[2 * n - 2], b[2 * n - 1]]);
+        let mut nc = sym_mul(last, [c[2 * n - 2], c[2 * n - 1]]);
+        b[2 * n - 2..].copy_from_slice(&nb);
+        c[2 * n - 2..].copy_from_slice(&nc);
+        for i in (0..n - 1).rev() {
+            let (si, u) = (&self.schur_inv[i], &self.upper[i]);
+            let cb = sym_mul(si, [b[2 * i], b[2 * i + 1]]);
+            let cc = sym_mul(si, [c[2 * i], c[2 * i + 1]]);
+            let (hb, hc) = (mat_mul(u, nb), mat_mul(u, nc));
+            nb = [cb[0] - hb[0], cb[1] - hb[1]];
+            nc = [cc[0] - hc[0], cc[1] - hc[1]];
+            b[2 * i..2 * i + 2].copy_from_slice(&nb);
+            c[2 * i..2 * i + 2].copy_from_slice(&nc);
         }
     }
 }
@@ -165,12 +261,13 @@ impl<const BW: usize> BandCholesky<BW> {
 mod tests {
     use super::*;
 
-    fn test_matrix(n: usize) -> SymBand<3> {
-        let mut a = SymBand::<3>::zeros(n);
+    fn test_matrix(nodes: usize) -> BlockTridiagonal {
+        let n = 2 * nodes;
+        let mut a = BlockTridiagonal::zeros(nodes);
         for i in 0..n {
             a.add(i, i, 10.0 + i as f64);
             for d in 1..=3 {
-                if i >= d {
+                if i >= d && (i / 2) - ((i - d) / 2) <= 1 {
                     a.add(i, i - d, 1.0 / (d as f64 + i as f64 * 0.1));
                 }
             }
@@ -179,36 +276,47 @@ mod tests {
     }
 
     #[test]
-    fn solve_inverts_mul() {
-        let a = test_matrix(37);
-        let x: Vec<f64> = (0..37).map(|i| (i as f64 * 0.37).sin()).collect();
-        let mut b = vec![0.0; 37];
+    fn solve_inverts_mul_and_pair_solve_matches() {
+        let a = test_matrix(19);
+        let n = a.size();
+        let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+        let y: Vec<f64> = (0..n).map(|i| (i as f64 * 0.11).cos()).collect();
+        let (mut b, mut c) = (vec![0.0; n], vec![0.0; n]);
         a.mul_vec(&x, &mut b);
-        let chol = a.cholesky().unwrap();
-        chol.solve_in_place(&mut b);
-        for (u, v) in x.iter().zip(&b) {
-            assert!((u - v).abs() < 1e-12);
+        a.mul_vec(&y, &mut c);
+        let f = a.factor().unwrap();
+        let mut b1 = b.clone();
+        f.solve_in_place(&mut b1);
+        f.solve_pair_in_place(&mut b, &mut c);
+        for i in 0..n {
+            assert!((b1[i] - x[i]).abs() < 1e-12);
+            assert!((b[i] - x[i]).abs() < 1e-12);
+            assert!((c[i] - y[i]).abs() < 1e-12);
         }
     }
 
     #[test]
-    fn mul_matches_dense_symmetric_product() {
-        let a = test_matrix(9);
-        let x: Vec<f64> = (0..9).map(|i| i as f64 - 3.0).collect();
-        let mut y = vec![0.0; 9];
+    fn mul_and_form_match_the_dense_symmetric_matrix() {
+        let a = test_matrix(5);
+        let n = a.size();
+        let x: Vec<f64> = (0..n).map(|i| i as f64 - 3.0).collect();
+        let mut y = vec![0.0; n];
         a.mul_vec(&x, &mut y);
-        for i in 0..9 {
-            let dense: f64 = (0..9).map(|j| a.get(i, j) * x[j]).sum();
+        for i in 0..n {
+            let dense: f64 = (0..n).map(|j| a.get(i, j) * x[j]).sum();
             assert!((dense - y[i]).abs() < 1e-12);
         }
+        let form: f64 = x.iter().zip(&y).map(|(a, b)| a * b).sum();
+        assert!((a.quadratic_form(&x) - form).abs() < 1e-10);
     }
 
     #[test]
     fn indefinite_matrix_is_refused() {
-        let mut a = SymBand::<3>::zeros(3);
+        let mut a = BlockTridiagonal::zeros(2);
         a.add(0, 0, 1.0);
-        a.add(1, 1, -1.0);
-        a.add(2, 2, 1.0);
-        assert_eq!(a.cholesky().unwrap_err().row, 1);
+        a.add(1, 1, 1.0);
+        a.add(2, 2, -1.0);
+        a.add(3, 3, 1.0);
+        assert_eq!(a.factor().unwrap_err().row, 2);
     }
 }

@@ -11,6 +11,31 @@
 //! with `alpha` the base's angular acceleration in that plane and `m_r` the coupling of the
 //! rigid rotation into the beam's coordinates (the consistent-mass image of the field `x`).
 
+/// a . b with four independent partial sums: a plain fold is one long chain of dependent
+/// additions, which no compiler may reorder.
+#[inline]
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    debug_assert_eq!(a.len(), b.len());
+    let mut acc = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for k in 0..4 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// y += alpha x.
+#[inline]
+pub(crate) fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += alpha * xi;
+    }
+}
+
 /// Which coordinates carry the deflection at one arc length, and with which weights.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Interpolation {
@@ -69,12 +94,24 @@ pub trait BeamModel: Send {
     fn prepare_step(&mut self, slot: StepSlot, h: f64, beta: f64, gamma: f64);
     /// Solve with the matrix prepared for `slot`, in place. Allocation free.
     fn solve(&self, slot: StepSlot, rhs: &mut [f64]);
+    /// Solve for two right-hand sides at once (the two bending planes).
+    fn solve_pair(&self, slot: StepSlot, a: &mut [f64], b: &mut [f64]) {
+        self.solve(slot, a);
+        self.solve(slot, b);
+    }
+    /// Foreshortening of the tip, 0.5 int (v'^2 + w'^2) ds, for the two planes' coordinates.
+    fn foreshortening(&self, qy: &[f64], qz: &[f64]) -> f64;
     /// Solve K q = f in place (static deflection).
     fn solve_static(&self, rhs: &mut [f64]);
     /// Interpolation of the deflection at arc length s in [0, l].
     fn interpolate(&self, s: f64) -> Interpolation;
     /// Arc lengths that split the beam into segments for contact search (starts at 0, ends at l).
     fn segment_bounds(&self) -> &[f64];
+    /// Deflection and slope at segment bound i (a node, for finite elements).
+    fn at_bound(&self, i: usize, q: &[f64]) -> (f64, f64) {
+        let it = self.interpolate(self.segment_bounds()[i]);
+        (it.deflection(q), it.slope_of(q))
+    }
     /// Natural frequencies of the first modes of the clamped beam (rad/s), as many as known.
     fn natural_frequencies(&self) -> &[f64];
 }

@@ -4,8 +4,8 @@
 use antenna_core::config::{BeamConfig, DampingConfig};
 use nalgebra::DMatrix;
 
-use super::banded::{BandCholesky, SymBand};
-use super::beam::{BeamModel, Interpolation, StepSlot};
+use super::banded::{BlockFactor, BlockTridiagonal};
+use super::beam::{BeamModel, Interpolation, StepSlot, axpy, dot};
 
 /// Number of clamped-beam modes computed at construction (the damped ones and a margin).
 const MODES_COMPUTED: usize = 6;
@@ -18,9 +18,11 @@ pub struct FiniteElementBeam {
     elements: usize,
     element_length: f64,
     length: f64,
-    mass: SymBand<3>,
-    stiffness: SymBand<3>,
-    stiffness_factor: BandCholesky<3>,
+    mass: BlockTridiagonal,
+    stiffness: BlockTridiagonal,
+    /// int N'^T N' dx: 0.5 q^T G q is the foreshortening of the inextensible beam.
+    geometric: BlockTridiagonal,
+    stiffness_factor: BlockFactor,
     rigid_coupling: Vec<f64>,
     translation_coupling: Vec<f64>,
     unit_load: Vec<f64>,
@@ -39,7 +41,7 @@ pub struct FiniteElementBeam {
 /// S = B + U E U^T with B banded; S^-1 r = y - Z W U^T y where y = B^-1 r.
 #[derive(Debug, Clone)]
 struct StepMatrix {
-    banded: BandCholesky<3>,
+    banded: BlockFactor,
     z: Vec<Vec<f64>>,
     w: DMatrix<f64>,
 }
@@ -61,8 +63,10 @@ impl FiniteElementBeam {
         let ke = element_stiffness(ei, le);
         let me = element_mass(rho, le);
         let load_e = [le / 2.0, le * le / 12.0, le / 2.0, -le * le / 12.0];
-        let mut mass = SymBand::<3>::zeros(n);
-        let mut stiffness = SymBand::<3>::zeros(n);
+        let mut mass = BlockTridiagonal::zeros(elements);
+        let mut stiffness = BlockTridiagonal::zeros(elements);
+        let mut geometric = BlockTridiagonal::zeros(elements);
+        let ge = element_geometric(le);
         let mut rigid_coupling = vec![0.0; n];
         let mut translation_coupling = vec![0.0; n];
         let mut unit_load = vec![0.0; n];
@@ -89,12 +93,13 @@ impl FiniteElementBeam {
                     if let Some(gb) = dofs[b] {
                         mass.add(ga, gb, me[a][b]);
                         stiffness.add(ga, gb, ke[a][b]);
+                        geometric.add(ga, gb, ge[a][b]);
                     }
                 }
             }
         }
         let stiffness_factor = stiffness
-            .cholesky()
+            .factor()
             .map_err(|e| FemError(format!("stiffness: {e}")))?;
         let (frequencies, modes) =
             lowest_modes(&mass, &stiffness, &stiffness_factor, MODES_COMPUTED.min(n));
@@ -104,6 +109,7 @@ impl FiniteElementBeam {
             length: beam.length_m,
             mass,
             stiffness,
+            geometric,
             stiffness_factor,
             rigid_coupling,
             translation_coupling,
@@ -154,6 +160,24 @@ impl FiniteElementBeam {
     }
 }
 
+impl FiniteElementBeam {
+    /// y <- y - Z W U^T y: the low-rank modal damping term of the step matrix (Woodbury).
+    fn modal_correction(&self, step: &StepMatrix, y: &mut [f64]) {
+        let m = step.z.len();
+        if m == 0 {
+            return;
+        }
+        let mut uty = [0.0; DAMPED_MODES];
+        for (i, u) in self.modal_u.iter().enumerate() {
+            uty[i] = dot(u, y);
+        }
+        for j in 0..m {
+            let c: f64 = (0..m).map(|i| step.w[(j, i)] * uty[i]).sum();
+            axpy(-c, &step.z[j], y);
+        }
+    }
+}
+
 fn element_dofs(e: usize) -> [Option<usize>; 4] {
     let a = if e == 0 {
         [None, None]
@@ -171,6 +195,17 @@ fn element_stiffness(ei: f64, l: f64) -> [[f64; 4]; 4] {
         [6.0 * l1 * k, 4.0 * l2 * k, -6.0 * l1 * k, 2.0 * l2 * k],
         [-12.0 * k, -6.0 * l1 * k, 12.0 * k, -6.0 * l1 * k],
         [6.0 * l1 * k, 2.0 * l2 * k, -6.0 * l1 * k, 4.0 * l2 * k],
+    ]
+}
+
+fn element_geometric(l: f64) -> [[f64; 4]; 4] {
+    let g = 1.0 / (30.0 * l);
+    let l2 = l * l;
+    [
+        [36.0 * g, 3.0 * l * g, -36.0 * g, 3.0 * l * g],
+        [3.0 * l * g, 4.0 * l2 * g, -3.0 * l * g, -l2 * g],
+        [-36.0 * g, -3.0 * l * g, 36.0 * g, -3.0 * l * g],
+        [3.0 * l * g, -l2 * g, -3.0 * l * g, 4.0 * l2 * g],
     ]
 }
 
@@ -207,9 +242,9 @@ pub(crate) fn hermite(xi: f64, l: f64) -> ([f64; 4], [f64; 4]) {
 /// Lowest `count` eigenpairs of K phi = w^2 M phi by subspace iteration with the banded
 /// factor of K; modes are mass-normalised. O(n) per iteration, so fine meshes stay cheap.
 fn lowest_modes(
-    mass: &SymBand<3>,
-    stiffness: &SymBand<3>,
-    stiffness_factor: &BandCholesky<3>,
+    mass: &BlockTridiagonal,
+    stiffness: &BlockTridiagonal,
+    stiffness_factor: &BlockFactor,
     count: usize,
 ) -> (Vec<f64>, Vec<Vec<f64>>) {
     let n = mass.size();
@@ -292,10 +327,6 @@ fn lowest_modes(
     (freqs, x)
 }
 
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
 impl BeamModel for FiniteElementBeam {
     fn dofs(&self) -> usize {
         2 * self.elements
@@ -333,10 +364,7 @@ impl BeamModel for FiniteElementBeam {
         debug_assert_eq!(out.len(), u.len());
         self.stiffness.mul_vec_combined(u, v, b, out);
         for (uk, dk) in self.modal_u.iter().zip(&self.modal_d) {
-            let c = dk * dot(uk, v);
-            for (o, x) in out.iter_mut().zip(uk) {
-                *o += c * x;
-            }
+            axpy(dk * dot(uk, v), uk, out);
         }
     }
 
@@ -354,7 +382,7 @@ impl BeamModel for FiniteElementBeam {
             gamma * h * self.stiffness_damping + beta * h * h,
         );
         let banded = band
-            .cholesky()
+            .factor()
             .expect("M + c K is positive definite for a valid beam");
         let z: Vec<Vec<f64>> = self
             .modal_u
@@ -387,20 +415,20 @@ impl BeamModel for FiniteElementBeam {
             .as_ref()
             .expect("prepare_step was called for this slot");
         step.banded.solve_in_place(rhs);
-        let m = step.z.len();
-        if m == 0 {
-            return;
-        }
-        let mut uty = [0.0; DAMPED_MODES];
-        for (i, u) in self.modal_u.iter().enumerate() {
-            uty[i] = dot(u, rhs);
-        }
-        for j in 0..m {
-            let c: f64 = (0..m).map(|i| step.w[(j, i)] * uty[i]).sum();
-            for (r, z) in rhs.iter_mut().zip(&step.z[j]) {
-                *r -= c * z;
-            }
-        }
+        self.modal_correction(step, rhs);
+    }
+
+    fn solve_pair(&self, slot: StepSlot, a: &mut [f64], b: &mut [f64]) {
+        let step = self.steps[slot as usize]
+            .as_ref()
+            .expect("prepare_step was called for this slot");
+        step.banded.solve_pair_in_place(a, b);
+        self.modal_correction(step, a);
+        self.modal_correction(step, b);
+    }
+
+    fn foreshortening(&self, qy: &[f64], qz: &[f64]) -> f64 {
+        0.5 * (self.geometric.quadratic_form(qy) + self.geometric.quadratic_form(qz))
     }
 
     fn solve_static(&self, rhs: &mut [f64]) {
@@ -409,7 +437,8 @@ impl BeamModel for FiniteElementBeam {
 
     fn interpolate(&self, s: f64) -> Interpolation {
         let le = self.element_length;
-        let e = ((s / le).floor() as isize).clamp(0, self.elements as isize - 1) as usize;
+        // (A float-to-int cast truncates, which is floor for s >= 0, without a libm call.)
+        let e = ((s.max(0.0) / le) as usize).min(self.elements - 1);
         let xi = ((s - e as f64 * le) / le).clamp(0.0, 1.0);
         let (value, slope) = hermite(xi, le);
         if e == 0 {
@@ -427,6 +456,15 @@ impl BeamModel for FiniteElementBeam {
                 slope,
                 count: 4,
             }
+        }
+    }
+
+    fn at_bound(&self, i: usize, q: &[f64]) -> (f64, f64) {
+        // Bounds are the nodes: their coordinates are the deflection and slope themselves.
+        if i == 0 {
+            (0.0, 0.0)
+        } else {
+            (q[2 * (i - 1)], q[2 * (i - 1) + 1])
         }
     }
 

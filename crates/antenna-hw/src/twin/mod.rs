@@ -34,8 +34,9 @@ mod objects;
 mod recording;
 mod sensors;
 
-pub use banded::{BandCholesky, NotPositiveDefinite, SymBand};
+pub use banded::{BlockFactor, BlockTridiagonal, NotPositiveDefinite};
 pub use beam::{BeamModel, Interpolation, StepSlot};
+use beam::{axpy, dot};
 pub use fem::{FemError, FiniteElementBeam};
 pub use modal::ModalBeam;
 pub use objects::{Object, SurfaceDistance};
@@ -210,7 +211,8 @@ struct Scratch {
     pred_u: [Vec<f64>; 2],
     pred_v: [Vec<f64>; 2],
     cols: Vec<Vec<f64>>,
-    columns: [Column; MAX_COLUMNS],
+    unit: Vec<f64>,
+    columns: Vec<Column>,
     points: [ContactPoint; MAX_CONTACT_POINTS],
     bounds_pos: Vec<Vector3<f64>>,
     bounds_shortening: Vec<f64>,
@@ -229,8 +231,13 @@ pub struct Twin<B: BeamModel> {
     theta_dd: [f64; 2],
     stuck: [bool; 2],
     planes: [PlaneState; 2],
-    /// z = S^-1 m_r per step slot.
+    /// sin and cos of the attitude angle they were computed for (a tick needs them three times).
+    attitude_trig: (f64, f64, f64),
+    /// Interpolation at the tip (constant).
+    tip: Interpolation,
+    /// z = S^-1 m_r per step slot, and m_r . z.
     coupling_solved: [Vec<f64>; 2],
+    coupling_gain: [f64; 2],
     tick: u64,
     substep_h: f64,
     truth: GroundTruth,
@@ -329,7 +336,11 @@ impl Plant {
     /// Run a batch of ticks and record every signal, the ground truth, and the world positions of
     /// the beam points at `point_arc_lengths_m`. Stops at the first bad input with an error
     /// naming the tick; the ticks run so far stay in the twin.
-    pub fn run(&mut self, batch: Batch<'_>, point_arc_lengths_m: &[f64]) -> Result<Recording, TwinError> {
+    pub fn run(
+        &mut self,
+        batch: Batch<'_>,
+        point_arc_lengths_m: &[f64],
+    ) -> Result<Recording, TwinError> {
         let ticks = match batch {
             Batch::Voltages(v) => v.len(),
             Batch::Prescribed(m) => m.len(),
@@ -342,7 +353,11 @@ impl Plant {
             };
             result.map_err(|e| TwinError::Input(format!("tick {k} of the batch: {e}")))?;
             let (frame, truth) = (*self.frame(), *self.truth());
-            rec.push(&frame, &truth, point_arc_lengths_m.iter().map(|&s| self.point_position(s)));
+            rec.push(
+                &frame,
+                &truth,
+                point_arc_lengths_m.iter().map(|&s| self.point_position(s)),
+            );
         }
         Ok(rec)
     }
@@ -363,10 +378,6 @@ impl Hardware for Plant {
     }
 }
 
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
 impl<B: BeamModel> Twin<B> {
     /// Build a twin over an already discretised beam (the config is validated).
     pub fn with_beam(config: Config, mut beam: B) -> Result<Self, TwinError> {
@@ -381,6 +392,7 @@ impl<B: BeamModel> Twin<B> {
             beam.solve(slot, &mut z);
             z
         });
+        let coupling_gain = [0, 1].map(|s| dot(beam.rigid_coupling(), &coupling_solved[s]));
         let motors = [0, 1].map(|i| {
             let m = config.motors.get(i);
             let n2 = m.gear_ratio * m.gear_ratio;
@@ -403,12 +415,14 @@ impl<B: BeamModel> Twin<B> {
             pred_u: [vec![0.0; n], vec![0.0; n]],
             pred_v: [vec![0.0; n], vec![0.0; n]],
             cols: vec![vec![0.0; 2 * n + 2]; MAX_COLUMNS],
-            columns: [Column::default(); MAX_COLUMNS],
+            unit: vec![0.0; n],
+            columns: vec![Column::default(); MAX_COLUMNS],
             points: [ContactPoint::default(); MAX_CONTACT_POINTS],
             bounds_pos: vec![Vector3::zeros(); bounds],
             bounds_shortening: vec![0.0; bounds],
         };
         let objects = config.objects.iter().map(Object::from_config).collect();
+        let tip = beam.interpolate(beam.length());
         let mut twin = Self {
             config,
             beam,
@@ -420,7 +434,10 @@ impl<B: BeamModel> Twin<B> {
             theta_dd: [0.0; 2],
             stuck: [true; 2],
             planes: [PlaneState::zeros(n), PlaneState::zeros(n)],
+            tip,
+            attitude_trig: (0.0, 0.0, 1.0),
             coupling_solved,
+            coupling_gain,
             tick: 0,
             substep_h,
             truth: GroundTruth::default(),
@@ -647,12 +664,13 @@ impl<B: BeamModel> Twin<B> {
         let mut prev_slope = [0.0; 2];
         let mut prev_s = 0.0;
         for (i, &s) in bounds.iter().enumerate() {
-            let it = self.beam.interpolate(s);
-            let slope = [it.slope_of(qy), it.slope_of(qz)];
+            let (vy, sy) = self.beam.at_bound(i, qy);
+            let (vz, sz) = self.beam.at_bound(i, qz);
+            let slope = [sy, sz];
             // Foreshortening of the inextensible beam: int 0.5 (v'^2 + w'^2) ds (trapezoid).
             let sq = |a: [f64; 2]| a[0] * a[0] + a[1] * a[1];
             shortening += 0.25 * (sq(slope) + sq(prev_slope)) * (s - prev_s);
-            let local = Vector3::new(s - shortening, it.deflection(qy), it.deflection(qz));
+            let local = Vector3::new(s - shortening, vy, vz);
             self.scratch.bounds_pos[i] = r * local;
             self.scratch.bounds_shortening[i] = shortening;
             prev_slope = slope;
@@ -867,6 +885,17 @@ fn solve_dense(a: &mut [[f64; MAX_COLUMNS]; MAX_COLUMNS], b: &mut [f64; MAX_COLU
 }
 
 impl<B: BeamModel> Twin<B> {
+    /// sin and cos of the current attitude angle, computed once per value.
+    fn attitude_sin_cos(&mut self) -> (f64, f64) {
+        let (angle, s, c) = self.attitude_trig;
+        if angle.to_bits() == self.theta[1].to_bits() {
+            return (s, c);
+        }
+        let (s, c) = self.theta[1].sin_cos();
+        self.attitude_trig = (self.theta[1], s, c);
+        (s, c)
+    }
+
     /// Offset of plane p's block [theta_p, q_p...] in the unknown vector.
     #[inline]
     fn block(&self, p: usize) -> usize {
@@ -885,16 +914,16 @@ impl<B: BeamModel> Twin<B> {
         let n = self.beam.dofs();
         let z = &self.coupling_solved[slot as usize];
         let mr = self.beam.rigid_coupling();
-        for p in 0..2 {
-            let o = self.block(p);
-            let (head, q) = x[o..o + n + 1].split_at_mut(1);
-            self.beam.solve(slot, q);
+        let (first, second) = x.split_at_mut(n + 1);
+        let (head_y, qy) = first.split_at_mut(1);
+        let (head_z, qz) = second.split_at_mut(1);
+        self.beam.solve_pair(slot, qy, qz);
+        for (p, head, q) in [(0, head_y, qy), (1, head_z, qz)] {
             if free[p] {
-                let sigma = self.motor_diagonal(p, cp[p], h) - cp[p] * cp[p] * dot(mr, z);
+                let sigma = self.motor_diagonal(p, cp[p], h)
+                    - cp[p] * cp[p] * self.coupling_gain[slot as usize];
                 let a = (head[0] - cp[p] * dot(mr, q)) / sigma;
-                for (qi, zi) in q.iter_mut().zip(z) {
-                    *qi -= cp[p] * a * zi;
-                }
+                axpy(-cp[p] * a, z, q);
                 head[0] = a;
             } else {
                 head[0] = 0.0;
@@ -918,21 +947,6 @@ impl<B: BeamModel> Twin<B> {
         s
     }
 
-    /// Write column c as a dense vector into `out`.
-    fn column_dense(&self, c: &Column, out: &mut [f64], free: [bool; 2], cp: [f64; 2]) {
-        out.fill(0.0);
-        let it = c.interp.expect("column has an interpolation");
-        for (p, d) in [(0, c.dy), (1, c.dz)] {
-            let o = self.block(p);
-            if free[p] {
-                out[o] = cp[p] * c.arc * d;
-            }
-            for i in 0..it.count {
-                out[o + 1 + it.dofs[i]] += d * it.value[i];
-            }
-        }
-    }
-
     fn substep(
         &mut self,
         slot: StepSlot,
@@ -944,7 +958,7 @@ impl<B: BeamModel> Twin<B> {
     ) {
         let (b2, g) = (NEWMARK_BETA * h * h, NEWMARK_GAMMA * h);
         let n = self.beam.dofs();
-        let (s2, c2) = self.theta[1].sin_cos();
+        let (s2, c2) = self.attitude_sin_cos();
         let cp = [c2, 1.0];
         // Rigid-body transverse accelerations that do not involve the motor accelerations.
         let e = [
@@ -996,8 +1010,9 @@ impl<B: BeamModel> Twin<B> {
             let mr = self.beam.rigid_coupling();
             let fl = self.beam.unit_load();
             let load = if p == 1 { q_gravity } else { 0.0 };
-            for i in 0..n {
-                base_rhs[o + 1 + i] = load * fl[i] - mr[i] * e[p] - self.scratch.internal[i];
+            let dst = &mut base_rhs[o + 1..o + 1 + n];
+            for (((d, f), m), k) in dst.iter_mut().zip(fl).zip(mr).zip(&self.scratch.internal) {
+                *d = load * f - m * e[p] - k;
             }
         }
         let motor_rhs = |twin: &Self, p: usize| -> f64 {
@@ -1022,7 +1037,7 @@ impl<B: BeamModel> Twin<B> {
 
         let mut y0 = std::mem::take(&mut self.scratch.sol);
         let mut acc = std::mem::take(&mut self.scratch.acc);
-        let mut columns = self.scratch.columns;
+        let mut columns = std::mem::take(&mut self.scratch.columns);
         let mut active = [false; MAX_COLUMNS];
         let mut forces = [0.0; MAX_COLUMNS];
         let mut m = 0;
@@ -1036,9 +1051,7 @@ impl<B: BeamModel> Twin<B> {
                 let o = self.block(p);
                 match modes[p] {
                     MotorMode::Prescribed(a) => {
-                        for i in 0..n {
-                            y0[o + 1 + i] -= cp[p] * mr[i] * a;
-                        }
+                        axpy(-cp[p] * a, mr, &mut y0[o + 1..o + 1 + n]);
                         y0[o] = 0.0;
                     }
                     MotorMode::Free(friction) => y0[o] = motor_rhs(self, p) + friction,
@@ -1064,7 +1077,7 @@ impl<B: BeamModel> Twin<B> {
                 col.force0 = -k_c * pt.gap - c_c * vel;
                 columns[m] = col;
                 m += 1;
-                let transverse = pt.normal.y.hypot(pt.normal.z);
+                let transverse = (pt.normal.y * pt.normal.y + pt.normal.z * pt.normal.z).sqrt();
                 if mu > 0.0 && transverse > 1e-6 {
                     let dy = -pt.normal.z / transverse;
                     let dz = pt.normal.y / transverse;
@@ -1086,12 +1099,39 @@ impl<B: BeamModel> Twin<B> {
                     m += 1;
                 }
             }
-            for j in 0..m {
-                let mut col = std::mem::take(&mut self.scratch.cols[j]);
-                self.column_dense(&columns[j], &mut col, free, cp);
-                self.solve_arrow(slot, &mut col, free, cp, h);
-                self.scratch.cols[j] = col;
-                active[j] = columns[j].weight > 0.0;
+            // A0^-1 b for every column. A point's columns share its shape functions, so one
+            // solve per point, S^-1 N, gives them all; the motor rows add a rank-one correction.
+            let z = &self.coupling_solved[slot as usize];
+            for pi in 0..points {
+                let mut unit = std::mem::take(&mut self.scratch.unit);
+                let interp = self.beam.interpolate(self.scratch.points[pi].arc);
+                unit.fill(0.0);
+                for i in 0..interp.count {
+                    unit[interp.dofs[i]] += interp.value[i];
+                }
+                self.beam.solve(slot, &mut unit);
+                let arc = self.scratch.points[pi].arc;
+                let mut motor_accel = [0.0; 2];
+                for p in 0..2 {
+                    if free[p] {
+                        let sigma = self.motor_diagonal(p, cp[p], h)
+                            - cp[p] * cp[p] * self.coupling_gain[slot as usize];
+                        motor_accel[p] = (cp[p] * arc - cp[p] * dot(mr, &unit)) / sigma;
+                    }
+                }
+                for j in (0..m).filter(|&j| columns[j].point == pi) {
+                    let col = &mut self.scratch.cols[j];
+                    for (p, d) in [(0, columns[j].dy), (1, columns[j].dz)] {
+                        let o = p * (n + 1);
+                        col[o] = d * motor_accel[p];
+                        let k = cp[p] * motor_accel[p];
+                        for ((c, u), zi) in col[o + 1..o + 1 + n].iter_mut().zip(&unit).zip(z) {
+                            *c = d * (u - k * zi);
+                        }
+                    }
+                    active[j] = columns[j].weight > 0.0;
+                }
+                self.scratch.unit = unit;
             }
             // Woodbury on the active columns, with an active set on the unilateral ones:
             // (A0 + B D B^T) a = R + B f0  =>  a = y - Y mu, (I + D B^T Y) mu = D B^T y.
@@ -1217,11 +1257,19 @@ impl<B: BeamModel> Twin<B> {
                 self.theta_dd[p] = a;
             }
             let st = &mut self.planes[p];
-            for i in 0..n {
-                let a = acc[o + 1 + i];
-                st.q[i] = self.scratch.pred_u[p][i] + b2 * a;
-                st.qd[i] = self.scratch.pred_v[p][i] + g * a;
-                st.qdd[i] = a;
+            let a = &acc[o + 1..o + 1 + n];
+            let (pu, pv) = (&self.scratch.pred_u[p], &self.scratch.pred_v[p]);
+            for (((((q, qd), qdd), a), u), v) in
+                st.q.iter_mut()
+                    .zip(st.qd.iter_mut())
+                    .zip(st.qdd.iter_mut())
+                    .zip(a)
+                    .zip(pu)
+                    .zip(pv)
+            {
+                *q = u + b2 * a;
+                *qd = v + g * a;
+                *qdd = *a;
             }
         }
         // Contact forces of this substep, for the sensor and the ground truth.
@@ -1251,6 +1299,7 @@ impl<B: BeamModel> Twin<B> {
         self.scratch.rhs = base_rhs;
         self.scratch.sol = y0;
         self.scratch.acc = acc;
+        self.scratch.columns = columns;
     }
 
     /// b^T v at the predicted velocities (with imposed motor rates where prescribed).
@@ -1297,7 +1346,7 @@ impl<B: BeamModel> Twin<B> {
     /// ground truth.
     fn finish_tick(&mut self, applied: [f64; 2], saturated: [bool; 2], substeps: usize) {
         let tick_s = self.config.simulation.tick_s;
-        let (s2, c2) = self.theta[1].sin_cos();
+        let (s2, c2) = self.attitude_sin_cos();
         let [w1, w2] = self.theta_d;
         let alpha = [
             c2 * self.theta_dd[0] - 2.0 * w1 * w2 * s2,
@@ -1316,7 +1365,7 @@ impl<B: BeamModel> Twin<B> {
             ..Default::default()
         };
         let mut best = 0.0;
-        let r = frames::rotated_to_world(self.theta[0], self.theta[1]);
+        let r = frames::rotated_to_world_trig(self.theta[0].sin_cos(), (s2, c2));
         for pt in &self.scratch.points[..self.active_points] {
             let f = pt.force * pt.normal + pt.friction_force * pt.tangent;
             f_ext += f;
@@ -1355,10 +1404,16 @@ impl<B: BeamModel> Twin<B> {
             force_n: [-force_x, -force_y, -force_z],
             torque_nm: [torsion, gamma2, -gamma1],
         };
-        let tip = self.point_position(l);
-        let tip_v = Vector3::new(tip[0], tip[1], tip[2]);
+        let tip_interp = self.tip;
+        let (qy, qz) = (&self.planes[0].q, &self.planes[1].q);
+        let tip_local = Vector3::new(
+            l - beam.foreshortening(qy, qz),
+            tip_interp.deflection(qy),
+            tip_interp.deflection(qz),
+        );
+        let tip_v = r * tip_local;
+        let tip = [tip_v.x, tip_v.y, tip_v.z];
         let (phi1, phi2) = frames::spherical_angles(&tip_v);
-        let tip_interp = beam.interpolate(l);
         self.truth = GroundTruth {
             tick: self.tick,
             time_s: self.tick as f64 * tick_s,

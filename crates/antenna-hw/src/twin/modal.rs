@@ -30,6 +30,8 @@ pub struct ModalBeam {
     first_moment: f64,
     rigid_inertia: f64,
     step_diagonal: [[f64; MODES]; 2],
+    /// int phi_k' phi_l' ds.
+    geometric: [[f64; MODES]; MODES],
     segment_bounds: Vec<f64>,
 }
 
@@ -54,11 +56,18 @@ impl ModalBeam {
         let mut norm = [0.0; MODES];
         let mut first = [0.0; MODES];
         let mut zeroth = [0.0; MODES];
+        let mut slopes = [[0.0; MODES]; MODES];
         for i in 0..TABLE_INTERVALS {
             for (g, w) in gauss {
                 let x = h * (i as f64 + 0.5 + 0.5 * g);
+                let shapes = [1, 2, 3].map(|k| uniform.mode_shape(k, x));
                 for k in 0..MODES {
-                    let psi = uniform.mode_shape(k + 1, x).value;
+                    for j in 0..MODES {
+                        slopes[k][j] += 0.5 * h * w * shapes[k].slope * shapes[j].slope;
+                    }
+                }
+                for k in 0..MODES {
+                    let psi = shapes[k].value;
                     norm[k] += 0.5 * h * w * rho * psi * psi;
                     first[k] += 0.5 * h * w * rho * x * psi;
                     zeroth[k] += 0.5 * h * w * rho * psi;
@@ -90,6 +99,12 @@ impl ModalBeam {
             .map(|(p, t)| p * t)
             .sum();
         let mass = translation.iter().map(|t| t * t).sum();
+        let mut geometric = [[0.0; MODES]; MODES];
+        for k in 0..MODES {
+            for j in 0..MODES {
+                geometric[k][j] = slopes[k][j] * scale[k] * scale[j];
+            }
+        }
         Self {
             length: l,
             omega,
@@ -103,6 +118,7 @@ impl ModalBeam {
             first_moment,
             rigid_inertia,
             step_diagonal: [[1.0; MODES]; 2],
+            geometric,
             segment_bounds: (0..=SEGMENTS)
                 .map(|i| l * i as f64 / SEGMENTS as f64)
                 .collect(),
@@ -161,6 +177,15 @@ impl BeamModel for ModalBeam {
             rhs[k] /= self.step_diagonal[slot as usize][k];
         }
     }
+    fn foreshortening(&self, qy: &[f64], qz: &[f64]) -> f64 {
+        let mut s = 0.0;
+        for k in 0..MODES {
+            for j in 0..MODES {
+                s += self.geometric[k][j] * (qy[k] * qy[j] + qz[k] * qz[j]);
+            }
+        }
+        0.5 * s
+    }
     fn solve_static(&self, rhs: &mut [f64]) {
         for k in 0..MODES {
             rhs[k] /= self.omega[k] * self.omega[k];
@@ -168,7 +193,7 @@ impl BeamModel for ModalBeam {
     }
     fn interpolate(&self, s: f64) -> Interpolation {
         let h = self.length / TABLE_INTERVALS as f64;
-        let i = ((s / h).floor() as isize).clamp(0, TABLE_INTERVALS as isize - 1) as usize;
+        let i = ((s.max(0.0) / h) as usize).min(TABLE_INTERVALS - 1);
         let xi = ((s - i as f64 * h) / h).clamp(0.0, 1.0);
         let (nv, ns) = super::fem::hermite(xi, h);
         let (a, b) = (&self.table_value, &self.table_slope);

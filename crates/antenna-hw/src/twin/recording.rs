@@ -34,7 +34,12 @@ pub const SIGNALS_BOOL: &[(&str, usize)] = &[
     ("motor_stuck", 2),
     ("contact_active", 1),
 ];
-pub const SIGNALS_I64: &[(&str, usize)] = &[("tick", 1), ("substeps", 1), ("contact_object", 1), ("contact_onset_tick", 1)];
+pub const SIGNALS_I64: &[(&str, usize)] = &[
+    ("tick", 1),
+    ("substeps", 1),
+    ("contact_object", 1),
+    ("contact_onset_tick", 1),
+];
 
 #[derive(Debug, Clone, Default)]
 pub struct Recording {
@@ -51,16 +56,30 @@ impl Recording {
     pub fn with_capacity(ticks: usize, point_arc_lengths_m: &[f64]) -> Self {
         Self {
             ticks: 0,
-            f64s: SIGNALS_F64.iter().map(|(_, k)| Vec::with_capacity(ticks * k)).collect(),
-            bools: SIGNALS_BOOL.iter().map(|(_, k)| Vec::with_capacity(ticks * k)).collect(),
-            i64s: SIGNALS_I64.iter().map(|(_, k)| Vec::with_capacity(ticks * k)).collect(),
+            f64s: SIGNALS_F64
+                .iter()
+                .map(|(_, k)| Vec::with_capacity(ticks * k))
+                .collect(),
+            bools: SIGNALS_BOOL
+                .iter()
+                .map(|(_, k)| Vec::with_capacity(ticks * k))
+                .collect(),
+            i64s: SIGNALS_I64
+                .iter()
+                .map(|(_, k)| Vec::with_capacity(ticks * k))
+                .collect(),
             point_arc_lengths_m: point_arc_lengths_m.to_vec(),
             point_positions_m: Vec::with_capacity(ticks * point_arc_lengths_m.len() * 3),
         }
     }
 
     /// Append one tick; `points` are the world positions of `point_arc_lengths_m`.
-    pub fn push(&mut self, frame: &SensorFrame, truth: &GroundTruth, points: impl Iterator<Item = [f64; 3]>) {
+    pub fn push(
+        &mut self,
+        frame: &SensorFrame,
+        truth: &GroundTruth,
+        points: impl Iterator<Item = [f64; 3]>,
+    ) {
         let c = &truth.contact;
         let rows: [&[f64]; 17] = [
             &[truth.time_s],
@@ -85,7 +104,13 @@ impl Recording {
             dst.extend_from_slice(src);
         }
         let limits = frame.limit_switches.as_array();
-        let rows: [&[bool]; 5] = [&limits, &[frame.wrench_saturated], &truth.voltage_saturated, &truth.motor_stuck, &[c.active]];
+        let rows: [&[bool]; 5] = [
+            &limits,
+            &[frame.wrench_saturated],
+            &truth.voltage_saturated,
+            &truth.motor_stuck,
+            &[c.active],
+        ];
         for (dst, src) in self.bools.iter_mut().zip(rows) {
             dst.extend_from_slice(src);
         }

@@ -18,10 +18,19 @@ pub struct SensorModel {
     tick_s: f64,
 }
 
-/// Round to the nearest multiple of `step`.
+/// Round to the nearest multiple of `step` (ties to even). Adding and removing 1.5 * 2^52
+/// rounds in the FPU's own mode without a libm call; beyond 2^51 steps (never, for a sensor)
+/// it falls back to `round`.
 #[inline]
 fn quantise(x: f64, step: f64) -> f64 {
-    (x / step).round() * step
+    const MAGIC: f64 = 6_755_399_441_055_744.0;
+    let q = x / step;
+    let r = if q.abs() < 2_251_799_813_685_248.0 {
+        (q + MAGIC) - MAGIC
+    } else {
+        q.round()
+    };
+    r * step
 }
 
 impl SensorModel {

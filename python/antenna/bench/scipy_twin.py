@@ -1,0 +1,123 @@
+"""A straightforward SciPy implementation of the twin's finite-element beam, the baseline of
+``bench twin``: the same Hermite elements, consistent mass, damping rule and Newmark average
+acceleration, both bending planes, driven by an imposed base rotation, with a banded solve at
+every step. No contact, no motors, no sensors: it does strictly less than the engine.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+from scipy import linalg
+
+FloatArray = npt.NDArray[np.float64]
+
+
+class ScipyBeam:
+    def __init__(
+        self,
+        length_m: float,
+        density_kg_per_m: float,
+        flexural_rigidity: float,
+        elements: int,
+        damping_ratios: tuple[float, float, float],
+        gravity_m_s2: float,
+        h: float,
+    ) -> None:
+        n = 2 * elements
+        le = length_m / elements
+        ei, rho = flexural_rigidity, density_kg_per_m
+        k = ei / le**3 * np.array(
+            [
+                [12, 6 * le, -12, 6 * le],
+                [6 * le, 4 * le**2, -6 * le, 2 * le**2],
+                [-12, -6 * le, 12, -6 * le],
+                [6 * le, 2 * le**2, -6 * le, 4 * le**2],
+            ]
+        )
+        m = rho * le / 420 * np.array(
+            [
+                [156, 22 * le, 54, -13 * le],
+                [22 * le, 4 * le**2, 13 * le, -3 * le**2],
+                [54, 13 * le, 156, -22 * le],
+                [-13 * le, -3 * le**2, -22 * le, 4 * le**2],
+            ]
+        )
+        load = np.array([le / 2, le**2 / 12, le / 2, -(le**2) / 12])
+        big_m = np.zeros((n + 2, n + 2))
+        big_k = np.zeros((n + 2, n + 2))
+        f = np.zeros(n + 2)
+        for e in range(elements):
+            sl = slice(2 * e, 2 * e + 4)
+            big_m[sl, sl] += m
+            big_k[sl, sl] += k
+            f[sl] += load
+        x = np.repeat(np.arange(elements + 1) * le, 2)
+        rigid = np.where(np.arange(n + 2) % 2 == 0, x, 1.0)
+        self.mr = (big_m @ rigid)[2:]
+        self.m = big_m[2:, 2:]
+        self.k = big_k[2:, 2:]
+        self.unit_load = f[2:]
+        # Damping: exact ratios on modes 1-3, stiffness-proportional above (matched at mode 3).
+        w2, phi = linalg.eigh(self.k, self.m, subset_by_index=[0, 2])
+        w = np.sqrt(w2)
+        b = 2 * damping_ratios[2] / w[2]
+        d = 2 * np.array(damping_ratios) * w - b * w**2
+        self.u = self.m @ phi
+        self.d = d
+        self.b = b
+        self.h = h
+        self.gravity = gravity_m_s2 * rho
+        s = self.m + 0.5 * h * (b * self.k + self.u @ np.diag(d) @ self.u.T) + 0.25 * h * h * self.k
+        # The Woodbury-free way: the step matrix is dense because of the modal term, so factor
+        # its banded part and carry the rank-3 term explicitly, as the engine does.
+        band = self.m + (0.5 * h * b + 0.25 * h * h) * self.k
+        self.band = self._to_banded(band, 3)
+        self.band_factor = linalg.cholesky_banded(self.band, lower=True)
+        z = linalg.cho_solve_banded((self.band_factor, True), self.u)
+        e = 0.5 * h * np.diag(d)
+        self.z = z
+        self.w = np.linalg.solve(np.eye(3) + e @ self.u.T @ z, e)
+        self.k_banded = self._to_banded(self.k, 3)
+        self._check = s
+        self.n = n
+
+    @staticmethod
+    def _to_banded(a: FloatArray, bw: int) -> FloatArray:
+        n = a.shape[0]
+        out = np.zeros((bw + 1, n))
+        for d in range(bw + 1):
+            out[d, : n - d] = np.diag(a, -d)
+        return out
+
+    def _banded_mul(self, ab: FloatArray, x: FloatArray) -> FloatArray:
+        y = ab[0] * x
+        for d in range(1, ab.shape[0]):
+            y[d:] += ab[d, : len(x) - d] * x[:-d]
+            y[:-d] += ab[d, : len(x) - d] * x[d:]
+        return y
+
+    def _solve(self, r: FloatArray) -> FloatArray:
+        y = linalg.cho_solve_banded((self.band_factor, True), r)
+        return np.asarray(y - self.z @ (self.w @ (self.u.T @ y)), dtype=np.float64)
+
+    def run(self, alpha: FloatArray, theta2: FloatArray) -> FloatArray:
+        """Integrate both planes for the base accelerations ``alpha`` (ticks, 2) with the attitude
+        angles ``theta2`` (for gravity); returns the tip deflections (ticks, 2)."""
+        h = self.h
+        q = np.zeros((2, self.n))
+        qd = np.zeros((2, self.n))
+        qdd = np.zeros((2, self.n))
+        tips = np.empty((len(alpha), 2))
+        for i in range(len(alpha)):
+            for p in range(2):
+                u = q[p] + h * qd[p] + 0.25 * h * h * qdd[p]
+                v = qd[p] + 0.5 * h * qdd[p]
+                internal = self._banded_mul(self.k_banded, u + self.b * v) + self.u @ (self.d * (self.u.T @ v))
+                load = -self.gravity * np.cos(theta2[i]) * self.unit_load if p == 1 else 0.0
+                a = self._solve(load - self.mr * alpha[i, p] - internal)
+                q[p] = u + 0.25 * h * h * a
+                qd[p] = v + 0.5 * h * a
+                qdd[p] = a
+                tips[i, p] = q[p, -2]
+        return tips

@@ -1,0 +1,127 @@
+"""``bench twin``: the twin's real-time factor (simulated seconds per wall second, one thread),
+beside a straightforward SciPy implementation of the same finite-element model."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+import antenna
+from antenna import objects
+from antenna.bench.scipy_twin import ScipyBeam
+
+MOVE_RAD = np.pi / 4
+
+
+def _move(twin: antenna.Twin, seconds: float, duration: float = 1.2) -> tuple[np.ndarray, ...]:
+    """A 45 degree move in azimuth and attitude, then hold."""
+    t = np.arange(1, int(round(seconds / twin.tick_s)) + 1) * twin.tick_s
+    ref = antenna.point_to_point(0.0, MOVE_RAD, duration, t)
+    theta = np.column_stack([ref[:, 0], ref[:, 0]])
+    rate = np.column_stack([ref[:, 1], ref[:, 1]])
+    accel = np.column_stack([ref[:, 2], ref[:, 2]])
+    return theta, rate, accel
+
+
+def _timed(fn: Any, repeats: int) -> float:
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def rtf_engine(config: antenna.Config, seconds: float, repeats: int = 3) -> float:
+    twin = antenna.Twin(config)
+    motion = _move(twin, seconds)
+
+    def run() -> None:
+        twin.reset()
+        twin.run_prescribed(*motion)
+
+    return seconds / _timed(run, repeats)
+
+
+def rtf_contact(config: antenna.Config, seconds: float, repeats: int = 3) -> tuple[float, float]:
+    """The tip pressed on a plane and rubbed along it: every tick has an active contact."""
+    config = config.updated({"contact": {"friction_coefficient": 0.3}})
+    twin = antenna.Twin(config)
+    twin.add_object(objects.plane([0.0, 0.05, 0.0], [0.0, -1.0, 0.0]))
+    tick = twin.tick_s
+    # Press: turn until the rigid tip would be 2 cm into the plane (not timed).
+    press = np.arcsin(0.07 / config.to_dict()["beam"]["length_m"])
+    t = np.arange(1, int(1.5 / tick) + 1) * tick
+    ref = antenna.point_to_point(0.0, press, 1.0, t)
+    zeros = np.zeros(len(t))
+    setup = (np.column_stack([ref[:, 0], zeros]), np.column_stack([ref[:, 1], zeros]),
+             np.column_stack([ref[:, 2], zeros]))
+    # Timed: rub up and down along the plane with the attitude motor.
+    tt = np.arange(1, int(round(seconds / tick)) + 1) * tick
+    w = 2 * np.pi * 0.5
+    amp = 0.1
+    theta = np.column_stack([np.full(len(tt), press), amp * np.sin(w * tt)])
+    rate = np.column_stack([np.zeros(len(tt)), amp * w * np.cos(w * tt)])
+    accel = np.column_stack([np.zeros(len(tt)), -amp * w * w * np.sin(w * tt)])
+    fractions = []
+
+    def run() -> None:
+        rec = twin.run_prescribed(theta, rate, accel)
+        fractions.append(float(np.mean(rec["contact_active"])))
+
+    twin.run_prescribed(*setup)
+    best = float("inf")
+    for _ in range(repeats):
+        twin.reset()
+        twin.run_prescribed(*setup)
+        start = time.perf_counter()
+        run()
+        best = min(best, time.perf_counter() - start)
+    return seconds / best, min(fractions)
+
+
+def rtf_scipy(config: antenna.Config, seconds: float) -> float:
+    c = config.to_dict()
+    beam = c["beam"]
+    scipy_beam = ScipyBeam(
+        beam["length_m"],
+        beam["density_kg_per_m"],
+        beam["young_modulus_pa"] * beam["second_moment_m4"],
+        c["simulation"]["elements"],
+        tuple(beam["damping"]["mode_damping_ratios"]),
+        c["simulation"]["gravity_m_s2"],
+        c["simulation"]["tick_s"],
+    )
+    twin = antenna.Twin(config)
+    theta, _, accel = _move(twin, seconds)
+    start = time.perf_counter()
+    scipy_beam.run(accel * np.array([np.cos(np.pi / 8), 1.0]), theta[:, 1])
+    return seconds / (time.perf_counter() - start)
+
+
+def bench(quick: bool = False) -> dict[str, Any]:
+    config = antenna.Config()
+    seconds = 2.0 if quick else 10.0
+    rtf = rtf_engine(config, seconds)
+    contact, fraction = rtf_contact(config, seconds / 2)
+    scipy_rtf = rtf_scipy(config, 0.5 if quick else 2.0)
+    modal = rtf_engine(config.updated({"simulation": {"plant": "modal"}}), 10 * seconds)
+    result = {
+        "rtf_no_contact": rtf,
+        "rtf_contact": contact,
+        "contact_fraction": fraction,
+        "scipy_rtf_no_contact": scipy_rtf,
+        "ratio_vs_scipy": rtf / scipy_rtf,
+        "rtf_modal": modal,
+        "elements": config.to_dict()["simulation"]["elements"],
+        "goals": {"rtf_no_contact": 200, "rtf_contact": 50, "ratio_vs_scipy": 20, "rtf_modal": 10_000},
+    }
+    print("Twin real-time factor (simulated s per wall s, one thread, 100 elements, both planes)")
+    for key, goal in result["goals"].items():
+        value = result[key]
+        print(f"  {key:<22}{value:>12.1f}   goal >= {goal}   {'ok' if value >= goal else 'BELOW GOAL'}")
+    print(f"  {'scipy_rtf_no_contact':<22}{scipy_rtf:>12.2f}   (baseline, same model, measured in this run)")
+    print(f"  contact active in {100 * fraction:.0f} % of the contact run's ticks")
+    return result

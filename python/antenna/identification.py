@@ -1,0 +1,162 @@
+"""Frequency-response identification of the coupling torque, as in the paper's section 3.1.2.
+
+A chirp of the base rotation excites the beam; the ratio of the transforms of the measured
+coupling torque and the motor angle gives Gamma(j w) / theta(j w), which is fitted with the
+modal form of eq. (2) plus a residual inertia for the modes above the band:
+
+    G(s) = sum_k r_k s^2 / (s^2 + 2 zeta_k w_k s + w_k^2) + J_res s^2.
+
+The fit is a variable projection: the residues enter linearly and are solved exactly for each
+trial of the frequencies and damping ratios, which a nonlinear least-squares search adjusts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from scipy import optimize, signal
+
+FloatArray = npt.NDArray[np.float64]
+ComplexArray = npt.NDArray[np.complex128]
+
+
+@dataclass(frozen=True)
+class Chirp:
+    """A logarithmic chirp of the motor angle with a smooth amplitude envelope.
+
+    The amplitude is ``max_amplitude_rad / (1 + w / w_c)`` with ``w_c`` chosen so that the
+    angular rate stays near ``max_rate_rad_s`` at high frequency: the angle stays well above the
+    encoder's resolution up to 80 Hz while the torque stays in the sensor's range and the beam
+    in its linear range. It fades in and out over ``taper_s`` at both ends.
+    """
+
+    duration_s: float = 80.0
+    f0_hz: float = 0.2
+    f1_hz: float = 80.0
+    max_amplitude_rad: float = 0.05
+    max_rate_rad_s: float = 1.0
+    taper_s: float = 2.0
+
+    def angle(self, t: FloatArray) -> FloatArray:
+        k = self.f1_hz / self.f0_hz
+        big_t = self.duration_s
+        phase = 2.0 * np.pi * self.f0_hz * big_t / np.log(k) * (k ** (t / big_t) - 1.0)
+        omega = 2.0 * np.pi * self.f0_hz * k ** (t / big_t)
+        w_c = self.max_rate_rad_s / self.max_amplitude_rad
+        amplitude = self.max_amplitude_rad / (1.0 + omega / w_c)
+        ramp = np.clip(np.minimum(t, big_t - t) / self.taper_s, 0.0, 1.0)
+        window = 0.5 - 0.5 * np.cos(np.pi * ramp)
+        return np.asarray(amplitude * window * np.sin(phase), dtype=np.float64)
+
+    def motion(self, tick_s: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Angle, rate and acceleration at every tick (derivatives by fine central differences
+        of the analytic angle)."""
+        t = np.arange(1, int(round(self.duration_s / tick_s)) + 1) * tick_s
+        h = 1e-5
+        a, b, c = self.angle(t - h), self.angle(t), self.angle(t + h)
+        return b, (c - a) / (2 * h), (c - 2 * b + a) / (h * h)
+
+
+def frequency_response(
+    tick_s: float, u: FloatArray, y: FloatArray, band_rad_s: tuple[float, float], pad: int = 4
+) -> tuple[FloatArray, ComplexArray]:
+    """Y(jw) / U(jw) from whole-record transforms, restricted to a band (rad/s).
+
+    The record starts and ends at rest (the chirp's taper), so zero padding by ``pad`` only
+    interpolates the transforms: it resolves the lightly damped peaks with more bins.
+    """
+    n = pad * len(u)
+    omega = 2.0 * np.pi * np.fft.rfftfreq(n, tick_s)
+    h = np.fft.rfft(y, n) / np.fft.rfft(u, n)
+    keep = (omega >= band_rad_s[0]) & (omega <= band_rad_s[1])
+    return omega[keep], np.asarray(h[keep], dtype=np.complex128)
+
+
+@dataclass
+class ModalFit:
+    natural_frequencies_rad_s: FloatArray
+    damping_ratios: FloatArray
+    residues_nm_per_rad: FloatArray
+    residual_inertia_kg_m2: float
+    peak_guesses_rad_s: FloatArray
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def inertia_kg_m2(self) -> float:
+        """Low-frequency inertia, lim G(s) / s^2 as s -> 0."""
+        w = self.natural_frequencies_rad_s
+        return float(np.sum(self.residues_nm_per_rad / w**2) + self.residual_inertia_kg_m2)
+
+    def response(self, omega: FloatArray) -> ComplexArray:
+        return modal_response(
+            omega,
+            self.natural_frequencies_rad_s,
+            self.damping_ratios,
+            self.residues_nm_per_rad,
+            self.residual_inertia_kg_m2,
+        )
+
+
+def modal_response(
+    omega: FloatArray, w: FloatArray, zeta: FloatArray, r: FloatArray, j_res: float = 0.0
+) -> ComplexArray:
+    s = 1j * omega[:, None]
+    g = (r * s**2 / (s**2 + 2 * zeta * w * s + w**2)).sum(axis=1)
+    return np.asarray(g + j_res * (1j * omega) ** 2, dtype=np.complex128)
+
+
+def _basis(omega: FloatArray, w: FloatArray, zeta: FloatArray) -> ComplexArray:
+    s = 1j * omega[:, None]
+    modes = s**2 / (s**2 + 2 * zeta * w * s + w**2)
+    return np.asarray(np.hstack([modes, s**2]), dtype=np.complex128)
+
+
+def fit_modes(omega: FloatArray, h: ComplexArray, modes: int = 3) -> ModalFit:
+    """Fit ``modes`` modes to a measured response (peak picking, then variable projection)."""
+    magnitude = np.abs(h)
+    # Peaks stand out of the s^2 trend in log magnitude; smooth over a few bins first.
+    log_mag = np.log(np.convolve(magnitude, np.ones(5) / 5, mode="same") + 1e-300)
+    peaks, props = signal.find_peaks(log_mag, prominence=0.5)
+    if len(peaks) < modes:
+        raise ValueError(f"found {len(peaks)} resonances in the response, need {modes}")
+    strongest = np.sort(peaks[np.argsort(props["prominences"])[-modes:]])
+    w0 = omega[strongest]
+    # Relative error, and equal weight per decade of frequency (bins are uniform in frequency,
+    # so without it the many high-frequency bins would drown the first mode). The relative
+    # error is taken against the model of the previous pass: weighting by the noisy data itself
+    # would favour flattened peaks.
+    reference = magnitude
+
+    def linear_part(w: FloatArray, zeta: FloatArray) -> tuple[FloatArray, FloatArray]:
+        weight = 1.0 / (np.maximum(reference, 1e-12) * np.sqrt(omega))
+        basis = _basis(omega, w, zeta) * weight[:, None]
+        target = h * weight
+        a = np.vstack([basis.real, basis.imag])
+        b = np.concatenate([target.real, target.imag])
+        coef, *_ = np.linalg.lstsq(a, b, rcond=None)
+        return coef, a @ coef - b
+
+    def residual(p: FloatArray) -> FloatArray:
+        return linear_part(np.exp(p[:modes]), np.exp(p[modes:]))[1]
+
+    p = np.concatenate([np.log(w0), np.log(np.full(modes, 0.01))])
+    lo = np.concatenate([np.log(w0 * 0.8), np.full(modes, np.log(1e-5))])
+    hi = np.concatenate([np.log(w0 * 1.2), np.full(modes, np.log(0.5))])
+    passes = 3
+    for _ in range(passes):
+        result = optimize.least_squares(residual, p, bounds=(lo, hi), x_scale="jac")
+        p = result.x
+        w, zeta = np.exp(p[:modes]), np.exp(p[modes:])
+        coef, _ = linear_part(w, zeta)
+        reference = np.abs(modal_response(omega, w, zeta, coef[:modes], float(coef[modes])))
+    return ModalFit(
+        natural_frequencies_rad_s=w,
+        damping_ratios=zeta,
+        residues_nm_per_rad=coef[:modes],
+        residual_inertia_kg_m2=float(coef[modes]),
+        peak_guesses_rad_s=w0,
+        extra={"cost": float(result.cost), "bins": int(len(omega)), "passes": passes},
+    )

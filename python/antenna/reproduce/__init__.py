@@ -1,0 +1,25 @@
+"""Reproductions of the paper's figures and tables on the twin.
+
+Each is ``python -m antenna reproduce NAME [--json PATH] [--out DIR] [--seed S]``: it prints the
+paper's values beside ours, draws the figure, and with ``--json`` writes
+``{"paper": ..., "ours": ..., ...}`` with the same shape under both keys.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from antenna.reproduce import fig4
+
+REPRODUCTIONS: dict[str, Callable[..., dict[str, Any]]] = {
+    "fig4": fig4.reproduce,
+}
+
+
+def write_json(result: dict[str, Any], path: str | Path) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
