@@ -35,8 +35,47 @@ fn twin_err(e: TwinError) -> PyErr {
     }
 }
 
-fn to_json(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<String> {
-    py.import("json")?.call_method1("dumps", (obj,))?.extract()
+/// Convert plain Python data (dicts, lists, numbers, strings) to JSON, refusing non-finite
+/// numbers with the dotted key that holds them (JSON itself has no NaN to carry them).
+fn to_value(obj: &Bound<'_, PyAny>, path: &str) -> PyResult<serde_json::Value> {
+    use pyo3::types::{PyBool, PyFloat, PyInt, PyList, PyString, PyTuple};
+    let at = |p: &str| if p.is_empty() { "the document".to_string() } else { format!("key `{p}`") };
+    if obj.is_none() {
+        Ok(serde_json::Value::Null)
+    } else if let Ok(b) = obj.cast::<PyBool>() {
+        Ok(serde_json::Value::Bool(b.is_true()))
+    } else if obj.is_instance_of::<PyInt>() {
+        let v: i64 = obj.extract()?;
+        Ok(serde_json::Value::from(v))
+    } else if obj.is_instance_of::<PyFloat>() || obj.hasattr("__float__")? && !obj.is_instance_of::<PyString>() {
+        let v: f64 = obj.extract()?;
+        serde_json::Number::from_f64(v)
+            .map(serde_json::Value::Number)
+            .ok_or_else(|| ConfigError::new_err(format!("invalid configuration {}: must be a finite number, got {v}", at(path))))
+    } else if let Ok(s) = obj.cast::<PyString>() {
+        Ok(serde_json::Value::String(s.to_str()?.to_owned()))
+    } else if let Ok(d) = obj.cast::<PyDict>() {
+        let mut map = serde_json::Map::new();
+        for (k, v) in d.iter() {
+            let key: String = k.extract().map_err(|_| ConfigError::new_err(format!("{}: keys must be strings", at(path))))?;
+            let child = if path.is_empty() { key.clone() } else { format!("{path}.{key}") };
+            map.insert(key, to_value(&v, &child)?);
+        }
+        Ok(serde_json::Value::Object(map))
+    } else if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>() || obj.hasattr("tolist")? {
+        let seq = if obj.hasattr("tolist")? { obj.call_method0("tolist")? } else { obj.clone() };
+        let mut out = Vec::new();
+        for (i, item) in seq.try_iter()?.enumerate() {
+            out.push(to_value(&item?, &format!("{path}[{i}]"))?);
+        }
+        Ok(serde_json::Value::Array(out))
+    } else {
+        Err(ConfigError::new_err(format!("{}: unsupported value {}", at(path), obj.repr()?)))
+    }
+}
+
+fn to_json(obj: &Bound<'_, PyAny>) -> PyResult<String> {
+    Ok(to_value(obj, "")?.to_string())
 }
 
 fn from_json<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
@@ -92,8 +131,8 @@ impl Config {
     }
 
     #[staticmethod]
-    fn from_dict(py: Python<'_>, data: &Bound<'_, PyDict>) -> PyResult<Self> {
-        let text = to_json(py, data.as_any())?;
+    fn from_dict(data: &Bound<'_, PyDict>) -> PyResult<Self> {
+        let text = to_json(data.as_any())?;
         CoreConfig::from_json_str(&text)
             .map(|inner| Self { inner })
             .map_err(config_err)
@@ -108,11 +147,10 @@ impl Config {
     }
 
     /// A copy with `overrides` (a nested dict, e.g. {"beam": {"length_m": 0.5}}) merged in.
-    fn updated(&self, py: Python<'_>, overrides: &Bound<'_, PyDict>) -> PyResult<Self> {
+    fn updated(&self, overrides: &Bound<'_, PyDict>) -> PyResult<Self> {
         let mut base: serde_json::Value = serde_json::from_str(&self.inner.to_json_string())
             .map_err(|e| ConfigError::new_err(e.to_string()))?;
-        let patch: serde_json::Value = serde_json::from_str(&to_json(py, overrides.as_any())?)
-            .map_err(|e| ConfigError::new_err(e.to_string()))?;
+        let patch = to_value(overrides.as_any(), "")?;
         merge(&mut base, patch);
         CoreConfig::from_json_str(&base.to_string())
             .map(|inner| Self { inner })
@@ -238,8 +276,8 @@ impl Twin {
     }
 
     /// Place a rigid object (a dict in the configuration's `objects` format).
-    fn add_object(&mut self, py: Python<'_>, object: &Bound<'_, PyDict>) -> PyResult<()> {
-        let text = to_json(py, object.as_any())?;
+    fn add_object(&mut self, object: &Bound<'_, PyDict>) -> PyResult<()> {
+        let text = to_json(object.as_any())?;
         let obj: ObjectConfig = serde_json::from_str(&text)
             .map_err(|e| ConfigError::new_err(format!("object: {e}")))?;
         self.plant.add_object(obj).map_err(twin_err)

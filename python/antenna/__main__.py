@@ -1,0 +1,52 @@
+"""Command line: ``python -m antenna {demo,reproduce,bench} ...``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m antenna", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    demo = sub.add_parser("demo", help="simulate a 45 degree move and write a figure and a summary")
+    demo.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
+    demo.add_argument("--plant", choices=["finite_element", "modal"], default="finite_element")
+
+    from antenna.reproduce import REPRODUCTIONS, write_json
+
+    rep = sub.add_parser("reproduce", help="reproduce a figure or table of the paper")
+    rep.add_argument("name", choices=sorted(REPRODUCTIONS))
+    rep.add_argument("--json", dest="json_path", help="write the paper's values and ours as JSON")
+    rep.add_argument("--out", default="out/reproduce", help="folder for the figure")
+    rep.add_argument("--seed", type=int, default=0, help="sensor noise seed")
+
+    bench = sub.add_parser("bench", help="run a benchmark against its baseline")
+    bench.add_argument("name", choices=["twin"])
+    bench.add_argument("--json", dest="json_path", help="write the figures as JSON")
+    bench.add_argument("--quick", action="store_true", help="shorter runs (noisier figures)")
+
+    args = parser.parse_args(argv)
+    if args.command == "demo":
+        from antenna import demo as demo_module
+
+        demo_module.main(args.out, args.plant)
+    elif args.command == "reproduce":
+        result = REPRODUCTIONS[args.name](out=Path(args.out), seed=args.seed)
+        if args.json_path:
+            write_json(result, args.json_path)
+            print(f"wrote {args.json_path}")
+    elif args.command == "bench":
+        from antenna.bench import twin
+
+        result = twin.bench(quick=args.quick)
+        if args.json_path:
+            write_json(result, args.json_path)
+            print(f"wrote {args.json_path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

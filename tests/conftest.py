@@ -1,0 +1,18 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import antenna
+
+
+@pytest.fixture
+def quiet() -> antenna.Config:
+    """The paper's antenna with a noise-free sensor."""
+    return antenna.Config().updated({"sensors": {"force_torque": {"noise_enabled": False}}})
+
+
+def smooth_move(twin: antenna.Twin, target: tuple[float, float], duration: float, seconds: float):
+    t = np.arange(1, int(round(seconds / twin.tick_s)) + 1) * twin.tick_s
+    cols = [antenna.point_to_point(0.0, x, duration, t) for x in target]
+    return tuple(np.column_stack([c[:, k] for c in cols]) for k in range(3))

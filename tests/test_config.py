@@ -1,0 +1,67 @@
+from __future__ import annotations
+
+import math
+
+import pytest
+
+import antenna
+
+
+def test_defaults_are_the_paper_antenna() -> None:
+    d = antenna.Config().to_dict()
+    assert d["beam"]["length_m"] == 0.98
+    assert d["beam"]["density_kg_per_m"] == pytest.approx(4.7e-3)
+    assert d["motors"]["azimuth"]["coulomb_friction_v"] == 0.48
+    assert d["motors"]["attitude"]["rotor_inertia_kg_m2"] == 1.85e-7
+    assert d["simulation"]["elements"] == 100
+    # Young modulus calibrated to eq. (2): near Table 1's 115 GPa, a few percent stiffer.
+    assert 118e9 < d["beam"]["young_modulus_pa"] < 125e9
+
+
+def test_round_trips_through_dict_and_toml() -> None:
+    c = antenna.Config()
+    assert antenna.Config.from_dict(c.to_dict()) == c
+    assert antenna.Config.from_toml(c.to_toml()) == c
+    assert antenna.Config.from_toml("") == c
+
+
+def test_updated_merges_nested_keys() -> None:
+    c = antenna.Config().updated({"beam": {"length_m": 0.5}, "simulation": {"elements": 20}})
+    d = c.to_dict()
+    assert d["beam"]["length_m"] == 0.5 and d["simulation"]["elements"] == 20
+    assert d["beam"]["radius_m"] == 1e-3  # untouched keys keep their defaults
+
+
+@pytest.mark.parametrize(
+    ("overrides", "key"),
+    [
+        ({"beam": {"length_m": -1.0}}, "beam.length_m"),
+        ({"simulation": {"elements": 0}}, "simulation.elements"),
+        ({"beam": {"young_modulus_pa": math.inf}}, "beam.young_modulus_pa"),
+        ({"contact": {"stiffness_n_per_m": 0.0}}, "contact.stiffness_n_per_m"),
+        ({"motors": {"azimuth": {"limit_min_rad": 1.0, "limit_max_rad": 0.0}}}, "motors.azimuth.limit_max_rad"),
+    ],
+)
+def test_non_physical_values_name_the_key(overrides: dict, key: str) -> None:
+    with pytest.raises(antenna.ConfigError, match=key.replace(".", r"\.")):
+        antenna.Config().updated(overrides)
+
+
+def test_unknown_keys_and_nan_are_refused() -> None:
+    with pytest.raises(antenna.ConfigError, match="lenght_m"):
+        antenna.Config().updated({"beam": {"lenght_m": 1.0}})
+    with pytest.raises(antenna.ConfigError, match="lenght_m"):
+        antenna.Config.from_toml("[beam]\nlenght_m = 1.0\n")
+    with pytest.raises(antenna.ConfigError):
+        antenna.Config().updated({"beam": {"radius_m": math.nan}})
+    with pytest.raises(antenna.ConfigError, match="unknown variant `sphere`"):
+        antenna.Config().updated({"objects": [{"kind": "sphere", "radius_m": 1.0}]})
+    assert issubclass(antenna.ConfigError, ValueError)
+
+
+def test_load_reports_a_missing_file(tmp_path) -> None:
+    with pytest.raises(antenna.ConfigError, match="cannot read"):
+        antenna.Config.load(tmp_path / "absent.toml")
+    path = tmp_path / "antenna.toml"
+    path.write_text("[simulation]\nelements = 30\n")
+    assert antenna.Config.load(path).to_dict()["simulation"]["elements"] == 30

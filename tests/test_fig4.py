@@ -1,0 +1,52 @@
+"""Issue acceptance: the chirp identification of Gamma_1/theta_1 on the twin (Fig. 4, eq. 2)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import antenna
+from antenna.reproduce import fig4
+
+
+@pytest.fixture(scope="module")
+def result(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    out = tmp_path_factory.mktemp("fig4")
+    path = out / "fig4.json"
+    subprocess.run(
+        [sys.executable, "-m", "antenna", "reproduce", "fig4", "--json", str(path), "--out", str(out)],
+        check=True,
+        capture_output=True,
+    )
+    data = json.loads(path.read_text())
+    assert (out / "fig4.png").stat().st_size > 10_000
+    return data
+
+
+def test_json_has_the_same_shape_for_paper_and_ours(result: dict) -> None:
+    for side in ("paper", "ours"):
+        assert set(result[side]) == {"peaks_rad_s", "residues", "inertia_kg_m2"}
+        assert len(result[side]["peaks_rad_s"]) == 3 and len(result[side]["residues"]) == 3
+
+
+def test_peaks_residues_and_inertia(result: dict) -> None:
+    paper, ours = result["paper"], result["ours"]
+    for target, got in zip([16.4, 104.0, 289.0], ours["peaks_rad_s"], strict=True):
+        assert got == pytest.approx(target, rel=0.02)
+    for k in (0, 1):
+        assert ours["residues"][k] == pytest.approx(paper["residues"][k], rel=0.10)
+    beam = antenna.Config().to_dict()["beam"]
+    rigid = beam["density_kg_per_m"] * beam["length_m"] ** 3 / 3
+    assert ours["inertia_kg_m2"] == pytest.approx(rigid, rel=0.05)
+
+
+def test_identification_recovers_a_changed_beam() -> None:
+    """The method measures the twin, not the paper: a shorter beam moves every peak as 1/l^2."""
+    config = antenna.Config().updated({"beam": {"length_m": 0.8}})
+    fit, _, _ = fig4.identify(config)
+    expected = antenna.Twin(config).natural_frequencies()[:3]
+    np.testing.assert_allclose(fit.natural_frequencies_rad_s, expected, rtol=0.02)
