@@ -39,7 +39,10 @@ def test_updated_merges_nested_keys() -> None:
         ({"simulation": {"elements": 0}}, "simulation.elements"),
         ({"beam": {"young_modulus_pa": math.inf}}, "beam.young_modulus_pa"),
         ({"contact": {"stiffness_n_per_m": 0.0}}, "contact.stiffness_n_per_m"),
-        ({"motors": {"azimuth": {"limit_min_rad": 1.0, "limit_max_rad": 0.0}}}, "motors.azimuth.limit_max_rad"),
+        (
+            {"motors": {"azimuth": {"limit_min_rad": 1.0, "limit_max_rad": 0.0}}},
+            "motors.azimuth.limit_max_rad",
+        ),
     ],
 )
 def test_non_physical_values_name_the_key(overrides: dict, key: str) -> None:

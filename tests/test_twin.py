@@ -4,10 +4,11 @@ import threading
 
 import numpy as np
 import pytest
-from conftest import smooth_move
 
 import antenna
 from antenna import objects
+
+from conftest import smooth_move
 
 
 def test_signals_come_back_as_numpy_arrays(quiet: antenna.Config) -> None:
@@ -124,9 +125,7 @@ def test_modal_plant_is_much_lighter_but_agrees_on_slow_moves(quiet: antenna.Con
 
 
 def test_energy_is_conserved_without_damping() -> None:
-    c = antenna.Config().updated(
-        {"beam": {"damping": {"enabled": False}}, "simulation": {"gravity_m_s2": 0.0}}
-    )
+    c = antenna.Config().updated({"beam": {"damping": {"enabled": False}}, "simulation": {"gravity_m_s2": 0.0}})
     twin = antenna.Twin(c)
     q = twin.tip_load_deflection(0, 0.01)
     twin.set_deflection(0, q, np.zeros_like(q))

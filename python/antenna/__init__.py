@@ -9,6 +9,7 @@ experiments, the paper's reproductions, plots and the command line.
 array([ 16.4...,  103.2...,  289.1...])
 """
 
+from antenna import objects
 from antenna._engine import (
     Config,
     ConfigError,
@@ -18,7 +19,6 @@ from antenna._engine import (
     paper_eq2_modes,
     point_to_point,
 )
-from antenna import objects
 
 __all__ = [
     "Config",

@@ -54,7 +54,7 @@ class Chirp:
     def motion(self, tick_s: float) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Angle, rate and acceleration at every tick (derivatives by fine central differences
         of the analytic angle)."""
-        t = np.arange(1, int(round(self.duration_s / tick_s)) + 1) * tick_s
+        t = np.arange(1, int(round(self.duration_s / tick_s)) + 1, dtype=np.float64) * tick_s
         h = 1e-5
         a, b, c = self.angle(t - h), self.angle(t), self.angle(t + h)
         return b, (c - a) / (2 * h), (c - 2 * b + a) / (h * h)
@@ -69,7 +69,7 @@ def frequency_response(
     interpolates the transforms: it resolves the lightly damped peaks with more bins.
     """
     n = pad * len(u)
-    omega = 2.0 * np.pi * np.fft.rfftfreq(n, tick_s)
+    omega = np.asarray(2.0 * np.pi * np.fft.rfftfreq(n, tick_s), dtype=np.float64)
     h = np.fft.rfft(y, n) / np.fft.rfft(u, n)
     keep = (omega >= band_rad_s[0]) & (omega <= band_rad_s[1])
     return omega[keep], np.asarray(h[keep], dtype=np.complex128)

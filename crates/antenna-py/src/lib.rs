@@ -5,7 +5,7 @@ use antenna_core::config::{Config as CoreConfig, ConfigError as CoreConfigError,
 use antenna_hw::twin::{
     Batch, Plant, PrescribedMotion, Recording, SIGNALS_BOOL, SIGNALS_F64, SIGNALS_I64, TwinError,
 };
-use numpy::{IntoPyArray, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{AllowTypeChange, IntoPyArray, PyArrayLike1, PyArrayLike2, PyArrayMethods};
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -210,7 +210,7 @@ fn recording_to_dict<'py>(py: Python<'py>, rec: Recording) -> PyResult<Bound<'py
 }
 
 fn rows2(
-    a: &PyReadonlyArray2<'_, f64>,
+    a: &PyArrayLike2<'_, f64, AllowTypeChange>,
     name: &str,
     ticks: Option<usize>,
 ) -> PyResult<Vec<[f64; 2]>> {
@@ -224,7 +224,7 @@ fn rows2(
     Ok(v.rows().into_iter().map(|r| [r[0], r[1]]).collect())
 }
 
-fn points(a: Option<PyReadonlyArray1<'_, f64>>) -> PyResult<Vec<f64>> {
+fn points(a: Option<PyArrayLike1<'_, f64, AllowTypeChange>>) -> PyResult<Vec<f64>> {
     let p: Vec<f64> = a.map(|a| a.as_array().to_vec()).unwrap_or_default();
     if p.iter().any(|x| !x.is_finite()) {
         return Err(InputError::new_err("points must be finite arc lengths"));
@@ -297,8 +297,8 @@ impl Twin {
     fn run_voltages<'py>(
         &mut self,
         py: Python<'py>,
-        voltages: PyReadonlyArray2<'py, f64>,
-        points: Option<PyReadonlyArray1<'py, f64>>,
+        voltages: PyArrayLike2<'py, f64, AllowTypeChange>,
+        points: Option<PyArrayLike1<'py, f64, AllowTypeChange>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let v = rows2(&voltages, "voltages", None)?;
         let p = self::points(points)?;
@@ -315,10 +315,10 @@ impl Twin {
     fn run_prescribed<'py>(
         &mut self,
         py: Python<'py>,
-        theta: PyReadonlyArray2<'py, f64>,
-        rate: Option<PyReadonlyArray2<'py, f64>>,
-        accel: Option<PyReadonlyArray2<'py, f64>>,
-        points: Option<PyReadonlyArray1<'py, f64>>,
+        theta: PyArrayLike2<'py, f64, AllowTypeChange>,
+        rate: Option<PyArrayLike2<'py, f64, AllowTypeChange>>,
+        accel: Option<PyArrayLike2<'py, f64, AllowTypeChange>>,
+        points: Option<PyArrayLike1<'py, f64, AllowTypeChange>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let th = rows2(&theta, "theta", None)?;
         let t = th.len();
@@ -373,8 +373,8 @@ impl Twin {
     fn set_deflection(
         &mut self,
         plane: usize,
-        q: PyReadonlyArray1<'_, f64>,
-        qd: PyReadonlyArray1<'_, f64>,
+        q: PyArrayLike1<'_, f64, AllowTypeChange>,
+        qd: PyArrayLike1<'_, f64, AllowTypeChange>,
     ) -> PyResult<()> {
         let (q, qd) = (q.as_array().to_vec(), qd.as_array().to_vec());
         self.plant.set_deflection(plane, &q, &qd).map_err(twin_err)
@@ -434,7 +434,7 @@ fn point_to_point<'py>(
     start: f64,
     end: f64,
     duration: f64,
-    times: PyReadonlyArray1<'py, f64>,
+    times: PyArrayLike1<'py, f64, AllowTypeChange>,
 ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
     let m = antenna_core::trajectory::PointToPoint::new(start, end, duration)
         .map_err(|e| InputError::new_err(e.to_string()))?;

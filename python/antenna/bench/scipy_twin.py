@@ -27,21 +27,30 @@ class ScipyBeam:
         n = 2 * elements
         le = length_m / elements
         ei, rho = flexural_rigidity, density_kg_per_m
-        k = ei / le**3 * np.array(
-            [
-                [12, 6 * le, -12, 6 * le],
-                [6 * le, 4 * le**2, -6 * le, 2 * le**2],
-                [-12, -6 * le, 12, -6 * le],
-                [6 * le, 2 * le**2, -6 * le, 4 * le**2],
-            ]
+        k = (
+            ei
+            / le**3
+            * np.array(
+                [
+                    [12, 6 * le, -12, 6 * le],
+                    [6 * le, 4 * le**2, -6 * le, 2 * le**2],
+                    [-12, -6 * le, 12, -6 * le],
+                    [6 * le, 2 * le**2, -6 * le, 4 * le**2],
+                ]
+            )
         )
-        m = rho * le / 420 * np.array(
-            [
-                [156, 22 * le, 54, -13 * le],
-                [22 * le, 4 * le**2, 13 * le, -3 * le**2],
-                [54, 13 * le, 156, -22 * le],
-                [-13 * le, -3 * le**2, -22 * le, 4 * le**2],
-            ]
+        m = (
+            rho
+            * le
+            / 420
+            * np.array(
+                [
+                    [156, 22 * le, 54, -13 * le],
+                    [22 * le, 4 * le**2, 13 * le, -3 * le**2],
+                    [54, 13 * le, 156, -22 * le],
+                    [-13 * le, -3 * le**2, -22 * le, 4 * le**2],
+                ]
+            )
         )
         load = np.array([le / 2, le**2 / 12, le / 2, -(le**2) / 12])
         big_m = np.zeros((n + 2, n + 2))
@@ -68,18 +77,16 @@ class ScipyBeam:
         self.b = b
         self.h = h
         self.gravity = gravity_m_s2 * rho
-        s = self.m + 0.5 * h * (b * self.k + self.u @ np.diag(d) @ self.u.T) + 0.25 * h * h * self.k
-        # The Woodbury-free way: the step matrix is dense because of the modal term, so factor
-        # its banded part and carry the rank-3 term explicitly, as the engine does.
+        # The step matrix M + h/2 C + h^2/4 K is dense because of the modal term: factor its
+        # banded part and carry the rank-3 term by the Woodbury identity, as the engine does.
         band = self.m + (0.5 * h * b + 0.25 * h * h) * self.k
         self.band = self._to_banded(band, 3)
         self.band_factor = linalg.cholesky_banded(self.band, lower=True)
         z = linalg.cho_solve_banded((self.band_factor, True), self.u)
-        e = 0.5 * h * np.diag(d)
+        scaled_d = 0.5 * h * np.diag(d)
         self.z = z
-        self.w = np.linalg.solve(np.eye(3) + e @ self.u.T @ z, e)
+        self.w = np.linalg.solve(np.eye(3) + scaled_d @ self.u.T @ z, scaled_d)
         self.k_banded = self._to_banded(self.k, 3)
-        self._check = s
         self.n = n
 
     @staticmethod
@@ -91,7 +98,7 @@ class ScipyBeam:
         return out
 
     def _banded_mul(self, ab: FloatArray, x: FloatArray) -> FloatArray:
-        y = ab[0] * x
+        y: FloatArray = ab[0] * x
         for d in range(1, ab.shape[0]):
             y[d:] += ab[d, : len(x) - d] * x[:-d]
             y[:-d] += ab[d, : len(x) - d] * x[d:]
@@ -114,7 +121,7 @@ class ScipyBeam:
                 u = q[p] + h * qd[p] + 0.25 * h * h * qdd[p]
                 v = qd[p] + 0.5 * h * qdd[p]
                 internal = self._banded_mul(self.k_banded, u + self.b * v) + self.u @ (self.d * (self.u.T @ v))
-                load = -self.gravity * np.cos(theta2[i]) * self.unit_load if p == 1 else 0.0
+                load = -self.gravity * np.cos(theta2[i]) * self.unit_load if p == 1 else np.zeros(self.n)
                 a = self._solve(load - self.mr * alpha[i, p] - internal)
                 q[p] = u + 0.25 * h * h * a
                 qd[p] = v + 0.5 * h * a

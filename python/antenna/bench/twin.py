@@ -56,8 +56,11 @@ def rtf_contact(config: antenna.Config, seconds: float, repeats: int = 3) -> tup
     t = np.arange(1, int(1.5 / tick) + 1) * tick
     ref = antenna.point_to_point(0.0, press, 1.0, t)
     zeros = np.zeros(len(t))
-    setup = (np.column_stack([ref[:, 0], zeros]), np.column_stack([ref[:, 1], zeros]),
-             np.column_stack([ref[:, 2], zeros]))
+    setup = (
+        np.column_stack([ref[:, 0], zeros]),
+        np.column_stack([ref[:, 1], zeros]),
+        np.column_stack([ref[:, 2], zeros]),
+    )
     # Timed: rub up and down along the plane with the attitude motor.
     tt = np.arange(1, int(round(seconds / tick)) + 1) * tick
     w = 2 * np.pi * 0.5
