@@ -39,7 +39,13 @@ fn twin_err(e: TwinError) -> PyErr {
 /// numbers with the dotted key that holds them (JSON itself has no NaN to carry them).
 fn to_value(obj: &Bound<'_, PyAny>, path: &str) -> PyResult<serde_json::Value> {
     use pyo3::types::{PyBool, PyFloat, PyInt, PyList, PyString, PyTuple};
-    let at = |p: &str| if p.is_empty() { "the document".to_string() } else { format!("key `{p}`") };
+    let at = |p: &str| {
+        if p.is_empty() {
+            "the document".to_string()
+        } else {
+            format!("key `{p}`")
+        }
+    };
     if obj.is_none() {
         Ok(serde_json::Value::Null)
     } else if let Ok(b) = obj.cast::<PyBool>() {
@@ -47,30 +53,54 @@ fn to_value(obj: &Bound<'_, PyAny>, path: &str) -> PyResult<serde_json::Value> {
     } else if obj.is_instance_of::<PyInt>() {
         let v: i64 = obj.extract()?;
         Ok(serde_json::Value::from(v))
-    } else if obj.is_instance_of::<PyFloat>() || obj.hasattr("__float__")? && !obj.is_instance_of::<PyString>() {
+    } else if obj.is_instance_of::<PyFloat>()
+        || obj.hasattr("__float__")? && !obj.is_instance_of::<PyString>()
+    {
         let v: f64 = obj.extract()?;
         serde_json::Number::from_f64(v)
             .map(serde_json::Value::Number)
-            .ok_or_else(|| ConfigError::new_err(format!("invalid configuration {}: must be a finite number, got {v}", at(path))))
+            .ok_or_else(|| {
+                ConfigError::new_err(format!(
+                    "invalid configuration {}: must be a finite number, got {v}",
+                    at(path)
+                ))
+            })
     } else if let Ok(s) = obj.cast::<PyString>() {
         Ok(serde_json::Value::String(s.to_str()?.to_owned()))
     } else if let Ok(d) = obj.cast::<PyDict>() {
         let mut map = serde_json::Map::new();
         for (k, v) in d.iter() {
-            let key: String = k.extract().map_err(|_| ConfigError::new_err(format!("{}: keys must be strings", at(path))))?;
-            let child = if path.is_empty() { key.clone() } else { format!("{path}.{key}") };
+            let key: String = k
+                .extract()
+                .map_err(|_| ConfigError::new_err(format!("{}: keys must be strings", at(path))))?;
+            let child = if path.is_empty() {
+                key.clone()
+            } else {
+                format!("{path}.{key}")
+            };
             map.insert(key, to_value(&v, &child)?);
         }
         Ok(serde_json::Value::Object(map))
-    } else if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>() || obj.hasattr("tolist")? {
-        let seq = if obj.hasattr("tolist")? { obj.call_method0("tolist")? } else { obj.clone() };
+    } else if obj.is_instance_of::<PyList>()
+        || obj.is_instance_of::<PyTuple>()
+        || obj.hasattr("tolist")?
+    {
+        let seq = if obj.hasattr("tolist")? {
+            obj.call_method0("tolist")?
+        } else {
+            obj.clone()
+        };
         let mut out = Vec::new();
         for (i, item) in seq.try_iter()?.enumerate() {
             out.push(to_value(&item?, &format!("{path}[{i}]"))?);
         }
         Ok(serde_json::Value::Array(out))
     } else {
-        Err(ConfigError::new_err(format!("{}: unsupported value {}", at(path), obj.repr()?)))
+        Err(ConfigError::new_err(format!(
+            "{}: unsupported value {}",
+            at(path),
+            obj.repr()?
+        )))
     }
 }
 
