@@ -67,5 +67,26 @@ fn main() {
             1e-3 / per,
             touching
         );
+        if case != "Contact" {
+            let plant = if case == "Modal" { PlantKind::Modal } else { PlantKind::FiniteElement };
+            println!("  with Plant::run and every signal recorded: {:.2} us per tick", recorded(plant, n) * 1e6);
+        }
     }
+}
+
+/// Plant::run with full recording, to see the recording's share.
+fn recorded(plant: PlantKind, n: usize) -> f64 {
+    let mut c = Config::default();
+    c.simulation.plant = plant;
+    let mut t = Plant::new(c).unwrap();
+    let motion: Vec<PrescribedMotion> = (0..n)
+        .map(|k| {
+            let x = k as f64 * 1e-3;
+            PrescribedMotion { theta_rad: [0.1 * x.sin(), 0.0], rate_rad_s: [0.1 * x.cos(), 0.0], accel_rad_s2: [-0.1 * x.sin(), 0.0] }
+        })
+        .collect();
+    let start = Instant::now();
+    let rec = t.run(antenna_hw::Batch::Prescribed(&motion), &[]).unwrap();
+    assert_eq!(rec.ticks, n);
+    start.elapsed().as_secs_f64() / n as f64
 }

@@ -5,7 +5,7 @@ use antenna_core::config::{BeamConfig, DampingConfig};
 use nalgebra::DMatrix;
 
 use super::banded::{BlockFactor, BlockTridiagonal};
-use super::beam::{BeamModel, Interpolation, StepSlot, axpy, dot};
+use super::beam::{BeamModel, Interpolation, StepSlot, dot};
 
 /// Number of clamped-beam modes computed at construction (the damped ones and a margin).
 const MODES_COMPUTED: usize = 6;
@@ -35,6 +35,11 @@ pub struct FiniteElementBeam {
     stiffness_damping: f64,
     modal_u: Vec<Vec<f64>>,
     modal_d: Vec<f64>,
+    /// The same U stored row by row ([u_1(i), u_2(i), u_3(i)], zero-padded), so that the
+    /// three dot products and the three updates each take one pass.
+    u_rows: Vec<[f64; DAMPED_MODES]>,
+    /// diag(d), zero-padded.
+    d_padded: [f64; DAMPED_MODES],
     steps: [Option<StepMatrix>; 2],
 }
 
@@ -42,8 +47,10 @@ pub struct FiniteElementBeam {
 #[derive(Debug, Clone)]
 struct StepMatrix {
     banded: BlockFactor,
-    z: Vec<Vec<f64>>,
-    w: DMatrix<f64>,
+    /// Z = B^-1 U row by row (zero-padded) and W (3 x 3, zero-padded).
+    z_rows: Vec<[f64; DAMPED_MODES]>,
+    w: [[f64; DAMPED_MODES]; DAMPED_MODES],
+    modal: bool,
 }
 
 /// The beam could not be discretised.
@@ -122,6 +129,8 @@ impl FiniteElementBeam {
             stiffness_damping: 0.0,
             modal_u: Vec::new(),
             modal_d: Vec::new(),
+            u_rows: Vec::new(),
+            d_padded: [0.0; DAMPED_MODES],
             steps: [None, None],
         };
         model.set_damping(&beam.damping, &modes);
@@ -147,6 +156,8 @@ impl FiniteElementBeam {
             self.modal_u.push(u);
             self.modal_d.push(d);
         }
+        self.u_rows = (0..n).map(|i| std::array::from_fn(|k| self.modal_u.get(k).map_or(0.0, |u| u[i]))).collect();
+        self.d_padded = std::array::from_fn(|k| self.modal_d.get(k).copied().unwrap_or(0.0));
     }
 
     pub fn elements(&self) -> usize {
@@ -163,19 +174,37 @@ impl FiniteElementBeam {
 impl FiniteElementBeam {
     /// y <- y - Z W U^T y: the low-rank modal damping term of the step matrix (Woodbury).
     fn modal_correction(&self, step: &StepMatrix, y: &mut [f64]) {
-        let m = step.z.len();
-        if m == 0 {
+        if !step.modal {
             return;
         }
-        let mut uty = [0.0; DAMPED_MODES];
-        for (i, u) in self.modal_u.iter().enumerate() {
-            uty[i] = dot(u, y);
-        }
-        for j in 0..m {
-            let c: f64 = (0..m).map(|i| step.w[(j, i)] * uty[i]).sum();
-            axpy(-c, &step.z[j], y);
+        let uty = rows_dot(&self.u_rows, y);
+        let c: [f64; DAMPED_MODES] = std::array::from_fn(|j| (0..DAMPED_MODES).map(|i| step.w[j][i] * uty[i]).sum());
+        for (yi, z) in y.iter_mut().zip(&step.z_rows) {
+            *yi -= z[0] * c[0] + z[1] * c[1] + z[2] * c[2];
         }
     }
+}
+
+/// U^T x for U stored row by row, with two rows per iteration so that six independent sums
+/// (not three long chains) carry the work.
+#[inline]
+fn rows_dot(rows: &[[f64; DAMPED_MODES]], x: &[f64]) -> [f64; DAMPED_MODES] {
+    let mut even = [0.0; DAMPED_MODES];
+    let mut odd = [0.0; DAMPED_MODES];
+    let pairs = rows.chunks_exact(2).zip(x.chunks_exact(2));
+    for (r, xv) in pairs {
+        for k in 0..DAMPED_MODES {
+            even[k] += r[0][k] * xv[0];
+            odd[k] += r[1][k] * xv[1];
+        }
+    }
+    if rows.len() % 2 == 1 {
+        let (r, xv) = (rows[rows.len() - 1], x[x.len() - 1]);
+        for k in 0..DAMPED_MODES {
+            even[k] += r[k] * xv;
+        }
+    }
+    std::array::from_fn(|k| even[k] + odd[k])
 }
 
 fn element_dofs(e: usize) -> [Option<usize>; 4] {
@@ -356,15 +385,14 @@ impl BeamModel for FiniteElementBeam {
     fn internal_force(&self, u: &[f64], v: &[f64], out: &mut [f64]) {
         // K u + b K v + U D U^T v = K (u + b v) + U D U^T v, one banded product.
         let b = self.stiffness_damping;
-        if b == 0.0 && self.modal_u.is_empty() {
-            self.stiffness.mul_vec(u, out);
+        self.stiffness.mul_vec_combined(u, v, b, out);
+        if self.modal_u.is_empty() {
             return;
         }
-        // Reuse `out` as the combined displacement; a copy keeps this allocation free.
-        debug_assert_eq!(out.len(), u.len());
-        self.stiffness.mul_vec_combined(u, v, b, out);
-        for (uk, dk) in self.modal_u.iter().zip(&self.modal_d) {
-            axpy(dk * dot(uk, v), uk, out);
+        let utv = rows_dot(&self.u_rows, v);
+        let c: [f64; DAMPED_MODES] = std::array::from_fn(|k| self.d_padded[k] * utv[k]);
+        for (o, r) in out.iter_mut().zip(&self.u_rows) {
+            *o += r[0] * c[0] + r[1] * c[1] + r[2] * c[2];
         }
     }
 
@@ -407,7 +435,10 @@ impl BeamModel for FiniteElementBeam {
         }
         let cap = DMatrix::<f64>::identity(m, m) + &e * utz;
         let w = cap.try_inverse().expect("capacitance matrix is invertible") * e;
-        self.steps[slot as usize] = Some(StepMatrix { banded, z, w });
+        let n = self.dofs();
+        let z_rows = (0..n).map(|i| std::array::from_fn(|k| z.get(k).map_or(0.0, |zk| zk[i]))).collect();
+        let w = std::array::from_fn(|j| std::array::from_fn(|i| if i < m && j < m { w[(j, i)] } else { 0.0 }));
+        self.steps[slot as usize] = Some(StepMatrix { banded, z_rows, w, modal: m > 0 });
     }
 
     fn solve(&self, slot: StepSlot, rhs: &mut [f64]) {

@@ -216,6 +216,8 @@ struct Scratch {
     points: [ContactPoint; MAX_CONTACT_POINTS],
     bounds_pos: Vec<Vector3<f64>>,
     bounds_shortening: Vec<f64>,
+    /// Tangent of the beam's line at the segment bounds (world frame, not normalised).
+    bounds_tangent: Vec<Vector3<f64>>,
 }
 
 /// The twin over a beam model `B`.
@@ -420,6 +422,7 @@ impl<B: BeamModel> Twin<B> {
             points: [ContactPoint::default(); MAX_CONTACT_POINTS],
             bounds_pos: vec![Vector3::zeros(); bounds],
             bounds_shortening: vec![0.0; bounds],
+            bounds_tangent: vec![Vector3::zeros(); bounds],
         };
         let objects = config.objects.iter().map(Object::from_config).collect();
         let tip = beam.interpolate(beam.length());
@@ -672,6 +675,7 @@ impl<B: BeamModel> Twin<B> {
             shortening += 0.25 * (sq(slope) + sq(prev_slope)) * (s - prev_s);
             let local = Vector3::new(s - shortening, vy, vz);
             self.scratch.bounds_pos[i] = r * local;
+            self.scratch.bounds_tangent[i] = r * Vector3::new(1.0, sy, sz);
             self.scratch.bounds_shortening[i] = shortening;
             prev_slope = slope;
             prev_s = s;
@@ -741,30 +745,40 @@ impl<B: BeamModel> Twin<B> {
                         let dg = sd.normal.dot(&(r * tangent_local));
                         (sd.distance - r_beam, dg, r.transpose() * sd.normal, local)
                     };
+                // At the bounds the positions and tangents are known already: one distance each.
+                let at_bound = |twin: &Self, i: usize| -> (f64, f64, f64) {
+                    let sd = object.distance(&twin.scratch.bounds_pos[i]);
+                    let dg = sd.normal.dot(&twin.scratch.bounds_tangent[i]);
+                    (twin.beam.segment_bounds()[i], sd.distance - r_beam, dg)
+                };
                 let mut prev: Option<(f64, f64, f64)> = None; // (s, gap, dgap)
                 for seg in g0..g1 {
-                    let s0 = self.beam.segment_bounds()[seg];
-                    let s1 = self.beam.segment_bounds()[seg + 1];
                     let a = match prev {
                         Some(p) => p,
-                        None => {
-                            let (g, dg, _, _) = eval(self, s0, seg);
-                            (s0, g, dg)
-                        }
+                        None => at_bound(self, seg),
                     };
-                    let (gb, dgb, nb, pb) = eval(self, s1, seg);
-                    let b = (s1, gb, dgb);
+                    let b = at_bound(self, seg + 1);
+                    let (s0, s1) = (a.0, b.0);
+                    let (gb, dgb) = (b.1, b.2);
+                    prev = Some(b);
+                    // The gap is 1-Lipschitz in s: no point of the segment is closer than this.
+                    let lower_bound = 0.5 * (a.1 + b.1 - (s1 - s0));
+                    if lower_bound > CANDIDATE_MARGIN_M {
+                        continue;
+                    }
                     // Interior minimum: the derivative goes from negative to non-negative (a kink
                     // of a non-convex object shows up the same way).
-                    if a.2 < 0.0 && b.2 >= 0.0 && a.1.min(b.1) < CANDIDATE_MARGIN_M + (s1 - s0) {
+                    if a.2 < 0.0 && b.2 >= 0.0 {
                         let (mut lo, mut hi) = ((a.0, a.2), (b.0, b.2));
                         let mut best = if a.1 < b.1 { a.0 } else { b.0 };
                         let mut side = 0i32;
                         for _ in 0..20 {
                             let s = (lo.0 * hi.1 - hi.0 * lo.1) / (hi.1 - lo.1);
+                            let step = (s - best).abs();
                             best = s;
                             let (_, dg, _, _) = eval(self, s, seg);
-                            if dg.abs() < 1e-12 || (hi.0 - lo.0) < 1e-9 {
+                            // A tenth of a micrometre along the beam is far below any gap change.
+                            if dg == 0.0 || step < 1e-7 {
                                 break;
                             }
                             if dg < 0.0 {
@@ -800,17 +814,17 @@ impl<B: BeamModel> Twin<B> {
                         && gb < CANDIDATE_MARGIN_M
                         && count < MAX_CONTACT_POINTS
                     {
+                        let (g, _, n, p) = eval(self, s1, seg);
                         self.scratch.points[count] = ContactPoint {
                             object: oi,
                             arc: s1,
-                            gap: gb,
-                            normal: nb,
-                            position: pb,
+                            gap: g,
+                            normal: n,
+                            position: p,
                             ..Default::default()
                         };
                         count += 1;
                     }
-                    prev = Some(b);
                 }
                 g0 = g1;
             }
