@@ -68,8 +68,15 @@ fn main() {
             touching
         );
         if case != "Contact" {
-            let plant = if case == "Modal" { PlantKind::Modal } else { PlantKind::FiniteElement };
-            println!("  with Plant::run and every signal recorded: {:.2} us per tick", recorded(plant, n) * 1e6);
+            let plant = if case == "Modal" {
+                PlantKind::Modal
+            } else {
+                PlantKind::FiniteElement
+            };
+            println!(
+                "  with Plant::run and every signal recorded: {:.2} us per tick",
+                recorded(plant, n) * 1e6
+            );
         }
     }
 }
@@ -82,7 +89,11 @@ fn recorded(plant: PlantKind, n: usize) -> f64 {
     let motion: Vec<PrescribedMotion> = (0..n)
         .map(|k| {
             let x = k as f64 * 1e-3;
-            PrescribedMotion { theta_rad: [0.1 * x.sin(), 0.0], rate_rad_s: [0.1 * x.cos(), 0.0], accel_rad_s2: [-0.1 * x.sin(), 0.0] }
+            PrescribedMotion {
+                theta_rad: [0.1 * x.sin(), 0.0],
+                rate_rad_s: [0.1 * x.cos(), 0.0],
+                accel_rad_s2: [-0.1 * x.sin(), 0.0],
+            }
         })
         .collect();
     let start = Instant::now();

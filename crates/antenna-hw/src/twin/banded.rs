@@ -93,28 +93,24 @@ impl BlockTridiagonal {
     /// `out = self * (x + b y)`, without forming the sum.
     pub fn mul_vec_combined(&self, x: &[f64], y: &[f64], b: f64, out: &mut [f64]) {
         let n = self.diag.len();
-        assert!(x.len() == 2 * n && y.len() == 2 * n && out.len() == 2 * n);
-        let (xs, ys) = (x.chunks_exact(2), y.chunks_exact(2));
-        let mut prev = [0.0; 2];
-        let mut prev_off: Mat2 = [0.0; 4];
-        let mut cur = [x[0] + b * y[0], x[1] + b * y[1]];
-        let mut rest = xs.zip(ys).skip(1);
-        for (i, o) in out.chunks_exact_mut(2).enumerate() {
-            let next = rest
-                .next()
-                .map(|(xn, yn)| [xn[0] + b * yn[0], xn[1] + b * yn[1]]);
-            let d = sym_mul(&self.diag[i], cur);
-            let lower = mat_t_mul(&prev_off, prev);
-            let (upper, off) = match next {
-                Some(nx) => (mat_mul(&self.off[i], nx), self.off[i]),
-                None => ([0.0; 2], [0.0; 4]),
-            };
-            o[0] = d[0] + lower[0] + upper[0];
-            o[1] = d[1] + lower[1] + upper[1];
-            prev = cur;
-            prev_off = off;
-            cur = next.unwrap_or([0.0; 2]);
+        assert!(n > 0 && x.len() == 2 * n && y.len() == 2 * n && out.len() == 2 * n);
+        assert_eq!(self.off.len(), n - 1);
+        let z = |i: usize| [x[2 * i] + b * y[2 * i], x[2 * i + 1] + b * y[2 * i + 1]];
+        // Carry z_i and the coupling E_{i-1}^T z_{i-1} from block to block.
+        let mut current = z(0);
+        let mut from_below = [0.0; 2];
+        for (i, (d, e)) in self.diag.iter().zip(&self.off).enumerate() {
+            let next = z(i + 1);
+            let own = sym_mul(d, current);
+            let above = mat_mul(e, next);
+            out[2 * i] = own[0] + above[0] + from_below[0];
+            out[2 * i + 1] = own[1] + above[1] + from_below[1];
+            from_below = mat_t_mul(e, current);
+            current = next;
         }
+        let own = sym_mul(&self.diag[n - 1], current);
+        out[2 * n - 2] = own[0] + from_below[0];
+        out[2 * n - 1] = own[1] + from_below[1];
     }
 
     /// `out = self * x`.

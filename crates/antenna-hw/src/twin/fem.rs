@@ -156,7 +156,9 @@ impl FiniteElementBeam {
             self.modal_u.push(u);
             self.modal_d.push(d);
         }
-        self.u_rows = (0..n).map(|i| std::array::from_fn(|k| self.modal_u.get(k).map_or(0.0, |u| u[i]))).collect();
+        self.u_rows = (0..n)
+            .map(|i| std::array::from_fn(|k| self.modal_u.get(k).map_or(0.0, |u| u[i])))
+            .collect();
         self.d_padded = std::array::from_fn(|k| self.modal_d.get(k).copied().unwrap_or(0.0));
     }
 
@@ -178,7 +180,8 @@ impl FiniteElementBeam {
             return;
         }
         let uty = rows_dot(&self.u_rows, y);
-        let c: [f64; DAMPED_MODES] = std::array::from_fn(|j| (0..DAMPED_MODES).map(|i| step.w[j][i] * uty[i]).sum());
+        let c: [f64; DAMPED_MODES] =
+            std::array::from_fn(|j| (0..DAMPED_MODES).map(|i| step.w[j][i] * uty[i]).sum());
         for (yi, z) in y.iter_mut().zip(&step.z_rows) {
             *yi -= z[0] * c[0] + z[1] * c[1] + z[2] * c[2];
         }
@@ -436,9 +439,18 @@ impl BeamModel for FiniteElementBeam {
         let cap = DMatrix::<f64>::identity(m, m) + &e * utz;
         let w = cap.try_inverse().expect("capacitance matrix is invertible") * e;
         let n = self.dofs();
-        let z_rows = (0..n).map(|i| std::array::from_fn(|k| z.get(k).map_or(0.0, |zk| zk[i]))).collect();
-        let w = std::array::from_fn(|j| std::array::from_fn(|i| if i < m && j < m { w[(j, i)] } else { 0.0 }));
-        self.steps[slot as usize] = Some(StepMatrix { banded, z_rows, w, modal: m > 0 });
+        let z_rows = (0..n)
+            .map(|i| std::array::from_fn(|k| z.get(k).map_or(0.0, |zk| zk[i])))
+            .collect();
+        let w = std::array::from_fn(|j| {
+            std::array::from_fn(|i| if i < m && j < m { w[(j, i)] } else { 0.0 })
+        });
+        self.steps[slot as usize] = Some(StepMatrix {
+            banded,
+            z_rows,
+            w,
+            modal: m > 0,
+        });
     }
 
     fn solve(&self, slot: StepSlot, rhs: &mut [f64]) {

@@ -945,18 +945,21 @@ impl<B: BeamModel> Twin<B> {
         }
     }
 
-    /// b^T x for a column (sparse).
-    fn column_dot(&self, c: &Column, x: &[f64], free: [bool; 2], cp: [f64; 2]) -> f64 {
-        let it = c.interp.expect("column has an interpolation");
-        let mut s = 0.0;
-        for (p, d) in [(0, c.dy), (1, c.dz)] {
-            let o = self.block(p);
-            if free[p] {
-                s += cp[p] * c.arc * d * x[o];
-            }
-            for i in 0..it.count {
-                s += d * it.value[i] * x[o + 1 + it.dofs[i]];
-            }
+    /// The plane-p part of a unit column at arc length `arc` dotted with x (sparse):
+    /// cp x x_theta (when the motor is free) + N . x_q.
+    fn plane_dot(
+        &self,
+        it: &Interpolation,
+        arc: f64,
+        p: usize,
+        x: &[f64],
+        free: bool,
+        cp: f64,
+    ) -> f64 {
+        let o = self.block(p);
+        let mut s = if free { cp * arc * x[o] } else { 0.0 };
+        for i in 0..it.count {
+            s += it.value[i] * x[o + 1 + it.dofs[i]];
         }
         s
     }
@@ -1114,7 +1117,8 @@ impl<B: BeamModel> Twin<B> {
                 }
             }
             // A0^-1 b for every column. A point's columns share its shape functions, so one
-            // solve per point, S^-1 N, gives them all; the motor rows add a rank-one correction.
+            // solve per point, S^-1 N, gives them all: cols[point] holds that point's response
+            // in each plane, [theta_p; q_p], which a column scales by its direction (dy, dz).
             let z = &self.coupling_solved[slot as usize];
             for pi in 0..points {
                 let mut unit = std::mem::take(&mut self.scratch.unit);
@@ -1133,29 +1137,57 @@ impl<B: BeamModel> Twin<B> {
                         motor_accel[p] = (cp[p] * arc - cp[p] * dot(mr, &unit)) / sigma;
                     }
                 }
-                for j in (0..m).filter(|&j| columns[j].point == pi) {
-                    let col = &mut self.scratch.cols[j];
-                    for (p, d) in [(0, columns[j].dy), (1, columns[j].dz)] {
-                        let o = p * (n + 1);
-                        col[o] = d * motor_accel[p];
-                        let k = cp[p] * motor_accel[p];
-                        for ((c, u), zi) in col[o + 1..o + 1 + n].iter_mut().zip(&unit).zip(z) {
-                            *c = d * (u - k * zi);
-                        }
+                let col = &mut self.scratch.cols[pi];
+                for (p, &motor_accel) in motor_accel.iter().enumerate() {
+                    let o = p * (n + 1);
+                    col[o] = motor_accel;
+                    let k = cp[p] * motor_accel;
+                    for ((c, u), zi) in col[o + 1..o + 1 + n].iter_mut().zip(&unit).zip(z) {
+                        *c = u - k * zi;
                     }
-                    active[j] = columns[j].weight > 0.0;
                 }
                 self.scratch.unit = unit;
             }
+            for j in 0..m {
+                active[j] = columns[j].weight > 0.0;
+            }
             // Woodbury on the active columns, with an active set on the unilateral ones:
-            // (A0 + B D B^T) a = R + B f0  =>  a = y - Y mu, (I + D B^T Y) mu = D B^T y.
-            for _ in 0..=MAX_COLUMNS {
-                acc.copy_from_slice(&y0);
-                for j in (0..m).filter(|&j| active[j]) {
-                    let f0 = columns[j].force0;
-                    for (a, yj) in acc.iter_mut().zip(&self.scratch.cols[j]) {
-                        *a += f0 * yj;
+            // (A0 + B D B^T) a = R + B f0  =>  a = y - Y mu, (I + D B^T Y) mu = D B^T y,
+            // y = y0 + Y f0. Everything but the final update lives in the m-dimensional space
+            // of the columns: G = B^T Y from the points' plane responses, t0 = B^T y0.
+            let mut plane_gram = [[[0.0; MAX_CONTACT_POINTS]; MAX_CONTACT_POINTS]; 2];
+            let mut plane_y0 = [[0.0; MAX_CONTACT_POINTS]; 2];
+            for pi in 0..points {
+                let it = self.beam.interpolate(self.scratch.points[pi].arc);
+                let arc = self.scratch.points[pi].arc;
+                for p in 0..2 {
+                    plane_y0[p][pi] = self.plane_dot(&it, arc, p, &y0, free[p], cp[p]);
+                    for pj in 0..points {
+                        plane_gram[p][pi][pj] =
+                            self.plane_dot(&it, arc, p, &self.scratch.cols[pj], free[p], cp[p]);
                     }
+                }
+            }
+            let mut gram = [[0.0; MAX_COLUMNS]; MAX_COLUMNS];
+            let mut t0 = [0.0; MAX_COLUMNS];
+            for i in 0..m {
+                let (ci, pi) = (&columns[i], columns[i].point);
+                t0[i] = ci.dy * plane_y0[0][pi] + ci.dz * plane_y0[1][pi];
+                for j in 0..m {
+                    let (cj, pj) = (&columns[j], columns[j].point);
+                    gram[i][j] = ci.dy * cj.dy * plane_gram[0][pi][pj]
+                        + ci.dz * cj.dz * plane_gram[1][pi][pj];
+                }
+            }
+            let mut mu_active = [0.0; MAX_COLUMNS];
+            for _ in 0..=MAX_COLUMNS {
+                let mut t = [0.0; MAX_COLUMNS];
+                for i in 0..m {
+                    t[i] = t0[i]
+                        + (0..m)
+                            .filter(|&j| active[j])
+                            .map(|j| gram[i][j] * columns[j].force0)
+                            .sum::<f64>();
                 }
                 let mut idx = [0; MAX_COLUMNS];
                 let mut k_active = 0;
@@ -1163,38 +1195,37 @@ impl<B: BeamModel> Twin<B> {
                     idx[k_active] = j;
                     k_active += 1;
                 }
-                if k_active > 0 {
-                    let mut mat = [[0.0; MAX_COLUMNS]; MAX_COLUMNS];
-                    let mut rhs = [0.0; MAX_COLUMNS];
-                    for (r, &i) in idx[..k_active].iter().enumerate() {
-                        let d = columns[i].weight;
-                        for (c, &j) in idx[..k_active].iter().enumerate() {
-                            mat[r][c] =
-                                d * self.column_dot(&columns[i], &self.scratch.cols[j], free, cp);
-                        }
-                        mat[r][r] += 1.0;
-                        rhs[r] = d * self.column_dot(&columns[i], &acc, free, cp);
+                let mut mat = [[0.0; MAX_COLUMNS]; MAX_COLUMNS];
+                let mut rhs = [0.0; MAX_COLUMNS];
+                for (r, &i) in idx[..k_active].iter().enumerate() {
+                    let d = columns[i].weight;
+                    for (c, &j) in idx[..k_active].iter().enumerate() {
+                        mat[r][c] = d * gram[i][j];
                     }
-                    solve_dense(&mut mat, &mut rhs, k_active);
-                    for (r, &j) in idx[..k_active].iter().enumerate() {
-                        for (a, yj) in acc.iter_mut().zip(&self.scratch.cols[j]) {
-                            *a -= rhs[r] * yj;
-                        }
-                    }
+                    mat[r][r] += 1.0;
+                    rhs[r] = d * t[i];
+                }
+                solve_dense(&mut mat, &mut rhs, k_active);
+                mu_active = [0.0; MAX_COLUMNS];
+                for (r, &j) in idx[..k_active].iter().enumerate() {
+                    mu_active[j] = rhs[r];
                 }
                 let mut changed = false;
                 for j in 0..m {
+                    let b_dot_a = t[j] - (0..m).map(|k| gram[j][k] * mu_active[k]).sum::<f64>();
                     forces[j] = if active[j] {
-                        columns[j].force0
-                            - columns[j].weight * self.column_dot(&columns[j], &acc, free, cp)
+                        columns[j].force0 - columns[j].weight * b_dot_a
                     } else {
                         0.0
                     };
+                }
+                for j in 0..m {
                     if active[j] && columns[j].unilateral && forces[j] < 0.0 {
                         // Separating: release the point and its friction.
                         for k in 0..m {
                             if columns[k].point == columns[j].point {
                                 active[k] = false;
+                                forces[k] = 0.0;
                             }
                         }
                         changed = true;
@@ -1203,6 +1234,23 @@ impl<B: BeamModel> Twin<B> {
                 if !changed {
                     break;
                 }
+            }
+            // a = y0 + Y (f0 - mu) on the active columns, one pass per point.
+            acc.copy_from_slice(&y0);
+            for pi in 0..points {
+                let (mut cy, mut cz) = (0.0, 0.0);
+                for j in (0..m).filter(|&j| active[j] && columns[j].point == pi) {
+                    let c = columns[j].force0 - mu_active[j];
+                    cy += c * columns[j].dy;
+                    cz += c * columns[j].dz;
+                }
+                if cy == 0.0 && cz == 0.0 {
+                    continue;
+                }
+                let col = &self.scratch.cols[pi];
+                let (ay, az) = acc.split_at_mut(n + 1);
+                axpy(cy, &col[..n + 1], ay);
+                axpy(cz, &col[n + 1..], az);
             }
             // Friction of the motors: stick, break away, or stop.
             let mut changed = false;
