@@ -42,11 +42,22 @@ def test_peaks_residues_and_inertia(result: dict) -> None:
     beam = antenna.Config().to_dict()["beam"]
     rigid = beam["density_kg_per_m"] * beam["length_m"] ** 3 / 3
     assert ours["inertia_kg_m2"] == pytest.approx(rigid, rel=0.05)
+    # And against Euler-Bernoulli theory for the same beam, which the twin must follow.
+    theory = result["theory"]
+    for k in range(3):
+        assert ours["peaks_rad_s"][k] == pytest.approx(theory["peaks_rad_s"][k], rel=0.01)
+    for k in (0, 1):
+        assert ours["residues"][k] == pytest.approx(theory["residues"][k], rel=0.05)
+
+
+def test_the_sweep_keeps_the_beam_in_its_linear_range(result: dict) -> None:
+    length = antenna.Config().to_dict()["beam"]["length_m"]
+    assert result["ours_detail"]["max_tip_deflection_m"] < 0.1 * length
 
 
 def test_identification_recovers_a_changed_beam() -> None:
     """The method measures the twin, not the paper: a shorter beam moves every peak as 1/l^2."""
-    config = antenna.Config().updated({"beam": {"length_m": 0.8}})
+    config = antenna.Config().updated({"beam": {"length_m": 0.9}})
     fit, _, _ = fig4.identify(config)
     expected = antenna.Twin(config).natural_frequencies()[:3]
     np.testing.assert_allclose(fit.natural_frequencies_rad_s, expected, rtol=0.02)

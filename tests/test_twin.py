@@ -39,14 +39,28 @@ def test_bad_input_is_refused(quiet: antenna.Config) -> None:
         twin.run_voltages(np.zeros((10, 3)))
     bad = np.zeros((10, 2))
     bad[4, 1] = np.nan
-    with pytest.raises(antenna.InputError, match="tick 4"):
+    with pytest.raises(antenna.InputError, match="tick 4") as failed:
         twin.run_voltages(bad)
+    # Nothing run before the bad tick is lost.
+    assert failed.value.recording["tick"].tolist() == [1, 2, 3, 4]
     with pytest.raises(antenna.InputError, match="rate"):
         twin.run_prescribed(np.zeros((5, 2)), rate=np.zeros((4, 2)))
     with pytest.raises(antenna.ConfigError, match="normal"):
         twin.add_object(objects.plane([0, 0, 0], [0, 0, 0]))
     with pytest.raises(antenna.ConfigError):
         twin.add_object({"kind": "cylinder", "radius_m": 1.0})
+
+
+def test_a_state_beyond_the_linear_model_stops_the_twin(quiet: antenna.Config) -> None:
+    twin = antenna.Twin(quiet.updated({"simulation": {"gravity_m_s2": 0.0}}))
+    q = twin.tip_load_deflection(0, 0.7)  # about 1.7 m of tip deflection
+    with pytest.raises(antenna.TwinStopped, match="linear beam model"):
+        twin.set_deflection(0, q, np.zeros_like(q))
+    with pytest.raises(antenna.TwinStopped) as stopped:
+        twin.run_voltages(np.zeros((10, 2)))
+    assert len(stopped.value.recording["tick"]) == 0
+    twin.reset()
+    assert len(twin.run_voltages(np.zeros((10, 2)))["tick"]) == 10
 
 
 def test_same_seed_same_run_other_seed_other_noise() -> None:

@@ -7,15 +7,31 @@ import numpy as np
 import numpy.typing as npt
 from typing_extensions import Self
 
-__all__ = ["Config", "Twin", "paper_eq2_modes", "point_to_point", "ConfigError", "InputError", "__version__"]
+__all__ = [
+    "Config",
+    "Twin",
+    "paper_eq2_modes",
+    "point_to_point",
+    "beam_theory",
+    "ConfigError",
+    "InputError",
+    "TwinStopped",
+    "__version__",
+]
 
 __version__: str
 
 class ConfigError(ValueError): ...
 class InputError(ValueError): ...
 
+class TwinStopped(RuntimeError):
+    recording: dict[str, npt.NDArray[Any]]
+
 def paper_eq2_modes() -> list[tuple[float, float, float]]:
     """(natural frequency rad/s, damping ratio, residue N m/rad) of each mode of eq. (2)."""
+
+def beam_theory(config: Config, modes: int = 3) -> list[tuple[float, float, float]]:
+    """(natural frequency rad/s, coupling residue N m/rad, modal inertia kg m^2) per mode."""
 
 def point_to_point(start: float, end: float, duration: float, times: npt.ArrayLike) -> npt.NDArray[np.float64]:
     """Smooth move sampled at ``times``: columns position, velocity, acceleration, jerk, snap."""

@@ -36,8 +36,10 @@ class Chirp:
     duration_s: float = 80.0
     f0_hz: float = 0.2
     f1_hz: float = 80.0
-    max_amplitude_rad: float = 0.05
-    max_rate_rad_s: float = 1.0
+    # Small enough that the tip stays within 10 % of the length while the sweep crosses the
+    # first resonance (about 9 cm on the paper's beam), large enough for the encoder's 7e-5 rad.
+    max_amplitude_rad: float = 0.008
+    max_rate_rad_s: float = 0.17
     taper_s: float = 2.0
 
     def angle(self, t: FloatArray) -> FloatArray:
@@ -81,6 +83,8 @@ class ModalFit:
     damping_ratios: FloatArray
     residues_nm_per_rad: FloatArray
     residual_inertia_kg_m2: float
+    #: Coefficient of s^4 in the residual of the modes above the band.
+    residual_quartic: float
     peak_guesses_rad_s: FloatArray
     extra: dict[str, Any] = field(default_factory=dict)
 
@@ -97,21 +101,24 @@ class ModalFit:
             self.damping_ratios,
             self.residues_nm_per_rad,
             self.residual_inertia_kg_m2,
+            self.residual_quartic,
         )
 
 
 def modal_response(
-    omega: FloatArray, w: FloatArray, zeta: FloatArray, r: FloatArray, j_res: float = 0.0
+    omega: FloatArray, w: FloatArray, zeta: FloatArray, r: FloatArray, j_res: float = 0.0, quartic: float = 0.0
 ) -> ComplexArray:
     s = 1j * omega[:, None]
     g = (r * s**2 / (s**2 + 2 * zeta * w * s + w**2)).sum(axis=1)
-    return np.asarray(g + j_res * (1j * omega) ** 2, dtype=np.complex128)
+    s1 = 1j * omega
+    return np.asarray(g + j_res * s1**2 + quartic * s1**4, dtype=np.complex128)
 
 
 def _basis(omega: FloatArray, w: FloatArray, zeta: FloatArray) -> ComplexArray:
     s = 1j * omega[:, None]
     modes = s**2 / (s**2 + 2 * zeta * w * s + w**2)
-    return np.asarray(np.hstack([modes, s**2]), dtype=np.complex128)
+    # The modes above the band: s^2 (J_res + c s^2), the first two terms of their series.
+    return np.asarray(np.hstack([modes, s**2, s**4 / omega.max() ** 2]), dtype=np.complex128)
 
 
 def fit_modes(omega: FloatArray, h: ComplexArray, modes: int = 3) -> ModalFit:
@@ -151,12 +158,14 @@ def fit_modes(omega: FloatArray, h: ComplexArray, modes: int = 3) -> ModalFit:
         p = result.x
         w, zeta = np.exp(p[:modes]), np.exp(p[modes:])
         coef, _ = linear_part(w, zeta)
-        reference = np.abs(modal_response(omega, w, zeta, coef[:modes], float(coef[modes])))
+        quartic = float(coef[modes + 1]) / omega.max() ** 2
+        reference = np.abs(modal_response(omega, w, zeta, coef[:modes], float(coef[modes]), quartic))
     return ModalFit(
         natural_frequencies_rad_s=w,
         damping_ratios=zeta,
         residues_nm_per_rad=coef[:modes],
         residual_inertia_kg_m2=float(coef[modes]),
+        residual_quartic=float(coef[modes + 1]) / omega.max() ** 2,
         peak_guesses_rad_s=w0,
         extra={"cost": float(result.cost), "bins": int(len(omega)), "passes": passes},
     )

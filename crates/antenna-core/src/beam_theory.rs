@@ -75,6 +75,35 @@ impl UniformBeam {
         q * x * x * (6.0 * l * l - 4.0 * l * x + x * x) / (24.0 * self.flexural_rigidity)
     }
 
+    /// Rotational modal inertia of mode k about the clamped end,
+    /// J_k = (int rho x psi_k)^2 / int rho psi_k^2 (kg m^2), by Gauss quadrature. A base rotation
+    /// theta gives the coupling torque sum_k r_k s^2 / (s^2 + omega_k^2) theta with residues
+    /// r_k = omega_k^2 J_k (the form of eq. 2), and sum_k J_k = rho l^3 / 3.
+    pub fn rotational_modal_inertia(&self, k: usize) -> f64 {
+        let intervals = 400;
+        let h = self.length / intervals as f64;
+        let gauss = [
+            (-(0.6_f64).sqrt(), 5.0 / 9.0),
+            (0.0, 8.0 / 9.0),
+            ((0.6_f64).sqrt(), 5.0 / 9.0),
+        ];
+        let (mut first, mut norm) = (0.0, 0.0);
+        for i in 0..intervals {
+            for (g, w) in gauss {
+                let x = h * (i as f64 + 0.5 + 0.5 * g);
+                let psi = self.mode_shape(k, x).value;
+                first += 0.5 * h * w * self.density * x * psi;
+                norm += 0.5 * h * w * self.density * psi * psi;
+            }
+        }
+        first * first / norm
+    }
+
+    /// Residue of mode k in the coupling-torque response to a base rotation, omega_k^2 J_k.
+    pub fn coupling_residue(&self, k: usize) -> f64 {
+        self.natural_frequency(k).powi(2) * self.rotational_modal_inertia(k)
+    }
+
     /// Stiffness of the cantilever against a transverse point load at x: 3 EI / x^3 (N/m).
     pub fn point_load_stiffness(&self, x: f64) -> f64 {
         3.0 * self.flexural_rigidity / x.powi(3)
@@ -172,6 +201,19 @@ mod tests {
         assert!((c - 3.0258).abs() < 5e-4, "{c}");
         let mid = beam.first_mode_deflection_coefficient(beam.length / 2.0);
         assert!((mid - 1.0273).abs() < 5e-4, "{mid}");
+    }
+
+    #[test]
+    fn modal_inertias_sum_to_the_rigid_inertia() {
+        let beam = paper_beam(115e9);
+        let sum: f64 = (1..=12).map(|k| beam.rotational_modal_inertia(k)).sum();
+        assert!((sum / beam.base_inertia() - 1.0).abs() < 1e-4, "{sum}");
+        // The residues are the same for every mode (a property of the uniform cantilever).
+        let r1 = beam.coupling_residue(1);
+        for k in 2..=4 {
+            assert!((beam.coupling_residue(k) / r1 - 1.0).abs() < 1e-6);
+        }
+        assert!((r1 - 0.3685).abs() < 1e-3, "{r1}");
     }
 
     #[test]

@@ -97,7 +97,8 @@ fn recorded(plant: PlantKind, n: usize) -> f64 {
         })
         .collect();
     let start = Instant::now();
-    let rec = t.run(antenna_hw::Batch::Prescribed(&motion), &[]).unwrap();
+    let (rec, result) = t.run(antenna_hw::Batch::Prescribed(&motion), &[]);
+    result.unwrap();
     assert_eq!(rec.ticks, n);
     start.elapsed().as_secs_f64() / n as f64
 }

@@ -7,7 +7,7 @@ use antenna_hw::twin::{
 };
 use numpy::{AllowTypeChange, IntoPyArray, PyArrayLike1, PyArrayLike2, PyArrayMethods};
 use pyo3::create_exception;
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -23,6 +23,12 @@ create_exception!(
     PyValueError,
     "An input the engine refuses (NaN, wrong shape, out of range)."
 );
+create_exception!(
+    _engine,
+    TwinStopped,
+    PyRuntimeError,
+    "The twin's state left the range its model holds in; `recording` holds the ticks run before."
+);
 
 fn config_err(e: CoreConfigError) -> PyErr {
     ConfigError::new_err(e.to_string())
@@ -31,6 +37,7 @@ fn config_err(e: CoreConfigError) -> PyErr {
 fn twin_err(e: TwinError) -> PyErr {
     match e {
         TwinError::Config(c) => config_err(c),
+        TwinError::Diverged(_) => TwinStopped::new_err(e.to_string()),
         other => InputError::new_err(other.to_string()),
     }
 }
@@ -239,6 +246,22 @@ fn recording_to_dict<'py>(py: Python<'py>, rec: Recording) -> PyResult<Bound<'py
     Ok(out)
 }
 
+/// The recording as a dict, or the run's error carrying the recording of the ticks before it.
+fn finish_run<'py>(
+    py: Python<'py>,
+    (rec, result): (Recording, Result<(), TwinError>),
+) -> PyResult<Bound<'py, PyDict>> {
+    let dict = recording_to_dict(py, rec)?;
+    match result {
+        Ok(()) => Ok(dict),
+        Err(e) => {
+            let err = twin_err(e);
+            err.value(py).setattr("recording", dict)?;
+            Err(err)
+        }
+    }
+}
+
 fn rows2(
     a: &PyArrayLike2<'_, f64, AllowTypeChange>,
     name: &str,
@@ -333,10 +356,8 @@ impl Twin {
         let v = rows2(&voltages, "voltages", None)?;
         let p = self::points(points)?;
         let plant = &mut self.plant;
-        let rec = py
-            .detach(|| plant.run(Batch::Voltages(&v), &p))
-            .map_err(twin_err)?;
-        recording_to_dict(py, rec)
+        let outcome = py.detach(|| plant.run(Batch::Voltages(&v), &p));
+        finish_run(py, outcome)
     }
 
     /// Run one tick per row with the motor motion imposed: angles (ticks, 2), and optionally
@@ -371,10 +392,8 @@ impl Twin {
             .collect();
         let p = self::points(points)?;
         let plant = &mut self.plant;
-        let rec = py
-            .detach(|| plant.run(Batch::Prescribed(&motion), &p))
-            .map_err(twin_err)?;
-        recording_to_dict(py, rec)
+        let outcome = py.detach(|| plant.run(Batch::Prescribed(&motion), &p));
+        finish_run(py, outcome)
     }
 
     /// World position of the point at arc length `s` (m).
@@ -456,6 +475,23 @@ fn paper_eq2_modes() -> Vec<(f64, f64, f64)> {
         .collect()
 }
 
+/// Euler-Bernoulli theory for the configured beam, clamped at the base: for the first `modes`
+/// modes, (natural frequency rad/s, coupling residue N m/rad, rotational modal inertia kg m^2).
+#[pyfunction]
+#[pyo3(signature = (config, modes = 3))]
+fn beam_theory(config: &Config, modes: usize) -> Vec<(f64, f64, f64)> {
+    let beam = config.inner.beam.uniform();
+    (1..=modes)
+        .map(|k| {
+            (
+                beam.natural_frequency(k),
+                beam.coupling_residue(k),
+                beam.rotational_modal_inertia(k),
+            )
+        })
+        .collect()
+}
+
 /// A smooth point-to-point move from `start` to `end` in `duration` s, sampled at `times` (s):
 /// columns are position, velocity, acceleration, jerk and snap.
 #[pyfunction]
@@ -485,8 +521,10 @@ fn _engine(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Twin>()?;
     m.add_function(wrap_pyfunction!(paper_eq2_modes, m)?)?;
     m.add_function(wrap_pyfunction!(point_to_point, m)?)?;
+    m.add_function(wrap_pyfunction!(beam_theory, m)?)?;
     m.add("ConfigError", m.py().get_type::<ConfigError>())?;
     m.add("InputError", m.py().get_type::<InputError>())?;
+    m.add("TwinStopped", m.py().get_type::<TwinStopped>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

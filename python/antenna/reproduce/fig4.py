@@ -25,10 +25,23 @@ def paper_values() -> dict[str, Any]:
     }
 
 
+def theory_values(config: antenna.Config) -> dict[str, Any]:
+    """Euler-Bernoulli theory for the configured beam (what an ideal identification would find)."""
+    modes = antenna.beam_theory(config, 12)
+    return {
+        "peaks_rad_s": [m[0] for m in modes[:3]],
+        "residues": [m[1] for m in modes[:3]],
+        "inertia_kg_m2": sum(m[2] for m in modes),
+    }
+
+
 def identify(
     config: antenna.Config | None = None, seed: int = 0, chirp: identification.Chirp | None = None
 ) -> tuple[identification.ModalFit, np.ndarray, np.ndarray]:
-    """Run the chirp on the twin and fit the modes. Returns the fit and the measured response."""
+    """Run the chirp on the twin and fit the modes. Returns the fit and the measured response.
+
+    The fit's ``extra["max_tip_deflection_m"]`` says whether the beam stayed in its linear
+    range during the sweep (the paper keeps it under 10 % of the length)."""
     config = config or antenna.Config()
     config = config.updated({"sensors": {"force_torque": {"seed": seed}}})
     chirp = chirp or identification.Chirp()
@@ -44,7 +57,9 @@ def identify(
     theta1 = run["encoder_rad"][:, 0]
     band = (2 * np.pi * chirp.f0_hz * 1.5, 2 * np.pi * chirp.f1_hz / 1.1)
     omega, h = identification.frequency_response(twin.tick_s, theta1, gamma1, band)
-    return identification.fit_modes(omega, h), omega, h
+    fit = identification.fit_modes(omega, h)
+    fit.extra["max_tip_deflection_m"] = float(np.abs(run["tip_deflection_m"][:, 0]).max())
+    return fit, omega, h
 
 
 def reproduce(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
@@ -58,26 +73,32 @@ def reproduce(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any
         "inertia_kg_m2": fit.inertia_kg_m2,
     }
     paper = paper_values()
+    theory = theory_values(config)
     result: dict[str, Any] = {
         "paper": paper,
         "ours": ours,
+        "theory": theory,
         "ours_detail": {
             "damping_ratios": fit.damping_ratios.tolist(),
             "residual_inertia_kg_m2": fit.residual_inertia_kg_m2,
             "rigid_inertia_m_l2_over_3": density * length**3 / 3.0,
+            "max_tip_deflection_m": fit.extra["max_tip_deflection_m"],
         },
         "seed": seed,
         "config": config.to_dict(),
     }
     print("Fig. 4 / eq. (2): Gamma_1/theta_1 identified from a 0.2-80 Hz chirp on the twin")
-    print(f"{'':>22}{'paper':>12}{'ours':>12}{'diff %':>9}")
-    for k in range(3):
-        for name, key in (("peak", "peaks_rad_s"), ("residue", "residues")):
-            p, o = paper[key][k], ours[key][k]
-            print(f"{f'mode {k + 1} {name}':>22}{p:>12.4g}{o:>12.4g}{100 * (o - p) / p:>9.2f}")
-    p, o = paper["inertia_kg_m2"], ours["inertia_kg_m2"]
-    print(f"{'inertia kg m^2':>22}{p:>12.4g}{o:>12.4g}{100 * (o - p) / p:>9.2f}")
-    print(f"{'m l^2 / 3':>22}{'':>12}{density * length**3 / 3:>12.4g}")
+    print("(theory: Euler-Bernoulli for the configured beam, E calibrated to eq. 2)")
+    print(f"{'':>22}{'paper':>12}{'ours':>12}{'vs paper %':>12}{'theory':>12}")
+    rows = [
+        (f"mode {k + 1} {n}", key, k) for k in range(3) for n, key in (("peak", "peaks_rad_s"), ("residue", "residues"))
+    ]
+    for label, key, k in rows:
+        p, o, t = paper[key][k], ours[key][k], theory[key][k]
+        print(f"{label:>22}{p:>12.4g}{o:>12.4g}{100 * (o - p) / p:>12.2f}{t:>12.4g}")
+    p, o, t = paper["inertia_kg_m2"], ours["inertia_kg_m2"], theory["inertia_kg_m2"]
+    print(f"{'inertia kg m^2':>22}{p:>12.4g}{o:>12.4g}{100 * (o - p) / p:>12.2f}{t:>12.4g}")
+    print(f"max tip deflection during the sweep: {1e3 * fit.extra['max_tip_deflection_m']:.1f} mm")
     if out is not None:
         path = draw(omega, h, fit, Path(out) / "fig4.png")
         result["figure"] = str(path)

@@ -67,7 +67,15 @@ pub enum TwinError {
     Fem(#[from] FemError),
     #[error("{0}")]
     Input(String),
+    /// The state left the range the model holds in (or stopped being finite); the twin
+    /// refuses to go on until it is reset.
+    #[error("twin stopped: {0}; reset it to go on")]
+    Diverged(String),
 }
+
+/// Tip deflection, as a fraction of the length, beyond which the linear beam model is
+/// meaningless and the twin stops (the paper keeps deflections under 10 %).
+pub const MAX_DEFLECTION_FRACTION: f64 = 0.5;
 
 /// The state of a motor's friction.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -183,6 +191,8 @@ struct Column {
     force0: f64,
     /// Whether the force must stay compressive (normal) or is free (friction).
     unilateral: bool,
+    /// Friction columns: the slip speed at the predictor (m/s).
+    slip: f64,
     /// Point index this column belongs to.
     point: usize,
 }
@@ -248,6 +258,8 @@ pub struct Twin<B: BeamModel> {
     active_points: usize,
     /// Tick and time at which the current contact began.
     contact_onset: Option<(u64, f64)>,
+    /// Why the twin stopped, if it did.
+    fault: Option<String>,
     scratch: Scratch,
 }
 
@@ -336,13 +348,13 @@ pub enum Batch<'a> {
 
 impl Plant {
     /// Run a batch of ticks and record every signal, the ground truth, and the world positions of
-    /// the beam points at `point_arc_lengths_m`. Stops at the first bad input with an error
-    /// naming the tick; the ticks run so far stay in the twin.
+    /// the beam points at `point_arc_lengths_m`. Stops at the first bad input or fault with an
+    /// error naming the tick; the recording of the ticks run until then comes back with it.
     pub fn run(
         &mut self,
         batch: Batch<'_>,
         point_arc_lengths_m: &[f64],
-    ) -> Result<Recording, TwinError> {
+    ) -> (Recording, Result<(), TwinError>) {
         let ticks = match batch {
             Batch::Voltages(v) => v.len(),
             Batch::Prescribed(m) => m.len(),
@@ -353,7 +365,13 @@ impl Plant {
                 Batch::Voltages(v) => self.step_voltage(v[k]),
                 Batch::Prescribed(m) => self.step_prescribed(m[k]),
             };
-            result.map_err(|e| TwinError::Input(format!("tick {k} of the batch: {e}")))?;
+            if let Err(e) = result {
+                let e = match e {
+                    TwinError::Input(m) => TwinError::Input(format!("tick {k} of the batch: {m}")),
+                    other => other,
+                };
+                return (rec, Err(e));
+            }
             let (frame, truth) = (*self.frame(), *self.truth());
             rec.push(
                 &frame,
@@ -361,7 +379,7 @@ impl Plant {
                 point_arc_lengths_m.iter().map(|&s| self.point_position(s)),
             );
         }
-        Ok(rec)
+        (rec, Ok(()))
     }
 }
 
@@ -447,6 +465,7 @@ impl<B: BeamModel> Twin<B> {
             frame: SensorFrame::default(),
             active_points: 0,
             contact_onset: None,
+            fault: None,
             scratch,
         };
         twin.reset();
@@ -484,6 +503,7 @@ impl<B: BeamModel> Twin<B> {
         self.tick = 0;
         self.active_points = 0;
         self.contact_onset = None;
+        self.fault = None;
         self.sensors.reset();
         self.truth = GroundTruth::default();
         self.finish_tick([0.0; 2], [false; 2], 1);
@@ -524,7 +544,7 @@ impl<B: BeamModel> Twin<B> {
         self.planes[plane].qd.copy_from_slice(qd);
         self.planes[plane].qdd.fill(0.0);
         self.finish_tick(self.truth.voltage_v, [false; 2], 1);
-        Ok(())
+        self.check_state()
     }
 
     /// Static deflection coordinates under a transverse tip force (for experiments).
@@ -560,8 +580,7 @@ impl<B: BeamModel> Twin<B> {
                 return Err(TwinError::Input(format!("voltage {i} is not finite ({v})")));
             }
         }
-        self.advance(Drive::Voltage(voltage));
-        Ok(())
+        self.advance(Drive::Voltage(voltage))
     }
 
     /// Advance one tick with the motor motion imposed (identification experiments).
@@ -579,11 +598,13 @@ impl<B: BeamModel> Twin<B> {
             rate_rad_s: self.theta_d,
             accel_rad_s2: self.theta_dd,
         };
-        self.advance(Drive::Prescribed { start, end: motion });
-        Ok(())
+        self.advance(Drive::Prescribed { start, end: motion })
     }
 
-    fn advance(&mut self, drive: Drive) {
+    fn advance(&mut self, drive: Drive) -> Result<(), TwinError> {
+        if let Some(reason) = &self.fault {
+            return Err(TwinError::Diverged(reason.clone()));
+        }
         let tick_s = self.config.simulation.tick_s;
         let near = !self.objects.is_empty() && (self.active_points > 0 || self.near_contact());
         let (slot, count) = if near {
@@ -620,6 +641,39 @@ impl<B: BeamModel> Twin<B> {
         }
         self.tick += 1;
         self.finish_tick(applied, saturated, count);
+        self.check_state()
+    }
+
+    /// Stop (and stay stopped) when the state is not finite or the beam is deflected beyond
+    /// what the linear model can represent.
+    fn check_state(&mut self) -> Result<(), TwinError> {
+        let truth = &self.truth;
+        let finite = self
+            .theta
+            .iter()
+            .chain(&self.theta_d)
+            .all(|x| x.is_finite())
+            && truth.tip_position_m.iter().all(|x| x.is_finite())
+            && truth.wrench.is_finite();
+        let deflection = truth.tip_deflection_m[0].hypot(truth.tip_deflection_m[1]);
+        let limit = MAX_DEFLECTION_FRACTION * self.beam.length();
+        let reason = if !finite {
+            Some(format!("non-finite state at tick {}", truth.tick))
+        } else if deflection > limit {
+            Some(format!(
+                "tip deflection {deflection:.3} m at tick {} exceeds {limit:.3} m, beyond the linear beam model",
+                truth.tick
+            ))
+        } else {
+            None
+        };
+        match reason {
+            Some(r) => {
+                self.fault = Some(r.clone());
+                Err(TwinError::Diverged(r))
+            }
+            None => Ok(()),
+        }
     }
 
     /// Conservative test: could any point of the beam reach an object within this tick?
@@ -1108,9 +1162,11 @@ impl<B: BeamModel> Twin<B> {
                         ..Default::default()
                     };
                     let slip = self.column_velocity(&tc, rate_end, cp);
+                    // First guess of the friction damper; refined with the solution below.
                     let damping = mu * (-k_c * pt.gap).max(0.0) / slip.abs().max(v_reg);
                     tc.weight = damping * g;
                     tc.force0 = -damping * slip;
+                    tc.slip = slip;
                     self.scratch.points[pi].tangent = Vector3::new(0.0, dy, dz);
                     columns[m] = tc;
                     m += 1;
@@ -1149,7 +1205,7 @@ impl<B: BeamModel> Twin<B> {
                 self.scratch.unit = unit;
             }
             for j in 0..m {
-                active[j] = columns[j].weight > 0.0;
+                active[j] = true;
             }
             // Woodbury on the active columns, with an active set on the unilateral ones:
             // (A0 + B D B^T) a = R + B f0  =>  a = y - Y mu, (I + D B^T Y) mu = D B^T y,
@@ -1180,7 +1236,7 @@ impl<B: BeamModel> Twin<B> {
                 }
             }
             let mut mu_active = [0.0; MAX_COLUMNS];
-            for _ in 0..=MAX_COLUMNS {
+            for _ in 0..4 * MAX_COLUMNS {
                 let mut t = [0.0; MAX_COLUMNS];
                 for i in 0..m {
                     t[i] = t0[i]
@@ -1218,6 +1274,26 @@ impl<B: BeamModel> Twin<B> {
                     } else {
                         0.0
                     };
+                }
+                // Friction: the regularised Coulomb law as a damper whose coefficient,
+                // mu N / max(|slip|, v_reg), is iterated with the solution's own normal force and
+                // slip, so that |friction| <= mu N holds for the step actually taken.
+                for j in 0..m {
+                    if !active[j] || columns[j].unilateral {
+                        continue;
+                    }
+                    let normal = (0..m)
+                        .find(|&k| columns[k].unilateral && columns[k].point == columns[j].point)
+                        .map_or(0.0, |k| forces[k].max(0.0));
+                    let b_dot_a = t[j] - (0..m).map(|k| gram[j][k] * mu_active[k]).sum::<f64>();
+                    let slip_end = columns[j].slip + g * b_dot_a;
+                    let damping = mu * normal / slip_end.abs().max(v_reg);
+                    let old = columns[j].weight / g;
+                    if (damping - old).abs() > 1e-6 * (damping.abs() + old.abs()) + 1e-15 {
+                        columns[j].weight = damping * g;
+                        columns[j].force0 = -damping * columns[j].slip;
+                        changed = true;
+                    }
                 }
                 for j in 0..m {
                     if active[j] && columns[j].unilateral && forces[j] < 0.0 {
@@ -1532,13 +1608,13 @@ impl<B: BeamModel> Hardware for Twin<B> {
                 return Err(HardwareError::NonFiniteCommand { index, value });
             }
         }
-        self.advance(Drive::Voltage(command.voltage_v));
-        Ok(())
+        self.advance(Drive::Voltage(command.voltage_v))
+            .map_err(|e| HardwareError::Device(e.to_string()))
     }
 
     fn stop_motors(&mut self) -> Result<(), HardwareError> {
-        self.advance(Drive::Voltage([0.0; 2]));
-        Ok(())
+        self.advance(Drive::Voltage([0.0; 2]))
+            .map_err(|e| HardwareError::Device(e.to_string()))
     }
 
     fn tick_s(&self) -> f64 {

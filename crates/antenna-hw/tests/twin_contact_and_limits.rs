@@ -1,0 +1,179 @@
+//! Contact details (friction, onset and release, boxes), limit switches and small meshes.
+
+mod common;
+
+use antenna_core::config::ObjectConfig;
+use antenna_hw::twin::{PrescribedMotion, TwinError};
+use common::*;
+
+/// Press the tip on the plane y = 0.05 (normal -Y), then drag it up and down with the attitude
+/// motor; returns (normal force, friction force along Z) per tick of the drag.
+fn drag(mu: f64) -> Vec<([f64; 3], f64)> {
+    let mut c = quiet_config();
+    c.contact.friction_coefficient = mu;
+    c.objects.push(plane([0.0, 0.05, 0.0], [0.0, -1.0, 0.0]));
+    let mut t = plant(c);
+    let press = (0.07f64 / 0.98).asin();
+    for k in 1..=1500 {
+        let mut m = quintic(0, press, 1.0, k as f64 * 1e-3);
+        m.theta_rad[1] = 0.0;
+        t.step_prescribed(m).unwrap();
+    }
+    let mut out = Vec::new();
+    let w = std::f64::consts::PI;
+    for k in 1..=2000 {
+        let x = k as f64 * 1e-3;
+        let m = PrescribedMotion {
+            theta_rad: [press, 0.05 * (w * x).sin()],
+            rate_rad_s: [0.0, 0.05 * w * (w * x).cos()],
+            accel_rad_s2: [0.0, -0.05 * w * w * (w * x).sin()],
+        };
+        t.step_prescribed(m).unwrap();
+        let truth = t.truth();
+        assert!(truth.contact.active, "the tip stays on the plane");
+        out.push((truth.contact.force_n, truth.theta_rate_rad_s[1]));
+    }
+    out
+}
+
+#[test]
+fn friction_opposes_the_slip_and_never_exceeds_mu_times_the_normal_force() {
+    let mu = 0.3;
+    let mut opposing = 0;
+    let mut moving = 0;
+    for (force, rate) in drag(mu) {
+        let normal = force[1].abs();
+        let tangential = force[2];
+        assert!(
+            tangential.abs() <= mu * normal * 1.05 + 1e-9,
+            "{tangential} > mu {normal}"
+        );
+        // The tip moves along +Z when theta2 increases; friction must push it back.
+        if rate.abs() > 0.05 {
+            moving += 1;
+            if tangential * rate < 0.0 {
+                opposing += 1;
+            }
+        }
+    }
+    assert!(moving > 500);
+    assert!(
+        opposing as f64 > 0.95 * moving as f64,
+        "{opposing} of {moving}"
+    );
+    // Without friction the force is normal to the plane.
+    for (force, _) in drag(0.0) {
+        assert!(force[2].abs() < 1e-9 && force[0].abs() < 1e-9);
+    }
+}
+
+#[test]
+fn contact_onset_is_recorded_once_and_cleared_on_release() {
+    let mut c = quiet_config();
+    c.objects.push(ObjectConfig::Box {
+        center_m: [0.7, 0.25, 0.0],
+        half_extents_m: [0.05, 0.05, 0.3],
+        yaw_rad: 0.0,
+        pitch_rad: 0.0,
+    });
+    let mut t = plant(c);
+    let mut onsets = Vec::new();
+    let mut was_active = false;
+    // Swing into the box and back out.
+    for k in 1..=4000 {
+        let time = k as f64 * 1e-3;
+        let out = quintic(0, 0.45, 1.5, time);
+        let back = quintic(0, -0.45, 1.5, time - 2.0);
+        let m = PrescribedMotion {
+            theta_rad: [out.theta_rad[0] + back.theta_rad[0], 0.0],
+            rate_rad_s: [out.rate_rad_s[0] + back.rate_rad_s[0], 0.0],
+            accel_rad_s2: [out.accel_rad_s2[0] + back.accel_rad_s2[0], 0.0],
+        };
+        t.step_prescribed(m).unwrap();
+        let contact = t.truth().contact;
+        if contact.active && !was_active {
+            onsets.push(contact.onset_tick.expect("an active contact has an onset"));
+            assert_eq!(
+                contact.onset_tick,
+                Some(t.truth().tick),
+                "onset is the first tick in contact"
+            );
+            assert_eq!(contact.object, 0);
+            // The box's face at y = 0.2 holds the beam: the contact point lies on it.
+            assert!(
+                (contact.point_m[1] - (0.2 - 1e-3)).abs() < 2e-3,
+                "{:?}",
+                contact.point_m
+            );
+        }
+        if !contact.active {
+            assert_eq!(contact.onset_tick, None);
+        }
+        was_active = contact.active;
+    }
+    assert!(
+        !onsets.is_empty() && !was_active,
+        "touched the box and left it"
+    );
+}
+
+#[test]
+fn limit_switches_close_at_the_end_of_travel() {
+    let mut c = quiet_config();
+    c.motors.azimuth.limit_max_rad = 0.3;
+    let mut t = plant(c);
+    let mut closed_at = None;
+    for k in 1..=1500 {
+        t.step_prescribed(quintic(0, 0.5, 1.2, k as f64 * 1e-3))
+            .unwrap();
+        let f = *t.frame();
+        if f.limit_switches.azimuth_max && closed_at.is_none() {
+            closed_at = Some(t.truth().theta_rad[0]);
+        }
+        assert!(!f.limit_switches.azimuth_min && !f.limit_switches.attitude_max);
+    }
+    let angle = closed_at.expect("the azimuth max switch closed");
+    assert!((0.3..0.31).contains(&angle), "{angle}");
+}
+
+#[test]
+fn coarse_meshes_build_and_run() {
+    for elements in [1, 2, 3, 7] {
+        let mut c = quiet_config();
+        c.simulation.elements = elements;
+        c.objects.push(plane([0.0, 0.2, 0.0], [0.0, -1.0, 0.0]));
+        let mut t = plant(c);
+        for k in 0..800 {
+            t.step_voltage([if k < 300 { 0.7 } else { 0.0 }, 0.5])
+                .unwrap();
+        }
+        let truth = t.truth();
+        assert!(
+            truth.tip_position_m.iter().all(|x| x.is_finite()),
+            "{elements} elements"
+        );
+        assert!(t.natural_frequencies()[0] > 0.0);
+    }
+}
+
+#[test]
+fn a_beam_pushed_beyond_the_linear_model_stops_the_twin_cleanly() {
+    let mut c = quiet_config();
+    c.simulation.gravity_m_s2 = 0.0;
+    let mut t = plant(c);
+    let q = t.tip_load_deflection(0, 0.7);
+    let zeros = vec![0.0; q.len()];
+    // A 0.7 N tip load bends this beam about 1.7 m: meaningless for a linear model.
+    let err = t.set_deflection(0, &q, &zeros).unwrap_err();
+    assert!(
+        err.to_string().contains("beyond the linear beam model"),
+        "{err}"
+    );
+    let again = t.step_voltage([0.0, 0.0]).unwrap_err();
+    assert!(
+        matches!(again, TwinError::Diverged(_)),
+        "stays stopped: {again}"
+    );
+    t.reset();
+    t.step_voltage([0.0, 0.0]).unwrap();
+}
