@@ -1172,161 +1172,168 @@ impl<B: BeamModel> Twin<B> {
                     m += 1;
                 }
             }
-            // A0^-1 b for every column. A point's columns share its shape functions, so one
-            // solve per point, S^-1 N, gives them all: cols[point] holds that point's response
-            // in each plane, [theta_p; q_p], which a column scales by its direction (dy, dz).
-            let z = &self.coupling_solved[slot as usize];
-            for pi in 0..points {
-                let mut unit = std::mem::take(&mut self.scratch.unit);
-                let interp = self.beam.interpolate(self.scratch.points[pi].arc);
-                unit.fill(0.0);
-                for i in 0..interp.count {
-                    unit[interp.dofs[i]] += interp.value[i];
-                }
-                self.beam.solve(slot, &mut unit);
-                let arc = self.scratch.points[pi].arc;
-                let mut motor_accel = [0.0; 2];
-                for p in 0..2 {
-                    if free[p] {
-                        let sigma = self.motor_diagonal(p, cp[p], h)
-                            - cp[p] * cp[p] * self.coupling_gain[slot as usize];
-                        motor_accel[p] = (cp[p] * arc - cp[p] * dot(mr, &unit)) / sigma;
+            if m == 0 {
+                // No contact: the arrow solve is the whole solution.
+                acc.copy_from_slice(&y0);
+            } else {
+                // A0^-1 b for every column. A point's columns share its shape functions, so one
+                // solve per point, S^-1 N, gives them all: cols[point] holds that point's response
+                // in each plane, [theta_p; q_p], which a column scales by its direction (dy, dz).
+                let z = &self.coupling_solved[slot as usize];
+                for pi in 0..points {
+                    let mut unit = std::mem::take(&mut self.scratch.unit);
+                    let interp = self.beam.interpolate(self.scratch.points[pi].arc);
+                    unit.fill(0.0);
+                    for i in 0..interp.count {
+                        unit[interp.dofs[i]] += interp.value[i];
                     }
-                }
-                let col = &mut self.scratch.cols[pi];
-                for (p, &motor_accel) in motor_accel.iter().enumerate() {
-                    let o = p * (n + 1);
-                    col[o] = motor_accel;
-                    let k = cp[p] * motor_accel;
-                    for ((c, u), zi) in col[o + 1..o + 1 + n].iter_mut().zip(&unit).zip(z) {
-                        *c = u - k * zi;
+                    self.beam.solve(slot, &mut unit);
+                    let arc = self.scratch.points[pi].arc;
+                    let mut motor_accel = [0.0; 2];
+                    for p in 0..2 {
+                        if free[p] {
+                            let sigma = self.motor_diagonal(p, cp[p], h)
+                                - cp[p] * cp[p] * self.coupling_gain[slot as usize];
+                            motor_accel[p] = (cp[p] * arc - cp[p] * dot(mr, &unit)) / sigma;
+                        }
                     }
-                }
-                self.scratch.unit = unit;
-            }
-            for j in 0..m {
-                active[j] = true;
-            }
-            // Woodbury on the active columns, with an active set on the unilateral ones:
-            // (A0 + B D B^T) a = R + B f0  =>  a = y - Y mu, (I + D B^T Y) mu = D B^T y,
-            // y = y0 + Y f0. Everything but the final update lives in the m-dimensional space
-            // of the columns: G = B^T Y from the points' plane responses, t0 = B^T y0.
-            let mut plane_gram = [[[0.0; MAX_CONTACT_POINTS]; MAX_CONTACT_POINTS]; 2];
-            let mut plane_y0 = [[0.0; MAX_CONTACT_POINTS]; 2];
-            for pi in 0..points {
-                let it = self.beam.interpolate(self.scratch.points[pi].arc);
-                let arc = self.scratch.points[pi].arc;
-                for p in 0..2 {
-                    plane_y0[p][pi] = self.plane_dot(&it, arc, p, &y0, free[p], cp[p]);
-                    for pj in 0..points {
-                        plane_gram[p][pi][pj] =
-                            self.plane_dot(&it, arc, p, &self.scratch.cols[pj], free[p], cp[p]);
+                    let col = &mut self.scratch.cols[pi];
+                    for (p, &motor_accel) in motor_accel.iter().enumerate() {
+                        let o = p * (n + 1);
+                        col[o] = motor_accel;
+                        let k = cp[p] * motor_accel;
+                        for ((c, u), zi) in col[o + 1..o + 1 + n].iter_mut().zip(&unit).zip(z) {
+                            *c = u - k * zi;
+                        }
                     }
+                    self.scratch.unit = unit;
                 }
-            }
-            let mut gram = [[0.0; MAX_COLUMNS]; MAX_COLUMNS];
-            let mut t0 = [0.0; MAX_COLUMNS];
-            for i in 0..m {
-                let (ci, pi) = (&columns[i], columns[i].point);
-                t0[i] = ci.dy * plane_y0[0][pi] + ci.dz * plane_y0[1][pi];
                 for j in 0..m {
-                    let (cj, pj) = (&columns[j], columns[j].point);
-                    gram[i][j] = ci.dy * cj.dy * plane_gram[0][pi][pj]
-                        + ci.dz * cj.dz * plane_gram[1][pi][pj];
+                    active[j] = true;
                 }
-            }
-            let mut mu_active = [0.0; MAX_COLUMNS];
-            for _ in 0..4 * MAX_COLUMNS {
-                let mut t = [0.0; MAX_COLUMNS];
+                // Woodbury on the active columns, with an active set on the unilateral ones:
+                // (A0 + B D B^T) a = R + B f0  =>  a = y - Y mu, (I + D B^T Y) mu = D B^T y,
+                // y = y0 + Y f0. Everything but the final update lives in the m-dimensional space
+                // of the columns: G = B^T Y from the points' plane responses, t0 = B^T y0.
+                let mut plane_gram = [[[0.0; MAX_CONTACT_POINTS]; MAX_CONTACT_POINTS]; 2];
+                let mut plane_y0 = [[0.0; MAX_CONTACT_POINTS]; 2];
+                for pi in 0..points {
+                    let it = self.beam.interpolate(self.scratch.points[pi].arc);
+                    let arc = self.scratch.points[pi].arc;
+                    for p in 0..2 {
+                        plane_y0[p][pi] = self.plane_dot(&it, arc, p, &y0, free[p], cp[p]);
+                        for pj in 0..points {
+                            plane_gram[p][pi][pj] =
+                                self.plane_dot(&it, arc, p, &self.scratch.cols[pj], free[p], cp[p]);
+                        }
+                    }
+                }
+                let mut gram = [[0.0; MAX_COLUMNS]; MAX_COLUMNS];
+                let mut t0 = [0.0; MAX_COLUMNS];
                 for i in 0..m {
-                    t[i] = t0[i]
-                        + (0..m)
-                            .filter(|&j| active[j])
-                            .map(|j| gram[i][j] * columns[j].force0)
-                            .sum::<f64>();
-                }
-                let mut idx = [0; MAX_COLUMNS];
-                let mut k_active = 0;
-                for j in (0..m).filter(|&j| active[j]) {
-                    idx[k_active] = j;
-                    k_active += 1;
-                }
-                let mut mat = [[0.0; MAX_COLUMNS]; MAX_COLUMNS];
-                let mut rhs = [0.0; MAX_COLUMNS];
-                for (r, &i) in idx[..k_active].iter().enumerate() {
-                    let d = columns[i].weight;
-                    for (c, &j) in idx[..k_active].iter().enumerate() {
-                        mat[r][c] = d * gram[i][j];
+                    let (ci, pi) = (&columns[i], columns[i].point);
+                    t0[i] = ci.dy * plane_y0[0][pi] + ci.dz * plane_y0[1][pi];
+                    for j in 0..m {
+                        let (cj, pj) = (&columns[j], columns[j].point);
+                        gram[i][j] = ci.dy * cj.dy * plane_gram[0][pi][pj]
+                            + ci.dz * cj.dz * plane_gram[1][pi][pj];
                     }
-                    mat[r][r] += 1.0;
-                    rhs[r] = d * t[i];
                 }
-                solve_dense(&mut mat, &mut rhs, k_active);
-                mu_active = [0.0; MAX_COLUMNS];
-                for (r, &j) in idx[..k_active].iter().enumerate() {
-                    mu_active[j] = rhs[r];
+                let mut mu_active = [0.0; MAX_COLUMNS];
+                for _ in 0..4 * MAX_COLUMNS {
+                    let mut t = [0.0; MAX_COLUMNS];
+                    for i in 0..m {
+                        t[i] = t0[i]
+                            + (0..m)
+                                .filter(|&j| active[j])
+                                .map(|j| gram[i][j] * columns[j].force0)
+                                .sum::<f64>();
+                    }
+                    let mut idx = [0; MAX_COLUMNS];
+                    let mut k_active = 0;
+                    for j in (0..m).filter(|&j| active[j]) {
+                        idx[k_active] = j;
+                        k_active += 1;
+                    }
+                    let mut mat = [[0.0; MAX_COLUMNS]; MAX_COLUMNS];
+                    let mut rhs = [0.0; MAX_COLUMNS];
+                    for (r, &i) in idx[..k_active].iter().enumerate() {
+                        let d = columns[i].weight;
+                        for (c, &j) in idx[..k_active].iter().enumerate() {
+                            mat[r][c] = d * gram[i][j];
+                        }
+                        mat[r][r] += 1.0;
+                        rhs[r] = d * t[i];
+                    }
+                    solve_dense(&mut mat, &mut rhs, k_active);
+                    mu_active = [0.0; MAX_COLUMNS];
+                    for (r, &j) in idx[..k_active].iter().enumerate() {
+                        mu_active[j] = rhs[r];
+                    }
+                    let mut changed = false;
+                    for j in 0..m {
+                        let b_dot_a = t[j] - (0..m).map(|k| gram[j][k] * mu_active[k]).sum::<f64>();
+                        forces[j] = if active[j] {
+                            columns[j].force0 - columns[j].weight * b_dot_a
+                        } else {
+                            0.0
+                        };
+                    }
+                    // Friction: the regularised Coulomb law as a damper whose coefficient,
+                    // mu N / max(|slip|, v_reg), is iterated with the solution's own normal force and
+                    // slip, so that |friction| <= mu N holds for the step actually taken.
+                    for j in 0..m {
+                        if !active[j] || columns[j].unilateral {
+                            continue;
+                        }
+                        let normal = (0..m)
+                            .find(|&k| {
+                                columns[k].unilateral && columns[k].point == columns[j].point
+                            })
+                            .map_or(0.0, |k| forces[k].max(0.0));
+                        let b_dot_a = t[j] - (0..m).map(|k| gram[j][k] * mu_active[k]).sum::<f64>();
+                        let slip_end = columns[j].slip + g * b_dot_a;
+                        let damping = mu * normal / slip_end.abs().max(v_reg);
+                        let old = columns[j].weight / g;
+                        if (damping - old).abs() > 1e-6 * (damping.abs() + old.abs()) + 1e-15 {
+                            columns[j].weight = damping * g;
+                            columns[j].force0 = -damping * columns[j].slip;
+                            changed = true;
+                        }
+                    }
+                    for j in 0..m {
+                        if active[j] && columns[j].unilateral && forces[j] < 0.0 {
+                            // Separating: release the point and its friction.
+                            for k in 0..m {
+                                if columns[k].point == columns[j].point {
+                                    active[k] = false;
+                                    forces[k] = 0.0;
+                                }
+                            }
+                            changed = true;
+                        }
+                    }
+                    if !changed {
+                        break;
+                    }
                 }
-                let mut changed = false;
-                for j in 0..m {
-                    let b_dot_a = t[j] - (0..m).map(|k| gram[j][k] * mu_active[k]).sum::<f64>();
-                    forces[j] = if active[j] {
-                        columns[j].force0 - columns[j].weight * b_dot_a
-                    } else {
-                        0.0
-                    };
-                }
-                // Friction: the regularised Coulomb law as a damper whose coefficient,
-                // mu N / max(|slip|, v_reg), is iterated with the solution's own normal force and
-                // slip, so that |friction| <= mu N holds for the step actually taken.
-                for j in 0..m {
-                    if !active[j] || columns[j].unilateral {
+                // a = y0 + Y (f0 - mu) on the active columns, one pass per point.
+                acc.copy_from_slice(&y0);
+                for pi in 0..points {
+                    let (mut cy, mut cz) = (0.0, 0.0);
+                    for j in (0..m).filter(|&j| active[j] && columns[j].point == pi) {
+                        let c = columns[j].force0 - mu_active[j];
+                        cy += c * columns[j].dy;
+                        cz += c * columns[j].dz;
+                    }
+                    if cy == 0.0 && cz == 0.0 {
                         continue;
                     }
-                    let normal = (0..m)
-                        .find(|&k| columns[k].unilateral && columns[k].point == columns[j].point)
-                        .map_or(0.0, |k| forces[k].max(0.0));
-                    let b_dot_a = t[j] - (0..m).map(|k| gram[j][k] * mu_active[k]).sum::<f64>();
-                    let slip_end = columns[j].slip + g * b_dot_a;
-                    let damping = mu * normal / slip_end.abs().max(v_reg);
-                    let old = columns[j].weight / g;
-                    if (damping - old).abs() > 1e-6 * (damping.abs() + old.abs()) + 1e-15 {
-                        columns[j].weight = damping * g;
-                        columns[j].force0 = -damping * columns[j].slip;
-                        changed = true;
-                    }
+                    let col = &self.scratch.cols[pi];
+                    let (ay, az) = acc.split_at_mut(n + 1);
+                    axpy(cy, &col[..n + 1], ay);
+                    axpy(cz, &col[n + 1..], az);
                 }
-                for j in 0..m {
-                    if active[j] && columns[j].unilateral && forces[j] < 0.0 {
-                        // Separating: release the point and its friction.
-                        for k in 0..m {
-                            if columns[k].point == columns[j].point {
-                                active[k] = false;
-                                forces[k] = 0.0;
-                            }
-                        }
-                        changed = true;
-                    }
-                }
-                if !changed {
-                    break;
-                }
-            }
-            // a = y0 + Y (f0 - mu) on the active columns, one pass per point.
-            acc.copy_from_slice(&y0);
-            for pi in 0..points {
-                let (mut cy, mut cz) = (0.0, 0.0);
-                for j in (0..m).filter(|&j| active[j] && columns[j].point == pi) {
-                    let c = columns[j].force0 - mu_active[j];
-                    cy += c * columns[j].dy;
-                    cz += c * columns[j].dz;
-                }
-                if cy == 0.0 && cz == 0.0 {
-                    continue;
-                }
-                let col = &self.scratch.cols[pi];
-                let (ay, az) = acc.split_at_mut(n + 1);
-                axpy(cy, &col[..n + 1], ay);
-                axpy(cz, &col[n + 1..], az);
             }
             // Friction of the motors: stick, break away, or stop.
             let mut changed = false;
