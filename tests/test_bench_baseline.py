@@ -12,17 +12,7 @@ from antenna.bench.scipy_twin import ScipyBeam
 
 def test_scipy_baseline_integrates_the_same_model(quiet: antenna.Config) -> None:
     c = quiet.updated({"simulation": {"elements": 30, "start_at_rest_under_gravity": False}})
-    d = c.to_dict()
-    beam = d["beam"]
-    baseline = ScipyBeam(
-        beam["length_m"],
-        beam["density_kg_per_m"],
-        beam["young_modulus_pa"] * beam["second_moment_m4"],
-        30,
-        tuple(beam["damping"]["mode_damping_ratios"]),
-        0.0,
-        d["simulation"]["tick_s"],
-    )
+    baseline = ScipyBeam.from_config(c, gravity_m_s2=0.0)
     twin = antenna.Twin(c.updated({"simulation": {"gravity_m_s2": 0.0}}))
     theta, rate, accel = bench._move(twin, 0.6)
     theta[:, 1] = rate[:, 1] = accel[:, 1] = 0.0

@@ -210,26 +210,29 @@ struct Twin {
     plant: Plant,
 }
 
+/// One recorded signal as an array of shape (ticks,) or (ticks, components), without a copy.
+fn signal_array<'py, T: numpy::Element>(
+    py: Python<'py>,
+    data: Vec<T>,
+    ticks: usize,
+    components: usize,
+) -> PyResult<Bound<'py, PyAny>> {
+    let a = data.into_pyarray(py);
+    Ok(if components == 1 {
+        a.into_any()
+    } else {
+        a.reshape([ticks, components])?.into_any()
+    })
+}
+
 fn recording_to_dict<'py>(py: Python<'py>, rec: Recording) -> PyResult<Bound<'py, PyDict>> {
     let out = PyDict::new(py);
     let t = rec.ticks;
     for ((name, k), data) in SIGNALS_F64.iter().zip(rec.f64s) {
-        let a = data.into_pyarray(py);
-        let a = if *k == 1 {
-            a.into_any()
-        } else {
-            a.reshape([t, *k])?.into_any()
-        };
-        out.set_item(*name, a)?;
+        out.set_item(*name, signal_array(py, data, t, *k)?)?;
     }
     for ((name, k), data) in SIGNALS_BOOL.iter().zip(rec.bools) {
-        let a = data.into_pyarray(py);
-        let a = if *k == 1 {
-            a.into_any()
-        } else {
-            a.reshape([t, *k])?.into_any()
-        };
-        out.set_item(*name, a)?;
+        out.set_item(*name, signal_array(py, data, t, *k)?)?;
     }
     for ((name, _), data) in SIGNALS_I64.iter().zip(rec.i64s) {
         out.set_item(*name, data.into_pyarray(py))?;

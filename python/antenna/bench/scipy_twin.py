@@ -10,6 +10,8 @@ import numpy as np
 import numpy.typing as npt
 from scipy import linalg
 
+import antenna
+
 FloatArray = npt.NDArray[np.float64]
 
 
@@ -88,6 +90,22 @@ class ScipyBeam:
         self.w = np.linalg.solve(np.eye(3) + scaled_d @ self.u.T @ z, scaled_d)
         self.k_banded = self._to_banded(self.k, 3)
         self.n = n
+
+    @classmethod
+    def from_config(cls, config: antenna.Config, gravity_m_s2: float | None = None) -> ScipyBeam:
+        """The beam of an engine configuration (elements, damping, tick), optionally with another
+        gravity."""
+        c = config.to_dict()
+        beam, sim = c["beam"], c["simulation"]
+        return cls(
+            beam["length_m"],
+            beam["density_kg_per_m"],
+            beam["young_modulus_pa"] * beam["second_moment_m4"],
+            sim["elements"],
+            tuple(beam["damping"]["mode_damping_ratios"]),
+            sim["gravity_m_s2"] if gravity_m_s2 is None else gravity_m_s2,
+            sim["tick_s"],
+        )
 
     @staticmethod
     def _to_banded(a: FloatArray, bw: int) -> FloatArray:

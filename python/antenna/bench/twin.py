@@ -86,17 +86,7 @@ def rtf_contact(config: antenna.Config, seconds: float, repeats: int = 3) -> tup
 
 
 def rtf_scipy(config: antenna.Config, seconds: float) -> float:
-    c = config.to_dict()
-    beam = c["beam"]
-    scipy_beam = ScipyBeam(
-        beam["length_m"],
-        beam["density_kg_per_m"],
-        beam["young_modulus_pa"] * beam["second_moment_m4"],
-        c["simulation"]["elements"],
-        tuple(beam["damping"]["mode_damping_ratios"]),
-        c["simulation"]["gravity_m_s2"],
-        c["simulation"]["tick_s"],
-    )
+    scipy_beam = ScipyBeam.from_config(config)
     twin = antenna.Twin(config)
     theta, _, accel = _move(twin, seconds)
     start = time.perf_counter()
