@@ -57,11 +57,8 @@ pub fn butterworth_bandpass(low_hz: f64, high_hz: f64, ts: f64) -> [Biquad; 2] {
     let bw = w2 - w1;
     // Prototype poles of a 2nd-order Butterworth: exp(j(pi/2 + pi/4)), exp(j(pi/2 + 3pi/4)).
     // Each prototype pole p maps to two band-pass poles, roots of s^2 - p bw s + w0^2 = 0.
-    let p = num_complex(-(0.5_f64).sqrt(), (0.5_f64).sqrt());
-    let disc = csub(
-        cmul(cscale(cmul(p, p), bw * bw), (1.0, 0.0)),
-        (4.0 * w0 * w0, 0.0),
-    );
+    let p: C = (-(0.5_f64).sqrt(), (0.5_f64).sqrt());
+    let disc = csub(cscale(cmul(p, p), bw * bw), (4.0 * w0 * w0, 0.0));
     let root = csqrt(disc);
     let s1 = cscale(cadd(cscale(p, bw), root), 0.5);
     let s2 = cscale(csub(cscale(p, bw), root), 0.5);
@@ -82,10 +79,8 @@ pub fn butterworth_bandpass(low_hz: f64, high_hz: f64, ts: f64) -> [Biquad; 2] {
     [section(s1), section(s2)]
 }
 
+/// A complex number as (re, im); the design needs only these few operations.
 type C = (f64, f64);
-fn num_complex(re: f64, im: f64) -> C {
-    (re, im)
-}
 fn cadd(a: C, b: C) -> C {
     (a.0 + b.0, a.1 + b.1)
 }
