@@ -263,6 +263,9 @@ pub struct SimulationConfig {
     pub tick_s: f64,
     /// Substeps per tick while the beam is in or near contact.
     pub contact_substeps: usize,
+    /// During a lasting contact, take a tick in one step when no contact point arrives or
+    /// leaves in it (the tick is redone in substeps when one does). Off: always substep.
+    pub adaptive_contact_steps: bool,
     pub gravity_m_s2: f64,
     /// Motor angles at start, beam side (rad).
     pub initial_theta_rad: [f64; 2],
@@ -277,6 +280,7 @@ impl Default for SimulationConfig {
             elements: 100,
             tick_s: paper::SAMPLE_TIME_S,
             contact_substeps: 4,
+            adaptive_contact_steps: true,
             gravity_m_s2: paper::GRAVITY_M_S2,
             initial_theta_rad: [0.0, 0.0],
             start_at_rest_under_gravity: true,

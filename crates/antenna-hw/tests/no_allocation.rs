@@ -31,7 +31,7 @@ fn steps_do_not_allocate() {
     c.sensors.force_torque.band_noise_std_nm = 0.001;
     c.objects
         .push(antenna_core::config::ObjectConfig::Cylinder {
-            base_m: [0.6, 0.2, -0.3],
+            base_m: [0.6, 0.1, -0.3],
             axis: [0.0, 0.0, 1.0],
             radius_m: 0.02,
             length_m: 0.6,

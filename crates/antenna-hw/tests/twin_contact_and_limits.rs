@@ -177,3 +177,105 @@ fn a_beam_pushed_beyond_the_linear_model_stops_the_twin_cleanly() {
     t.reset();
     t.step_voltage([0.0, 0.0]).unwrap();
 }
+
+/// Per tick: in contact, contact force, sensor torque, onset tick, substeps.
+type Sample = (bool, [f64; 3], [f64; 3], Option<u64>, usize);
+
+/// Press the tip on a plane, rub it, and lift it off; the contact forces and the sensor's
+/// wrench with adaptive steps (one step per tick while the contact set lasts) against always
+/// substepping.
+#[test]
+fn adaptive_contact_steps_agree_with_substepping_and_resolve_the_events() {
+    let run = |adaptive: bool| {
+        let mut c = quiet_config();
+        c.simulation.adaptive_contact_steps = adaptive;
+        c.contact.friction_coefficient = 0.3;
+        c.objects.push(plane([0.0, 0.05, 0.0], [0.0, -1.0, 0.0]));
+        let mut t = plant(c);
+        let press = (0.07f64 / 0.98).asin();
+        let mut out = Vec::new();
+        for k in 1..=5000 {
+            let time = k as f64 * 1e-3;
+            let on = quintic(0, press, 1.0, time);
+            let off = quintic(0, -press, 1.0, time - 3.5);
+            let w = std::f64::consts::PI;
+            let rub = if (1.5..3.5).contains(&time) {
+                0.05 * (w * (time - 1.5)).sin()
+            } else {
+                0.0
+            };
+            let rub_rate = if (1.5..3.5).contains(&time) {
+                0.05 * w * (w * (time - 1.5)).cos()
+            } else {
+                0.0
+            };
+            let rub_accel = if (1.5..3.5).contains(&time) {
+                -0.05 * w * w * (w * (time - 1.5)).sin()
+            } else {
+                0.0
+            };
+            let m = PrescribedMotion {
+                theta_rad: [on.theta_rad[0] + off.theta_rad[0], rub],
+                rate_rad_s: [on.rate_rad_s[0] + off.rate_rad_s[0], rub_rate],
+                accel_rad_s2: [on.accel_rad_s2[0] + off.accel_rad_s2[0], rub_accel],
+            };
+            t.step_prescribed(m).unwrap();
+            let tr = *t.truth();
+            out.push((
+                tr.contact.active,
+                tr.contact.force_n,
+                tr.wrench.torque_nm,
+                tr.contact.onset_tick,
+                tr.substeps,
+            ));
+        }
+        out
+    };
+    let (fast, fine) = (run(true), run(false));
+    let onset = |r: &[Sample]| r.iter().position(|x| x.0).unwrap();
+    let release = |r: &[Sample]| r.iter().rposition(|x| x.0).unwrap();
+    // The events fall on the same ticks.
+    assert_eq!(onset(&fast), onset(&fine));
+    assert!((release(&fast) as i64 - release(&fine) as i64).abs() <= 1);
+    // The adaptive run really took whole ticks most of the time it was in contact.
+    let whole = fast.iter().filter(|x| x.0 && x.4 == 1).count();
+    let touching = fast.iter().filter(|x| x.0).count();
+    assert!(
+        whole as f64 > 0.9 * touching as f64,
+        "{whole} of {touching}"
+    );
+    // While the tip rubs on the plane (after the impact's bounces have died out), the sensor's
+    // wrench and the contact force agree to a small fraction of their range. (Through the
+    // bounces themselves the two runs part a little, as any two integrations of an impact do.)
+    let rubbing = 1800..3400;
+    let diff = |a: [f64; 3], b: [f64; 3]| norm([a[0] - b[0], a[1] - b[1], a[2] - b[2]]);
+    let torque_scale = fine[rubbing.clone()]
+        .iter()
+        .map(|x| norm(x.2))
+        .fold(0.0, f64::max);
+    let force_scale = fine[rubbing.clone()]
+        .iter()
+        .map(|x| norm(x.1))
+        .fold(0.0, f64::max);
+    let torque_worst = rubbing
+        .clone()
+        .map(|k| diff(fast[k].2, fine[k].2))
+        .fold(0.0, f64::max);
+    let force_worst = rubbing
+        .clone()
+        .map(|k| diff(fast[k].1, fine[k].1))
+        .fold(0.0, f64::max);
+    eprintln!(
+        "rubbing: torque {torque_worst:.2e} of {torque_scale:.2e}, force {force_worst:.2e} of {force_scale:.2e}"
+    );
+    assert!(
+        torque_worst < 0.02 * torque_scale,
+        "torque differs by {torque_worst} of {torque_scale}"
+    );
+    // The contact force itself carries the penalty spring's own fast mode (near 3000 rad/s,
+    // far above the sensor's Nyquist frequency), which only substeps resolve.
+    assert!(
+        force_worst < 0.1 * force_scale,
+        "force differs by {force_worst} of {force_scale}"
+    );
+}

@@ -160,7 +160,7 @@ pub struct GroundTruth {
     pub contact: ContactTruth,
 }
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 struct PlaneState {
     q: Vec<f64>,
     qd: Vec<f64>,
@@ -211,6 +211,43 @@ struct ContactPoint {
     friction_force: f64,
 }
 
+/// A copy of the state, to take a tick back (allocated once).
+#[derive(Debug, Clone, Default)]
+struct Backup {
+    theta: [[f64; 2]; 3],
+    stuck: [bool; 2],
+    planes: [PlaneState; 2],
+    points: [ContactPoint; MAX_CONTACT_POINTS],
+    active_points: usize,
+    contact_onset: Option<(u64, f64)>,
+}
+
+impl Backup {
+    fn new(n: usize) -> Self {
+        Self {
+            theta: [[0.0; 2]; 3],
+            stuck: [true; 2],
+            planes: [PlaneState::zeros(n), PlaneState::zeros(n)],
+            points: [ContactPoint::default(); MAX_CONTACT_POINTS],
+            active_points: 0,
+            contact_onset: None,
+        }
+    }
+
+    fn save<B: BeamModel>(&mut self, twin: &Twin<B>) {
+        self.theta = [twin.theta, twin.theta_d, twin.theta_dd];
+        self.stuck = twin.stuck;
+        for (dst, src) in self.planes.iter_mut().zip(&twin.planes) {
+            dst.q.copy_from_slice(&src.q);
+            dst.qd.copy_from_slice(&src.qd);
+            dst.qdd.copy_from_slice(&src.qdd);
+        }
+        self.points = twin.scratch.points;
+        self.active_points = twin.active_points;
+        self.contact_onset = twin.contact_onset;
+    }
+}
+
 /// Preallocated work space: a step allocates nothing.
 #[derive(Debug, Clone)]
 struct Scratch {
@@ -251,7 +288,6 @@ pub struct Twin<B: BeamModel> {
     coupling_solved: [Vec<f64>; 2],
     coupling_gain: [f64; 2],
     tick: u64,
-    substep_h: f64,
     truth: GroundTruth,
     frame: SensorFrame,
     /// Contact points active at the end of the last substep.
@@ -260,6 +296,7 @@ pub struct Twin<B: BeamModel> {
     contact_onset: Option<(u64, f64)>,
     /// Why the twin stopped, if it did.
     fault: Option<String>,
+    backup: Backup,
     scratch: Scratch,
 }
 
@@ -460,12 +497,12 @@ impl<B: BeamModel> Twin<B> {
             coupling_solved,
             coupling_gain,
             tick: 0,
-            substep_h,
             truth: GroundTruth::default(),
             frame: SensorFrame::default(),
             active_points: 0,
             contact_onset: None,
             fault: None,
+            backup: Backup::new(n),
             scratch,
         };
         twin.reset();
@@ -605,34 +642,43 @@ impl<B: BeamModel> Twin<B> {
         if let Some(reason) = &self.fault {
             return Err(TwinError::Diverged(reason.clone()));
         }
-        let tick_s = self.config.simulation.tick_s;
-        let near = !self.objects.is_empty() && (self.active_points > 0 || self.near_contact());
-        let (slot, count) = if near {
-            (StepSlot::Substep, self.config.simulation.contact_substeps)
-        } else {
-            (StepSlot::Tick, 1)
-        };
-        let h = if near { self.substep_h } else { tick_s };
         let mut applied = [0.0; 2];
         let mut saturated = [false; 2];
-        for sub in 0..count {
-            let modes = match drive {
-                Drive::Voltage(v) => {
-                    for i in 0..2 {
-                        let s = self.motors[i].saturation_v;
-                        applied[i] = v[i].clamp(-s, s);
-                        saturated[i] = v[i].abs() > s;
-                    }
-                    None
-                }
-                Drive::Prescribed { start, end } => {
-                    let frac = (sub + 1) as f64 / count as f64;
-                    Some(interpolate_motion(&start, &end, frac, tick_s))
-                }
-            };
-            let time = self.tick as f64 * tick_s + (sub + 1) as f64 * h;
-            self.substep(slot, h, &applied, modes.as_ref(), near, time);
+        if let Drive::Voltage(v) = drive {
+            for i in 0..2 {
+                let s = self.motors[i].saturation_v;
+                applied[i] = v[i].clamp(-s, s);
+                saturated[i] = v[i].abs() > s;
+            }
         }
+        let near = !self.objects.is_empty() && (self.active_points > 0 || self.near_contact());
+        let substeps = self.config.simulation.contact_substeps;
+        let count = if !near {
+            self.run_substeps(drive, StepSlot::Tick, 1, &applied, false);
+            1
+        } else if self.active_points > 0
+            && substeps > 1
+            && self.config.simulation.adaptive_contact_steps
+        {
+            // A contact that lasts: try the whole tick as one implicit step and keep it when
+            // the same points are in contact at its end; when a point arrives or leaves, redo
+            // the tick in substeps so that the event is resolved in time.
+            let mut backup = std::mem::take(&mut self.backup);
+            backup.save(self);
+            self.backup = backup;
+            let before = self.contact_set();
+            self.run_substeps(drive, StepSlot::Tick, 1, &applied, true);
+            if self.contact_set_matches(&before) {
+                1
+            } else {
+                self.restore_backup();
+                self.run_substeps(drive, StepSlot::Substep, substeps, &applied, true);
+                substeps
+            }
+        } else {
+            self.run_substeps(drive, StepSlot::Substep, substeps, &applied, true);
+            substeps
+        };
         if let Drive::Prescribed { end, .. } = drive {
             // Land exactly on the imposed angles and rates.
             self.theta = end.theta_rad;
@@ -642,6 +688,78 @@ impl<B: BeamModel> Twin<B> {
         self.tick += 1;
         self.finish_tick(applied, saturated, count);
         self.check_state()
+    }
+
+    /// Advance one tick in `count` equal steps.
+    fn run_substeps(
+        &mut self,
+        drive: Drive,
+        slot: StepSlot,
+        count: usize,
+        applied: &[f64; 2],
+        contact: bool,
+    ) {
+        let tick_s = self.config.simulation.tick_s;
+        let h = tick_s / count as f64;
+        for sub in 0..count {
+            let motion = match drive {
+                Drive::Voltage(_) => None,
+                Drive::Prescribed { start, end } => Some(interpolate_motion(
+                    &start,
+                    &end,
+                    (sub + 1) as f64 / count as f64,
+                    tick_s,
+                )),
+            };
+            let time = self.tick as f64 * tick_s + (sub + 1) as f64 * h;
+            self.substep(slot, h, applied, motion.as_ref(), contact, time);
+        }
+    }
+
+    /// Back to the state saved in `backup`.
+    fn restore_backup(&mut self) {
+        let b = std::mem::take(&mut self.backup);
+        [self.theta, self.theta_d, self.theta_dd] = b.theta;
+        self.stuck = b.stuck;
+        for (dst, src) in self.planes.iter_mut().zip(&b.planes) {
+            dst.q.copy_from_slice(&src.q);
+            dst.qd.copy_from_slice(&src.qd);
+            dst.qdd.copy_from_slice(&src.qdd);
+        }
+        self.scratch.points = b.points;
+        self.active_points = b.active_points;
+        self.contact_onset = b.contact_onset;
+        self.backup = b;
+    }
+
+    /// The points in contact: (object, arc length, normal force).
+    fn contact_set(&self) -> ([(usize, f64, f64); MAX_CONTACT_POINTS], usize) {
+        let mut set = [(0, 0.0, 0.0); MAX_CONTACT_POINTS];
+        for (dst, p) in set
+            .iter_mut()
+            .zip(&self.scratch.points[..self.active_points])
+        {
+            *dst = (p.object, p.arc, p.force);
+        }
+        (set, self.active_points)
+    }
+
+    /// Whether the contact lasted quasi-statically over the tick: the same points (same
+    /// objects, each within a centimetre along the beam) with normal forces within 10 %.
+    /// A bounce, an arrival or a departure fails this and is redone in substeps.
+    fn contact_set_matches(
+        &self,
+        before: &([(usize, f64, f64); MAX_CONTACT_POINTS], usize),
+    ) -> bool {
+        let (set, n) = before;
+        *n == self.active_points
+            && self.scratch.points[..self.active_points].iter().all(|p| {
+                set[..*n].iter().any(|&(o, s, f)| {
+                    o == p.object
+                        && (s - p.arc).abs() < 0.01
+                        && (f - p.force).abs() <= 0.1 * f.max(p.force) + 1e-5
+                })
+            })
     }
 
     /// Stop (and stay stopped) when the state is not finite or the beam is deflected beyond
