@@ -68,3 +68,10 @@ def test_load_reports_a_missing_file(tmp_path) -> None:
     path = tmp_path / "antenna.toml"
     path.write_text("[simulation]\nelements = 30\n")
     assert antenna.Config.load(path).to_dict()["simulation"]["elements"] == 30
+
+
+def test_the_shipped_configuration_file_is_the_default() -> None:
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "config" / "paper-antenna.toml"
+    assert antenna.Config.load(path) == antenna.Config()

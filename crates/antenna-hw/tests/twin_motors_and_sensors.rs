@@ -239,3 +239,117 @@ fn modal_plant_matches_the_finite_element_plant_in_slow_motion() {
     }
     assert!(worst < 1e-3, "tip deflections differ by {worst} m");
 }
+
+#[test]
+fn extreme_but_valid_configurations_give_errors_or_clean_stops_not_panics() {
+    let cases: Vec<Box<dyn Fn(&mut Config)>> = vec![
+        Box::new(|c| c.beam.young_modulus_pa = 1e-300),
+        Box::new(|c| c.beam.density_kg_per_m = 1e300),
+        Box::new(|c| c.beam.length_m = 1e-9),
+        Box::new(|c| c.beam.length_m = 1e6),
+        Box::new(|c| c.simulation.tick_s = 1e3),
+        Box::new(|c| c.contact.stiffness_n_per_m = 1e300),
+    ];
+    for (i, change) in cases.iter().enumerate() {
+        let mut c = quiet_config();
+        c.objects.push(plane([0.0, 0.01, 0.0], [0.0, -1.0, 0.0]));
+        change(&mut c);
+        let outcome = std::panic::catch_unwind(move || match Plant::new(c) {
+            Err(e) => format!("refused: {e}"),
+            Ok(mut t) => {
+                for _ in 0..200 {
+                    if let Err(e) = t.step_voltage([1.0, 1.0]) {
+                        return format!("stopped: {e}");
+                    }
+                }
+                "ran".to_string()
+            }
+        });
+        assert!(outcome.is_ok(), "case {i} panicked");
+    }
+}
+
+#[test]
+fn sensor_bias_shifts_the_readings_and_noise_spreads_them_as_configured() {
+    let mut c = Config::default();
+    c.sensors.force_torque.force_bias_n = [0.1, -0.2, 0.3];
+    c.sensors.force_torque.torque_bias_nm = [0.01, 0.0, -0.02];
+    let mut t = plant(c.clone());
+    let truth = t.truth().wrench;
+    let n = 4000;
+    let (mut mean, mut sq) = ([0.0; 6], [0.0; 6]);
+    for _ in 0..n {
+        let m = hold(&t);
+        t.step_prescribed(m).unwrap();
+        let w = t.frame().wrench;
+        for i in 0..3 {
+            let (df, dt) = (
+                w.force_n[i] - truth.force_n[i],
+                w.torque_nm[i] - truth.torque_nm[i],
+            );
+            mean[i] += df / n as f64;
+            mean[3 + i] += dt / n as f64;
+            sq[i] += df * df / n as f64;
+            sq[3 + i] += dt * dt / n as f64;
+        }
+    }
+    let ft = &c.sensors.force_torque;
+    for i in 0..3 {
+        assert!(
+            (mean[i] - ft.force_bias_n[i]).abs() < 3e-3,
+            "force bias {i}: {}",
+            mean[i]
+        );
+        assert!(
+            (mean[3 + i] - ft.torque_bias_nm[i]).abs() < 5e-5,
+            "torque bias {i}: {}",
+            mean[3 + i]
+        );
+        let std = (sq[3 + i] - mean[3 + i] * mean[3 + i]).sqrt();
+        // White noise plus the quantisation's own (step^2 / 12).
+        let expected =
+            (ft.torque_noise_std_nm[i].powi(2) + ft.torque_resolution_nm[i].powi(2) / 12.0).sqrt();
+        assert!(
+            (std / expected - 1.0).abs() < 0.08,
+            "torque noise {i}: {std} vs {expected}"
+        );
+    }
+}
+
+#[test]
+fn a_tilted_cylinder_pushes_perpendicular_to_its_axis() {
+    // The paper tilts its cylinder from 90 to 45 degrees to the horizontal plane of the sweep.
+    for tilt_deg in [90.0_f64, 60.0, 45.0] {
+        let tilt = tilt_deg.to_radians();
+        let mut c = quiet_config();
+        c.simulation.gravity_m_s2 = 0.0;
+        let axis = [tilt.cos(), 0.0, tilt.sin()];
+        // Axis through (0.7, 0.25, 0), tilted in the X-Z plane.
+        let base = [0.7 - 0.3 * axis[0], 0.25, -0.3 * axis[2]];
+        c.objects
+            .push(antenna_core::config::ObjectConfig::Cylinder {
+                base_m: base,
+                axis,
+                radius_m: 0.01,
+                length_m: 0.6,
+            });
+        let mut t = plant(c);
+        let mut hit = None;
+        for k in 1..=2500 {
+            t.step_prescribed(quintic(0, 0.5, 2.0, k as f64 * 1e-3))
+                .unwrap();
+            if t.truth().contact.active {
+                hit = Some(*t.truth());
+                break;
+            }
+        }
+        let truth = hit.unwrap_or_else(|| panic!("{tilt_deg} degrees: no contact"));
+        let f = truth.contact.force_n;
+        let along_axis = f[0] * axis[0] + f[1] * axis[1] + f[2] * axis[2];
+        assert!(
+            along_axis.abs() < 1e-6 * norm(f).max(1e-12),
+            "{tilt_deg}: force along the axis {along_axis}"
+        );
+        assert!(norm(f) > 0.0);
+    }
+}

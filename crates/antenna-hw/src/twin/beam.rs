@@ -91,7 +91,8 @@ pub trait BeamModel: Send {
     fn mul_mass(&self, x: &[f64], out: &mut [f64]);
     fn mul_stiffness(&self, x: &[f64], out: &mut [f64]);
     /// Prepare the Newmark iteration matrix M + gamma h C + beta h^2 K for a slot.
-    fn prepare_step(&mut self, slot: StepSlot, h: f64, beta: f64, gamma: f64);
+    fn prepare_step(&mut self, slot: StepSlot, h: f64, beta: f64, gamma: f64)
+    -> Result<(), String>;
     /// Solve with the matrix prepared for `slot`, in place. Allocation free.
     fn solve(&self, slot: StepSlot, rhs: &mut [f64]);
     /// Solve for two right-hand sides at once (the two bending planes).

@@ -109,7 +109,7 @@ impl FiniteElementBeam {
             .factor()
             .map_err(|e| FemError(format!("stiffness: {e}")))?;
         let (frequencies, modes) =
-            lowest_modes(&mass, &stiffness, &stiffness_factor, MODES_COMPUTED.min(n));
+            lowest_modes(&mass, &stiffness, &stiffness_factor, MODES_COMPUTED.min(n))?;
         let mut model = Self {
             elements,
             element_length: le,
@@ -278,7 +278,7 @@ fn lowest_modes(
     stiffness: &BlockTridiagonal,
     stiffness_factor: &BlockFactor,
     count: usize,
-) -> (Vec<f64>, Vec<Vec<f64>>) {
+) -> Result<(Vec<f64>, Vec<Vec<f64>>), FemError> {
     let n = mass.size();
     let q = (2 * count).max(count + 4).min(n);
     // Deterministic start vectors.
@@ -324,9 +324,14 @@ fn lowest_modes(
         let l = mr
             .clone()
             .cholesky()
-            .expect("Ritz mass matrix is positive definite")
+            .ok_or_else(|| {
+                FemError("modal analysis: the Ritz mass matrix is not positive definite".into())
+            })?
             .l();
-        let l_inv = l.clone().try_inverse().expect("invertible Cholesky factor");
+        let l_inv = l
+            .clone()
+            .try_inverse()
+            .ok_or_else(|| FemError("modal analysis: singular Ritz basis".into()))?;
         let a = &l_inv * kr * l_inv.transpose();
         let eig = nalgebra::SymmetricEigen::new((&a + a.transpose()) * 0.5);
         let mut order: Vec<usize> = (0..q).collect();
@@ -356,7 +361,7 @@ fn lowest_modes(
         .map(|l| l.max(0.0).sqrt())
         .collect();
     x.truncate(count);
-    (freqs, x)
+    Ok((freqs, x))
 }
 
 impl BeamModel for FiniteElementBeam {
@@ -406,7 +411,13 @@ impl BeamModel for FiniteElementBeam {
         self.stiffness.mul_vec(x, out);
     }
 
-    fn prepare_step(&mut self, slot: StepSlot, h: f64, beta: f64, gamma: f64) {
+    fn prepare_step(
+        &mut self,
+        slot: StepSlot,
+        h: f64,
+        beta: f64,
+        gamma: f64,
+    ) -> Result<(), String> {
         let band = self.mass.combine(
             1.0,
             &self.stiffness,
@@ -414,7 +425,7 @@ impl BeamModel for FiniteElementBeam {
         );
         let banded = band
             .factor()
-            .expect("M + c K is positive definite for a valid beam");
+            .map_err(|e| format!("Newmark matrix M + gamma h C + beta h^2 K: {e}"))?;
         let z: Vec<Vec<f64>> = self
             .modal_u
             .iter()
@@ -437,7 +448,10 @@ impl BeamModel for FiniteElementBeam {
             }
         }
         let cap = DMatrix::<f64>::identity(m, m) + &e * utz;
-        let w = cap.try_inverse().expect("capacitance matrix is invertible") * e;
+        let w = cap
+            .try_inverse()
+            .ok_or("the modal damping's capacitance matrix is singular")?
+            * e;
         let n = self.dofs();
         let z_rows = (0..n)
             .map(|i| std::array::from_fn(|k| z.get(k).map_or(0.0, |zk| zk[i])))
@@ -451,6 +465,7 @@ impl BeamModel for FiniteElementBeam {
             w,
             modal: m > 0,
         });
+        Ok(())
     }
 
     fn solve(&self, slot: StepSlot, rhs: &mut [f64]) {

@@ -441,8 +441,10 @@ impl<B: BeamModel> Twin<B> {
         config.validate()?;
         let tick = config.simulation.tick_s;
         let substep_h = tick / config.simulation.contact_substeps as f64;
-        beam.prepare_step(StepSlot::Tick, tick, NEWMARK_BETA, NEWMARK_GAMMA);
-        beam.prepare_step(StepSlot::Substep, substep_h, NEWMARK_BETA, NEWMARK_GAMMA);
+        for (slot, h) in [(StepSlot::Tick, tick), (StepSlot::Substep, substep_h)] {
+            beam.prepare_step(slot, h, NEWMARK_BETA, NEWMARK_GAMMA)
+                .map_err(|e| TwinError::Fem(FemError(e)))?;
+        }
         let n = beam.dofs();
         let coupling_solved = [StepSlot::Tick, StepSlot::Substep].map(|slot| {
             let mut z = beam.rigid_coupling().to_vec();

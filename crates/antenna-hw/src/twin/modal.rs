@@ -165,12 +165,19 @@ impl BeamModel for ModalBeam {
             out[k] = self.omega[k] * self.omega[k] * x[k];
         }
     }
-    fn prepare_step(&mut self, slot: StepSlot, h: f64, beta: f64, gamma: f64) {
+    fn prepare_step(
+        &mut self,
+        slot: StepSlot,
+        h: f64,
+        beta: f64,
+        gamma: f64,
+    ) -> Result<(), String> {
         for k in 0..MODES {
             let w = self.omega[k];
             self.step_diagonal[slot as usize][k] =
                 1.0 + gamma * h * 2.0 * self.zeta[k] * w + beta * h * h * w * w;
         }
+        Ok(())
     }
     fn solve(&self, slot: StepSlot, rhs: &mut [f64]) {
         for k in 0..MODES {
