@@ -242,13 +242,13 @@ fn modal_plant_matches_the_finite_element_plant_in_slow_motion() {
 
 #[test]
 fn extreme_but_valid_configurations_give_errors_or_clean_stops_not_panics() {
-    let cases: Vec<Box<dyn Fn(&mut Config)>> = vec![
-        Box::new(|c| c.beam.young_modulus_pa = 1e-300),
-        Box::new(|c| c.beam.density_kg_per_m = 1e300),
-        Box::new(|c| c.beam.length_m = 1e-9),
-        Box::new(|c| c.beam.length_m = 1e6),
-        Box::new(|c| c.simulation.tick_s = 1e3),
-        Box::new(|c| c.contact.stiffness_n_per_m = 1e300),
+    let cases: [fn(&mut Config); 6] = [
+        |c| c.beam.young_modulus_pa = 1e-300,
+        |c| c.beam.density_kg_per_m = 1e300,
+        |c| c.beam.length_m = 1e-9,
+        |c| c.beam.length_m = 1e6,
+        |c| c.simulation.tick_s = 1e3,
+        |c| c.contact.stiffness_n_per_m = 1e300,
     ];
     for (i, change) in cases.iter().enumerate() {
         let mut c = quiet_config();
