@@ -3,6 +3,7 @@ beside a straightforward SciPy implementation of the same finite-element model."
 
 from __future__ import annotations
 
+import statistics
 import time
 from typing import Any
 
@@ -25,27 +26,22 @@ def _move(twin: antenna.Twin, seconds: float, duration: float = 1.2) -> tuple[np
     return theta, rate, accel
 
 
-def _timed(fn: Any, repeats: int) -> float:
-    best = float("inf")
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - start)
-    return best
+def _timed(fn: Any) -> float:
+    start = time.perf_counter()
+    fn()
+    return time.perf_counter() - start
 
 
-def rtf_engine(config: antenna.Config, seconds: float, repeats: int = 3) -> float:
+def rtf_engine(config: antenna.Config, seconds: float) -> float:
+    """One timed run of the 45 degree move (the reset before it is not timed)."""
     twin = antenna.Twin(config)
     motion = _move(twin, seconds)
-
-    def run() -> None:
-        twin.reset()
-        twin.run_prescribed(*motion)
-
-    return seconds / _timed(run, repeats)
+    twin.run_prescribed(*motion)  # warm up
+    twin.reset()
+    return seconds / _timed(lambda: twin.run_prescribed(*motion))
 
 
-def rtf_contact(config: antenna.Config, seconds: float, repeats: int = 3) -> tuple[float, float]:
+def rtf_contact(config: antenna.Config, seconds: float) -> tuple[float, float]:
     """The tip pressed on a plane and rubbed along it: every tick has an active contact."""
     config = config.updated({"contact": {"friction_coefficient": 0.3}})
     twin = antenna.Twin(config)
@@ -75,14 +71,8 @@ def rtf_contact(config: antenna.Config, seconds: float, repeats: int = 3) -> tup
         fractions.append(float(np.mean(rec["contact_active"])))
 
     twin.run_prescribed(*setup)
-    best = float("inf")
-    for _ in range(repeats):
-        twin.reset()
-        twin.run_prescribed(*setup)
-        start = time.perf_counter()
-        run()
-        best = min(best, time.perf_counter() - start)
-    return seconds / best, min(fractions)
+    elapsed = _timed(run)
+    return seconds / elapsed, fractions[0]
 
 
 def rtf_scipy(config: antenna.Config, seconds: float) -> float:
@@ -94,13 +84,22 @@ def rtf_scipy(config: antenna.Config, seconds: float) -> float:
     return seconds / (time.perf_counter() - start)
 
 
-def bench(quick: bool = False) -> dict[str, Any]:
+def bench(quick: bool = False, rounds: int = 5) -> dict[str, Any]:
+    """Each figure is the median of `rounds` rounds; a round runs every measurement once, so the
+    engine and its baseline see the same machine load (this matters on a shared machine)."""
     config = antenna.Config()
+    modal_config = config.updated({"simulation": {"plant": "modal"}})
     seconds = 2.0 if quick else 10.0
-    rtf = rtf_engine(config, seconds)
-    contact, fraction = rtf_contact(config, seconds / 2)
-    scipy_rtf = rtf_scipy(config, 0.5 if quick else 2.0)
-    modal = rtf_engine(config.updated({"simulation": {"plant": "modal"}}), 10 * seconds)
+    samples: dict[str, list[float]] = {k: [] for k in ("fem", "contact", "scipy", "modal", "fraction")}
+    for _ in range(1 if quick else rounds):
+        samples["fem"].append(rtf_engine(config, seconds))
+        contact, fraction = rtf_contact(config, seconds / 2)
+        samples["contact"].append(contact)
+        samples["fraction"].append(fraction)
+        samples["scipy"].append(rtf_scipy(config, 0.5 if quick else 1.0))
+        samples["modal"].append(rtf_engine(modal_config, 10 * seconds))
+    rtf, contact, scipy_rtf, modal = (statistics.median(samples[k]) for k in ("fem", "contact", "scipy", "modal"))
+    fraction = min(samples["fraction"])
     result = {
         "rtf_no_contact": rtf,
         "rtf_contact": contact,
@@ -108,10 +107,13 @@ def bench(quick: bool = False) -> dict[str, Any]:
         "scipy_rtf_no_contact": scipy_rtf,
         "ratio_vs_scipy": rtf / scipy_rtf,
         "rtf_modal": modal,
+        "rounds": len(samples["fem"]),
+        "samples": {k: v for k, v in samples.items() if k != "fraction"},
         "elements": config.to_dict()["simulation"]["elements"],
         "goals": {"rtf_no_contact": 200, "rtf_contact": 50, "ratio_vs_scipy": 20, "rtf_modal": 10_000},
     }
-    print("Twin real-time factor (simulated s per wall s, one thread, 100 elements, both planes)")
+    print("Twin real-time factor (simulated s per wall s, one thread, 100 elements, both planes,")
+    print(f"every signal recorded; median of {result['rounds']} interleaved rounds)")
     for key, goal in result["goals"].items():
         value = result[key]
         print(f"  {key:<22}{value:>12.1f}   goal >= {goal}   {'ok' if value >= goal else 'BELOW GOAL'}")
