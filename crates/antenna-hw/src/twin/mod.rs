@@ -775,7 +775,8 @@ impl<B: BeamModel> Twin<B> {
             .all(|x| x.is_finite())
             && truth.tip_position_m.iter().all(|x| x.is_finite())
             && truth.wrench.is_finite();
-        let deflection = truth.tip_deflection_m[0].hypot(truth.tip_deflection_m[1]);
+        let [dy, dz] = truth.tip_deflection_m;
+        let deflection = (dy * dy + dz * dz).sqrt();
         let limit = MAX_DEFLECTION_FRACTION * self.beam.length();
         let reason = if !finite {
             Some(format!("non-finite state at tick {}", truth.tick))
