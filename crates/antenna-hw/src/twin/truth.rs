@@ -1,0 +1,148 @@
+//! Closing a tick: the sensor wrench from the balance of momentum, the sensor frame, and the
+//! ground truth.
+
+use super::*;
+
+impl<B: BeamModel> Twin<B> {
+    /// Position in the world frame of the point at arc length `s` (clamped to the beam).
+    pub fn point_position(&self, s: f64) -> [f64; 3] {
+        let l = self.beam.length();
+        let s = if s.is_finite() { s.clamp(0.0, l) } else { l };
+        let (qy, qz) = (&self.planes[0].q, &self.planes[1].q);
+        // Foreshortening integrated up to s (two-point Gauss per segment).
+        let mut shortening = 0.0;
+        let bounds = self.beam.segment_bounds();
+        let gauss = [0.5 - 0.5 / 3f64.sqrt(), 0.5 + 0.5 / 3f64.sqrt()];
+        for w in bounds.windows(2) {
+            let (a, b) = (w[0], w[1].min(s));
+            if b <= a {
+                break;
+            }
+            for gp in gauss {
+                let it = self.beam.interpolate(a + gp * (b - a));
+                let (vy, vz) = (it.slope_of(qy), it.slope_of(qz));
+                shortening += 0.25 * (b - a) * (vy * vy + vz * vz);
+            }
+        }
+        let it = self.beam.interpolate(s);
+        let local = Vector3::new(s - shortening, it.deflection(qy), it.deflection(qz));
+        let p = frames::rotated_to_world(self.theta[0], self.theta[1]) * local;
+        [p.x, p.y, p.z]
+    }
+
+    /// Close a tick: the sensor wrench from the balance of momentum, the sensor frame and the
+    /// ground truth.
+    pub(super) fn finish_tick(&mut self, applied: [f64; 2], saturated: [bool; 2], substeps: usize) {
+        let tick_s = self.config.simulation.tick_s;
+        let (s2, c2) = self.attitude_sin_cos();
+        let [w1, w2] = self.theta_d;
+        let alpha = [
+            c2 * self.theta_dd[0] - 2.0 * w1 * w2 * s2,
+            self.theta_dd[1] + w1 * w1 * s2 * c2,
+        ];
+        let beam = &self.beam;
+        let l = beam.length();
+        let mass = self.config.beam.mass_kg();
+        let grav = self.config.simulation.gravity_m_s2;
+        // Applied loads in the rotated frame: gravity, then the contact points.
+        let mut f_ext = Vector3::new(-mass * grav * s2, 0.0, -mass * grav * c2);
+        let mut moment = [0.0, -mass * grav * c2 * l / 2.0];
+        let mut torsion = 0.0;
+        let mut contact = ContactTruth {
+            object: -1,
+            ..Default::default()
+        };
+        let mut best = 0.0;
+        let r = frames::rotated_to_world_trig(self.theta[0].sin_cos(), (s2, c2));
+        for pt in &self.scratch.points[..self.active_points] {
+            let f = pt.force * pt.normal + pt.friction_force * pt.tangent;
+            f_ext += f;
+            moment[0] += pt.arc * f.y;
+            moment[1] += pt.arc * f.z;
+            torsion += pt.position.cross(&f).x;
+            if pt.force > best {
+                best = pt.force;
+                let pw = r * pt.position;
+                contact.object = pt.object as i64;
+                contact.arc_length_m = pt.arc;
+                contact.point_m = [pw.x, pw.y, pw.z];
+            }
+        }
+        if self.active_points > 0 {
+            let fw = r * (f_ext - Vector3::new(-mass * grav * s2, 0.0, -mass * grav * c2));
+            contact.active = true;
+            contact.points = self.active_points;
+            contact.force_n = [fw.x, fw.y, fw.z];
+            contact.onset_tick = self.contact_onset.map(|o| o.0);
+            contact.onset_time_s = self.contact_onset.map(|o| o.1);
+        } else {
+            self.contact_onset = None;
+        }
+        let (mr, mt) = (beam.rigid_coupling(), beam.translation_coupling());
+        let (jb, s1) = (beam.rigid_inertia(), beam.first_moment());
+        let (ay, az) = (&self.planes[0].qdd, &self.planes[1].qdd);
+        // Base on beam: torque about Z' (Gamma_1) and about -Y' (Gamma_2), and force.
+        let gamma1 = dot(mr, ay) + jb * alpha[0] - moment[0];
+        let gamma2 = dot(mr, az) + jb * alpha[1] - moment[1];
+        let force_y = dot(mt, ay) + s1 * alpha[0] - f_ext.y;
+        let force_z = dot(mt, az) + s1 * alpha[1] - f_ext.z;
+        let force_x = -s1 * (w1 * w1 * c2 * c2 + w2 * w2) - f_ext.x;
+        // The sensor reads the beam's wrench on it: the opposite of base-on-beam.
+        let wrench = Wrench {
+            force_n: [-force_x, -force_y, -force_z],
+            torque_nm: [torsion, gamma2, -gamma1],
+        };
+        let tip_interp = self.tip;
+        let (qy, qz) = (&self.planes[0].q, &self.planes[1].q);
+        let tip_local = Vector3::new(
+            l - beam.foreshortening(qy, qz),
+            tip_interp.deflection(qy),
+            tip_interp.deflection(qz),
+        );
+        let tip_v = r * tip_local;
+        let tip = [tip_v.x, tip_v.y, tip_v.z];
+        let (phi1, phi2) = frames::spherical_angles(&tip_v);
+        self.truth = GroundTruth {
+            tick: self.tick,
+            time_s: self.tick as f64 * tick_s,
+            theta_rad: self.theta,
+            theta_rate_rad_s: self.theta_d,
+            theta_accel_rad_s2: self.theta_dd,
+            coupling_torque_nm: [gamma1, gamma2],
+            wrench,
+            tip_position_m: tip,
+            tip_angles_rad: [phi1, phi2],
+            tip_deflection_m: [
+                tip_interp.deflection(&self.planes[0].q),
+                tip_interp.deflection(&self.planes[1].q),
+            ],
+            voltage_v: applied,
+            voltage_saturated: saturated,
+            motor_stuck: self.stuck,
+            substeps,
+            contact,
+        };
+        let (measured, wrench_saturated) = self.sensors.measure(&wrench);
+        let limits = |i: usize| {
+            (
+                self.theta[i] <= self.motors[i].limits[0],
+                self.theta[i] >= self.motors[i].limits[1],
+            )
+        };
+        let (az_min, az_max) = limits(0);
+        let (at_min, at_max) = limits(1);
+        self.frame = SensorFrame {
+            tick: self.tick,
+            time_s: self.tick as f64 * tick_s,
+            encoder_rad: self.sensors.encoders(self.theta),
+            wrench: measured,
+            limit_switches: LimitSwitches {
+                azimuth_min: az_min,
+                azimuth_max: az_max,
+                attitude_min: at_min,
+                attitude_max: at_max,
+            },
+            wrench_saturated,
+        };
+    }
+}
