@@ -109,7 +109,9 @@ fn undamped_free_vibration_conserves_energy() {
             t.step_prescribed(m).unwrap();
             worst = worst.max(((t.deflection_energy() - e0) / e0).abs());
         }
-        assert!(worst < 1e-3, "{model}: energy drift {worst}");
+        // The issue asks for 0.1 %; the trapezoidal rule conserves this energy exactly for a
+        // linear undamped system, so only round-off remains.
+        assert!(worst < 1e-8, "{model}: energy drift {worst}");
         // And it really vibrated: the tip crossed zero.
         assert!(e0 > 0.0);
     }

@@ -104,6 +104,8 @@ pub trait BeamModel: Send {
     fn foreshortening(&self, qy: &[f64], qz: &[f64]) -> f64;
     /// Solve K q = f in place (static deflection).
     fn solve_static(&self, rhs: &mut [f64]);
+    /// Solve M a = f in place.
+    fn solve_mass(&self, rhs: &mut [f64]);
     /// Interpolation of the deflection at arc length s in [0, l].
     fn interpolate(&self, s: f64) -> Interpolation;
     /// Arc lengths that split the beam into segments for contact search (starts at 0, ends at l).

@@ -23,6 +23,7 @@ pub struct FiniteElementBeam {
     /// int N'^T N' dx: 0.5 q^T G q is the foreshortening of the inextensible beam.
     geometric: BlockTridiagonal,
     stiffness_factor: BlockFactor,
+    mass_factor: BlockFactor,
     rigid_coupling: Vec<f64>,
     translation_coupling: Vec<f64>,
     unit_load: Vec<f64>,
@@ -108,6 +109,7 @@ impl FiniteElementBeam {
         let stiffness_factor = stiffness
             .factor()
             .map_err(|e| FemError(format!("stiffness: {e}")))?;
+        let mass_factor = mass.factor().map_err(|e| FemError(format!("mass: {e}")))?;
         let (frequencies, modes) =
             lowest_modes(&mass, &stiffness, &stiffness_factor, MODES_COMPUTED.min(n))?;
         let mut model = Self {
@@ -118,6 +120,7 @@ impl FiniteElementBeam {
             stiffness,
             geometric,
             stiffness_factor,
+            mass_factor,
             rigid_coupling,
             translation_coupling,
             unit_load,
@@ -487,6 +490,10 @@ impl BeamModel for FiniteElementBeam {
 
     fn foreshortening(&self, qy: &[f64], qz: &[f64]) -> f64 {
         0.5 * (self.geometric.quadratic_form(qy) + self.geometric.quadratic_form(qz))
+    }
+
+    fn solve_mass(&self, rhs: &mut [f64]) {
+        self.mass_factor.solve_in_place(rhs);
     }
 
     fn solve_static(&self, rhs: &mut [f64]) {

@@ -582,7 +582,7 @@ impl<B: BeamModel> Twin<B> {
     }
 
     /// Impose a deflection state in one plane (0: azimuth, 1: attitude), for experiments
-    /// that start from a deflected beam.
+    /// that start from a deflected beam (released with the motors at rest).
     pub fn set_deflection(&mut self, plane: usize, q: &[f64], qd: &[f64]) -> Result<(), TwinError> {
         let n = self.beam.dofs();
         if plane > 1 || q.len() != n || qd.len() != n {
@@ -595,7 +595,22 @@ impl<B: BeamModel> Twin<B> {
         }
         self.planes[plane].q.copy_from_slice(q);
         self.planes[plane].qd.copy_from_slice(qd);
-        self.planes[plane].qdd.fill(0.0);
+        // The acceleration consistent with the equation of motion, motors held: without it the
+        // first step would start from a wrong state (and an undamped beam would not keep its
+        // energy exactly).
+        let load = if plane == 1 {
+            self.gravity_per_cos() * self.theta[1].cos()
+        } else {
+            0.0
+        };
+        let mut acc = vec![0.0; n];
+        self.beam.internal_force(q, qd, &mut acc);
+        for (a, f) in acc.iter_mut().zip(self.beam.unit_load()) {
+            *a = load * f - *a;
+        }
+        self.beam.solve_mass(&mut acc);
+        self.planes[plane].qdd.copy_from_slice(&acc);
+        self.theta_dd = [0.0; 2];
         self.finish_tick(self.truth.voltage_v, [false; 2], 1);
         self.check_state()
     }

@@ -193,6 +193,9 @@ impl BeamModel for ModalBeam {
         }
         0.5 * s
     }
+    fn solve_mass(&self, _rhs: &mut [f64]) {
+        // Mass-normalised modes: M = I.
+    }
     fn solve_static(&self, rhs: &mut [f64]) {
         for k in 0..MODES {
             rhs[k] /= self.omega[k] * self.omega[k];
