@@ -408,7 +408,7 @@ impl Config {
                 ));
             }
         }
-        if name_is_attitude_out_of_range(&self.motors.attitude) {
+        if attitude_travel_reaches_the_vertical(&self.motors.attitude) {
             return Err(ConfigError::at(
                 "motors.attitude.limit_max_rad",
                 "attitude travel must stay within (-pi/2, pi/2): the azimuthal plane degenerates at the vertical",
@@ -504,7 +504,7 @@ impl Config {
     }
 }
 
-fn name_is_attitude_out_of_range(m: &MotorConfig) -> bool {
+fn attitude_travel_reaches_the_vertical(m: &MotorConfig) -> bool {
     let half_pi = std::f64::consts::FRAC_PI_2;
     m.limit_min_rad < -half_pi - 1e-12 || m.limit_max_rad > half_pi + 1e-12
 }
