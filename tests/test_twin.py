@@ -49,6 +49,12 @@ def test_bad_input_is_refused(quiet: antenna.Config) -> None:
         twin.add_object(objects.plane([0, 0, 0], [0, 0, 0]))
     with pytest.raises(antenna.ConfigError):
         twin.add_object({"kind": "cylinder", "radius_m": 1.0})
+    with pytest.raises(antenna.InputError, match="plane 0 or 1"):
+        twin.tip_load_deflection(7, 0.01)
+    with pytest.raises(antenna.InputError, match="finite"):
+        twin.point_position(float("nan"))
+    with pytest.raises(antenna.InputError, match="finite"):
+        twin.run_voltages(np.zeros((3, 2)), points=np.array([0.5, np.inf]))
 
 
 def test_a_state_beyond_the_linear_model_stops_the_twin(quiet: antenna.Config) -> None:
@@ -79,10 +85,12 @@ def test_prescribed_move_reaches_its_target_and_shakes_the_beam(quiet: antenna.C
     rec = twin.run_prescribed(theta, rate, accel)
     assert rec["theta_rad"][-1, 0] == pytest.approx(np.pi / 4)
     assert np.abs(rec["tip_deflection_m"][:, 0]).max() > 0.01
-    # Without angles' derivatives the engine differentiates them itself; close to the analytic run.
+    # Without the angles' derivatives the engine takes central differences: the beam's response
+    # matches the analytic run to a small fraction of its deflection.
     twin.reset()
     rec2 = twin.run_prescribed(theta)
-    assert np.abs(rec2["tip_deflection_m"][:, 0] - rec["tip_deflection_m"][:, 0]).max() < 1e-3
+    error = np.abs(rec2["tip_deflection_m"][:, 0] - rec["tip_deflection_m"][:, 0]).max()
+    assert error < 0.01 * np.abs(rec["tip_deflection_m"][:, 0]).max()
 
 
 def test_slotted_cylinder_is_touched_deeper_at_the_slot(quiet: antenna.Config) -> None:
@@ -111,21 +119,35 @@ def test_slotted_cylinder_is_touched_deeper_at_the_slot(quiet: antenna.Config) -
 
 
 def test_long_runs_release_the_gil(quiet: antenna.Config) -> None:
+    """While one thread runs the engine, another keeps running Python."""
+    import sys
+    import time
+
+    def spin(seconds: float) -> int:
+        count, end = 0, time.perf_counter() + seconds
+        while time.perf_counter() < end:
+            count += 1
+        return count
+
+    # What the main thread could do in one GIL switch interval, if the run held the GIL.
+    per_interval = spin(sys.getswitchinterval())
     twin = antenna.Twin(quiet)
+    started, done = threading.Event(), threading.Event()
     counter = 0
-    done = threading.Event()
 
     def work() -> None:
-        twin.run_voltages(np.zeros((20000, 2)))
+        started.set()
+        twin.run_voltages(np.zeros((100_000, 2)))
         done.set()
 
     thread = threading.Thread(target=work)
     thread.start()
+    started.wait()
     while not done.is_set():
         counter += 1
+        time.perf_counter()
     thread.join()
-    # With the GIL held during the run, this loop could only have spun before and after it.
-    assert counter > 10_000
+    assert counter > 20 * per_interval, f"{counter} iterations while the engine ran, {per_interval} per interval"
 
 
 def test_modal_plant_is_much_lighter_but_agrees_on_slow_moves(quiet: antenna.Config) -> None:

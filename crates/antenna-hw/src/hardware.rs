@@ -67,6 +67,9 @@ pub enum HardwareError {
     NonFiniteCommand { index: usize, value: f64 },
     #[error("device error: {0}")]
     Device(String),
+    /// The backend stopped itself (for the twin: its state left the model's range).
+    #[error("stopped: {0}")]
+    Fault(String),
 }
 
 /// A source of sensor frames and a sink of motor commands, one tick at a time.

@@ -44,6 +44,19 @@ fn steps_do_not_allocate() {
                 .unwrap();
             touched |= t.truth().contact.active;
         }
+        // Imposed motion into a lasting contact: whole-tick steps, backups and restores.
+        let start = t.truth().theta_rad;
+        for k in 1..=1500 {
+            let s = (k as f64 / 1000.0).min(1.0);
+            // From wherever the voltages left it to 0.16 rad: about 2 cm into the cylinder's side.
+            let theta = start[0] + (0.16 - start[0]) * s * s * (3.0 - 2.0 * s);
+            t.step_prescribed(antenna_hw::PrescribedMotion {
+                theta_rad: [theta, 0.0],
+                ..Default::default()
+            })
+            .unwrap();
+            touched |= t.truth().contact.active;
+        }
         let after = ALLOCATIONS.load(Ordering::SeqCst);
         assert!(touched, "the run must include contact");
         assert_eq!(after - before, 0, "allocations during steps");

@@ -161,7 +161,7 @@ fn a_beam_pushed_beyond_the_linear_model_stops_the_twin_cleanly() {
     let mut c = quiet_config();
     c.simulation.gravity_m_s2 = 0.0;
     let mut t = plant(c);
-    let q = t.tip_load_deflection(0, 0.7);
+    let q = t.tip_load_deflection(0, 0.7).unwrap();
     let zeros = vec![0.0; q.len()];
     // A 0.7 N tip load bends this beam about 1.7 m: meaningless for a linear model.
     let err = t.set_deflection(0, &q, &zeros).unwrap_err();

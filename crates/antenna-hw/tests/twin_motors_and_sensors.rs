@@ -3,7 +3,7 @@
 mod common;
 
 use antenna_core::config::Config;
-use antenna_hw::twin::{Plant, TwinError};
+use antenna_hw::twin::{Plant, PrescribedMotion, TwinError};
 use antenna_hw::{Hardware, HardwareError, MotorCommand};
 use common::*;
 
@@ -72,10 +72,17 @@ fn attitude_motor_holds_the_beam_against_gravity_and_voltage_saturates() {
 }
 
 #[test]
-fn a_voltage_driven_move_shakes_the_beam_and_the_sensor_sees_the_coupling_torque() {
+fn a_voltage_driven_move_obeys_the_motor_equation_with_the_beams_coupling_torque() {
+    // Eq. (1) seen from the beam side, n^2 J theta'' + n^2 v theta' = n K V - friction - Gamma_1,
+    // checked tick by tick against the beam's own momentum balance (which gives Gamma_1).
     let c = quiet_config();
-    let mut t = plant(c);
+    let m = &c.motors.azimuth;
+    let n = m.gear_ratio;
+    let coulomb = n * m.gain_nm_per_v * m.coulomb_friction_v;
+    let mut t = plant(c.clone());
     let mut max_deflection: f64 = 0.0;
+    let mut checked = 0;
+    let mut rate_before = 0.0;
     for k in 0..1500 {
         let v = if k < 150 {
             1.0
@@ -85,13 +92,50 @@ fn a_voltage_driven_move_shakes_the_beam_and_the_sensor_sees_the_coupling_torque
             0.0
         };
         t.step_voltage([v, 0.0]).unwrap();
-        max_deflection = max_deflection.max(t.truth().tip_deflection_m[0].abs());
-        let truth = t.truth();
-        // The sensor's Z' torque is minus the coupling torque (frames.rs).
-        assert!((truth.wrench.torque_nm[2] + truth.coupling_torque_nm[0]).abs() < 1e-12);
+        let truth = *t.truth();
+        max_deflection = max_deflection.max(truth.tip_deflection_m[0].abs());
+        let rate = truth.theta_rate_rad_s[0];
+        // Moving through the whole tick in one direction: kinetic friction is -coulomb sign(rate).
+        if rate_before * rate > 0.0 && rate.abs() > 1e-3 {
+            let lhs = n * n * m.rotor_inertia_kg_m2 * truth.theta_accel_rad_s2[0]
+                + n * n * m.viscous_friction_nm_s_per_rad * rate;
+            let rhs = n * m.gain_nm_per_v * truth.voltage_v[0]
+                - coulomb * rate.signum()
+                - truth.coupling_torque_nm[0];
+            assert!((lhs - rhs).abs() < 1e-9, "tick {k}: {lhs} vs {rhs}");
+            checked += 1;
+        }
+        rate_before = rate;
     }
+    assert!(checked > 300, "{checked} ticks checked");
     assert!(max_deflection > 1e-3, "{max_deflection}");
     assert!(t.truth().theta_rad[0] > 0.05);
+}
+
+#[test]
+fn a_motor_left_moving_by_a_prescribed_move_keeps_its_momentum() {
+    let mut t = plant(quiet_config());
+    for k in 1..=100 {
+        let theta = k as f64 * 1e-3;
+        t.step_prescribed(PrescribedMotion {
+            theta_rad: [theta, 0.0],
+            rate_rad_s: [1.0, 0.0],
+            accel_rad_s2: [0.0; 2],
+        })
+        .unwrap();
+    }
+    assert!(
+        !t.truth().motor_stuck[0],
+        "a motor turning at 1 rad/s is not stuck"
+    );
+    t.step_voltage([0.0, 0.0]).unwrap();
+    // Friction and viscosity slow it, they do not stop it in one tick.
+    let rate = t.truth().theta_rate_rad_s[0];
+    assert!(rate > 0.9 && rate < 1.0, "{rate}");
+    for _ in 0..2000 {
+        t.step_voltage([0.0, 0.0]).unwrap();
+    }
+    assert!(t.truth().motor_stuck[0] && t.truth().theta_rate_rad_s[0] == 0.0);
 }
 
 #[test]

@@ -97,10 +97,10 @@ fn undamped_free_vibration_conserves_energy() {
         } else {
             modal(c.clone())
         };
-        let q = t.tip_load_deflection(0, 0.01);
+        let q = t.tip_load_deflection(0, 0.01).unwrap();
         let zeros = vec![0.0; q.len()];
         t.set_deflection(0, &q, &zeros).unwrap();
-        let q2 = t.tip_load_deflection(1, -0.005);
+        let q2 = t.tip_load_deflection(1, -0.005).unwrap();
         t.set_deflection(1, &q2, &zeros).unwrap();
         let e0 = t.deflection_energy();
         let mut worst: f64 = 0.0;
@@ -122,7 +122,7 @@ fn damped_free_vibration_decays_at_the_first_mode_rate() {
     let mut c = quiet_config();
     c.simulation.gravity_m_s2 = 0.0;
     let mut t = plant(c.clone());
-    let q = t.tip_load_deflection(0, 0.01);
+    let q = t.tip_load_deflection(0, 0.01).unwrap();
     let zeros = vec![0.0; q.len()];
     t.set_deflection(0, &q, &zeros).unwrap();
     // Record tip deflection peaks over 4 s.

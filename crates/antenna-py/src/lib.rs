@@ -364,7 +364,9 @@ impl Twin {
     }
 
     /// Run one tick per row with the motor motion imposed: angles (ticks, 2), and optionally
-    /// rates and accelerations (central differences of the angles when omitted). Releases the GIL.
+    /// rates and accelerations. Omitted, the rates are central differences of the angles and
+    /// the accelerations central differences of the rates (given or derived); pass analytic
+    /// derivatives when you have them. Releases the GIL.
     #[pyo3(signature = (theta, rate = None, accel = None, points = None))]
     fn run_prescribed<'py>(
         &mut self,
@@ -399,9 +401,14 @@ impl Twin {
         finish_run(py, outcome)
     }
 
-    /// World position of the point at arc length `s` (m).
-    fn point_position<'py>(&self, py: Python<'py>, s: f64) -> Bound<'py, numpy::PyArray1<f64>> {
-        self.plant.point_position(s).to_vec().into_pyarray(py)
+    /// World position of the point at arc length `s` (m, clamped to the beam).
+    fn point_position<'py>(
+        &self,
+        py: Python<'py>,
+        s: f64,
+    ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
+        let p = self.plant.point_position(s).map_err(twin_err)?;
+        Ok(p.to_vec().into_pyarray(py))
     }
 
     /// World positions of `n` points evenly spread along the beam, shape (n, 3).
@@ -415,9 +422,14 @@ impl Twin {
             return Err(InputError::new_err("beam_shape needs at least 2 points"));
         }
         let l = self.plant.config().beam.length_m;
-        let data: Vec<f64> = (0..n)
-            .flat_map(|i| self.plant.point_position(l * i as f64 / (n - 1) as f64))
-            .collect();
+        let mut data = Vec::with_capacity(3 * n);
+        for i in 0..n {
+            data.extend(
+                self.plant
+                    .point_position(l * i as f64 / (n - 1) as f64)
+                    .map_err(twin_err)?,
+            );
+        }
         data.into_pyarray(py).reshape([n, 3])
     }
 
@@ -438,10 +450,12 @@ impl Twin {
         py: Python<'py>,
         plane: usize,
         force_n: f64,
-    ) -> Bound<'py, numpy::PyArray1<f64>> {
-        self.plant
+    ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
+        let q = self
+            .plant
             .tip_load_deflection(plane, force_n)
-            .into_pyarray(py)
+            .map_err(twin_err)?;
+        Ok(q.into_pyarray(py))
     }
 
     /// Kinetic plus elastic energy of the deflection (J).
@@ -450,14 +464,19 @@ impl Twin {
     }
 }
 
-/// Backward-difference derivative of rows, starting from `first` (the value before row 0).
+/// Central-difference derivative of rows sampled every `dt`, with `first` the value one
+/// sample before row 0 (the twin's current state); the last row takes a backward difference.
 fn differentiate(first: [f64; 2], rows: &[[f64; 2]], dt: f64) -> Vec<[f64; 2]> {
-    let mut prev = first;
-    rows.iter()
-        .map(|r| {
-            let d = [(r[0] - prev[0]) / dt, (r[1] - prev[1]) / dt];
-            prev = *r;
-            d
+    let n = rows.len();
+    (0..n)
+        .map(|k| {
+            let before = if k == 0 { first } else { rows[k - 1] };
+            let (after, span) = if k + 1 < n {
+                (rows[k + 1], 2.0 * dt)
+            } else {
+                (rows[k], dt)
+            };
+            [(after[0] - before[0]) / span, (after[1] - before[1]) / span]
         })
         .collect()
 }

@@ -123,6 +123,7 @@ impl<B: BeamModel> Twin<B> {
         let r_beam = self.config.beam.radius_m;
         let segs = self.beam.segment_bounds().len() - 1;
         let mut count = 0;
+        self.scratch.points_dropped = 0;
         for (oi, object) in self.objects.iter().enumerate() {
             let mut g0 = 0;
             while g0 < segs {
@@ -208,7 +209,9 @@ impl<B: BeamModel> Twin<B> {
                             }
                         }
                         let (g, _, n, p) = eval(self, best, seg);
-                        if g < CANDIDATE_MARGIN_M && count < MAX_CONTACT_POINTS {
+                        if g < CANDIDATE_MARGIN_M && count == MAX_CONTACT_POINTS {
+                            self.scratch.points_dropped += 1;
+                        } else if g < CANDIDATE_MARGIN_M {
                             self.scratch.points[count] = ContactPoint {
                                 object: oi,
                                 arc: best,
@@ -224,8 +227,10 @@ impl<B: BeamModel> Twin<B> {
                     if seg + 1 == segs
                         && dgb < 0.0
                         && gb < CANDIDATE_MARGIN_M
-                        && count < MAX_CONTACT_POINTS
+                        && count == MAX_CONTACT_POINTS
                     {
+                        self.scratch.points_dropped += 1;
+                    } else if seg + 1 == segs && dgb < 0.0 && gb < CANDIDATE_MARGIN_M {
                         let (g, _, n, p) = eval(self, s1, seg);
                         self.scratch.points[count] = ContactPoint {
                             object: oi,

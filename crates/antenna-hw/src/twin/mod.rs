@@ -136,6 +136,9 @@ pub struct ContactTruth {
     pub object: i64,
     /// Number of contact points.
     pub points: usize,
+    /// Candidate points beyond the MAX_CONTACT_POINTS the twin handles at once, left out of
+    /// the contact (zero unless the beam lies along a surface).
+    pub points_dropped: usize,
     /// Arc length of the contact point with the largest normal force (m).
     pub arc_length_m: f64,
     /// That point in the world frame (m).
@@ -279,6 +282,8 @@ struct Scratch {
     bounds_shortening: Vec<f64>,
     /// Tangent of the beam's line at the segment bounds (world frame, not normalised).
     bounds_tangent: Vec<Vector3<f64>>,
+    /// Contact candidates beyond MAX_CONTACT_POINTS in the last search (ignored, and reported).
+    points_dropped: usize,
 }
 
 /// The twin over a beam model `B`.
@@ -368,8 +373,14 @@ impl Plant {
     pub fn clear_objects(&mut self) {
         dispatch!(self, t => t.clear_objects())
     }
-    pub fn point_position(&self, arc_length_m: f64) -> [f64; 3] {
-        dispatch!(self, t => t.point_position(arc_length_m))
+    /// World position of the point at `arc_length_m` along the beam (clamped to [0, l]).
+    pub fn point_position(&self, arc_length_m: f64) -> Result<[f64; 3], TwinError> {
+        if !arc_length_m.is_finite() {
+            return Err(TwinError::Input(format!(
+                "arc length must be finite, got {arc_length_m}"
+            )));
+        }
+        Ok(dispatch!(self, t => t.point_position(arc_length_m)))
     }
     pub fn natural_frequencies(&self) -> Vec<f64> {
         dispatch!(self, t => t.beam().natural_frequencies().to_vec())
@@ -383,7 +394,7 @@ impl Plant {
     pub fn deflection_energy(&self) -> f64 {
         dispatch!(self, t => t.deflection_energy())
     }
-    pub fn tip_load_deflection(&self, plane: usize, force_n: f64) -> Vec<f64> {
+    pub fn tip_load_deflection(&self, plane: usize, force_n: f64) -> Result<Vec<f64>, TwinError> {
         dispatch!(self, t => t.tip_load_deflection(plane, force_n))
     }
 }
@@ -410,6 +421,12 @@ impl Plant {
             Batch::Voltages(v) => v.len(),
             Batch::Prescribed(m) => m.len(),
         };
+        if let Some(bad) = point_arc_lengths_m.iter().find(|s| !s.is_finite()) {
+            let err = TwinError::Input(format!(
+                "recorded points need finite arc lengths, got {bad}"
+            ));
+            return (Recording::with_capacity(0, &[]), Err(err));
+        }
         let mut rec = Recording::with_capacity(ticks, point_arc_lengths_m);
         for k in 0..ticks {
             let result = match batch {
@@ -427,7 +444,9 @@ impl Plant {
             rec.push(
                 &frame,
                 &truth,
-                point_arc_lengths_m.iter().map(|&s| self.point_position(s)),
+                point_arc_lengths_m
+                    .iter()
+                    .map(|&s| dispatch!(&*self, t => t.point_position(s))),
             );
         }
         (rec, Ok(()))
@@ -494,6 +513,7 @@ impl<B: BeamModel> Twin<B> {
             bounds_pos: vec![Vector3::zeros(); bounds],
             bounds_shortening: vec![0.0; bounds],
             bounds_tangent: vec![Vector3::zeros(); bounds],
+            points_dropped: 0,
         };
         let objects = config.objects.iter().map(Object::from_config).collect();
         let tip = beam.interpolate(beam.length());
@@ -610,13 +630,21 @@ impl<B: BeamModel> Twin<B> {
         }
         self.beam.solve_mass(&mut acc);
         self.planes[plane].qdd.copy_from_slice(&acc);
+        self.theta_d = [0.0; 2];
         self.theta_dd = [0.0; 2];
+        self.stuck = [true; 2];
         self.finish_tick(self.truth.voltage_v, [false; 2], 1);
         self.check_state()
     }
 
     /// Static deflection coordinates under a transverse tip force (for experiments).
-    pub fn tip_load_deflection(&self, _plane: usize, force_n: f64) -> Vec<f64> {
+    pub fn tip_load_deflection(&self, plane: usize, force_n: f64) -> Result<Vec<f64>, TwinError> {
+        // Both planes share one beam model: the plane only has to be a valid one.
+        if plane > 1 || !force_n.is_finite() {
+            return Err(TwinError::Input(format!(
+                "a tip load needs plane 0 or 1 and a finite force, got plane {plane}, {force_n} N"
+            )));
+        }
         let n = self.beam.dofs();
         let interp = self.beam.interpolate(self.beam.length());
         let mut f = vec![0.0; n];
@@ -624,7 +652,7 @@ impl<B: BeamModel> Twin<B> {
             f[interp.dofs[i]] += interp.value[i] * force_n;
         }
         self.beam.solve_static(&mut f);
-        f
+        Ok(f)
     }
 
     /// Elastic plus kinetic energy of the deflection relative to the rotating frame (J).
@@ -682,12 +710,16 @@ impl<B: BeamModel> Hardware for Twin<B> {
             }
         }
         self.advance(Drive::Voltage(command.voltage_v))
-            .map_err(|e| HardwareError::Device(e.to_string()))
+            .map_err(|e| match e {
+                TwinError::Diverged(reason) => HardwareError::Fault(reason),
+                other => HardwareError::Device(other.to_string()),
+            })
     }
 
+    /// The twin applies a command over the tick that `write_command` runs, so there is no
+    /// voltage left to cut between ticks: stopping is immediate and takes no time.
     fn stop_motors(&mut self) -> Result<(), HardwareError> {
-        self.advance(Drive::Voltage([0.0; 2]))
-            .map_err(|e| HardwareError::Device(e.to_string()))
+        Ok(())
     }
 
     fn tick_s(&self) -> f64 {

@@ -229,7 +229,16 @@ impl<B: BeamModel> Twin<B> {
                     rate_end[p] = m.rate_rad_s[p];
                     MotorMode::Prescribed(m.accel_rad_s2[p])
                 }
-                None if self.stuck[p] => MotorMode::Prescribed(0.0),
+                // A motor at rest is held by static friction until the break-away check below
+                // finds a torque that beats it; held, it does not move at all.
+                None if self.stuck[p] || self.theta_d[p] == 0.0 => {
+                    self.stuck[p] = true;
+                    theta_pred[p] = self.theta[p];
+                    rate_pred[p] = 0.0;
+                    theta_end[p] = self.theta[p];
+                    rate_end[p] = 0.0;
+                    MotorMode::Prescribed(0.0)
+                }
                 None => MotorMode::Free(-self.motors[p].coulomb_torque * self.theta_d[p].signum()),
             };
         }
@@ -280,7 +289,11 @@ impl<B: BeamModel> Twin<B> {
         let mut forces = [0.0; MAX_COLUMNS];
         let mut m = 0;
         let mut stopping = [false; 2];
-        for _pass in 0..4 {
+        // Each motor changes mode at most twice (held -> breaking away, moving -> stopping); the
+        // last pass only solves, so the committed state always comes from a solve with the
+        // committed modes.
+        const PASSES: usize = 6;
+        for pass in 0..PASSES {
             let free = modes.map(|md| matches!(md, MotorMode::Free(_)));
             // y0 = A0^-1 R.
             y0.copy_from_slice(&base_rhs);
@@ -504,7 +517,7 @@ impl<B: BeamModel> Twin<B> {
             }
             // Friction of the motors: stick, break away, or stop.
             let mut changed = false;
-            if prescribed.is_none() {
+            if prescribed.is_none() && pass + 1 < PASSES {
                 for p in 0..2 {
                     let o = self.block(p);
                     match modes[p] {
@@ -558,11 +571,18 @@ impl<B: BeamModel> Twin<B> {
                 self.theta[p] = theta_end[p];
                 self.theta_d[p] = rate_end[p];
                 self.theta_dd[p] = a;
-            } else if stopping[p] || self.stuck[p] {
+                // Voltages that follow start from this state: a motor left at rest is held.
+                self.stuck[p] = rate_end[p] == 0.0;
+            } else if stopping[p] {
+                // Friction stopped it within the step: the deceleration is real (the beam and
+                // the sensor felt it); from now on it is held.
                 self.theta[p] = theta_pred[p] + b2 * a;
                 self.theta_d[p] = 0.0;
-                self.theta_dd[p] = 0.0;
+                self.theta_dd[p] = a;
                 self.stuck[p] = true;
+            } else if self.stuck[p] {
+                self.theta_d[p] = 0.0;
+                self.theta_dd[p] = 0.0;
             } else {
                 self.theta[p] = theta_pred[p] + b2 * a;
                 self.theta_d[p] = rate_pred[p] + g * a;

@@ -4,9 +4,10 @@
 use super::*;
 
 impl<B: BeamModel> Twin<B> {
-    /// Position in the world frame of the point at arc length `s` (clamped to the beam).
+    /// Position in the world frame of the point at arc length `s` (m, clamped to [0, l]).
     pub fn point_position(&self, s: f64) -> [f64; 3] {
         let l = self.beam.length();
+        // A non-finite arc length is refused at the boundaries (Plant::run, the bindings).
         let s = if s.is_finite() { s.clamp(0.0, l) } else { l };
         let (qy, qz) = (&self.planes[0].q, &self.planes[1].q);
         // Foreshortening integrated up to s (two-point Gauss per segment).
@@ -72,6 +73,7 @@ impl<B: BeamModel> Twin<B> {
             let fw = r * (f_ext - Vector3::new(-mass * grav * s2, 0.0, -mass * grav * c2));
             contact.active = true;
             contact.points = self.active_points;
+            contact.points_dropped = self.scratch.points_dropped;
             contact.force_n = [fw.x, fw.y, fw.z];
             contact.onset_tick = self.contact_onset.map(|o| o.0);
             contact.onset_time_s = self.contact_onset.map(|o| o.1);
