@@ -135,6 +135,29 @@ impl BlockTridiagonal {
         diag_sum + 2.0 * off_sum
     }
 
+    /// x^T A x + y^T A y in one pass (the two bending planes share their matrices).
+    pub fn quadratic_form_pair(&self, x: &[f64], y: &[f64]) -> f64 {
+        let n = self.diag.len();
+        assert!(x.len() == 2 * n && y.len() == 2 * n && self.off.len() + 1 == n);
+        let (mut d_sum, mut o_sum) = ([0.0; 2], [0.0; 2]);
+        let blocks = x
+            .chunks_exact(2)
+            .zip(y.chunks_exact(2))
+            .zip(&self.diag)
+            .enumerate();
+        for (i, ((xi, yi), d)) in blocks {
+            d_sum[0] += d[0] * xi[0] * xi[0] + 2.0 * d[1] * xi[0] * xi[1] + d[2] * xi[1] * xi[1];
+            d_sum[1] += d[0] * yi[0] * yi[0] + 2.0 * d[1] * yi[0] * yi[1] + d[2] * yi[1] * yi[1];
+            if let Some(e) = self.off.get(i) {
+                let (xu, xv) = (x[2 * i + 2], x[2 * i + 3]);
+                let (yu, yv) = (y[2 * i + 2], y[2 * i + 3]);
+                o_sum[0] += xi[0] * (e[0] * xu + e[1] * xv) + xi[1] * (e[2] * xu + e[3] * xv);
+                o_sum[1] += yi[0] * (e[0] * yu + e[1] * yv) + yi[1] * (e[2] * yu + e[3] * yv);
+            }
+        }
+        (d_sum[0] + d_sum[1]) + 2.0 * (o_sum[0] + o_sum[1])
+    }
+
     /// Block Cholesky (LDL^T) factorisation; fails if the matrix is not positive definite.
     pub fn factor(&self) -> Result<BlockFactor, NotPositiveDefinite> {
         let n = self.diag.len();
@@ -304,6 +327,9 @@ mod tests {
         }
         let form: f64 = x.iter().zip(&y).map(|(a, b)| a * b).sum();
         assert!((a.quadratic_form(&x) - form).abs() < 1e-10);
+        let z: Vec<f64> = x.iter().map(|v| 0.5 * v + 1.0).collect();
+        let pair = a.quadratic_form(&x) + a.quadratic_form(&z);
+        assert!((a.quadratic_form_pair(&x, &z) - pair).abs() < 1e-10);
     }
 
     #[test]

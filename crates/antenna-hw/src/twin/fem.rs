@@ -489,7 +489,7 @@ impl BeamModel for FiniteElementBeam {
     }
 
     fn foreshortening(&self, qy: &[f64], qz: &[f64]) -> f64 {
-        0.5 * (self.geometric.quadratic_form(qy) + self.geometric.quadratic_form(qz))
+        0.5 * self.geometric.quadratic_form_pair(qy, qz)
     }
 
     fn solve_mass(&self, rhs: &mut [f64]) {
