@@ -690,3 +690,73 @@ length_m = 0.4
         assert!(Config::from_toml_str(&unknown).is_err());
     }
 }
+
+#[cfg(test)]
+mod malformed_input {
+    use super::*;
+
+    /// A small deterministic generator, so the test needs no extra crate and repeats exactly.
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> u64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            self.0 >> 33
+        }
+    }
+
+    #[test]
+    fn mangled_documents_are_refused_or_accepted_but_never_panic() {
+        let text = Config::default().to_toml_string();
+        let lines: Vec<&str> = text.lines().collect();
+        let junk = [
+            "",
+            "nan",
+            "-1",
+            "1e400",
+            "\"x\"",
+            "[1, 2]",
+            "{ a = 1 }",
+            "true",
+            "= =",
+            "[[objects]]",
+            "0",
+        ];
+        let mut rng = Lcg(7);
+        let mut refused = 0;
+        for _ in 0..2000 {
+            let mut doc: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+            for _ in 0..1 + rng.next() % 3 {
+                let i = (rng.next() as usize) % doc.len();
+                let j = (rng.next() as usize) % junk.len();
+                match rng.next() % 3 {
+                    0 => doc[i] = junk[j].to_string(),
+                    1 => {
+                        if let Some((key, _)) = doc[i].split_once('=') {
+                            doc[i] = format!("{key}= {}", junk[j]);
+                        }
+                    }
+                    _ => {
+                        let cut = (rng.next() as usize) % (doc[i].len() + 1);
+                        doc[i] = doc[i].chars().take(cut).collect();
+                    }
+                }
+            }
+            let mangled = doc.join("\n");
+            match std::panic::catch_unwind(|| Config::from_toml_str(&mangled)) {
+                Ok(Ok(c)) => c.validate().expect("an accepted document is valid"),
+                Ok(Err(e)) => {
+                    refused += 1;
+                    assert!(!e.message.is_empty());
+                }
+                Err(_) => panic!("parsing panicked on:\n{mangled}"),
+            }
+        }
+        assert!(
+            refused > 500,
+            "the mangling should break most documents ({refused} refused)"
+        );
+    }
+}
