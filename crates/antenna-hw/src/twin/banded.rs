@@ -113,6 +113,47 @@ impl BlockTridiagonal {
         out[2 * n - 1] = own[1] + from_below[1];
     }
 
+    /// Both planes at once: `out[k] = self * (x[k] + b y[k])` for k = 0, 1. Each block of the
+    /// matrix is loaded once for the two products.
+    pub fn mul_vec_combined_pair(
+        &self,
+        x: [&[f64]; 2],
+        y: [&[f64]; 2],
+        b: f64,
+        out: [&mut [f64]; 2],
+    ) {
+        let n = self.diag.len();
+        let [o0, o1] = out;
+        assert!(n > 0 && self.off.len() == n - 1);
+        assert!(
+            x.iter().chain(&y).all(|v| v.len() == 2 * n) && o0.len() == 2 * n && o1.len() == 2 * n
+        );
+        let z = |k: usize, i: usize| {
+            [
+                x[k][2 * i] + b * y[k][2 * i],
+                x[k][2 * i + 1] + b * y[k][2 * i + 1],
+            ]
+        };
+        let mut current = [z(0, 0), z(1, 0)];
+        let mut from_below = [[0.0; 2]; 2];
+        for (i, (d, e)) in self.diag.iter().zip(&self.off).enumerate() {
+            let next = [z(0, i + 1), z(1, i + 1)];
+            for (k, o) in [&mut *o0, &mut *o1].into_iter().enumerate() {
+                let own = sym_mul(d, current[k]);
+                let above = mat_mul(e, next[k]);
+                o[2 * i] = own[0] + above[0] + from_below[k][0];
+                o[2 * i + 1] = own[1] + above[1] + from_below[k][1];
+                from_below[k] = mat_t_mul(e, current[k]);
+            }
+            current = next;
+        }
+        for (k, o) in [o0, o1].into_iter().enumerate() {
+            let own = sym_mul(&self.diag[n - 1], current[k]);
+            o[2 * n - 2] = own[0] + from_below[k][0];
+            o[2 * n - 1] = own[1] + from_below[k][1];
+        }
+    }
+
     /// `out = self * x`.
     pub fn mul_vec(&self, x: &[f64], out: &mut [f64]) {
         self.mul_vec_combined(x, x, 0.0, out);
@@ -328,6 +369,17 @@ mod tests {
         let form: f64 = x.iter().zip(&y).map(|(a, b)| a * b).sum();
         assert!((a.quadratic_form(&x) - form).abs() < 1e-10);
         let z: Vec<f64> = x.iter().map(|v| 0.5 * v + 1.0).collect();
+        let (mut p0, mut p1, mut q0, mut q1) =
+            (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        a.mul_vec_combined(&x, &z, 0.3, &mut p0);
+        a.mul_vec_combined(&z, &x, 0.3, &mut p1);
+        a.mul_vec_combined_pair([&x, &z], [&z, &x], 0.3, [&mut q0, &mut q1]);
+        assert!(
+            p0.iter()
+                .zip(&q0)
+                .chain(p1.iter().zip(&q1))
+                .all(|(a, b)| (a - b).abs() < 1e-12)
+        );
         let pair = a.quadratic_form(&x) + a.quadratic_form(&z);
         assert!((a.quadratic_form_pair(&x, &z) - pair).abs() < 1e-10);
     }

@@ -88,6 +88,12 @@ pub trait BeamModel: Send {
     fn unit_load(&self) -> &[f64];
     /// out = K u + C v.
     fn internal_force(&self, u: &[f64], v: &[f64], out: &mut [f64]);
+    /// The internal forces of both planes (a model may share work between them).
+    fn internal_force_pair(&self, u: [&[f64]; 2], v: [&[f64]; 2], out: [&mut [f64]; 2]) {
+        let [o0, o1] = out;
+        self.internal_force(u[0], v[0], o0);
+        self.internal_force(u[1], v[1], o1);
+    }
     fn mul_mass(&self, x: &[f64], out: &mut [f64]);
     fn mul_stiffness(&self, x: &[f64], out: &mut [f64]);
     /// Prepare the Newmark iteration matrix M + gamma h C + beta h^2 K for a slot.

@@ -191,6 +191,41 @@ impl FiniteElementBeam {
     }
 }
 
+impl FiniteElementBeam {
+    /// [`Self::modal_correction`] of both planes, reading U and Z once.
+    fn modal_correction_pair(&self, step: &StepMatrix, a: &mut [f64], b: &mut [f64]) {
+        if !step.modal {
+            return;
+        }
+        let (ua, ub) = rows_dot_pair(&self.u_rows, a, b);
+        let ca: [f64; DAMPED_MODES] =
+            std::array::from_fn(|j| (0..DAMPED_MODES).map(|i| step.w[j][i] * ua[i]).sum());
+        let cb: [f64; DAMPED_MODES] =
+            std::array::from_fn(|j| (0..DAMPED_MODES).map(|i| step.w[j][i] * ub[i]).sum());
+        for ((ai, bi), z) in a.iter_mut().zip(b.iter_mut()).zip(&step.z_rows) {
+            *ai -= z[0] * ca[0] + z[1] * ca[1] + z[2] * ca[2];
+            *bi -= z[0] * cb[0] + z[1] * cb[1] + z[2] * cb[2];
+        }
+    }
+}
+
+/// U^T a and U^T b in one pass over U.
+#[inline]
+fn rows_dot_pair(
+    rows: &[[f64; DAMPED_MODES]],
+    a: &[f64],
+    b: &[f64],
+) -> ([f64; DAMPED_MODES], [f64; DAMPED_MODES]) {
+    let (mut sa, mut sb) = ([0.0; DAMPED_MODES], [0.0; DAMPED_MODES]);
+    for ((r, x), y) in rows.iter().zip(a).zip(b) {
+        for k in 0..DAMPED_MODES {
+            sa[k] += r[k] * x;
+            sb[k] += r[k] * y;
+        }
+    }
+    (sa, sb)
+}
+
 /// U^T x for U stored row by row, with two rows per iteration so that six independent sums
 /// (not three long chains) carry the work.
 #[inline]
@@ -407,6 +442,22 @@ impl BeamModel for FiniteElementBeam {
         }
     }
 
+    fn internal_force_pair(&self, u: [&[f64]; 2], v: [&[f64]; 2], out: [&mut [f64]; 2]) {
+        let [o0, o1] = out;
+        self.stiffness
+            .mul_vec_combined_pair(u, v, self.stiffness_damping, [&mut *o0, &mut *o1]);
+        if self.modal_u.is_empty() {
+            return;
+        }
+        for (o, v) in [(o0, v[0]), (o1, v[1])] {
+            let utv = rows_dot(&self.u_rows, v);
+            let c: [f64; DAMPED_MODES] = std::array::from_fn(|k| self.d_padded[k] * utv[k]);
+            for (oi, r) in o.iter_mut().zip(&self.u_rows) {
+                *oi += r[0] * c[0] + r[1] * c[1] + r[2] * c[2];
+            }
+        }
+    }
+
     fn mul_mass(&self, x: &[f64], out: &mut [f64]) {
         self.mass.mul_vec(x, out);
     }
@@ -484,8 +535,7 @@ impl BeamModel for FiniteElementBeam {
             .as_ref()
             .expect("prepare_step was called for this slot");
         step.banded.solve_pair_in_place(a, b);
-        self.modal_correction(step, a);
-        self.modal_correction(step, b);
+        self.modal_correction_pair(step, a, b);
     }
 
     fn foreshortening(&self, qy: &[f64], qz: &[f64]) -> f64 {

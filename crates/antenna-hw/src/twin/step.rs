@@ -247,18 +247,24 @@ impl<B: BeamModel> Twin<B> {
         let l = self.beam.length();
         let ext_theta = [0.0, q_gravity * l * l / 2.0];
         let mut base_rhs = std::mem::take(&mut self.scratch.rhs);
+        {
+            let [i0, i1] = &mut self.scratch.internal;
+            let (u, v) = (&self.scratch.pred_u, &self.scratch.pred_v);
+            self.beam
+                .internal_force_pair([&u[0], &u[1]], [&v[0], &v[1]], [i0, i1]);
+        }
         for p in 0..2 {
             let o = self.block(p);
-            self.beam.internal_force(
-                &self.scratch.pred_u[p],
-                &self.scratch.pred_v[p],
-                &mut self.scratch.internal,
-            );
             let mr = self.beam.rigid_coupling();
             let fl = self.beam.unit_load();
             let load = if p == 1 { q_gravity } else { 0.0 };
             let dst = &mut base_rhs[o + 1..o + 1 + n];
-            for (((d, f), m), k) in dst.iter_mut().zip(fl).zip(mr).zip(&self.scratch.internal) {
+            for (((d, f), m), k) in dst
+                .iter_mut()
+                .zip(fl)
+                .zip(mr)
+                .zip(&self.scratch.internal[p])
+            {
                 *d = load * f - m * e[p] - k;
             }
         }
