@@ -1,6 +1,6 @@
-//! Every signal and the ground truth of a run, tick by tick, in flat column-major-free
-//! vectors (row i of a signal with k components is `[i * k .. (i + 1) * k]`), ready to be
-//! handed to numpy without per-element work.
+//! Every signal and the ground truth of a run, tick by tick: one flat vector per signal, row
+//! i of a signal with k components at `[i * k .. (i + 1) * k]`, ready to become a numpy array
+//! without a copy.
 
 use super::GroundTruth;
 use crate::hardware::SensorFrame;
