@@ -208,39 +208,17 @@ impl<B: BeamModel> Twin<B> {
                                 side = 1;
                             }
                         }
-                        let (g, _, n, p) = eval(self, best, seg);
-                        if g < CANDIDATE_MARGIN_M && count == MAX_CONTACT_POINTS {
-                            self.scratch.points_dropped += 1;
-                        } else if g < CANDIDATE_MARGIN_M {
-                            self.scratch.points[count] = ContactPoint {
-                                object: oi,
-                                arc: best,
-                                gap: g,
-                                normal: n,
-                                position: p,
-                                ..Default::default()
-                            };
-                            count += 1;
+                        let (gap, _, normal, position) = eval(self, best, seg);
+                        if gap < CANDIDATE_MARGIN_M {
+                            self.scratch
+                                .add_candidate(&mut count, oi, best, gap, normal, position);
                         }
                     }
                     // Minimum at the tip: the gap still decreases there.
-                    if seg + 1 == segs
-                        && dgb < 0.0
-                        && gb < CANDIDATE_MARGIN_M
-                        && count == MAX_CONTACT_POINTS
-                    {
-                        self.scratch.points_dropped += 1;
-                    } else if seg + 1 == segs && dgb < 0.0 && gb < CANDIDATE_MARGIN_M {
-                        let (g, _, n, p) = eval(self, s1, seg);
-                        self.scratch.points[count] = ContactPoint {
-                            object: oi,
-                            arc: s1,
-                            gap: g,
-                            normal: n,
-                            position: p,
-                            ..Default::default()
-                        };
-                        count += 1;
+                    if seg + 1 == segs && dgb < 0.0 && gb < CANDIDATE_MARGIN_M {
+                        let (gap, _, normal, position) = eval(self, s1, seg);
+                        self.scratch
+                            .add_candidate(&mut count, oi, s1, gap, normal, position);
                     }
                 }
                 g0 = g1;
@@ -282,6 +260,33 @@ impl<B: BeamModel> Twin<B> {
 }
 
 /// Solve a small dense system in place by Gaussian elimination with partial pivoting.
+impl Scratch {
+    /// Keep a contact candidate, or count it as dropped when the list is full.
+    fn add_candidate(
+        &mut self,
+        count: &mut usize,
+        object: usize,
+        arc: f64,
+        gap: f64,
+        normal: Vector3<f64>,
+        position: Vector3<f64>,
+    ) {
+        if *count == MAX_CONTACT_POINTS {
+            self.points_dropped += 1;
+            return;
+        }
+        self.points[*count] = ContactPoint {
+            object,
+            arc,
+            gap,
+            normal,
+            position,
+            ..Default::default()
+        };
+        *count += 1;
+    }
+}
+
 pub(super) fn solve_dense(
     a: &mut [[f64; MAX_COLUMNS]; MAX_COLUMNS],
     b: &mut [f64; MAX_COLUMNS],
