@@ -35,6 +35,7 @@ pub struct Config {
     pub sensors: SensorsConfig,
     pub simulation: SimulationConfig,
     pub contact: ContactConfig,
+    pub control: ControlConfig,
     /// Rigid objects placed in the world frame (used by the twin).
     pub objects: Vec<ObjectConfig>,
 }
@@ -238,6 +239,107 @@ impl Default for ForceTorqueConfig {
             force_bias_n: [0.0; 3],
             torque_bias_nm: [0.0; 3],
             seed: 0,
+        }
+    }
+}
+
+/// Which control loops run (section 3.2); switchable at run time without a bump.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ControlMode {
+    /// Inner motor loops only: the "standard" baseline of the paper.
+    MotorOnly,
+    /// Inner loops and the outer vibration-damping loop with the fractional-order R(s).
+    #[default]
+    Complete,
+    /// As `Complete`, with the integer-order (alpha = 1) equivalent of R(s).
+    Integer,
+}
+
+/// How the inner loops' controllers are made discrete (see `control::inner`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum InnerDiscretisation {
+    /// The pole placement done in z on the zero-order-hold motor: exact sampled M(s).
+    #[default]
+    PolePlacement,
+    /// Table 3's continuous controllers discretised by Tustin.
+    Tustin,
+}
+
+/// How the fractional-order operator of R(s) is realised in discrete time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum FractionalMethod {
+    /// Oustaloup's recursive approximation (second-order sections): the cheap default.
+    #[default]
+    Oustaloup,
+    /// Short-memory Gruenwald-Letnikov series (FIR, Tustin generating function).
+    GrunwaldLetnikov,
+}
+
+/// The controllers of section 3.2 and their safety limits.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControlConfig {
+    pub mode: ControlMode,
+    /// |p| of the inner loops: their four closed-loop poles at -p and M(s) = 1/(1 + s/p)^2.
+    pub inner_pole_rad_s: f64,
+    pub inner_discretisation: InnerDiscretisation,
+    /// Feed forward the Coulomb friction along the model-reference velocity of M(s) theta*,
+    /// starting from `coulomb_friction_v` of `motors` and learnt during moves (an addition
+    /// to the paper, see `control::inner::FrictionCompensator`).
+    pub coulomb_compensation: bool,
+    /// Velocity over which that feedforward fades in, tanh(v / scale) (rad/s).
+    pub friction_velocity_scale_rad_s: f64,
+    /// Rate at which the feedforward's amplitude learns, during planned moves, the friction
+    /// the integral action is seen to supply (1/s; 0 keeps `coulomb_friction_v` of `motors`).
+    pub friction_learning_rate_per_s: f64,
+    /// Eq. (8), the outer-loop controller gain ((1 + Tz s)/(1 + Tp s))^order.
+    pub outer_gain_rad_per_nm: f64,
+    pub outer_zero_time_constant_s: f64,
+    pub outer_pole_time_constant_s: f64,
+    pub outer_order: f64,
+    pub fractional_method: FractionalMethod,
+    /// Memory of the Gruenwald-Letnikov series (samples).
+    pub fractional_memory: usize,
+    /// Frequency of the first mode cancelled by Q(s) = 1 + s^2 / omega_1^2 (rad/s).
+    pub first_mode_rad_s: f64,
+    /// The integer-order equivalent K / (1 + T s); when absent it is designed at start to give
+    /// the fractional controller's phase margin and crossover of the first mode on eq. (2).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub integer_gain_rad_per_nm: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub integer_time_constant_s: Option<f64>,
+    /// Remove the gravity torque (from the measured attitude) before the outer loop.
+    pub gravity_compensation: bool,
+    /// A motor saturated this long is a fault: both motors get zero volts (s).
+    pub max_saturation_s: f64,
+    /// Time constant over which a mode switch blends the motor references (s).
+    pub switch_time_constant_s: f64,
+}
+
+impl Default for ControlConfig {
+    fn default() -> Self {
+        Self {
+            mode: ControlMode::Complete,
+            inner_pole_rad_s: 60.0,
+            inner_discretisation: InnerDiscretisation::PolePlacement,
+            coulomb_compensation: true,
+            friction_velocity_scale_rad_s: 3e-4,
+            friction_learning_rate_per_s: 30.0,
+            outer_gain_rad_per_nm: 2.16,
+            outer_zero_time_constant_s: 0.0,
+            outer_pole_time_constant_s: 0.14,
+            outer_order: 0.55,
+            fractional_method: FractionalMethod::Oustaloup,
+            fractional_memory: 1000,
+            first_mode_rad_s: paper::EQ2_MODES[0].pole_omega_d,
+            integer_gain_rad_per_nm: None,
+            integer_time_constant_s: None,
+            gravity_compensation: true,
+            max_saturation_s: 0.25,
+            switch_time_constant_s: 0.05,
         }
     }
 }
@@ -457,6 +559,65 @@ impl Config {
             "sensors.force_torque.band_noise_std_nm",
             ft.band_noise_std_nm,
         )?;
+        let c = &self.control;
+        positive("control.inner_pole_rad_s", c.inner_pole_rad_s)?;
+        for (i, name) in ["azimuth", "attitude"].iter().enumerate() {
+            let m = self.motors.get(i);
+            if 4.0 * c.inner_pole_rad_s <= m.viscous_friction_nm_s_per_rad / m.rotor_inertia_kg_m2 {
+                return Err(ConfigError::at(
+                    "control.inner_pole_rad_s",
+                    format!("4 p must exceed the motor pole v/J of motors.{name} for a stable h"),
+                ));
+            }
+        }
+        positive(
+            "control.friction_velocity_scale_rad_s",
+            c.friction_velocity_scale_rad_s,
+        )?;
+        non_negative(
+            "control.friction_learning_rate_per_s",
+            c.friction_learning_rate_per_s,
+        )?;
+        positive("control.outer_gain_rad_per_nm", c.outer_gain_rad_per_nm)?;
+        positive(
+            "control.outer_pole_time_constant_s",
+            c.outer_pole_time_constant_s,
+        )?;
+        non_negative(
+            "control.outer_zero_time_constant_s",
+            c.outer_zero_time_constant_s,
+        )?;
+        if c.outer_zero_time_constant_s > c.outer_pole_time_constant_s {
+            return Err(ConfigError::at(
+                "control.outer_zero_time_constant_s",
+                "must not exceed outer_pole_time_constant_s (R is a lag, f >= 1)",
+            ));
+        }
+        positive("control.outer_order", c.outer_order)?;
+        if c.outer_order > 2.0 {
+            return Err(ConfigError::at("control.outer_order", "must be in (0, 2]"));
+        }
+        if !(2..=100_000).contains(&c.fractional_memory) {
+            return Err(ConfigError::at(
+                "control.fractional_memory",
+                "must be 2..=100000 samples",
+            ));
+        }
+        positive("control.first_mode_rad_s", c.first_mode_rad_s)?;
+        if let Some(k) = c.integer_gain_rad_per_nm {
+            positive("control.integer_gain_rad_per_nm", k)?;
+        }
+        if let Some(t) = c.integer_time_constant_s {
+            positive("control.integer_time_constant_s", t)?;
+        }
+        if c.integer_gain_rad_per_nm.is_some() != c.integer_time_constant_s.is_some() {
+            return Err(ConfigError::at(
+                "control.integer_time_constant_s",
+                "give both integer_gain_rad_per_nm and integer_time_constant_s, or neither",
+            ));
+        }
+        positive("control.max_saturation_s", c.max_saturation_s)?;
+        positive("control.switch_time_constant_s", c.switch_time_constant_s)?;
         let s = &self.simulation;
         positive("simulation.tick_s", s.tick_s)?;
         let nyquist = 0.5 / s.tick_s;

@@ -33,6 +33,11 @@ impl Biquad {
         self.state = [0.0; 2];
     }
 
+    /// The direct form II transposed state (for starting a filter at a steady state).
+    pub fn set_state(&mut self, state: [f64; 2]) {
+        self.state = state;
+    }
+
     /// Frequency response at `omega_rad_s` for sample time `ts`: (magnitude, phase in rad).
     pub fn frequency_response(&self, omega_rad_s: f64, ts: f64) -> (f64, f64) {
         let w = omega_rad_s * ts;

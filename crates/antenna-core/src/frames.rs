@@ -41,6 +41,12 @@ pub fn rotated_to_world_trig((s1, c1): (f64, f64), (s2, c2): (f64, f64)) -> Matr
     )
 }
 
+/// The coupling torques (Gamma_1^coup, Gamma_2^coup) of eq. (2) from the sensor's torque in
+/// X', Y', Z' (the beam-on-sensor wrench): (-Gamma_z', +Gamma_y').
+pub fn coupling_torques(sensor_torque_nm: &[f64; 3]) -> [f64; 2] {
+    [-sensor_torque_nm[2], sensor_torque_nm[1]]
+}
+
 /// Spherical angles (azimuth phi1, elevation phi2) of a world point seen from the base, the
 /// tip angles of the paper.
 pub fn spherical_angles(p: &Vector3<f64>) -> (f64, f64) {

@@ -16,8 +16,12 @@
 
 pub mod beam_theory;
 pub mod config;
+pub mod control;
 pub mod filters;
+pub mod fractional;
 pub mod frames;
+pub mod lti;
+pub mod numeric;
 pub mod paper;
 pub mod trajectory;
 

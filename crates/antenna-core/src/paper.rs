@@ -62,6 +62,17 @@ pub const EQ2_MODES: [IdentifiedMode; 3] = [
     },
 ];
 
+/// Eq. (2)'s denominators as printed, s^2 + [0] s + [1]: 0.3 s + 16.4^2, 0.84 s + 104^2,
+/// 4.6 s + 289^2. The paper's list of poles says -0.4 +- j104 for the second mode, where its
+/// 0.84 s gives -0.42; the margins the paper's loop is checked against (PAPER-NOTES: 21.2
+/// degrees, min |1 + L| = 0.345) come from the printed transfer function, so the outer-loop
+/// design uses these, while [`EQ2_MODES`] keeps the listed poles (the twin's damping).
+pub const EQ2_DENOMINATORS: [[f64; 2]; 3] = [
+    [0.3, 16.4 * 16.4],
+    [0.84, 104.0 * 104.0],
+    [4.6, 289.0 * 289.0],
+];
+
 /// Gravity constant used by the paper (m/s^2).
 pub const GRAVITY_M_S2: f64 = 9.81;
 

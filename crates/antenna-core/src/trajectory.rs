@@ -81,6 +81,48 @@ impl PointToPoint {
     }
 }
 
+/// A tip move of both axes (azimuth phi1, attitude phi2) from `start` to `end`, taking
+/// `duration` seconds from `start_time_s`; an axis whose start and end agree stays put.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointMove {
+    axes: [PointToPoint; 2],
+    start_time_s: f64,
+}
+
+impl JointMove {
+    pub fn new(
+        start: [f64; 2],
+        end: [f64; 2],
+        duration: f64,
+        start_time_s: f64,
+    ) -> Result<Self, TrajectoryError> {
+        if !start_time_s.is_finite() {
+            return Err(TrajectoryError("start time must be finite".into()));
+        }
+        Ok(Self {
+            axes: [
+                PointToPoint::new(start[0], end[0], duration)?,
+                PointToPoint::new(start[1], end[1], duration)?,
+            ],
+            start_time_s,
+        })
+    }
+
+    pub fn end_time_s(&self) -> f64 {
+        self.start_time_s + self.axes[0].duration
+    }
+
+    pub fn sample(&self, t: f64) -> [ReferenceSample; 2] {
+        let local = t - self.start_time_s;
+        [self.axes[0].sample(local), self.axes[1].sample(local)]
+    }
+
+    /// The reference at the ticks k = 0..ticks (t = k tick_s).
+    pub fn references(&self, ticks: usize, tick_s: f64) -> Vec<[ReferenceSample; 2]> {
+        (0..ticks).map(|k| self.sample(k as f64 * tick_s)).collect()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -3,16 +3,23 @@
 mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 use common::*;
 
 struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    // Per thread: the test harness runs tests on parallel threads.
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(|a| a.get())
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        ALLOCATIONS.with(|a| a.set(a.get() + 1));
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
@@ -37,7 +44,7 @@ fn steps_do_not_allocate() {
             length_m: 0.6,
         });
     for mut t in [plant(c.clone()), modal(c)] {
-        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        let before = allocations();
         let mut touched = false;
         for k in 0..1500 {
             t.step_voltage([if k < 400 { 0.9 } else { 0.0 }, 0.0])
@@ -57,8 +64,45 @@ fn steps_do_not_allocate() {
             .unwrap();
             touched |= t.truth().contact.active;
         }
-        let after = ALLOCATIONS.load(Ordering::SeqCst);
+        let after = allocations();
         assert!(touched, "the run must include contact");
         assert_eq!(after - before, 0, "allocations during steps");
+    }
+}
+
+#[test]
+fn a_control_tick_does_not_allocate() {
+    use antenna_core::config::{Config, ControlMode, FractionalMethod};
+    use antenna_core::control::{ControlInput, Controller};
+    use antenna_core::trajectory::JointMove;
+    for method in [
+        FractionalMethod::Oustaloup,
+        FractionalMethod::GrunwaldLetnikov,
+    ] {
+        let mut config = Config::default();
+        config.control.fractional_method = method;
+        let mut controller = Controller::new(&config).unwrap();
+        let mut t = plant(config);
+        let mv = JointMove::new([0.0, 0.0], [0.5, 0.3], 1.2, 0.1).unwrap();
+        let before = allocations();
+        for k in 0..1500 {
+            if k == 700 {
+                controller.set_mode(ControlMode::Integer);
+            }
+            let frame = t.frame();
+            let input = ControlInput {
+                reference: mv.sample(k as f64 * 1e-3),
+                encoder_rad: frame.encoder_rad,
+                coupling_torque_nm: antenna_core::frames::coupling_torques(&frame.wrench.torque_nm),
+            };
+            let out = controller.step(&input);
+            t.step_voltage(out.voltage_v).unwrap();
+        }
+        let after = allocations();
+        assert_eq!(
+            after - before,
+            0,
+            "allocations during control ticks ({method:?})"
+        );
     }
 }

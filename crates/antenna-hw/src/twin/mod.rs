@@ -39,6 +39,7 @@
 
 mod banded;
 mod beam;
+mod closed_loop;
 mod contact;
 mod fem;
 mod modal;
@@ -51,6 +52,7 @@ mod truth;
 pub use banded::{BlockFactor, BlockTridiagonal, NotPositiveDefinite};
 pub use beam::{BeamModel, Interpolation, StepSlot};
 use beam::{axpy, dot};
+pub use closed_loop::{CONTROL_SIGNALS_F64, ClosedLoopRun, ControlRecording};
 pub use fem::{FemError, FiniteElementBeam};
 pub use modal::ModalBeam;
 pub use objects::{Object, SurfaceDistance};
@@ -394,6 +396,14 @@ impl Plant {
     pub fn deflection_energy(&self) -> f64 {
         dispatch!(self, t => t.deflection_energy())
     }
+    pub fn apply_impulse(
+        &mut self,
+        plane: usize,
+        arc_length_m: f64,
+        impulse_n_s: f64,
+    ) -> Result<(), TwinError> {
+        dispatch!(self, t => t.apply_impulse(plane, arc_length_m, impulse_n_s))
+    }
     pub fn tip_load_deflection(&self, plane: usize, force_n: f64) -> Result<Vec<f64>, TwinError> {
         dispatch!(self, t => t.tip_load_deflection(plane, force_n))
     }
@@ -440,16 +450,20 @@ impl Plant {
                 };
                 return (rec, Err(e));
             }
-            let (frame, truth) = (*self.frame(), *self.truth());
-            rec.push(
-                &frame,
-                &truth,
-                point_arc_lengths_m
-                    .iter()
-                    .map(|&s| dispatch!(&*self, t => t.point_position(s))),
-            );
+            self.record(&mut rec, point_arc_lengths_m);
         }
         (rec, Ok(()))
+    }
+
+    /// Append the current tick to a recording.
+    fn record(&self, rec: &mut Recording, point_arc_lengths_m: &[f64]) {
+        rec.push(
+            self.frame(),
+            self.truth(),
+            point_arc_lengths_m
+                .iter()
+                .map(|&s| dispatch!(self, t => t.point_position(s))),
+        );
     }
 }
 
@@ -635,6 +649,38 @@ impl<B: BeamModel> Twin<B> {
         self.stuck = [true; 2];
         self.finish_tick(self.truth.voltage_v, [false; 2], 1);
         self.check_state()
+    }
+
+    /// Strike the beam: a transverse impulse (N s) at `arc_length_m` in one plane, taken by
+    /// the beam with its base held during the blow (the motors are at rest afterwards, as
+    /// [`Self::set_deflection`] leaves them). The excitation of a free-decay (pluck)
+    /// experiment that reaches every mode in proportion to its shape at the point struck.
+    pub fn apply_impulse(
+        &mut self,
+        plane: usize,
+        arc_length_m: f64,
+        impulse_n_s: f64,
+    ) -> Result<(), TwinError> {
+        let l = self.beam.length();
+        if plane > 1 || !impulse_n_s.is_finite() || !(0.0..=l).contains(&arc_length_m) {
+            return Err(TwinError::Input(format!(
+                "an impulse needs plane 0 or 1, an arc length in [0, {l}] m and a finite impulse, got plane {plane}, {arc_length_m} m, {impulse_n_s} N s"
+            )));
+        }
+        let interp = self.beam.interpolate(arc_length_m);
+        let mut dv = vec![0.0; self.beam.dofs()];
+        for i in 0..interp.count {
+            dv[interp.dofs[i]] += interp.value[i] * impulse_n_s;
+        }
+        self.beam.solve_mass(&mut dv);
+        let q = self.planes[plane].q.clone();
+        let qd: Vec<f64> = self.planes[plane]
+            .qd
+            .iter()
+            .zip(&dv)
+            .map(|(a, b)| a + b)
+            .collect();
+        self.set_deflection(plane, &q, &qd)
     }
 
     /// Static deflection coordinates under a transverse tip force (for experiments).
