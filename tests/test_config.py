@@ -75,3 +75,31 @@ def test_the_shipped_configuration_file_is_the_default() -> None:
 
     path = Path(__file__).resolve().parent.parent / "config" / "paper-antenna.toml"
     assert antenna.Config.load(path) == antenna.Config()
+
+
+@pytest.mark.parametrize(
+    ("overrides", "key"),
+    [
+        ({"control": {"outer_order": 2.5}}, "control.outer_order"),
+        ({"control": {"inner_pole_rad_s": 1.0}}, "control.inner_pole_rad_s"),
+        ({"control": {"outer_zero_time_constant_s": 0.5}}, "control.outer_zero_time_constant_s"),
+        ({"control": {"integer_gain_rad_per_nm": 1.7}}, "control.integer_time_constant_s"),
+        ({"control": {"fractional_memory": 1}}, "control.fractional_memory"),
+        ({"control": {"max_saturation_s": 0.0}}, "control.max_saturation_s"),
+    ],
+)
+def test_non_physical_control_settings_name_their_key(overrides, key) -> None:
+    with pytest.raises(antenna.ConfigError, match=key.replace(".", r"\.")):
+        antenna.Config().updated(overrides)
+
+
+def test_control_modes_and_methods_are_checked_by_name() -> None:
+    with pytest.raises(antenna.ConfigError, match="unknown variant `fast`, expected one of `motor_only`"):
+        antenna.Config().updated({"control": {"mode": "fast"}})
+    c = antenna.Config().updated({"control": {"integer_gain_rad_per_nm": 1.5, "integer_time_constant_s": 0.05}})
+    assert antenna.Controller(c).integer_controller() == {
+        "gain": 1.5,
+        "zero_time_constant_s": 0.0,
+        "pole_time_constant_s": 0.05,
+        "order": 1.0,
+    }

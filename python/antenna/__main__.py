@@ -24,7 +24,7 @@ def main(argv: list[str] | None = None) -> int:
     rep.add_argument("--seed", type=int, default=0, help="sensor noise seed")
 
     bench = sub.add_parser("bench", help="run a benchmark against its baseline")
-    bench.add_argument("name", choices=["twin"])
+    bench.add_argument("name", choices=["twin", "control"])
     bench.add_argument("--json", dest="json_path", help="write the figures as JSON")
     bench.add_argument("--quick", action="store_true", help="shorter runs (noisier figures)")
 
@@ -39,9 +39,9 @@ def main(argv: list[str] | None = None) -> int:
             write_json(result, args.json_path)
             print(f"wrote {args.json_path}")
     elif args.command == "bench":
-        from antenna.bench import twin
+        from antenna.bench import control, twin
 
-        result = twin.bench(quick=args.quick)
+        result = (twin.bench if args.name == "twin" else control.bench)(quick=args.quick)
         if args.json_path:
             write_json(result, args.json_path)
             print(f"wrote {args.json_path}")

@@ -10,9 +10,20 @@ from typing_extensions import Self
 __all__ = [
     "Config",
     "Twin",
+    "Controller",
     "paper_eq2_modes",
     "point_to_point",
     "beam_theory",
+    "inner_loop_gains",
+    "outer_loop_analysis",
+    "open_loop_response",
+    "frequency_grid",
+    "design_eq7",
+    "integer_equivalent",
+    "fractional_discretisation",
+    "tustin",
+    "zoh",
+    "joint_move",
     "ConfigError",
     "InputError",
     "TwinStopped",
@@ -88,3 +99,82 @@ class Twin:
     def set_deflection(self, plane: int, q: npt.NDArray[np.float64], qd: npt.NDArray[np.float64]) -> None: ...
     def tip_load_deflection(self, plane: int, force_n: float) -> npt.NDArray[np.float64]: ...
     def deflection_energy(self) -> float: ...
+    def frame(self) -> dict[str, Any]: ...
+    def apply_impulse(self, plane: int, arc_length_m: float, impulse_n_s: float) -> None: ...
+    def run_closed_loop(
+        self,
+        controller: Controller,
+        reference: npt.ArrayLike,
+        mode_switches: list[tuple[int, str]] | None = None,
+        points: npt.ArrayLike | None = None,
+    ) -> dict[str, Any]:
+        """Recording plus a "control" dict; reference has shape (ticks, 2, 3..5)."""
+
+_Lag = dict[str, float]
+
+@final
+class Controller:
+    """The controllers of section 3.2 for both axes (modes motor_only, complete, integer)."""
+
+    def __new__(cls, config: Config | None = None) -> Self: ...
+    @property
+    def mode(self) -> str: ...
+    @mode.setter
+    def mode(self, mode: str) -> None: ...
+    @property
+    def fault(self) -> str | None: ...
+    @property
+    def tick_s(self) -> float: ...
+    @property
+    def friction_estimate_v(self) -> tuple[float, float]: ...
+    def start_at(self, theta: npt.ArrayLike) -> None: ...
+    def step(
+        self, reference: npt.ArrayLike, encoder_rad: npt.ArrayLike, coupling_torque_nm: npt.ArrayLike
+    ) -> dict[str, Any]: ...
+    def fractional_controller(self) -> _Lag: ...
+    def integer_controller(self) -> _Lag: ...
+    def inner_gains(self, axis: int) -> dict[str, float]: ...
+    def inner_discrete(self, axis: int) -> dict[str, Any]: ...
+    def coefficients(self) -> dict[str, Any]: ...
+    def time_ticks(
+        self, reference: npt.ArrayLike, encoder_rad: npt.ArrayLike, coupling_torque_nm: npt.ArrayLike
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+
+_Plant = str | Config
+
+def inner_loop_gains(config: Config, axis: int) -> dict[str, float]:
+    """Eq. (4) by pole placement for motor ``axis``: a0, a1, a2, b0, b1, h (Table 3)."""
+
+def outer_loop_analysis(controller: _Lag | None = None, plant: _Plant | None = None) -> dict[str, Any]:
+    """Crossovers and margins, spillover, return difference, stability, closed-loop modes."""
+
+def open_loop_response(
+    omegas: npt.ArrayLike, controller: _Lag | None = None, plant: _Plant | None = None
+) -> npt.NDArray[np.complex128]: ...
+def frequency_grid(low: float, high: float, points: int, plant: _Plant | None = None) -> npt.NDArray[np.float64]: ...
+def design_eq7(
+    order: float, phase_margin_deg: float, crossover_rad_s: float, plant: _Plant | None = None
+) -> dict[str, float]: ...
+def integer_equivalent(controller: _Lag | None = None, plant: _Plant | None = None) -> _Lag: ...
+def fractional_discretisation(
+    method: str,
+    controller: _Lag | None = None,
+    sample_time_s: float = 1e-3,
+    memory: int = 1000,
+    band_low_rad_s: float = 0.1,
+    band_high_rad_s: float = 300.0,
+    omegas: npt.ArrayLike | None = None,
+) -> dict[str, Any]: ...
+def tustin(
+    num: list[float], den: list[float], sample_time_s: float, prewarp_rad_s: float | None = None
+) -> tuple[list[float], list[float]]: ...
+def zoh(num: list[float], den: list[float], sample_time_s: float) -> tuple[list[float], list[float]]: ...
+def joint_move(
+    start: npt.ArrayLike,
+    end: npt.ArrayLike,
+    duration: float,
+    ticks: int,
+    start_time_s: float = 0.0,
+    tick_s: float = 1e-3,
+) -> npt.NDArray[np.float64]:
+    """Shape (ticks, 2, 5): per axis position, velocity, acceleration, jerk, snap."""

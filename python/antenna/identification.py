@@ -169,3 +169,34 @@ def fit_modes(omega: FloatArray, h: ComplexArray, modes: int = 3) -> ModalFit:
         peak_guesses_rad_s=w0,
         extra={"cost": float(result.cost), "bins": int(len(omega)), "passes": passes},
     )
+
+
+def damped_mode(
+    x: FloatArray, tick_s: float, band_rad_s: tuple[float, float], window_s: tuple[float, float]
+) -> tuple[float, float]:
+    """Natural frequency (rad/s) and damping ratio of the dominant mode of a free decay ``x``.
+
+    The signal is band-passed to ``band_rad_s`` (zero phase, so the decay rate is kept), then a
+    matrix pencil (the signal's Hankel matrix reduced to its two leading singular directions)
+    gives the mode's pole from the samples in ``window_s`` (seconds from the start of ``x``),
+    decimated to about 20 samples per period of the band's top frequency."""
+    low, high = band_rad_s
+    nyquist = np.pi / tick_s
+    sos = signal.butter(2, [low / nyquist, high / nyquist], btype="bandpass", output="sos")
+    y = signal.sosfiltfilt(sos, np.asarray(x, dtype=np.float64))
+    step = max(1, int(2.0 * np.pi / high / 20.0 / tick_s))
+    a, b = (int(round(t / tick_s)) for t in window_s)
+    y = y[a:b:step]
+    dt = tick_s * step
+    n = len(y)
+    if n < 12:
+        raise ValueError("the window holds too few samples for a matrix pencil")
+    rows = n // 3
+    hankel = np.lib.stride_tricks.sliding_window_view(y, n - rows)[: rows + 1].T
+    _, _, vt = np.linalg.svd(hankel, full_matrices=False)
+    v = vt[:2].T
+    z = np.linalg.eigvals(np.linalg.pinv(v[:-1]) @ v[1:])
+    s = np.log(z.astype(np.complex128)) / dt
+    pole = s[np.argmax(np.abs(s.imag))]
+    wn = float(abs(pole))
+    return wn, float(-pole.real / wn)

@@ -15,6 +15,9 @@ use std::fmt;
 
 use nalgebra::{Complex, DMatrix, DVector};
 
+/// Complex numbers as the models' responses use them.
+pub type Complex64 = Complex<f64>;
+
 use crate::filters::Biquad;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

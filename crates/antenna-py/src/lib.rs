@@ -1,9 +1,12 @@
 //! PyO3 bindings: conversions and error mapping only. Every number is computed by
 //! `antenna-core` and `antenna-hw`.
 
+mod control;
+
 use antenna_core::config::{Config as CoreConfig, ConfigError as CoreConfigError, ObjectConfig};
 use antenna_hw::twin::{
-    Batch, Plant, PrescribedMotion, Recording, SIGNALS_BOOL, SIGNALS_F64, SIGNALS_I64, TwinError,
+    Batch, CONTROL_SIGNALS_F64, ClosedLoopRun, ControlRecording, Plant, PrescribedMotion,
+    Recording, SIGNALS_BOOL, SIGNALS_F64, SIGNALS_I64, TwinError,
 };
 use numpy::{AllowTypeChange, IntoPyArray, PyArrayLike1, PyArrayLike2, PyArrayMethods};
 use pyo3::create_exception;
@@ -306,6 +309,17 @@ impl Twin {
         }
     }
 
+    /// The sensors as of now: encoder_rad, force_n, torque_nm (arrays), wrench_saturated.
+    fn frame<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let f = self.plant.frame();
+        let d = PyDict::new(py);
+        d.set_item("encoder_rad", f.encoder_rad.to_vec().into_pyarray(py))?;
+        d.set_item("force_n", f.wrench.force_n.to_vec().into_pyarray(py))?;
+        d.set_item("torque_nm", f.wrench.torque_nm.to_vec().into_pyarray(py))?;
+        d.set_item("wrench_saturated", f.wrench_saturated)?;
+        Ok(d)
+    }
+
     #[getter]
     fn tick(&self) -> u64 {
         self.plant.truth().tick
@@ -462,6 +476,71 @@ impl Twin {
     fn deflection_energy(&self) -> f64 {
         self.plant.deflection_energy()
     }
+
+    /// Strike the beam: a transverse impulse (N s) at `arc_length_m` in `plane` (0 azimuth,
+    /// 1 attitude), taken with the base held; the motors are left at rest.
+    fn apply_impulse(&mut self, plane: usize, arc_length_m: f64, impulse_n_s: f64) -> PyResult<()> {
+        self.plant
+            .apply_impulse(plane, arc_length_m, impulse_n_s)
+            .map_err(twin_err)
+    }
+
+    /// Run `controller` against the twin for one tick per row of `reference` (shape
+    /// (ticks, 2, 3..5): per axis the tip angle reference phi* and its derivatives).
+    /// `mode_switches` is a list of (tick, mode). Returns the recording with a "control"
+    /// entry (motor_reference_rad, torque_error_nm, commanded_voltage_v, saturated, fault,
+    /// mode per tick). Releases the GIL.
+    #[pyo3(signature = (controller, reference, mode_switches = None, points = None))]
+    fn run_closed_loop<'py>(
+        &mut self,
+        py: Python<'py>,
+        controller: &mut control::Controller,
+        reference: &Bound<'py, PyAny>,
+        mode_switches: Option<Vec<(usize, String)>>,
+        points: Option<PyArrayLike1<'py, f64, AllowTypeChange>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let r = control::references(reference)?;
+        let switches = mode_switches
+            .unwrap_or_default()
+            .into_iter()
+            .map(|(t, m)| control::mode_from_str(&m).map(|m| (t, m)))
+            .collect::<PyResult<Vec<_>>>()?;
+        let p = self::points(points)?;
+        let plant = &mut self.plant;
+        let core = &mut controller.inner;
+        let (rec, ctl, result) = py.detach(|| {
+            plant.run_closed_loop(
+                core,
+                ClosedLoopRun {
+                    reference: &r,
+                    mode_switches: &switches,
+                    point_arc_lengths_m: &p,
+                },
+            )
+        });
+        let dict = recording_to_dict(py, rec)?;
+        dict.set_item("control", control_to_dict(py, ctl)?)?;
+        match result {
+            Ok(()) => Ok(dict),
+            Err(e) => {
+                let err = twin_err(e);
+                err.value(py).setattr("recording", dict)?;
+                Err(err)
+            }
+        }
+    }
+}
+
+fn control_to_dict<'py>(py: Python<'py>, ctl: ControlRecording) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    let t = ctl.ticks;
+    for ((name, k), data) in CONTROL_SIGNALS_F64.iter().zip(ctl.f64s) {
+        out.set_item(*name, signal_array(py, data, t, *k)?)?;
+    }
+    out.set_item("saturated", signal_array(py, ctl.saturated, t, 2)?)?;
+    out.set_item("fault", ctl.fault.into_pyarray(py))?;
+    out.set_item("mode", ctl.mode.into_pyarray(py))?;
+    Ok(out)
 }
 
 /// Central-difference derivative of rows sampled every `dt`, with `first` the value one
@@ -544,6 +623,17 @@ fn _engine(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(paper_eq2_modes, m)?)?;
     m.add_function(wrap_pyfunction!(point_to_point, m)?)?;
     m.add_function(wrap_pyfunction!(beam_theory, m)?)?;
+    m.add_class::<control::Controller>()?;
+    m.add_function(wrap_pyfunction!(control::inner_loop_gains, m)?)?;
+    m.add_function(wrap_pyfunction!(control::outer_loop_analysis, m)?)?;
+    m.add_function(wrap_pyfunction!(control::open_loop_response, m)?)?;
+    m.add_function(wrap_pyfunction!(control::frequency_grid, m)?)?;
+    m.add_function(wrap_pyfunction!(control::design_eq7, m)?)?;
+    m.add_function(wrap_pyfunction!(control::integer_equivalent, m)?)?;
+    m.add_function(wrap_pyfunction!(control::fractional_discretisation, m)?)?;
+    m.add_function(wrap_pyfunction!(control::tustin, m)?)?;
+    m.add_function(wrap_pyfunction!(control::zoh, m)?)?;
+    m.add_function(wrap_pyfunction!(control::joint_move, m)?)?;
     m.add("ConfigError", m.py().get_type::<ConfigError>())?;
     m.add("InputError", m.py().get_type::<InputError>())?;
     m.add("TwinStopped", m.py().get_type::<TwinStopped>())?;

@@ -222,6 +222,26 @@ impl DiscreteInnerDesign {
     }
 }
 
+/// The partial-fraction coefficients of an inner loop and its current states.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct InnerLoopCoefficients {
+    pub k0: f64,
+    pub k1: f64,
+    pub k2: f64,
+    pub l0: f64,
+    pub l2: f64,
+    pub eta: f64,
+    pub volts_per_coupling_nm: f64,
+    pub saturation_v: f64,
+    /// The integral excess is k1 I - c2_dc theta - ramp_coefficient v + error_dc e_last.
+    pub c2_dc: f64,
+    pub ramp_coefficient: f64,
+    pub error_dc: f64,
+    pub integral: f64,
+    pub filter: f64,
+    pub last_error: f64,
+}
+
 /// One discrete inner loop (one motor), at a fixed sample time.
 #[derive(Debug, Clone, PartialEq)]
 pub struct InnerLoop {
@@ -347,22 +367,47 @@ impl InnerLoop {
     /// friction at `velocity_rad_s` (V): in a steady motion, the friction the feedforward
     /// misses. At rest the integral action balances C2's DC gain times the angle.
     pub fn integral_excess_voltage(&self, angle_rad: f64, velocity_rad_s: f64) -> f64 {
-        // On a ramp theta = v t tracked without error, the output is the viscous voltage
-        // (c / k) v = k1 I + F - l0 theta, and the filter F of -l2 theta lags the ramp by
-        // eta Ts / (1 - eta) samples: F = -l2 (theta / (1 - eta) - eta v Ts / (1 - eta)^2).
+        let (c2_dc, ramp, error_dc) = self.excess_terms();
+        self.k1 * self.integral - c2_dc * angle_rad - (ramp + self.ramp_residual) * velocity_rad_s
+            + error_dc * self.last_error
+    }
+
+    /// C2's DC gain, the ramp's steady-state coefficient and the error's DC gain.
+    fn excess_terms(&self) -> (f64, f64, f64) {
+        // On a ramp theta = v t the output is the viscous voltage (c / k) v = k1 I + F - l0 theta
+        // + (k0 + k2 / (1 - eta)) e: the filter F of -l2 theta lags the ramp by eta Ts / (1 - eta)
+        // samples, F = -l2 (theta / (1 - eta) - eta v Ts / (1 - eta)^2), and M(s) leaves a steady
+        // error e = 2 v / p.
         let one_minus = 1.0 - self.eta;
         let c2_dc = self.l0 + self.l2 / one_minus;
         let ramp = self.gains.plant_pole / self.gains.plant_gain
             - self.l2 * self.eta * self.design.sample_time_s / (one_minus * one_minus);
-        // The error's own share at steady state (M(s) lags a ramp by 2 v / p).
-        let error_dc = self.k0 + self.k2 / one_minus;
-        self.k1 * self.integral - c2_dc * angle_rad - (ramp + self.ramp_residual) * velocity_rad_s
-            + error_dc * self.last_error
+        (c2_dc, ramp, self.k0 + self.k2 / one_minus)
     }
 
     /// Move `dv` volts into (or out of) the integral action without changing anything else.
     pub fn shift_integral_voltage(&mut self, dv: f64) {
         self.integral += dv / self.k1;
+    }
+
+    pub fn coefficients(&self) -> InnerLoopCoefficients {
+        let (c2_dc, ramp, error_dc) = self.excess_terms();
+        InnerLoopCoefficients {
+            c2_dc,
+            ramp_coefficient: ramp + self.ramp_residual,
+            error_dc,
+            last_error: self.last_error,
+            k0: self.k0,
+            k1: self.k1,
+            k2: self.k2,
+            l0: self.l0,
+            l2: self.l2,
+            eta: self.eta,
+            volts_per_coupling_nm: self.volts_per_coupling_nm,
+            saturation_v: self.saturation_v,
+            integral: self.integral,
+            filter: self.filter,
+        }
     }
 
     /// Set the states to rest at `theta` with the reference equal to it (no transient).
@@ -419,6 +464,9 @@ impl InnerLoop {
 /// integral action supplies beyond holding the angle and driving the viscous friction
 /// ([`InnerLoop::integral_excess_voltage`]): `F += gamma Ts sign(v_m) excess`, with the same
 /// voltage taken out of the integral action so that the output does not jump.
+/// Velocity above which the friction compensation learns (rad/s): moves, not corrections.
+pub const MOVING_RAD_S: f64 = 0.05;
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct FrictionCompensator {
     estimate_v: f64,
@@ -449,6 +497,15 @@ impl FrictionCompensator {
         self.estimate_v
     }
 
+    pub fn velocity_scale_rad_s(&self) -> f64 {
+        self.velocity_scale_rad_s
+    }
+
+    /// (learning gain per tick, largest amplitude).
+    pub fn learning(&self) -> (f64, f64) {
+        (self.adaptation_per_tick, self.max_v)
+    }
+
     pub fn reset(&mut self) {
         self.estimate_v = self.initial_v;
     }
@@ -464,7 +521,6 @@ impl FrictionCompensator {
         model_velocity_rad_s: f64,
         integral_voltage: f64,
     ) -> f64 {
-        const MOVING_RAD_S: f64 = 0.05;
         if planned_velocity_rad_s.abs() < MOVING_RAD_S
             || model_velocity_rad_s.abs() < MOVING_RAD_S
             || self.max_v == 0.0

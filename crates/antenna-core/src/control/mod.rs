@@ -111,6 +111,35 @@ impl ReferenceModel {
     }
 }
 
+/// One axis's numbers (see [`Controller::coefficients`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct AxisCoefficients {
+    pub inner: inner::InnerLoopCoefficients,
+    pub outer: outer::OuterLoopCoefficients,
+    /// Zero-order-hold M(s) in state form (angle, rate): a row-major, b.
+    pub reference_model_a: [f64; 4],
+    pub reference_model_b: [f64; 2],
+    pub reference_model_state: [f64; 2],
+    pub friction_v: f64,
+    pub friction_velocity_scale_rad_s: f64,
+    pub friction_learning_per_tick: f64,
+    pub friction_max_v: f64,
+    pub friction_moving_rad_s: f64,
+    pub switch_offset: f64,
+}
+
+/// The whole controller's numbers.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ControllerCoefficients {
+    pub mode: ControlMode,
+    /// rho g l^2 / 2 (0 without gravity compensation).
+    pub gravity_torque_nm: f64,
+    pub min_attitude_cosine: f64,
+    pub switch_decay: f64,
+    pub max_saturated_ticks: u64,
+    pub axes: [AxisCoefficients; 2],
+}
+
 /// Both axes' inner and outer loops.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Controller {
@@ -306,6 +335,41 @@ impl Controller {
 
     pub fn tick_s(&self) -> f64 {
         self.tick_s
+    }
+
+    /// Every coefficient and state the controller steps with, axis by axis (for inspection,
+    /// and for re-implementations such as the benchmark's NumPy baseline to check against).
+    pub fn coefficients(&self) -> ControllerCoefficients {
+        let axis = |i: usize| AxisCoefficients {
+            inner: self.inner[i].coefficients(),
+            outer: self.outer[i].coefficients(),
+            reference_model_a: [
+                self.reference_model[i].a[(0, 0)],
+                self.reference_model[i].a[(0, 1)],
+                self.reference_model[i].a[(1, 0)],
+                self.reference_model[i].a[(1, 1)],
+            ],
+            reference_model_b: [self.reference_model[i].b[0], self.reference_model[i].b[1]],
+            reference_model_state: [self.reference_model[i].x[0], self.reference_model[i].x[1]],
+            friction_v: self.friction[i].estimate_v(),
+            friction_velocity_scale_rad_s: self.friction[i].velocity_scale_rad_s(),
+            friction_learning_per_tick: self.friction[i].learning().0,
+            friction_max_v: self.friction[i].learning().1,
+            friction_moving_rad_s: inner::MOVING_RAD_S,
+            switch_offset: self.switch_offset[i],
+        };
+        ControllerCoefficients {
+            mode: self.mode,
+            gravity_torque_nm: if self.gravity_compensation {
+                self.gravity_torque_nm
+            } else {
+                0.0
+            },
+            min_attitude_cosine: MIN_ATTITUDE_COSINE,
+            switch_decay: self.switch_decay,
+            max_saturated_ticks: self.max_saturated_ticks,
+            axes: [axis(0), axis(1)],
+        }
     }
 
     /// The friction compensation's current amplitudes (V).

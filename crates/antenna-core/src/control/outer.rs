@@ -8,7 +8,7 @@
 //! fractional-order controller or its integer-order equivalent. Both controllers run every
 //! tick on the same torque error, so that switching between them is bumpless.
 
-use crate::fractional::FractionalFilter;
+use crate::fractional::{FractionalFilter, sections_of};
 use crate::lti::{LtiError, SecondOrderSections, TransferFunction};
 use crate::trajectory::ReferenceSample;
 
@@ -89,4 +89,34 @@ impl OuterLoop {
     pub fn fractional(&self) -> &FractionalFilter {
         &self.fractional
     }
+
+    pub fn coefficients(&self) -> OuterLoopCoefficients {
+        let (taps, gain, sections) = self.fractional.coefficients();
+        OuterLoopCoefficients {
+            first_mode_rad_s: self.first_mode_rad_s,
+            feedforward_torque_nm_s2_per_rad: self.feedforward_torque_nm_s2_per_rad,
+            expected_acceleration_gain: self.expected_acceleration.gain,
+            expected_acceleration_sections: sections_of(&self.expected_acceleration),
+            fractional_fir_taps: taps,
+            fractional_gain: gain,
+            fractional_sections: sections,
+            integer_gain: self.integer.gain,
+            integer_sections: sections_of(&self.integer),
+        }
+    }
+}
+
+/// Every number of an outer loop, for inspection and for re-implementations to check
+/// against (sections are [b0, b1, b2, a1, a2]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct OuterLoopCoefficients {
+    pub first_mode_rad_s: f64,
+    pub feedforward_torque_nm_s2_per_rad: f64,
+    pub expected_acceleration_gain: f64,
+    pub expected_acceleration_sections: Vec<[f64; 5]>,
+    pub fractional_fir_taps: Vec<f64>,
+    pub fractional_gain: f64,
+    pub fractional_sections: Vec<[f64; 5]>,
+    pub integer_gain: f64,
+    pub integer_sections: Vec<[f64; 5]>,
 }

@@ -1,0 +1,180 @@
+"""``bench control``: the cost of one complete control tick (both axes: inner loops, outer
+loops with the fractional-order operator, feedforward), in the Rust engine and in a per-sample
+NumPy/SciPy implementation of the very same controller, measured in the same run.
+
+The NumPy version is built from the engine's own coefficients (``Controller.coefficients()``)
+and a test checks that it commands the same voltages, so the ratio compares implementations of
+one computation, not two designs."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+from scipy import signal
+
+import antenna
+from antenna._engine import Controller
+
+MODES = {"motor_only": 0, "complete": 1, "integer": 2}
+
+
+def _sos(gain: float, sections: list[list[float]]) -> tuple[np.ndarray, float]:
+    """SciPy's (b0, b1, b2, 1, a1, a2) rows, with the gain folded into the first section."""
+    rows = np.array([[b0, b1, b2, 1.0, a1, a2] for b0, b1, b2, a1, a2 in sections], dtype=np.float64)
+    return rows, gain
+
+
+class _Filter:
+    """A cascade of biquads stepped one sample at a time with ``scipy.signal.sosfilt``."""
+
+    def __init__(self, gain: float, sections: list[list[float]]) -> None:
+        self.sos, self.gain = _sos(gain, sections)
+        self.zi = np.zeros((len(sections), 2))
+
+    def step(self, u: float) -> float:
+        y, self.zi = signal.sosfilt(self.sos, np.array([self.gain * u]), zi=self.zi)
+        return float(y[0])
+
+
+class _Fir:
+    def __init__(self, taps: list[float]) -> None:
+        self.taps = np.asarray(taps, dtype=np.float64)
+        self.history = np.zeros_like(self.taps)
+
+    def step(self, u: float) -> float:
+        self.history = np.roll(self.history, 1)
+        self.history[0] = u
+        return float(self.taps @ self.history)
+
+
+class NumpyController:
+    """Controller.step, written per sample with NumPy and SciPy (no fault or switch logic is
+    exercised by the benchmark, but saturation and anti-windup are)."""
+
+    def __init__(self, coefficients: dict[str, Any]) -> None:
+        c = coefficients
+        self.mode = MODES[c["mode"]]
+        self.gravity = c["gravity_torque_nm"]
+        self.min_cos = c["min_attitude_cosine"]
+        self.axes = []
+        for a in c["axes"]:
+            o = a["outer"]
+            fractional: _Filter | _Fir = (
+                _Fir(o["fractional_fir_taps"])
+                if o["fractional_fir_taps"]
+                else _Filter(o["fractional_gain"], o["fractional_sections"])
+            )
+            self.axes.append(
+                {
+                    "inner": dict(a["inner"]),
+                    "w2": o["first_mode_rad_s"] ** 2,
+                    "ffc": o["feedforward_torque_nm_s2_per_rad"],
+                    "expected": _Filter(o["expected_acceleration_gain"], o["expected_acceleration_sections"]),
+                    "fractional": fractional,
+                    "integer": _Filter(o["integer_gain"], o["integer_sections"]),
+                    "a": np.array(a["reference_model_a"], dtype=np.float64).reshape(2, 2),
+                    "b": np.array(a["reference_model_b"], dtype=np.float64),
+                    "x": np.array(a["reference_model_state"], dtype=np.float64),
+                    "friction": a["friction_v"],
+                    "scale": a["friction_velocity_scale_rad_s"],
+                    "learn": a["friction_learning_per_tick"],
+                    "max_friction": a["friction_max_v"],
+                    "moving": a["friction_moving_rad_s"],
+                }
+            )
+
+    def step(self, reference: np.ndarray, encoder: np.ndarray, torque: np.ndarray) -> np.ndarray:
+        c2 = max(np.cos(encoder[1]), self.min_cos)
+        load = np.array([c2 * torque[0], torque[1]])
+        loop_torque = np.array([torque[0] / c2, torque[1] - self.gravity * np.cos(encoder[1])])
+        volts = np.zeros(2)
+        for i, ax in enumerate(self.axes):
+            pos, vel, acc = reference[i, 0], reference[i, 1], reference[i, 2]
+            feedforward = pos + acc / ax["w2"]
+            error = loop_torque[i] - ax["ffc"] * ax["expected"].step(acc)
+            fractional = ax["fractional"].step(error)
+            integer = ax["integer"].step(error)
+            theta_ref = (pos, feedforward - fractional, feedforward - integer)[self.mode]
+            ax["x"] = ax["a"] @ ax["x"] + ax["b"] * theta_ref
+            model_velocity = ax["x"][1]
+            n = ax["inner"]
+            angle = encoder[i]
+            # Friction learning during moves (uses the previous tick's error, as the engine).
+            if abs(vel) >= ax["moving"] and abs(model_velocity) >= ax["moving"] and ax["max_friction"] > 0.0:
+                excess = (
+                    n["k1"] * n["integral"]
+                    - n["c2_dc"] * angle
+                    - n["ramp_coefficient"] * model_velocity
+                    + n["error_dc"] * n["last_error"]
+                )
+                direction = np.sign(model_velocity)
+                before = ax["friction"]
+                ax["friction"] = float(np.clip(before + ax["learn"] * direction * excess, 0.0, ax["max_friction"]))
+                n["integral"] -= direction * (ax["friction"] - before) / n["k1"]
+            friction = ax["friction"] * np.tanh(model_velocity / ax["scale"])
+            e = theta_ref - angle
+            n["last_error"] = e
+            n["integral"] += e
+            n["filter"] = n["eta"] * n["filter"] + n["k2"] * e - n["l2"] * angle
+            rest = n["k0"] * e + n["filter"] - n["l0"] * angle + n["volts_per_coupling_nm"] * load[i] + friction
+            v = rest + n["k1"] * n["integral"]
+            if abs(v) > n["saturation_v"] and e * n["k1"] * v > 0.0:
+                n["integral"] -= e
+                v = rest + n["k1"] * n["integral"]
+            volts[i] = np.clip(v, -n["saturation_v"], n["saturation_v"])
+        return volts
+
+
+def inputs(seconds: float = 4.0, config: antenna.Config | None = None) -> tuple[np.ndarray, ...]:
+    """What the controller reads in a real run: the twin, under complete control, makes a
+    45 degree move of both axes and holds; returns the reference, the encoder angles and the
+    coupling torques the controller saw at each tick, and the voltages it commanded."""
+    config = config or antenna.Config()
+    twin = antenna.Twin(config)
+    ticks = int(round(seconds / twin.tick_s))
+    reference = antenna.joint_move([0.0, 0.0], [0.785, 0.785], 1.2, ticks, 0.1, twin.tick_s)
+    first = twin.frame()
+    run = twin.run_closed_loop(Controller(config), reference)
+    # The controller at tick k read the frame left by tick k - 1 (the initial one at k = 0).
+    encoder = np.vstack([first["encoder_rad"], run["encoder_rad"][:-1]])
+    sensor_torque = np.vstack([first["torque_nm"], run["torque_nm"][:-1]])
+    torque = np.column_stack([-sensor_torque[:, 2], sensor_torque[:, 1]])
+    return reference, encoder, torque, run["control"]["commanded_voltage_v"]
+
+
+def time_numpy(config: antenna.Config, reference: np.ndarray, encoder: np.ndarray, torque: np.ndarray) -> np.ndarray:
+    controller = NumpyController(Controller(config).coefficients())
+    out = np.empty(len(reference))
+    for k in range(len(reference)):
+        start = time.perf_counter_ns()
+        controller.step(reference[k], encoder[k], torque[k])
+        out[k] = time.perf_counter_ns() - start
+    return out
+
+
+def bench(quick: bool = False) -> dict[str, Any]:
+    config = antenna.Config()
+    reference, encoder, torque, _ = inputs(4.0, config)
+    repeats = 5 if quick else 50
+    rust = np.concatenate([Controller(config).time_ticks(reference, encoder, torque)[0] for _ in range(repeats)])
+    numpy_ticks = 1_000 if quick else 4_000
+    numpy_ns = time_numpy(config, reference[:numpy_ticks], encoder[:numpy_ticks], torque[:numpy_ticks])
+    gl_config = config.updated({"control": {"fractional_method": "grunwald_letnikov"}})
+    gl = np.concatenate([Controller(gl_config).time_ticks(reference, encoder, torque)[0] for _ in range(repeats)])
+    result = {
+        "tick_ns_p50": float(np.percentile(rust, 50)),
+        "tick_ns_p999": float(np.percentile(rust, 99.9)),
+        "numpy_tick_ns_p50": float(np.percentile(numpy_ns, 50)),
+        "grunwald_letnikov_tick_ns_p50": float(np.percentile(gl, 50)),
+    }
+    result["ratio"] = result["numpy_tick_ns_p50"] / result["tick_ns_p50"]
+    print("bench control: one complete control tick, both axes (inner + outer loops, feedforward),")
+    print("on the inputs of a recorded 45 degree move of both axes under complete control")
+    p50, p999 = result["tick_ns_p50"], result["tick_ns_p999"]
+    print(f"  engine (Oustaloup R(s)):          p50 {p50:8.0f} ns, p99.9 {p999:8.0f} ns")
+    print(f"  engine (Gruenwald-Letnikov R(s)): p50 {result['grunwald_letnikov_tick_ns_p50']:8.0f} ns")
+    print(f"  NumPy/SciPy per sample:           p50 {result['numpy_tick_ns_p50']:8.0f} ns")
+    print(f"  ratio NumPy / engine: {result['ratio']:.0f}x (goal: under 2000 ns and at least 100x)")
+    return result

@@ -1,0 +1,77 @@
+"""Table 3: the inner loops' controllers of eq. (4), designed from Table 2 and p = -60.
+
+The algebraic pole placement (see ``antenna_core::control::inner``) puts the four closed-loop
+poles of each motor loop and the two zeros of C1 at -60 rad/s, which also gives the closed loop
+M(s) = 1 / (1 + s/60)^2 of eq. (5)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import antenna
+from antenna import plots
+from antenna._engine import Controller, inner_loop_gains
+
+KEYS = ("a0", "a1", "a2", "b0", "b1", "h")
+MOTORS = ("theta1", "theta2")
+
+# Table 3 of the paper; its "26,7000" for a0 of theta1 is read as 267,000.
+PAPER = {
+    "theta1": {"a0": 267_000.0, "a1": 8900.0, "a2": 74.2, "b0": 8900.0, "b1": 347.0, "h": 235.1},
+    "theta2": {"a0": 79_920.0, "a1": 2664.0, "a2": 22.2, "b0": 2664.0, "b1": 89.7, "h": 224.6},
+}
+
+
+def step_response(axis: int, config: antenna.Config, step_rad: float = 0.008) -> tuple[np.ndarray, np.ndarray]:
+    """The motor's response on the twin (motor-only mode, Coulomb friction on) to a reference
+    step at t = 10 ms; times from the step and angles."""
+    config = config.updated({"control": {"mode": "motor_only"}})
+    twin = antenna.Twin(config)
+    controller = Controller(config)
+    reference = np.zeros((400, 2, 3))
+    reference[10:, axis, 0] = step_rad
+    run = twin.run_closed_loop(controller, reference)
+    t = run["time_s"] - 10 * twin.tick_s
+    return t[10:], run["theta_rad"][10:, axis]
+
+
+def reproduce(out: Path | None = None, **_: Any) -> dict[str, Any]:
+    config = antenna.Config()
+    ours = {m: {k: inner_loop_gains(config, i)[k] for k in KEYS} for i, m in enumerate(MOTORS)}
+    result: dict[str, Any] = {"paper": PAPER, "ours": ours, "config": config.to_dict()}
+    print("Table 3: inner-loop controllers from Table 2 and p = -60 (closed loop 1/(1 + s/60)^2)")
+    print(f"{'':>10}" + "".join(f"{k:>22}" for k in KEYS))
+    for m in MOTORS:
+        row = "".join(f"{PAPER[m][k]:>10.5g} /{ours[m][k]:>10.5g}" for k in KEYS)
+        print(f"{m:>10}{row}   (paper / ours)")
+    worst = max(abs(ours[m][k] - PAPER[m][k]) / PAPER[m][k] for m in MOTORS for k in KEYS)
+    print(f"largest difference: {100 * worst:.2f} % (the paper rounds to 3-4 digits)")
+    step_errors = {}
+    responses = {}
+    for i, m in enumerate(MOTORS):
+        t, theta = step_response(i, config)
+        model = 0.008 * (1.0 - (1.0 + 60.0 * t) * np.exp(-60.0 * t))
+        step_errors[m] = float(np.abs(theta - model).max() / 0.008)
+        responses[m] = (t, theta, model)
+    result["step_error_fraction"] = step_errors
+    print(
+        "twin step response vs 1/(1 + s/60)^2 (8 mrad, Coulomb friction on): "
+        + ", ".join(f"{m} {100 * e:.2f} %" for m, e in step_errors.items())
+    )
+    if out is not None:
+        fig, axes = plots.new_figure(1, 2, size=(10, 4))
+        for ax, m in zip(axes[0], MOTORS, strict=True):
+            t, theta, model = responses[m]
+            ax.plot(1e3 * t, 1e3 * theta, label="twin (Coulomb friction on)")
+            ax.plot(1e3 * t, 1e3 * model, "--", label="M(s) = 1/(1 + s/60)^2")
+            ax.set_xlabel("time from the step (ms)")
+            ax.set_ylabel(f"{m} (mrad)")
+            ax.grid(True, alpha=0.3)
+            ax.legend()
+        path = plots.save(fig, Path(out) / "table3_step.png")
+        result["figure"] = str(path)
+        print(f"figure: {path}")
+    return result
