@@ -164,6 +164,12 @@ fn report_to_dict<'py>(py: Python<'py>, r: &LoopReport) -> PyResult<Bound<'py, P
     Ok(d)
 }
 
+/// Nanoseconds per tick and the voltages commanded.
+type Timings<'py> = (
+    Bound<'py, numpy::PyArray1<f64>>,
+    Bound<'py, numpy::PyArray2<f64>>,
+);
+
 /// The controllers of section 3.2 for both axes.
 #[pyclass(module = "antenna._engine")]
 pub(crate) struct Controller {
@@ -292,10 +298,7 @@ impl Controller {
         reference: &Bound<'py, PyAny>,
         encoder_rad: numpy::PyArrayLike2<'py, f64, AllowTypeChange>,
         coupling_torque_nm: numpy::PyArrayLike2<'py, f64, AllowTypeChange>,
-    ) -> PyResult<(
-        Bound<'py, numpy::PyArray1<f64>>,
-        Bound<'py, numpy::PyArray2<f64>>,
-    )> {
+    ) -> PyResult<Timings<'py>> {
         let r = references(reference)?;
         let (e, g) = (encoder_rad.as_array(), coupling_torque_nm.as_array());
         if e.shape() != [r.len(), 2] || g.shape() != [r.len(), 2] {
