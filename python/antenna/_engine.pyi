@@ -164,6 +164,7 @@ def fractional_discretisation(
     band_low_rad_s: float = 0.1,
     band_high_rad_s: float = 300.0,
     omegas: npt.ArrayLike | None = None,
+    time_samples: int = 0,
 ) -> dict[str, Any]: ...
 def tustin(
     num: list[float], den: list[float], sample_time_s: float, prewarp_rad_s: float | None = None

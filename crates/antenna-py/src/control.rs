@@ -489,10 +489,11 @@ fn discretisation(method: &str, memory: usize) -> PyResult<Discretisation> {
 }
 
 /// A discretisation of the fractional operator: its worst error against the exact operator
-/// over [band_low, band_high] rad/s, its multiply-adds per sample, and its response and the
-/// exact one at `omegas` (complex arrays) when given.
+/// over [band_low, band_high] rad/s, its multiply-adds per sample, its response and the exact
+/// one at `omegas` (complex arrays) when given, and with `time_samples` the median cost of a
+/// sample in nanoseconds (100 samples per timing, in Rust).
 #[pyfunction]
-#[pyo3(signature = (method, controller = None, sample_time_s = 1e-3, memory = 1000, band_low_rad_s = 0.1, band_high_rad_s = 300.0, omegas = None))]
+#[pyo3(signature = (method, controller = None, sample_time_s = 1e-3, memory = 1000, band_low_rad_s = 0.1, band_high_rad_s = 300.0, omegas = None, time_samples = 0))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn fractional_discretisation<'py>(
     py: Python<'py>,
@@ -503,6 +504,7 @@ pub(crate) fn fractional_discretisation<'py>(
     band_low_rad_s: f64,
     band_high_rad_s: f64,
     omegas: Option<PyArrayLike1<'py, f64, AllowTypeChange>>,
+    time_samples: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
     let c = lag_from_dict(controller)?;
     let m = discretisation(method, memory)?;
@@ -521,6 +523,24 @@ pub(crate) fn fractional_discretisation<'py>(
     d.set_item("max_magnitude_db", e.max_magnitude_db)?;
     d.set_item("max_phase_deg", e.max_phase_deg)?;
     d.set_item("multiply_adds_per_sample", f.multiply_adds_per_sample())?;
+    if time_samples > 0 {
+        let mut filter = f.clone();
+        let ns = py.detach(|| {
+            let mut batches: Vec<f64> = (0..time_samples.div_ceil(100))
+                .map(|b| {
+                    let start = std::time::Instant::now();
+                    for k in 0..100 {
+                        let u = ((b * 100 + k) as f64 * 0.01).sin();
+                        std::hint::black_box(filter.step(std::hint::black_box(u)));
+                    }
+                    start.elapsed().as_nanos() as f64 / 100.0
+                })
+                .collect();
+            batches.sort_by(f64::total_cmp);
+            batches[batches.len() / 2]
+        });
+        d.set_item("ns_per_sample", ns)?;
+    }
     if let Some(w) = omegas {
         let w = w.as_array().to_vec();
         let to = |z: antenna_core::lti::Complex64| numpy::Complex64::new(z.re, z.im);

@@ -163,13 +163,20 @@ def bench(quick: bool = False) -> dict[str, Any]:
     numpy_ns = time_numpy(config, reference[:numpy_ticks], encoder[:numpy_ticks], torque[:numpy_ticks])
     gl_config = config.updated({"control": {"fractional_method": "grunwald_letnikov"}})
     gl = np.concatenate([Controller(gl_config).time_ticks(reference, encoder, torque)[0] for _ in range(repeats)])
-    result = {
+    result: dict[str, Any] = {
         "tick_ns_p50": float(np.percentile(rust, 50)),
         "tick_ns_p999": float(np.percentile(rust, 99.9)),
         "numpy_tick_ns_p50": float(np.percentile(numpy_ns, 50)),
         "grunwald_letnikov_tick_ns_p50": float(np.percentile(gl, 50)),
     }
     result["ratio"] = result["numpy_tick_ns_p50"] / result["tick_ns_p50"]
+    operator: dict[str, Any] = {}
+    for method in ("oustaloup", "grunwald_letnikov"):
+        d = antenna.fractional_discretisation(method, time_samples=20_000 if quick else 200_000)
+        operator[method] = {
+            k: d[k] for k in ("ns_per_sample", "multiply_adds_per_sample", "max_magnitude_db", "max_phase_deg")
+        }
+    result["fractional_operator"] = operator
     print("bench control: one complete control tick, both axes (inner + outer loops, feedforward),")
     print("on the inputs of a recorded 45 degree move of both axes under complete control")
     p50, p999 = result["tick_ns_p50"], result["tick_ns_p999"]
@@ -177,4 +184,10 @@ def bench(quick: bool = False) -> dict[str, Any]:
     print(f"  engine (Gruenwald-Letnikov R(s)): p50 {result['grunwald_letnikov_tick_ns_p50']:8.0f} ns")
     print(f"  NumPy/SciPy per sample:           p50 {result['numpy_tick_ns_p50']:8.0f} ns")
     print(f"  ratio NumPy / engine: {result['ratio']:.0f}x (goal: under 2000 ns and at least 100x)")
+    print("  the fractional operator R(s) alone, per sample (error against the exact one, 0.1-300 rad/s):")
+    for method, d in operator.items():
+        print(
+            f"    {method:>18}: {d['ns_per_sample']:6.1f} ns, {d['multiply_adds_per_sample']:5d} multiply-adds, "
+            f"{d['max_magnitude_db']:.3f} dB, {d['max_phase_deg']:.2f} deg"
+        )
     return result
