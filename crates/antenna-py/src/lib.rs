@@ -257,7 +257,15 @@ fn finish_run<'py>(
     py: Python<'py>,
     (rec, result): (Recording, Result<(), TwinError>),
 ) -> PyResult<Bound<'py, PyDict>> {
-    let dict = recording_to_dict(py, rec)?;
+    dict_or_stopped(py, recording_to_dict(py, rec)?, result)
+}
+
+/// `dict` when the run went through, else the run's error carrying `dict` as its recording.
+fn dict_or_stopped<'py>(
+    py: Python<'py>,
+    dict: Bound<'py, PyDict>,
+    result: Result<(), TwinError>,
+) -> PyResult<Bound<'py, PyDict>> {
     match result {
         Ok(()) => Ok(dict),
         Err(e) => {
@@ -520,14 +528,7 @@ impl Twin {
         });
         let dict = recording_to_dict(py, rec)?;
         dict.set_item("control", control_to_dict(py, ctl)?)?;
-        match result {
-            Ok(()) => Ok(dict),
-            Err(e) => {
-                let err = twin_err(e);
-                err.value(py).setattr("recording", dict)?;
-                Err(err)
-            }
-        }
+        dict_or_stopped(py, dict, result)
     }
 }
 
