@@ -11,6 +11,7 @@ array([ 16.4...,  103.2...,  289.1...])
 
 from antenna import objects
 from antenna._engine import (
+    BeamPositionEstimator,
     Config,
     ConfigError,
     Controller,
@@ -19,6 +20,7 @@ from antenna._engine import (
     TwinStopped,
     __version__,
     beam_theory,
+    calibrate_gravity_coefficient,
     design_eq7,
     fractional_discretisation,
     frequency_grid,
@@ -34,6 +36,7 @@ from antenna._engine import (
 )
 
 __all__ = [
+    "BeamPositionEstimator",
     "Config",
     "ConfigError",
     "Controller",
@@ -42,6 +45,7 @@ __all__ = [
     "TwinStopped",
     "__version__",
     "beam_theory",
+    "calibrate_gravity_coefficient",
     "design_eq7",
     "fractional_discretisation",
     "frequency_grid",

@@ -24,6 +24,8 @@ __all__ = [
     "tustin",
     "zoh",
     "joint_move",
+    "BeamPositionEstimator",
+    "calibrate_gravity_coefficient",
     "ConfigError",
     "InputError",
     "TwinStopped",
@@ -179,3 +181,19 @@ def joint_move(
     tick_s: float = 1e-3,
 ) -> npt.NDArray[np.float64]:
     """Shape (ticks, 2, 5): per axis position, velocity, acceleration, jerk, snap."""
+
+def calibrate_gravity_coefficient(config: Config) -> float:
+    """mu of eq. (13), fitted against the twin resting under gravity at several attitudes."""
+
+@final
+class BeamPositionEstimator:
+    """Eq. (14)/(19) ("first_mode") or eq. (20) ("lumped"); mu calibrated on the twin if omitted."""
+
+    def __new__(
+        cls, config: Config | None = None, model: str = "first_mode", gravity_coefficient: float | None = None
+    ) -> Self: ...
+    @property
+    def gravity_coefficient(self) -> float: ...
+    def coefficient(self, x: float) -> float: ...
+    def estimate(self, x: float, motor_angles_rad: npt.ArrayLike, coupling_torque_nm: npt.ArrayLike) -> dict[str, Any]:
+        """{"deflection_m": (ticks, 2), "position_m": (ticks, 3), "valid": (ticks,)}."""

@@ -17,6 +17,7 @@
 pub mod beam_theory;
 pub mod config;
 pub mod control;
+pub mod estimation;
 pub mod filters;
 pub mod fractional;
 pub mod frames;

@@ -2,6 +2,7 @@
 //! `antenna-core` and `antenna-hw`.
 
 mod control;
+mod estimation;
 
 use antenna_core::config::{Config as CoreConfig, ConfigError as CoreConfigError, ObjectConfig};
 use antenna_hw::twin::{
@@ -625,6 +626,11 @@ fn _engine(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(point_to_point, m)?)?;
     m.add_function(wrap_pyfunction!(beam_theory, m)?)?;
     m.add_class::<control::Controller>()?;
+    m.add_class::<estimation::BeamPositionEstimator>()?;
+    m.add_function(wrap_pyfunction!(
+        estimation::calibrate_gravity_coefficient,
+        m
+    )?)?;
     m.add_function(wrap_pyfunction!(control::inner_loop_gains, m)?)?;
     m.add_function(wrap_pyfunction!(control::outer_loop_analysis, m)?)?;
     m.add_function(wrap_pyfunction!(control::open_loop_response, m)?)?;

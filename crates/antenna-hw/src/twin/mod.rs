@@ -39,6 +39,7 @@
 
 mod banded;
 mod beam;
+pub mod calibration;
 mod closed_loop;
 mod contact;
 mod fem;
