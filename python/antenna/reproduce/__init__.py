@@ -12,13 +12,14 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from antenna.reproduce import fig4, fig6, fig7, table3
+from antenna.reproduce import fig4, fig6, fig7, table3, table4
 
 REPRODUCTIONS: dict[str, Callable[..., dict[str, Any]]] = {
     "fig4": fig4.reproduce,
     "fig6": fig6.reproduce,
     "fig7": fig7.reproduce,
     "table3": table3.reproduce,
+    "table4": table4.reproduce,
 }
 
 

@@ -1,0 +1,152 @@
+"""Table 4 and Figs. 8-9: the beam position estimator of eq. (19) against the twin's truth.
+
+45 degree moves in 1.2 s (azimuthal, attitude, combined) under motor control only, as in the
+paper's section 5.1; the estimator reads the encoders and the force/torque sensor, and its
+estimates of the tip (x = l) and of the mid-beam point (x = l/2) are compared with the twin's.
+
+What is compared is what the move does to the beam: the estimated and true displacements of
+each point from where the move starts. The paper's numbers imply this reading: eq. (13)'s
+linear gravity term, fitted at the tip, misses the static sag at l/2 by about 2 mm, which would
+dominate its mid-beam errors, whereas its Table 4 shows 0.24 mm (E_m) and 0.62 mm (E_max): the
+latter is that 2 mm times 1 - cos(45 degrees), the change of the sag over the move. For the
+single-plane moves the error is that of the deflection in the plane of the move; for the
+combined move it is the 3D distance, as in Fig. 9b. The lumped-mass estimator of eq. (20) is
+compared in the azimuthal move."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import antenna
+from antenna import control, plots
+
+POINTS = {"l": 1.0, "l/2": 0.5}
+PAPER = {
+    "azimuthal": {"l": {"E_m_mm": 0.33, "E_max_mm": 1.3}, "l/2": {"E_m_mm": 0.16, "E_max_mm": 0.47}},
+    "attitude": {"l": {"E_m_mm": 0.63, "E_max_mm": 1.2}, "l/2": {"E_m_mm": 0.24, "E_max_mm": 0.62}},
+    "combined": {"l": {"E_m_mm": 1.8, "E_max_mm": 4.0}, "l/2": {"E_m_mm": 0.55, "E_max_mm": 1.2}},
+    "lumped": {"azimuthal": {"l": {"E_m_mm": 2.3, "E_max_mm": 6.0}}},
+}
+PLANE = {"azimuthal": 0, "attitude": 1, "combined": None}
+
+
+def _rotated(theta: np.ndarray, world: np.ndarray) -> np.ndarray:
+    """World vectors (ticks, 3) in the rotated frame X', Y', Z' of the motor angles (ticks, 2)."""
+    c1, s1, c2, s2 = np.cos(theta[:, 0]), np.sin(theta[:, 0]), np.cos(theta[:, 1]), np.sin(theta[:, 1])
+    x_axis = np.column_stack([c2 * c1, c2 * s1, s2])
+    y_axis = np.column_stack([-s1, c1, np.zeros_like(c1)])
+    z_axis = np.column_stack([-s2 * c1, -s2 * s1, c2])
+    return np.column_stack([(world * a).sum(axis=1) for a in (x_axis, y_axis, z_axis)])
+
+
+def errors_mm(
+    run: dict[str, Any], estimate: dict[str, np.ndarray], point: int, plane: int | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Error of the estimated displacement from the start, per tick (mm), and the true deflection."""
+    truth_world = run["point_positions_m"][:, point, :]
+    if plane is None:
+        est = estimate["position_m"] - estimate["position_m"][0]
+        true = truth_world - truth_world[0]
+        return 1e3 * np.linalg.norm(est - true, axis=1), truth_world
+    local = _rotated(run["theta_rad"], truth_world)[:, 1 + plane]
+    est = estimate["deflection_m"][:, plane]
+    return 1e3 * np.abs((est - est[0]) - (local - local[0])), local
+
+
+def evaluate(config: antenna.Config, estimator: antenna.BeamPositionEstimator) -> tuple[dict[str, Any], dict]:
+    length = config.to_dict()["beam"]["length_m"]
+    arcs = [length * f for f in POINTS.values()]
+    lumped = antenna.BeamPositionEstimator(config, "lumped")
+    ours: dict[str, Any] = {}
+    traces: dict[str, Any] = {}
+    for movement, plane in PLANE.items():
+        c = config.updated({"control": {"mode": "motor_only"}})
+        twin = antenna.Twin(c)
+        ticks = int(round((control.MOVE_START_S + control.MOVE_DURATION_S + 2.1) / twin.tick_s))
+        reference = antenna.joint_move(
+            [0.0, 0.0], control.MOVEMENTS[movement], control.MOVE_DURATION_S, ticks, control.MOVE_START_S, twin.tick_s
+        )
+        run = twin.run_closed_loop(antenna.Controller(c), reference, points=arcs)
+        torque = run["torque_nm"]
+        gamma = np.column_stack([-torque[:, 2], torque[:, 1]])
+        ours[movement] = {}
+        for j, (name, x) in enumerate(zip(POINTS, arcs, strict=True)):
+            est = estimator.estimate(x, run["encoder_rad"], gamma)
+            err, truth = errors_mm(run, est, j, plane)
+            ours[movement][name] = {"E_m_mm": float(err.mean()), "E_max_mm": float(err.max())}
+            traces[(movement, name)] = (run, est, truth, err)
+        if movement == "azimuthal":
+            est = lumped.estimate(arcs[0], run["encoder_rad"], gamma)
+            err, truth = errors_mm(run, est, 0, 0)
+            ours["lumped"] = {"azimuthal": {"l": {"E_m_mm": float(err.mean()), "E_max_mm": float(err.max())}}}
+            traces[("lumped", "l")] = (run, est, truth, err)
+    return ours, traces
+
+
+def reproduce(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
+    quiet = antenna.Config().updated({"sensors": {"force_torque": {"noise_enabled": False}}})
+    noisy = antenna.Config().updated({"sensors": {"force_torque": {"seed": seed}}})
+    estimator = antenna.BeamPositionEstimator(quiet)
+    ours, traces = evaluate(quiet, estimator)
+    ours_noisy, _ = evaluate(noisy, estimator)
+    mu_l = estimator.gravity_coefficient * quiet.to_dict()["beam"]["length_m"]
+    result: dict[str, Any] = {
+        "paper": PAPER,
+        "ours": ours,
+        "ours_with_noise": ours_noisy,
+        "mu_l_m": mu_l,
+        "tip_coefficient_m_per_nm": estimator.coefficient(quiet.to_dict()["beam"]["length_m"]),
+        "seed": seed,
+        "config": quiet.to_dict(),
+    }
+    print("Table 4: errors of the beam position estimator (19), motor control only, 45 degrees in 1.2 s")
+    print(f"(noise-free as the paper's; mu l = {mu_l * 1e3:.2f} mm fitted on the twin, the paper's 9.8 mm)")
+    print(f"{'':>22}{'paper E_m':>11}{'ours':>8}{'paper E_max':>13}{'ours':>8}{'with noise':>12}")
+    rows = [(m, p) for m in PLANE for p in POINTS]
+    for m, p in rows:
+        a, b, n = PAPER[m][p], ours[m][p], ours_noisy[m][p]
+        print(
+            f"{m + ' x=' + p:>22}{a['E_m_mm']:>11.2f}{b['E_m_mm']:>8.2f}{a['E_max_mm']:>13.2f}{b['E_max_mm']:>8.2f}"
+            f"{n['E_m_mm']:>7.2f} /{n['E_max_mm']:>5.2f}"
+        )
+    a, b = PAPER["lumped"]["azimuthal"]["l"], ours["lumped"]["azimuthal"]["l"]
+    print(f"{'lumped (20), az x=l':>22}{a['E_m_mm']:>11.2f}{b['E_m_mm']:>8.2f}{a['E_max_mm']:>13.2f}{b['E_max_mm']:>8.2f}")
+    if out is not None:
+        result["figures"] = [str(p) for p in draw(traces, Path(out))]
+        print(f"figures: {', '.join(result['figures'])}")
+    return result
+
+
+def draw(traces: dict, out: Path) -> list[Path]:
+    run, est, truth, _ = traces[("azimuthal", "l")]
+    _, lumped, _, _ = traces[("lumped", "l")]
+    t = run["time_s"]
+    fig, axes = plots.new_figure(size=(8, 4.5))
+    ax = axes[0][0]
+    ax.plot(t, 1e3 * truth, label="twin (100 finite elements)")
+    ax.plot(t, 1e3 * est["deflection_m"][:, 0], "--", label="distributed mass, eq. (19)")
+    ax.plot(t, 1e3 * lumped["deflection_m"][:, 0], ":", label="lumped mass, eq. (20)")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("tip deflection (mm)")
+    ax.set_title("Tip deflection in an azimuthal movement (Fig. 8)")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    fig8 = plots.save(fig, out / "fig8.png")
+    run, est, truth, err = traces[("combined", "l")]
+    fig = plots.plt.figure(figsize=(11, 4.5))
+    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
+    ax3.plot(*(truth.T), label="twin")
+    ax3.plot(*(est["position_m"].T), "--", label="estimator (19)")
+    ax3.set_title("Tip trajectory, combined move (Fig. 9a)")
+    ax3.legend()
+    ax = fig.add_subplot(1, 2, 2)
+    ax.plot(run["time_s"], err)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("E(t) (mm)")
+    ax.set_title("Absolute error of the estimator (Fig. 9b)")
+    ax.grid(True, alpha=0.3)
+    fig9 = plots.save(fig, out / "fig9.png")
+    return [fig8, fig9]
