@@ -14,6 +14,7 @@ from antenna._engine import (
     BeamPositionEstimator,
     Config,
     ConfigError,
+    ContactDetector,
     Controller,
     InputError,
     Twin,
@@ -38,6 +39,7 @@ from antenna._engine import (
 __all__ = [
     "BeamPositionEstimator",
     "Config",
+    "ContactDetector",
     "ConfigError",
     "Controller",
     "InputError",

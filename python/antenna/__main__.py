@@ -21,10 +21,11 @@ def main(argv: list[str] | None = None) -> int:
     rep.add_argument("name", choices=sorted(REPRODUCTIONS))
     rep.add_argument("--json", dest="json_path", help="write the paper's values and ours as JSON")
     rep.add_argument("--out", default="out/reproduce", help="folder for the figure")
-    rep.add_argument("--seed", type=int, default=0, help="sensor noise seed")
+    rep.add_argument("--seed", type=int, default=0, help="sensor noise seed (the first, with --trials)")
+    rep.add_argument("--trials", type=int, default=10, help="trials per case, where the reproduction has trials")
 
     bench = sub.add_parser("bench", help="run a benchmark against its baseline")
-    bench.add_argument("name", choices=["twin", "control"])
+    bench.add_argument("name", choices=["twin", "control", "estimation"])
     bench.add_argument("--json", dest="json_path", help="write the figures as JSON")
     bench.add_argument("--quick", action="store_true", help="shorter runs (noisier figures)")
 
@@ -34,14 +35,15 @@ def main(argv: list[str] | None = None) -> int:
 
         demo_module.main(args.out, args.plant)
     elif args.command == "reproduce":
-        result = REPRODUCTIONS[args.name](out=Path(args.out), seed=args.seed)
+        result = REPRODUCTIONS[args.name](out=Path(args.out), seed=args.seed, trials=args.trials)
         if args.json_path:
             write_json(result, args.json_path)
             print(f"wrote {args.json_path}")
     elif args.command == "bench":
-        from antenna.bench import control, twin
+        from antenna.bench import control, estimation, twin
 
-        result = (twin.bench if args.name == "twin" else control.bench)(quick=args.quick)
+        benches = {"twin": twin.bench, "control": control.bench, "estimation": estimation.bench}
+        result = benches[args.name](quick=args.quick)
         if args.json_path:
             write_json(result, args.json_path)
             print(f"wrote {args.json_path}")

@@ -25,6 +25,7 @@ __all__ = [
     "zoh",
     "joint_move",
     "BeamPositionEstimator",
+    "ContactDetector",
     "calibrate_gravity_coefficient",
     "ConfigError",
     "InputError",
@@ -195,5 +196,35 @@ class BeamPositionEstimator:
     @property
     def gravity_coefficient(self) -> float: ...
     def coefficient(self, x: float) -> float: ...
+    def deflection_terms(self, x: float) -> tuple[float, float]: ...
+    def shape_terms(self, x: float) -> tuple[float, float, float]: ...
     def estimate(self, x: float, motor_angles_rad: npt.ArrayLike, coupling_torque_nm: npt.ArrayLike) -> dict[str, Any]:
         """{"deflection_m": (ticks, 2), "position_m": (ticks, 3), "valid": (ticks,)}."""
+
+@final
+class ContactDetector:
+    """The four contact detectors (r, dr, s, ds) of sections 4.2 and 6.3, and eq. (18)."""
+
+    def __new__(cls, config: Config | None = None, thresholds: list[float] | None = None) -> Self: ...
+    @property
+    def thresholds(self) -> list[float]: ...
+    def coefficients(self) -> dict[str, Any]: ...
+    def run(
+        self,
+        tick: npt.ArrayLike,
+        encoder_rad: npt.ArrayLike,
+        torque_nm: npt.ArrayLike,
+        force_n: npt.ArrayLike,
+        start: bool = True,
+    ) -> dict[str, npt.NDArray[Any]]: ...
+    def contact_point(
+        self, torque_nm: npt.ArrayLike, force_n: npt.ArrayLike, attitude_rad: npt.ArrayLike, min_force_n: float = 0.02
+    ) -> dict[str, npt.NDArray[Any]]: ...
+    def time_ticks(
+        self,
+        estimator: BeamPositionEstimator,
+        tick: npt.ArrayLike,
+        encoder_rad: npt.ArrayLike,
+        torque_nm: npt.ArrayLike,
+        force_n: npt.ArrayLike,
+    ) -> npt.NDArray[np.float64]: ...

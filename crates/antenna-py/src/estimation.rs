@@ -64,6 +64,18 @@ impl BeamPositionEstimator {
         self.inner.coefficient(x)
     }
 
+    /// (c(x), gravity correction at x for theta2 = 0): w1 = -c Gamma_1,
+    /// w2 = -c Gamma_2 + correction cos(theta2).
+    fn deflection_terms(&self, x: f64) -> (f64, f64) {
+        self.inner.deflection_terms(x)
+    }
+
+    /// (phi(x) = c(x)/c(l), int_0^x phi'^2, c(l)): the foreshortening's terms.
+    fn shape_terms(&self, x: f64) -> (f64, f64, f64) {
+        let [a, b] = self.inner.shape_terms(x);
+        (a, b, self.inner.tip_coefficient())
+    }
+
     /// Estimates at arc length `x` for every row of `motor_angles_rad` and `coupling_torque_nm`
     /// (shape (ticks, 2)): {"deflection_m": (ticks, 2), "position_m": (ticks, 3), "valid":
     /// (ticks,)}; a row with a non-finite input is NaN and not valid.
@@ -107,6 +119,227 @@ impl BeamPositionEstimator {
         d.set_item("deflection_m", defl.into_pyarray(py).reshape([n, 2])?)?;
         d.set_item("position_m", pos.into_pyarray(py).reshape([n, 3])?)?;
         d.set_item("valid", valid.into_pyarray(py))?;
+        Ok(d)
+    }
+}
+
+use antenna_core::estimation::contact::{
+    ContactDetector as CoreDetector, DetectorInput, DetectorSettings, contact_point,
+};
+
+/// The four contact detectors of section 4.2 (r, dr, s, ds), run over a stream of samples.
+#[pyclass(module = "antenna._engine")]
+pub(crate) struct ContactDetector {
+    inner: CoreDetector,
+    mass_kg: f64,
+    length_m: f64,
+    gravity_m_s2: f64,
+}
+
+fn rows<const N: usize>(a: &numpy::ndarray::ArrayView2<'_, f64>, k: usize) -> [f64; N] {
+    std::array::from_fn(|j| a[[k, j]])
+}
+
+#[pymethods]
+impl ContactDetector {
+    /// Thresholds of r, dr, s, ds (default: the paper's 0.0045 N m and 0.25 N m/s for both).
+    #[new]
+    #[pyo3(signature = (config = None, thresholds = None))]
+    fn new(config: Option<&Config>, thresholds: Option<[f64; 4]>) -> PyResult<Self> {
+        let c = config.map(|c| c.inner.clone()).unwrap_or_default();
+        let (m, l, g) = (c.beam.mass_kg(), c.beam.length_m, c.simulation.gravity_m_s2);
+        let mut s = DetectorSettings::paper(m, l, g, c.simulation.tick_s);
+        if let Some(t) = thresholds {
+            s.thresholds = t;
+        }
+        CoreDetector::new(s)
+            .map(|inner| Self {
+                inner,
+                mass_kg: m,
+                length_m: l,
+                gravity_m_s2: g,
+            })
+            .map_err(|e| InputError::new_err(e.to_string()))
+    }
+
+    #[getter]
+    fn thresholds(&self) -> [f64; 4] {
+        self.inner.settings().thresholds
+    }
+
+    /// {"observer": (gain, sections), "filter": (gain, sections), "gravity_torque_nm",
+    /// "sample_time_s"}; sections are [b0, b1, b2, a1, a2].
+    fn coefficients<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let [observer, filter] = self.inner.coefficients();
+        let d = PyDict::new(py);
+        d.set_item("observer", observer)?;
+        d.set_item("filter", filter)?;
+        d.set_item("gravity_torque_nm", self.inner.settings().gravity_torque_nm)?;
+        d.set_item("sample_time_s", self.inner.settings().sample_time_s)?;
+        Ok(d)
+    }
+
+    /// The nanoseconds of each tick of the estimation (the position estimator at the tip and
+    /// at l/2, and the four detectors) over recorded samples, measured in Rust. The detector
+    /// starts at rest on the first sample.
+    fn time_ticks<'py>(
+        &mut self,
+        py: Python<'py>,
+        estimator: &BeamPositionEstimator,
+        tick: numpy::PyArrayLike1<'py, i64, AllowTypeChange>,
+        encoder_rad: PyArrayLike2<'py, f64, AllowTypeChange>,
+        torque_nm: PyArrayLike2<'py, f64, AllowTypeChange>,
+        force_n: PyArrayLike2<'py, f64, AllowTypeChange>,
+    ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
+        let (t, e, tq, f) = (
+            tick.as_array(),
+            encoder_rad.as_array(),
+            torque_nm.as_array(),
+            force_n.as_array(),
+        );
+        let n = t.len();
+        if e.shape() != [n, 2] || tq.shape() != [n, 3] || f.shape() != [n, 3] || n == 0 {
+            return Err(InputError::new_err(
+                "need tick (n,), encoder_rad (n, 2), torque_nm (n, 3), force_n (n, 3), n > 0",
+            ));
+        }
+        let inputs: Vec<DetectorInput> = (0..n)
+            .map(|k| DetectorInput {
+                tick: t[k].max(0) as u64,
+                encoder_rad: rows(&e, k),
+                torque_nm: rows(&tq, k),
+                force_n: rows(&f, k),
+            })
+            .collect();
+        let l = self.length_m;
+        let detector = &mut self.inner;
+        let est = &estimator.inner;
+        let times = py.detach(|| {
+            detector.start_at(&inputs[0]);
+            let mut out = Vec::with_capacity(n - 1);
+            for input in &inputs[1..] {
+                let start = std::time::Instant::now();
+                let gamma = antenna_core::frames::coupling_torques(&input.torque_nm);
+                let tip = est.estimate(l, input.encoder_rad, gamma);
+                let mid = est.estimate(0.5 * l, input.encoder_rad, gamma);
+                let o = detector.step(std::hint::black_box(input));
+                std::hint::black_box((tip, mid, o));
+                out.push(start.elapsed().as_nanos() as f64);
+            }
+            out
+        });
+        Ok(times.into_pyarray(py))
+    }
+
+    /// Run over samples: `tick` (n,), `encoder_rad` (n, 2), `torque_nm` and `force_n` (n, 3) in
+    /// X', Y', Z'. With `start` the detector starts at rest on the first sample; without, it
+    /// goes on from the samples of the previous call. Returns {"signals": (n, 4), "fired":
+    /// (n, 4), "latched_tick": (n, 4) (-1 when not latched), "fault": (n,)}.
+    #[pyo3(signature = (tick, encoder_rad, torque_nm, force_n, start = true))]
+    fn run<'py>(
+        &mut self,
+        py: Python<'py>,
+        tick: numpy::PyArrayLike1<'py, i64, AllowTypeChange>,
+        encoder_rad: PyArrayLike2<'py, f64, AllowTypeChange>,
+        torque_nm: PyArrayLike2<'py, f64, AllowTypeChange>,
+        force_n: PyArrayLike2<'py, f64, AllowTypeChange>,
+        start: bool,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let (t, e, tq, f) = (
+            tick.as_array(),
+            encoder_rad.as_array(),
+            torque_nm.as_array(),
+            force_n.as_array(),
+        );
+        let n = t.len();
+        if e.shape() != [n, 2] || tq.shape() != [n, 3] || f.shape() != [n, 3] || n == 0 {
+            return Err(InputError::new_err(
+                "need tick (n,), encoder_rad (n, 2), torque_nm (n, 3), force_n (n, 3), n > 0",
+            ));
+        }
+        if t.iter().any(|x| *x < 0) {
+            return Err(InputError::new_err("ticks must not be negative"));
+        }
+        let input = |k: usize| DetectorInput {
+            tick: t[k] as u64,
+            encoder_rad: rows(&e, k),
+            torque_nm: rows(&tq, k),
+            force_n: rows(&f, k),
+        };
+        let (mut signals, mut fired, mut latched, mut fault) = (
+            Vec::with_capacity(4 * n),
+            Vec::with_capacity(4 * n),
+            Vec::with_capacity(4 * n),
+            Vec::with_capacity(n),
+        );
+        if start {
+            self.inner.start_at(&input(0));
+        }
+        for k in 0..n {
+            let o = if k == 0 && start {
+                Default::default()
+            } else {
+                self.inner.step(&input(k))
+            };
+            signals.extend_from_slice(&o.signals);
+            fired.extend_from_slice(&o.fired);
+            latched.extend(
+                o.latched_tick
+                    .iter()
+                    .map(|t| t.map(|t| t as i64).unwrap_or(-1)),
+            );
+            fault.push(o.fault);
+        }
+        let d = PyDict::new(py);
+        d.set_item("signals", signals.into_pyarray(py).reshape([n, 4])?)?;
+        d.set_item("fired", fired.into_pyarray(py).reshape([n, 4])?)?;
+        d.set_item("latched_tick", latched.into_pyarray(py).reshape([n, 4])?)?;
+        d.set_item("fault", fault.into_pyarray(py))?;
+        Ok(d)
+    }
+
+    /// Eq. (18) on each sample: {"arc_length_m", "confident", "force_obliquity_rad", "force_n"}
+    /// (NaN and not confident where it cannot be computed, or where the contact force is below
+    /// `min_force_n`).
+    #[pyo3(signature = (torque_nm, force_n, attitude_rad, min_force_n = 0.02))]
+    fn contact_point<'py>(
+        &self,
+        py: Python<'py>,
+        torque_nm: PyArrayLike2<'py, f64, AllowTypeChange>,
+        force_n: PyArrayLike2<'py, f64, AllowTypeChange>,
+        attitude_rad: numpy::PyArrayLike1<'py, f64, AllowTypeChange>,
+        min_force_n: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let (tq, f, a) = (
+            torque_nm.as_array(),
+            force_n.as_array(),
+            attitude_rad.as_array(),
+        );
+        let n = a.len();
+        if tq.shape() != [n, 3] || f.shape() != [n, 3] {
+            return Err(InputError::new_err(
+                "need torque_nm (n, 3), force_n (n, 3), attitude_rad (n,)",
+            ));
+        }
+        let (mut x, mut ok, mut ob, mut fm) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for k in 0..n {
+            let p = contact_point(
+                rows(&tq, k),
+                rows(&f, k),
+                a[k],
+                (self.mass_kg, self.length_m, self.gravity_m_s2),
+                min_force_n,
+            );
+            x.push(p.map(|p| p.arc_length_m).unwrap_or(f64::NAN));
+            ok.push(p.is_some_and(|p| p.confident));
+            ob.push(p.map(|p| p.force_obliquity_rad).unwrap_or(f64::NAN));
+            fm.push(p.map(|p| p.force_n).unwrap_or(f64::NAN));
+        }
+        let d = PyDict::new(py);
+        d.set_item("arc_length_m", x.into_pyarray(py))?;
+        d.set_item("confident", ok.into_pyarray(py))?;
+        d.set_item("force_obliquity_rad", ob.into_pyarray(py))?;
+        d.set_item("force_n", fm.into_pyarray(py))?;
         Ok(d)
     }
 }

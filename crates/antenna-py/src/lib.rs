@@ -627,6 +627,7 @@ fn _engine(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(beam_theory, m)?)?;
     m.add_class::<control::Controller>()?;
     m.add_class::<estimation::BeamPositionEstimator>()?;
+    m.add_class::<estimation::ContactDetector>()?;
     m.add_function(wrap_pyfunction!(
         estimation::calibrate_gravity_coefficient,
         m

@@ -12,7 +12,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from antenna.reproduce import fig4, fig6, fig7, table3, table4
+from antenna.reproduce import contact_tables, fig4, fig6, fig7, table3, table4
 
 REPRODUCTIONS: dict[str, Callable[..., dict[str, Any]]] = {
     "fig4": fig4.reproduce,
@@ -20,6 +20,9 @@ REPRODUCTIONS: dict[str, Callable[..., dict[str, Any]]] = {
     "fig7": fig7.reproduce,
     "table3": table3.reproduce,
     "table4": table4.reproduce,
+    "table5": contact_tables.table5,
+    "table6": contact_tables.table6,
+    "table9": contact_tables.table9,
 }
 
 

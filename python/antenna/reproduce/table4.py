@@ -2,16 +2,13 @@
 
 45 degree moves in 1.2 s (azimuthal, attitude, combined) under motor control only, as in the
 paper's section 5.1; the estimator reads the encoders and the force/torque sensor, and its
-estimates of the tip (x = l) and of the mid-beam point (x = l/2) are compared with the twin's.
-
-What is compared is what the move does to the beam: the estimated and true displacements of
-each point from where the move starts. The paper's numbers imply this reading: eq. (13)'s
-linear gravity term, fitted at the tip, misses the static sag at l/2 by about 2 mm, which would
-dominate its mid-beam errors, whereas its Table 4 shows 0.24 mm (E_m) and 0.62 mm (E_max): the
-latter is that 2 mm times 1 - cos(45 degrees), the change of the sag over the move. For the
-single-plane moves the error is that of the deflection in the plane of the move; for the
-combined move it is the 3D distance, as in Fig. 9b. The lumped-mass estimator of eq. (20) is
-compared in the azimuthal move."""
+estimates of the tip (x = l) and of the mid-beam point (x = l/2) are compared with the twin's,
+tick by tick. For the single-plane moves the error is that of the deflection in the plane of
+the move; for the combined move it is the 3D distance, as in Fig. 9b. At the tip the estimator
+is eq. (19) with mu fitted on the twin; at l/2 its gravity correction has the static sag's shape
+(see ``antenna_core::estimation::position``): eq. (14)'s linear term would miss the sag there by
+2 mm. The lumped-mass estimator of eq. (20) is compared in the azimuthal move.
+"""
 
 from __future__ import annotations
 
@@ -24,7 +21,7 @@ import antenna
 from antenna import control, plots
 
 POINTS = {"l": 1.0, "l/2": 0.5}
-PAPER = {
+PAPER: dict[str, Any] = {
     "azimuthal": {"l": {"E_m_mm": 0.33, "E_max_mm": 1.3}, "l/2": {"E_m_mm": 0.16, "E_max_mm": 0.47}},
     "attitude": {"l": {"E_m_mm": 0.63, "E_max_mm": 1.2}, "l/2": {"E_m_mm": 0.24, "E_max_mm": 0.62}},
     "combined": {"l": {"E_m_mm": 1.8, "E_max_mm": 4.0}, "l/2": {"E_m_mm": 0.55, "E_max_mm": 1.2}},
@@ -45,23 +42,23 @@ def _rotated(theta: np.ndarray, world: np.ndarray) -> np.ndarray:
 def errors_mm(
     run: dict[str, Any], estimate: dict[str, np.ndarray], point: int, plane: int | None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Error of the estimated displacement from the start, per tick (mm), and the true deflection."""
+    """Error of the estimate per tick (mm), and the truth it is compared with."""
     truth_world = run["point_positions_m"][:, point, :]
     if plane is None:
-        est = estimate["position_m"] - estimate["position_m"][0]
-        true = truth_world - truth_world[0]
-        return 1e3 * np.linalg.norm(est - true, axis=1), truth_world
+        return 1e3 * np.linalg.norm(estimate["position_m"] - truth_world, axis=1), truth_world
     local = _rotated(run["theta_rad"], truth_world)[:, 1 + plane]
-    est = estimate["deflection_m"][:, plane]
-    return 1e3 * np.abs((est - est[0]) - (local - local[0])), local
+    return 1e3 * np.abs(estimate["deflection_m"][:, plane] - local), local
 
 
-def evaluate(config: antenna.Config, estimator: antenna.BeamPositionEstimator) -> tuple[dict[str, Any], dict]:
+Traces = dict[tuple[str, str], tuple[dict[str, Any], dict[str, np.ndarray], np.ndarray, np.ndarray]]
+
+
+def evaluate(config: antenna.Config, estimator: antenna.BeamPositionEstimator) -> tuple[dict[str, Any], Traces]:
     length = config.to_dict()["beam"]["length_m"]
     arcs = [length * f for f in POINTS.values()]
     lumped = antenna.BeamPositionEstimator(config, "lumped")
     ours: dict[str, Any] = {}
-    traces: dict[str, Any] = {}
+    traces: Traces = {}
     for movement, plane in PLANE.items():
         c = config.updated({"control": {"mode": "motor_only"}})
         twin = antenna.Twin(c)
@@ -91,7 +88,7 @@ def reproduce(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any
     noisy = antenna.Config().updated({"sensors": {"force_torque": {"seed": seed}}})
     estimator = antenna.BeamPositionEstimator(quiet)
     ours, traces = evaluate(quiet, estimator)
-    ours_noisy, _ = evaluate(noisy, estimator)
+    ours_noisy, _noisy_traces = evaluate(noisy, estimator)
     mu_l = estimator.gravity_coefficient * quiet.to_dict()["beam"]["length_m"]
     result: dict[str, Any] = {
         "paper": PAPER,
@@ -113,14 +110,16 @@ def reproduce(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any
             f"{n['E_m_mm']:>7.2f} /{n['E_max_mm']:>5.2f}"
         )
     a, b = PAPER["lumped"]["azimuthal"]["l"], ours["lumped"]["azimuthal"]["l"]
-    print(f"{'lumped (20), az x=l':>22}{a['E_m_mm']:>11.2f}{b['E_m_mm']:>8.2f}{a['E_max_mm']:>13.2f}{b['E_max_mm']:>8.2f}")
+    print(
+        f"{'lumped (20), az x=l':>22}{a['E_m_mm']:>11.2f}{b['E_m_mm']:>8.2f}{a['E_max_mm']:>13.2f}{b['E_max_mm']:>8.2f}"
+    )
     if out is not None:
         result["figures"] = [str(p) for p in draw(traces, Path(out))]
         print(f"figures: {', '.join(result['figures'])}")
     return result
 
 
-def draw(traces: dict, out: Path) -> list[Path]:
+def draw(traces: Traces, out: Path) -> list[Path]:
     run, est, truth, _ = traces[("azimuthal", "l")]
     _, lumped, _, _ = traces[("lumped", "l")]
     t = run["time_s"]
@@ -136,7 +135,9 @@ def draw(traces: dict, out: Path) -> list[Path]:
     ax.legend()
     fig8 = plots.save(fig, out / "fig8.png")
     run, est, truth, err = traces[("combined", "l")]
-    fig = plots.plt.figure(figsize=(11, 4.5))
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure(figsize=(11, 4.5))
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
     ax3.plot(*(truth.T), label="twin")
     ax3.plot(*(est["position_m"].T), "--", label="estimator (19)")

@@ -2,5 +2,7 @@
 //! the beam (section 4 of the paper).
 //!
 //! - [`position`]: where every point of the beam is (eqs. 11-14, 19; eq. 20 for comparison).
+//! - [`contact`]: the instant of contact (eqs. 15-17, section 6.3) and its point (eq. 18).
 
+pub mod contact;
 pub mod position;

@@ -4,9 +4,14 @@
 //! With only the first mode present, the coupling torque is proportional to the deflection:
 //! `w_i(x) = -c(x) Gamma_i`, `c(x) = psi_1(x) / (EI psi_1''(0))` from eq. (9) (3.0253 m/(N m) at
 //! x = l with Table 1's E = 115 GPa; 2.865 with the E calibrated to eq. 2). In the attitude plane
-//! gravity bends the beam in a shape that is not the first mode's, which eq. (13) corrects by a
-//! term `mu x cos(theta2)`; `mu` is fitted against the twin ([`fit_gravity_coefficient`]) as
-//! the paper fitted it against its finite-element model.
+//! gravity bends the beam in a shape that is not the first mode's, which eq. (13) corrects at the
+//! tip by `mu l cos(theta2)`; `mu` is fitted against the twin ([`fit_gravity_coefficient`]) as
+//! the paper fitted it against its finite-element model. Eq. (14) carries the correction to any
+//! x as `mu x cos(theta2)` ([`GravityShape::Linear`]); by default the correction takes instead
+//! the shape it has, the static sag minus its first-mode image,
+//! `g(x) = c(x) q l^2 / 2 - q x^2 (6 l^2 - 4 l x + x^2) / (24 EI)`, scaled so that it is
+//! `mu l cos(theta2)` at the tip ([`GravityShape::StaticSag`]): eq. (19) at x = l, and the
+//! static sag exactly at every x (the linear term misses it by 2 mm at l/2).
 //!
 //! Sign and frame: our Gamma_1 is the moment of the azimuthal plane about Z' (see `frames`),
 //! so eq. (12)'s division by cos(theta2), which turns the paper's motor-axis torque into that
@@ -35,6 +40,15 @@ pub enum DeflectionModel {
     LumpedTip,
 }
 
+/// How the gravity correction of eq. (13) spreads along the beam.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GravityShape {
+    /// Eq. (14) as printed: mu x cos(theta2).
+    Linear,
+    /// The static sag's departure from the first mode, equal to eq. (13) at the tip.
+    StaticSag,
+}
+
 /// Samples of the first-mode shape for the foreshortening integrals.
 const TABLE_INTERVALS: usize = 200;
 
@@ -54,10 +68,13 @@ pub struct BeamPositionEstimator {
     model: DeflectionModel,
     /// mu of eq. (13) (dimensionless: a slope).
     gravity_coefficient: f64,
+    gravity_shape: GravityShape,
     /// The shape w(x) / w(l) of the model and the running integrals of its slope squared,
     /// at TABLE_INTERVALS + 1 points.
     shape: Vec<f64>,
     slope_squared_integral: Vec<f64>,
+    /// The gravity correction's profile along the beam (1 at the tip).
+    gravity_table: Vec<f64>,
     tip_coefficient: f64,
 }
 
@@ -82,8 +99,10 @@ impl BeamPositionEstimator {
             beam: uniform,
             model,
             gravity_coefficient,
+            gravity_shape: GravityShape::StaticSag,
             shape: Vec::new(),
             slope_squared_integral: Vec::new(),
+            gravity_table: Vec::new(),
             tip_coefficient: 0.0,
         };
         out.tip_coefficient = out.coefficient(uniform.length);
@@ -107,6 +126,7 @@ impl BeamPositionEstimator {
         }
         out.shape = shape;
         out.slope_squared_integral = integrals;
+        out.gravity_table = out.gravity_profile_table();
         Ok(out)
     }
 
@@ -117,6 +137,38 @@ impl BeamPositionEstimator {
 
     pub fn model(&self) -> DeflectionModel {
         self.model
+    }
+
+    /// The same estimator with another spread of the gravity correction.
+    pub fn with_gravity_shape(mut self, shape: GravityShape) -> Self {
+        self.gravity_shape = shape;
+        self.gravity_table = self.gravity_profile_table();
+        self
+    }
+
+    fn gravity_profile_table(&self) -> Vec<f64> {
+        let h = self.beam.length / TABLE_INTERVALS as f64;
+        (0..=TABLE_INTERVALS)
+            .map(|i| self.gravity_profile(i as f64 * h))
+            .collect()
+    }
+
+    /// The gravity correction at x per unit of mu l cos(theta2) (1 at the tip).
+    fn gravity_profile(&self, x: f64) -> f64 {
+        let l = self.beam.length;
+        let x = x.clamp(0.0, l);
+        match self.gravity_shape {
+            GravityShape::Linear => x / l,
+            GravityShape::StaticSag => {
+                // Per unit load q: g(x) = c(x) l^2 / 2 - x^2 (6 l^2 - 4 l x + x^2) / (24 EI).
+                let ei = self.beam.flexural_rigidity;
+                let g = |x: f64| {
+                    self.beam.first_mode_deflection_coefficient(x) * l * l / 2.0
+                        - x * x * (6.0 * l * l - 4.0 * l * x + x * x) / (24.0 * ei)
+                };
+                g(x) / g(l)
+            }
+        }
     }
 
     pub fn gravity_coefficient(&self) -> f64 {
@@ -142,17 +194,40 @@ impl BeamPositionEstimator {
         values[i] * (1.0 - t) + values[i + 1] * t
     }
 
+    /// The normalised shape phi(x) = c(x)/c(l) and int_0^x phi'^2 (1/m): with c(l) the terms of
+    /// the foreshortening in [`Self::estimate`].
+    pub fn shape_terms(&self, x: f64) -> [f64; 2] {
+        [
+            self.table(&self.shape, x),
+            self.table(&self.slope_squared_integral, x),
+        ]
+    }
+
+    /// c(l) (m/(N m)).
+    pub fn tip_coefficient(&self) -> f64 {
+        self.tip_coefficient
+    }
+
+    /// (c(x), the gravity correction at x for theta2 = 0): w_1 = -c Gamma_1 and
+    /// w_2 = -c Gamma_2 + correction cos(theta2), as [`Self::deflection`] computes them.
+    pub fn deflection_terms(&self, x: f64) -> (f64, f64) {
+        let c = self.table(&self.shape, x) * self.tip_coefficient;
+        let g = match self.model {
+            DeflectionModel::FirstMode => {
+                self.gravity_coefficient * self.beam.length * self.table(&self.gravity_table, x)
+            }
+            DeflectionModel::LumpedTip => 0.0,
+        };
+        (c, g)
+    }
+
     /// Deflections (w_1, w_2) at arc length x of eq. (14), from the motor attitude and the
     /// coupling torques (Gamma_1, Gamma_2) signed as in `frames`.
     pub fn deflection(&self, x: f64, attitude_rad: f64, coupling_torque_nm: [f64; 2]) -> [f64; 2] {
-        let c = self.table(&self.shape, x) * self.tip_coefficient;
-        let gravity = match self.model {
-            DeflectionModel::FirstMode => self.gravity_coefficient * x * attitude_rad.cos(),
-            DeflectionModel::LumpedTip => 0.0,
-        };
+        let (c, g) = self.deflection_terms(x);
         [
             -c * coupling_torque_nm[0],
-            -c * coupling_torque_nm[1] + gravity,
+            -c * coupling_torque_nm[1] + g * attitude_rad.cos(),
         ]
     }
 
@@ -172,14 +247,14 @@ impl BeamPositionEstimator {
         }
         let [w1, w2] = self.deflection(x, motor_angles_rad[1], coupling_torque_nm);
         // Foreshortening 0.5 int (w1'^2 + w2'^2): w1 = a1 phi(s), w2 = a2 phi(s) + b s with
-        // phi the normalised shape, a_i its tip amplitudes and b the gravity slope.
+        // phi the normalised shape, a_i its tip amplitudes and b the mean slope of the gravity
+        // correction (its shape is smooth and small: a second-order term of a small one).
+        let [phi, phi2] = self.shape_terms(x);
         let c_l = self.tip_coefficient;
-        let gravity_slope = w2 - (-c_l * self.table(&self.shape, x) * coupling_torque_nm[1]);
+        let gravity_slope = w2 - (-c_l * phi * coupling_torque_nm[1]);
         let b = if x > 0.0 { gravity_slope / x } else { 0.0 };
         let a1 = -c_l * coupling_torque_nm[0];
         let a2 = -c_l * coupling_torque_nm[1];
-        let phi2 = self.table(&self.slope_squared_integral, x);
-        let phi = self.table(&self.shape, x);
         let u = 0.5 * ((a1 * a1 + a2 * a2) * phi2 + 2.0 * a2 * b * phi + b * b * x);
         let r = frames::rotated_to_world(motor_angles_rad[0], motor_angles_rad[1]);
         let p = r * Vector3::new(x - u, w1, w2);
@@ -283,12 +358,22 @@ mod tests {
             .coefficient(l);
         let closed = (c * q * l * l / 2.0 - q * l.powi(4) / (8.0 * u.flexural_rigidity)) / l;
         assert!((mu - closed).abs() < 1e-12, "{mu} vs {closed}");
-        // The estimator then returns the true static tip sag at every attitude.
+        // The estimator then returns the true static sag at every attitude, at the tip and,
+        // with the default spread of the correction, all along the beam (the linear spread of
+        // eq. 14 misses it by millimetres at l/2).
         let e = BeamPositionEstimator::first_mode(&beam, mu).unwrap();
         for (i, t) in attitudes.iter().enumerate() {
             let w = e.deflection(l, *t, [0.0, torque[i]])[1];
             assert!((w - sag[i]).abs() < 1e-12);
+            for x in [0.2, 0.49, 0.8] {
+                let w = e.deflection(x, *t, [0.0, torque[i]])[1];
+                let truth = -u.uniform_load_deflection(q, x) * t.cos();
+                assert!((w - truth).abs() < 2e-5, "x {x}: {w} vs {truth}");
+            }
         }
+        let linear = e.clone().with_gravity_shape(GravityShape::Linear);
+        let mid = linear.deflection(0.49, 0.0, [0.0, torque[1]])[1];
+        assert!((mid + u.uniform_load_deflection(q, 0.49)).abs() > 1e-3);
     }
 
     #[test]

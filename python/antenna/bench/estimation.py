@@ -1,0 +1,126 @@
+"""``bench estimation``: the cost of one estimation tick (the beam position estimator at the tip
+and at l/2, and the four contact detectors), in the engine and in a per-sample NumPy/SciPy
+implementation from the engine's own coefficients (a test checks that it computes the same
+signals), measured in the same run; and the wall time of ``reproduce table5`` with 10 trials."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+from scipy import signal
+
+import antenna
+from antenna import control
+from antenna._engine import BeamPositionEstimator, ContactDetector
+
+
+class _Sections:
+    def __init__(self, gain: float, sections: list[list[float]]) -> None:
+        self.sos = np.array([[b0, b1, b2, 1.0, a1, a2] for b0, b1, b2, a1, a2 in sections])
+        self.gain = gain
+        self.zi = np.zeros((len(sections), 2))
+
+    def settle(self, u: float) -> None:
+        self.zi = signal.sosfilt_zi(self.sos) * self.gain * u
+
+    def step(self, u: float) -> float:
+        y, self.zi = signal.sosfilt(self.sos, np.array([self.gain * u]), zi=self.zi)
+        return float(y[0])
+
+
+class NumpyEstimation:
+    """ContactDetector.step and two BeamPositionEstimator estimates, per sample in NumPy."""
+
+    def __init__(self, detector: ContactDetector, estimator: BeamPositionEstimator, length_m: float) -> None:
+        c = detector.coefficients()
+        self.observer = [_Sections(*c["observer"]) for _ in range(2)]
+        self.residual = [_Sections(*c["filter"]) for _ in range(3)]
+        self.sensor = [_Sections(*c["filter"]) for _ in range(3)]
+        self.gravity = c["gravity_torque_nm"]
+        self.dt = c["sample_time_s"]
+        self.thresholds = np.array(detector.thresholds)
+        self.latched = np.zeros(4, dtype=bool)
+        self.terms = [estimator.deflection_terms(x) for x in (length_m, 0.5 * length_m)]
+        self.shapes = [estimator.shape_terms(x) for x in (length_m, 0.5 * length_m)]
+        self.arcs = (length_m, 0.5 * length_m)
+        self.last = np.zeros(2)
+
+    def start(self, encoder: np.ndarray, torque: np.ndarray) -> None:
+        for o, t in zip(self.observer, encoder, strict=True):
+            o.settle(t)
+        s = torque - np.array([0.0, self.gravity * np.cos(encoder[1]), 0.0])
+        for f, r, x in zip(self.residual, self.sensor, s, strict=True):
+            f.settle(x)
+            r.settle(x)
+        self.last = np.array([np.linalg.norm(s), np.linalg.norm(s)])
+
+    def step(self, encoder: np.ndarray, torque: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+        c2 = np.cos(encoder[1])
+        psi = np.array([self.observer[0].step(encoder[0]) * c2, self.observer[1].step(encoder[1])])
+        s = torque - np.array([0.0, self.gravity * c2, 0.0])
+        r = s - np.array([0.0, psi[1], -psi[0]])
+        rf = np.array([f.step(x) for f, x in zip(self.residual, r, strict=True)])
+        sf = np.array([f.step(x) for f, x in zip(self.sensor, s, strict=True)])
+        m = np.array([np.linalg.norm(rf), np.linalg.norm(sf)])
+        signals = np.array([m[0], abs(m[0] - self.last[0]) / self.dt, m[1], abs(m[1] - self.last[1]) / self.dt])
+        self.last = m
+        fired = (signals > self.thresholds) & ~self.latched
+        self.latched |= fired
+        gamma = np.array([-torque[2], torque[1]])
+        positions = []
+        for (c, g), (phi, phi2, c_l), x in zip(self.terms, self.shapes, self.arcs, strict=True):
+            w = np.array([-c * gamma[0], -c * gamma[1] + g * c2])
+            # Foreshortening of the estimated shape, as the engine computes it.
+            a1, a2 = -c_l * gamma[0], -c_l * gamma[1]
+            b = (w[1] - (-c_l * phi * gamma[1])) / x
+            u = 0.5 * ((a1 * a1 + a2 * a2) * phi2 + 2.0 * a2 * b * phi + b * b * x)
+            s1, k1, s2, k2 = np.sin(encoder[0]), np.cos(encoder[0]), np.sin(encoder[1]), np.cos(encoder[1])
+            rot = np.array([[k2 * k1, -s1, -s2 * k1], [k2 * s1, k1, -s2 * s1], [s2, 0.0, k2]])
+            positions.append(rot @ np.array([x - u, w[0], w[1]]))
+        return signals, fired, positions
+
+
+def recorded_run(seconds: float = 3.0) -> dict[str, Any]:
+    """A free 45 degree combined move under complete control: the samples the estimators read."""
+    return control.move("combined", "complete", hold_s=seconds - 1.4).run
+
+
+def bench(quick: bool = False) -> dict[str, Any]:
+    config = antenna.Config()
+    length = config.to_dict()["beam"]["length_m"]
+    run = recorded_run()
+    inputs = (run["tick"], run["encoder_rad"], run["torque_nm"], run["force_n"])
+    estimator = BeamPositionEstimator(config)
+    repeats = 5 if quick else 50
+    rust = np.concatenate([ContactDetector(config).time_ticks(estimator, *inputs) for _ in range(repeats)])
+    baseline = NumpyEstimation(ContactDetector(config), estimator, length)
+    baseline.start(run["encoder_rad"][0], run["torque_nm"][0])
+    n = 500 if quick else 2000
+    numpy_ns = np.empty(n)
+    for k in range(1, n + 1):
+        start = time.perf_counter_ns()
+        baseline.step(run["encoder_rad"][k], run["torque_nm"][k])
+        numpy_ns[k - 1] = time.perf_counter_ns() - start
+    from antenna.reproduce import contact_tables
+
+    start_s = time.perf_counter()
+    contact_tables.table5(out=None, trials=2 if quick else 10)
+    table5_wall = time.perf_counter() - start_s
+    result: dict[str, Any] = {
+        "tick_ns_p50": float(np.percentile(rust, 50)),
+        "tick_ns_p999": float(np.percentile(rust, 99.9)),
+        "numpy_tick_ns_p50": float(np.percentile(numpy_ns, 50)),
+        "table5_wall_s": table5_wall,
+        "table5_trials": 2 if quick else 10,
+    }
+    result["ratio"] = result["numpy_tick_ns_p50"] / result["tick_ns_p50"]
+    print("bench estimation: one tick of the position estimator (tip and l/2) and the four detectors")
+    print(f"  engine:      p50 {result['tick_ns_p50']:8.0f} ns, p99.9 {result['tick_ns_p999']:8.0f} ns")
+    print(f"  NumPy/SciPy: p50 {result['numpy_tick_ns_p50']:8.0f} ns")
+    print(f"  ratio NumPy / engine: {result['ratio']:.0f}x")
+    print(
+        f"  reproduce table5 with {result['table5_trials']} trials: {table5_wall:.1f} s (goal: under 30 s on 2 cores)"
+    )
+    return result

@@ -1,0 +1,208 @@
+"""Tables 5, 6 and 9 and Figs. 12, 13 and 16: contact detection and the point of contact.
+
+Every hit is :func:`antenna.contact.hit`: a 45 degree azimuthal move in 1.2 s in the horizontal
+plane into a cylinder tilted 90, 75, 60 or 45 degrees from the horizontal, the four detectors on
+the sensor stream, a stop and a guarded press at the first ``dr`` detection, and eq. (18) in the
+quasi-static phase. The thresholds are calibrated first, as the paper did: the largest signal of
+free movements under complete control plus 50 %, on seeds (1000-1009) that no evaluation uses.
+A trial's seed sets the sensor noise and moves the cylinder by up to 5 mm, so trials differ as
+the paper's ten experiments did.
+"""
+
+from __future__ import annotations
+
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import antenna
+from antenna import contact, plots
+
+ORIENTATIONS = (90, 75, 60, 45)
+POSITIONS_CM = (95, 74, 56)
+TABLE5_ARC_M = 0.74
+
+PAPER5 = {
+    "r": {"90": (21.2, 3.5), "75": (41.4, 1.5), "60": (42.0, 3.4), "45": (46.2, 2.2)},
+    "dr": {"90": (6.6, 1.9), "75": (4.8, 1.9), "60": (6.4, 1.9), "45": (6.5, 3.8)},
+}
+PAPER6 = {
+    "90": {"95": 94.9, "74": 73.7, "56": 55.8},
+    "75": {"95": 94.0, "74": 73.5, "56": 55.7},
+    "60": {"95": 93.9, "74": 73.9, "56": 55.9},
+    "45": {"95": 93.7, "74": 74.7, "56": 56.4},
+}
+PAPER9 = {"r": 17.0, "s": 53.0, "dr": 7.0, "ds": 7.0}
+
+
+def _trial_azimuth(seed: int, arc_m: float) -> float:
+    """The contact azimuth of a trial: the nominal one moved by up to 5 mm at the contact."""
+    rng = np.random.default_rng(seed + 7919)
+    return float(contact.CONTACT_AZIMUTH_RAD + rng.uniform(-0.005, 0.005) / arc_m)
+
+
+def _hit(args: tuple[int, float, str, int, list[float]]) -> contact.HitResult:
+    orientation, arc, mode, seed, thresholds = args
+    return contact.hit(
+        orientation, arc, mode, seed, thresholds=thresholds, contact_azimuth_rad=_trial_azimuth(seed, arc)
+    )
+
+
+def _run_all(jobs: list[tuple[int, float, str, int, list[float]]], label: str) -> list[contact.HitResult]:
+    results: list[contact.HitResult] = []
+    with ThreadPoolExecutor() as pool:
+        for i, r in enumerate(pool.map(_hit, jobs)):
+            results.append(r)
+            print(f"\r  {label}: {i + 1}/{len(jobs)} hits", end="", file=sys.stderr, flush=True)
+    print(file=sys.stderr)
+    return results
+
+
+def thresholds_and_print() -> list[float]:
+    thresholds = contact.calibrate_thresholds()
+    names = ", ".join(f"{n} {t:.4g}" for n, t in zip(contact.DETECTORS, thresholds, strict=True))
+    print(f"thresholds (free movements, complete control, seeds 1000-1009, +50 %): {names}")
+    print("(the paper's: r 0.0045 N m, dr 0.25 N m/s)")
+    return thresholds
+
+
+def table5(out: Path | None = None, seed: int = 0, trials: int = 10, **_: Any) -> dict[str, Any]:
+    thresholds = thresholds_and_print()
+    seeds = list(range(seed, seed + trials))
+    jobs = [(o, TABLE5_ARC_M, "complete", s, thresholds) for o in ORIENTATIONS for s in seeds]
+    complete = _run_all(jobs, "complete control")
+    motor_jobs = [(o, TABLE5_ARC_M, "motor_only", s, thresholds) for o in ORIENTATIONS for s in seeds]
+    motor = _run_all(motor_jobs, "motor control only")
+    ours: dict[str, Any] = {}
+    for d in contact.DETECTORS:
+        ours[d] = {}
+        for o in ORIENTATIONS:
+            rs = [r for r in complete if r.orientation_deg == o]
+            delays = [x for x in (r.delays_ms[d] for r in rs) if x is not None]
+            ours[d][str(o)] = {
+                "mean_ms": float(np.mean(delays)) if delays else None,
+                "std_ms": float(np.std(delays)) if delays else None,
+                "trials": len(delays),
+                "false_detections": int(sum(r.false_detections[d] for r in rs)),
+            }
+    ours["motor_only"] = {
+        d: {"false_detections": int(sum(r.false_detections[d] for r in motor))} for d in contact.DETECTORS
+    }
+    paper = {d: {o: {"mean_ms": m, "std_ms": sd} for o, (m, sd) in PAPER5[d].items()} for d in ("r", "dr")}
+    rates = [r.approach_rate_rad_s for r in complete if r.approach_rate_rad_s is not None]
+    result: dict[str, Any] = {
+        "paper": paper,
+        "ours": ours,
+        "thresholds": dict(zip(contact.DETECTORS, thresholds, strict=True)),
+        "approach_rate_rad_s": float(np.mean(rates)) if rates else None,
+        "seeds": seeds,
+        "calibration_seeds": list(contact.CALIBRATION_SEEDS),
+        "arc_m": TABLE5_ARC_M,
+    }
+    print(f"Table 5: detection delays, {trials} hits per orientation at {100 * TABLE5_ARC_M:.0f} cm, complete control")
+    print(f"{'':>6}" + "".join(f"{o:>22}" for o in ORIENTATIONS))
+    for d in contact.DETECTORS:
+        cells = ""
+        for o in ORIENTATIONS:
+            c = ours[d][str(o)]
+            p = PAPER5.get(d, {}).get(str(o))
+            ptxt = f"{p[0]:.1f}/" if p else "   -/"
+            mean = c["mean_ms"] if c["mean_ms"] is not None else float("nan")
+            std = c["std_ms"] if c["std_ms"] is not None else float("nan")
+            cells += f"{ptxt:>8}{mean:>6.1f} +-{std:>4.1f}"
+        print(f"{d:>6}{cells}   (paper mean / ours mean +- std, ms)")
+    print(
+        "false detections before contact: complete "
+        + ", ".join(f"{d} {sum(ours[d][str(o)]['false_detections'] for o in ORIENTATIONS)}" for d in contact.DETECTORS)
+        + "; motor only "
+        + ", ".join(f"{d} {ours['motor_only'][d]['false_detections']}" for d in contact.DETECTORS)
+    )
+    if out is not None:
+        paths = draw_hits(complete[0], motor[0], Path(out), thresholds)
+        result["figures"] = [str(p) for p in paths]
+        print(f"figures: {', '.join(result['figures'])}")
+    return result
+
+
+def table6(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
+    thresholds = thresholds_and_print()
+    jobs = [(o, p / 100.0, "complete", seed, thresholds) for o in ORIENTATIONS for p in POSITIONS_CM]
+    hits = _run_all(jobs, "hits")
+    ours: dict[str, Any] = {str(o): {} for o in ORIENTATIONS}
+    for r in hits:
+        ours[str(r.orientation_deg)][str(round(100 * r.arc_m))] = {
+            "estimated_cm": None if r.contact_point_m is None else 100 * r.contact_point_m,
+            "true_cm": None if r.true_contact_point_m is None else 100 * r.true_contact_point_m,
+            "confident": r.contact_point_confident,
+        }
+    paper = {o: {p: {"estimated_cm": v} for p, v in row.items()} for o, row in PAPER6.items()}
+    print("Table 6: contact point by eq. (18) (cm), paper's FEM / ours (true point on the twin)")
+    print(f"{'':>6}" + "".join(f"{p:>24}" for p in POSITIONS_CM))
+    for o in ORIENTATIONS:
+        cells = ""
+        for p in POSITIONS_CM:
+            c = ours[str(o)][str(p)]
+            est = c["estimated_cm"] if c["estimated_cm"] is not None else float("nan")
+            true = c["true_cm"] if c["true_cm"] is not None else float("nan")
+            cells += f"{PAPER6[str(o)][str(p)]:>8.1f} / {est:>5.1f} ({true:>5.1f})"
+        print(f"{o:>5}d{cells}")
+    return {
+        "paper": paper,
+        "ours": ours,
+        "seed": seed,
+        "thresholds": dict(zip(contact.DETECTORS, thresholds, strict=True)),
+    }
+
+
+def table9(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
+    thresholds = thresholds_and_print()
+    r = contact.hit(90, TABLE5_ARC_M, "complete", seed, thresholds=thresholds)
+    ours = {d: {"delay_ms": r.delays_ms[d]} for d in contact.DETECTORS}
+    print("Table 9: delays of the four detectors in one simulated hit under complete control (ms)")
+    for d in contact.DETECTORS:
+        value = ours[d]["delay_ms"]
+        print(f"{d:>4}: paper {PAPER9[d]:5.1f}   ours {value if value is not None else float('nan'):5.1f}")
+    result: dict[str, Any] = {
+        "paper": {d: {"delay_ms": v} for d, v in PAPER9.items()},
+        "ours": ours,
+        "approach_rate_rad_s": r.approach_rate_rad_s,
+        "seed": seed,
+        "thresholds": dict(zip(contact.DETECTORS, thresholds, strict=True)),
+    }
+    if out is not None:
+        path = draw_signals({"complete control": r}, Path(out) / "fig16.png", thresholds, "Simulated hit (Fig. 16)")
+        result["figure"] = str(path)
+        print(f"figure: {path}")
+    return result
+
+
+def draw_signals(hits: dict[str, contact.HitResult], path: Path, thresholds: list[float], title: str) -> Path:
+    fig, axes = plots.new_figure(2, len(hits), size=(5 * len(hits) + 1, 6))
+    for col, (label, r) in enumerate(hits.items()):
+        t = r.run["time_s"]
+        onset = (r.onset_tick or 0) * 1e-3
+        window = (t > onset - 0.4) & (t < onset + 0.15)
+        for row, (i, name) in enumerate(((0, "r_m^f (N m)"), (1, "|d r_m^f / dt| (N m/s)"))):
+            ax = axes[row][col]
+            ax.plot(t[window], r.signals[window, i], lw=0.9)
+            ax.axhline(thresholds[i], color="r", ls=":", lw=0.8, label="threshold")
+            ax.axvline(onset, color="k", ls="--", lw=0.8, label="true contact")
+            ax.set_ylabel(name)
+            ax.grid(True, alpha=0.3)
+            if row == 0:
+                ax.set_title(f"{title}: {label}")
+            else:
+                ax.set_xlabel("time (s)")
+            ax.legend(fontsize=8)
+    return plots.save(fig, path)
+
+
+def draw_hits(complete: contact.HitResult, motor: contact.HitResult, out: Path, thresholds: list[float]) -> list[Path]:
+    hits = {"complete control": complete, "motor control only": motor}
+    return [draw_signals(hits, out / "fig12_13.png", thresholds, "Residues (Figs. 12-13)")]
+
+
+_ = antenna  # the package is the engine behind contact.hit
