@@ -76,7 +76,7 @@ def thresholds() -> list[float]:
 def test_table9_derivative_detectors_are_fastest_and_s_is_slowest(thresholds) -> None:
     from antenna import contact
 
-    hit = contact.hit(90, 0.74, "complete", seed=0, thresholds=thresholds)
+    hit = contact.hit(90, 0.74, "complete", seed=0, thresholds=thresholds, estimate_point=False)
     d = hit.delays_ms
     assert d["dr"] is not None and d["dr"] <= 10 and d["ds"] is not None and d["ds"] <= 10, d
     assert d["r"] is not None and 10 <= d["r"] <= 30, d
@@ -87,7 +87,7 @@ def test_table9_derivative_detectors_are_fastest_and_s_is_slowest(thresholds) ->
 def test_table5_dr_detects_within_10_ms_at_every_orientation(thresholds) -> None:
     from antenna.reproduce import contact_tables
 
-    jobs = [(o, 0.74, "complete", s, thresholds) for o in contact_tables.ORIENTATIONS for s in range(5)]
+    jobs = [(o, 0.74, "complete", s, thresholds, False) for o in contact_tables.ORIENTATIONS for s in range(5)]
     hits = contact_tables._run_all(jobs, "table5 test")
     for o in contact_tables.ORIENTATIONS:
         delays = [h.delays_ms["dr"] for h in hits if h.orientation_deg == o]

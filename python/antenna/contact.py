@@ -39,8 +39,8 @@ CONTACT_AZIMUTH_RAD = np.radians(40.0)
 CYLINDER_RADIUS_M = 0.02
 CHUNK_TICKS = 5
 # After a detection the antenna presses on at this rate until the contact's torque exceeds
-# PRESS_TORQUE_NM (120 times the sensor's resolution) or the beam is bent by
-# PRESS_MAX_DEFLECTION of its length (the paper's linear range is 10 %).
+# PRESS_TORQUE_NM (120 times the sensor's resolution) or the deflection the contact force implies
+# reaches PRESS_MAX_DEFLECTION of the length (the paper's linear range is 10 %).
 PRESS_RATE_RAD_S = 0.1
 PRESS_TORQUE_NM = 0.03
 PRESS_MAX_DEFLECTION = 0.08
@@ -48,7 +48,9 @@ GUARD_TICKS = 100
 # The smallest mean contact force eq. (18) is trusted with: half the Mini40's resolution, read
 # through the average of a window of noisy samples.
 AVERAGED_MIN_FORCE_N = 0.005
-QUASI_STATIC_WINDOW_S = (1.0, 2.5)
+# After the press stops: 1 s for the impact's vibration to fade, then 3 s of wrench averaged (the
+# force noise of 0.015 N per sample falls to 0.3 mN, about 1 % of a contact force at 95 cm).
+QUASI_STATIC_WINDOW_S = (1.0, 4.0)
 
 
 def _seeded(config: antenna.Config, seed: int, mode: str) -> antenna.Config:
@@ -101,10 +103,15 @@ def hit(
     seed: int = 0,
     config: antenna.Config | None = None,
     thresholds: Sequence[float] | None = None,
-    seconds: float = 5.0,
+    seconds: float | None = None,
     contact_azimuth_rad: float | None = None,
+    estimate_point: bool = True,
 ) -> HitResult:
-    """One hit (see the module docs)."""
+    """One hit (see the module docs). Without ``estimate_point`` the run ends 0.4 s after the
+    move would have (enough for the detectors), else it lasts 7 s: the press, then the 3 s
+    quasi-static window whose mean wrench eq. (18) reads."""
+    if seconds is None:
+        seconds = 7.0 if estimate_point else control.MOVE_START_S + control.MOVE_DURATION_S + 0.4
     config = _seeded(config or antenna.Config(), seed, mode)
     twin = antenna.Twin(config)
     twin.add_object(cylinder(orientation_deg, arc_m, contact_azimuth_rad))
@@ -123,7 +130,6 @@ def hit(
     pressed_at: int | None = None
     k = 0
     first = True
-    g_torque = 0.5 * config.to_dict()["beam"]["density_kg_per_m"] * length**2 * 9.81
     while k < ticks:
         run = twin.run_closed_loop(controller, reference[k : k + CHUNK_TICKS])
         tick, encoder, torque_in, force = _detector_inputs(run)
@@ -149,14 +155,17 @@ def hit(
             reference[k:, 0, 1] = PRESS_RATE_RAD_S
             reference[k:, 1, 0] = run["encoder_rad"][-1, 1]
         elif stopped_at is not None and pressed_at is None and k - stopped_at >= GUARD_TICKS:
-            # A guarded press: until the contact's torque (its mean over the last GUARD_TICKS,
-            # past the impact's transient) is well above the sensor's resolution, or the beam
-            # is bent by PRESS_MAX_DEFLECTION of its length; then hold.
-            recent = np.concatenate([c["torque_nm"] for c in chunks[-GUARD_TICKS // CHUNK_TICKS :]])
-            torque = recent.mean(axis=0)
-            contact_torque = np.hypot(torque[2], torque[1] - g_torque * np.cos(run["encoder_rad"][-1, 1]))
-            bent = abs(reference[k - 1, 0, 0] - start) * length
-            if contact_torque > PRESS_TORQUE_NM or bent > PRESS_MAX_DEFLECTION * length:
+            # A guarded press: until the contact's torque (from the mean wrench of the last
+            # GUARD_TICKS, past the impact's transient) is well above the sensor's resolution,
+            # or the deflection it implies reaches PRESS_MAX_DEFLECTION of the length; then hold.
+            recent = chunks[-GUARD_TICKS // CHUNK_TICKS :]
+            mean_torque = np.concatenate([c["torque_nm"] for c in recent]).mean(axis=0, keepdims=True)
+            mean_force = np.concatenate([c["force_n"] for c in recent]).mean(axis=0, keepdims=True)
+            attitude = run["encoder_rad"][-1:, 1]
+            cp = detector.contact_point(mean_torque, mean_force, attitude, min_force_n=AVERAGED_MIN_FORCE_N)
+            contact_torque = cp["force_n"][0] * np.nan_to_num(cp["arc_length_m"][0])
+            implied = np.nan_to_num(cp["deflection_m"][0])
+            if contact_torque > PRESS_TORQUE_NM or implied > PRESS_MAX_DEFLECTION * length:
                 pressed_at = k
                 reference[k:, 0, 0] = reference[k - 1, 0, 0]
                 reference[k:, 0, 1] = 0.0

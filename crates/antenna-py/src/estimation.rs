@@ -133,6 +133,7 @@ pub(crate) struct ContactDetector {
     inner: CoreDetector,
     mass_kg: f64,
     length_m: f64,
+    flexural_rigidity_nm2: f64,
     gravity_m_s2: f64,
 }
 
@@ -157,6 +158,7 @@ impl ContactDetector {
                 inner,
                 mass_kg: m,
                 length_m: l,
+                flexural_rigidity_nm2: c.beam.flexural_rigidity(),
                 gravity_m_s2: g,
             })
             .map_err(|e| InputError::new_err(e.to_string()))
@@ -298,7 +300,8 @@ impl ContactDetector {
         Ok(d)
     }
 
-    /// Eq. (18) on each sample: {"arc_length_m", "confident", "force_obliquity_rad", "force_n"}
+    /// Eq. (18) on each sample: {"arc_length_m", "confident", "deflection_m",
+    /// "force_obliquity_rad", "force_n"}
     /// (NaN and not confident where it cannot be computed, or where the contact force is below
     /// `min_force_n`).
     #[pyo3(signature = (torque_nm, force_n, attitude_rad, min_force_n = 0.02))]
@@ -322,24 +325,32 @@ impl ContactDetector {
             ));
         }
         let (mut x, mut ok, mut ob, mut fm) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut dm = Vec::new();
         for k in 0..n {
             let p = contact_point(
                 rows(&tq, k),
                 rows(&f, k),
                 a[k],
-                (self.mass_kg, self.length_m, self.gravity_m_s2),
+                (
+                    self.mass_kg,
+                    self.length_m,
+                    self.flexural_rigidity_nm2,
+                    self.gravity_m_s2,
+                ),
                 min_force_n,
             );
             x.push(p.map(|p| p.arc_length_m).unwrap_or(f64::NAN));
             ok.push(p.is_some_and(|p| p.confident));
             ob.push(p.map(|p| p.force_obliquity_rad).unwrap_or(f64::NAN));
             fm.push(p.map(|p| p.force_n).unwrap_or(f64::NAN));
+            dm.push(p.map(|p| p.deflection_m).unwrap_or(f64::NAN));
         }
         let d = PyDict::new(py);
         d.set_item("arc_length_m", x.into_pyarray(py))?;
         d.set_item("confident", ok.into_pyarray(py))?;
         d.set_item("force_obliquity_rad", ob.into_pyarray(py))?;
         d.set_item("force_n", fm.into_pyarray(py))?;
+        d.set_item("deflection_m", dm.into_pyarray(py))?;
         Ok(d)
     }
 }

@@ -44,14 +44,20 @@ def _trial_azimuth(seed: int, arc_m: float) -> float:
     return float(contact.CONTACT_AZIMUTH_RAD + rng.uniform(-0.005, 0.005) / arc_m)
 
 
-def _hit(args: tuple[int, float, str, int, list[float]]) -> contact.HitResult:
-    orientation, arc, mode, seed, thresholds = args
+def _hit(args: tuple[int, float, str, int, list[float], bool]) -> contact.HitResult:
+    orientation, arc, mode, seed, thresholds, estimate_point = args
     return contact.hit(
-        orientation, arc, mode, seed, thresholds=thresholds, contact_azimuth_rad=_trial_azimuth(seed, arc)
+        orientation,
+        arc,
+        mode,
+        seed,
+        thresholds=thresholds,
+        contact_azimuth_rad=_trial_azimuth(seed, arc),
+        estimate_point=estimate_point,
     )
 
 
-def _run_all(jobs: list[tuple[int, float, str, int, list[float]]], label: str) -> list[contact.HitResult]:
+def _run_all(jobs: list[tuple[int, float, str, int, list[float], bool]], label: str) -> list[contact.HitResult]:
     results: list[contact.HitResult] = []
     with ThreadPoolExecutor() as pool:
         for i, r in enumerate(pool.map(_hit, jobs)):
@@ -72,9 +78,9 @@ def thresholds_and_print() -> list[float]:
 def table5(out: Path | None = None, seed: int = 0, trials: int = 10, **_: Any) -> dict[str, Any]:
     thresholds = thresholds_and_print()
     seeds = list(range(seed, seed + trials))
-    jobs = [(o, TABLE5_ARC_M, "complete", s, thresholds) for o in ORIENTATIONS for s in seeds]
+    jobs = [(o, TABLE5_ARC_M, "complete", s, thresholds, False) for o in ORIENTATIONS for s in seeds]
     complete = _run_all(jobs, "complete control")
-    motor_jobs = [(o, TABLE5_ARC_M, "motor_only", s, thresholds) for o in ORIENTATIONS for s in seeds]
+    motor_jobs = [(o, TABLE5_ARC_M, "motor_only", s, thresholds, False) for o in ORIENTATIONS for s in seeds]
     motor = _run_all(motor_jobs, "motor control only")
     ours: dict[str, Any] = {}
     for d in contact.DETECTORS:
@@ -101,6 +107,7 @@ def table5(out: Path | None = None, seed: int = 0, trials: int = 10, **_: Any) -
         "seeds": seeds,
         "calibration_seeds": list(contact.CALIBRATION_SEEDS),
         "arc_m": TABLE5_ARC_M,
+        "config": antenna.Config().to_dict(),
     }
     print(f"Table 5: detection delays, {trials} hits per orientation at {100 * TABLE5_ARC_M:.0f} cm, complete control")
     print(f"{'':>6}" + "".join(f"{o:>22}" for o in ORIENTATIONS))
@@ -129,7 +136,7 @@ def table5(out: Path | None = None, seed: int = 0, trials: int = 10, **_: Any) -
 
 def table6(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
     thresholds = thresholds_and_print()
-    jobs = [(o, p / 100.0, "complete", seed, thresholds) for o in ORIENTATIONS for p in POSITIONS_CM]
+    jobs = [(o, p / 100.0, "complete", seed, thresholds, True) for o in ORIENTATIONS for p in POSITIONS_CM]
     hits = _run_all(jobs, "hits")
     ours: dict[str, Any] = {str(o): {} for o in ORIENTATIONS}
     for r in hits:
@@ -159,7 +166,7 @@ def table6(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
 
 def table9(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
     thresholds = thresholds_and_print()
-    r = contact.hit(90, TABLE5_ARC_M, "complete", seed, thresholds=thresholds)
+    r = contact.hit(90, TABLE5_ARC_M, "complete", seed, thresholds=thresholds, estimate_point=False)
     ours = {d: {"delay_ms": r.delays_ms[d]} for d in contact.DETECTORS}
     print("Table 9: delays of the four detectors in one simulated hit under complete control (ms)")
     for d in contact.DETECTORS:
@@ -169,6 +176,7 @@ def table9(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
         "paper": {d: {"delay_ms": v} for d, v in PAPER9.items()},
         "ours": ours,
         "approach_rate_rad_s": r.approach_rate_rad_s,
+        "config": antenna.Config().to_dict(),
         "seed": seed,
         "thresholds": dict(zip(contact.DETECTORS, thresholds, strict=True)),
     }
@@ -203,6 +211,3 @@ def draw_signals(hits: dict[str, contact.HitResult], path: Path, thresholds: lis
 def draw_hits(complete: contact.HitResult, motor: contact.HitResult, out: Path, thresholds: list[float]) -> list[Path]:
     hits = {"complete control": complete, "motor control only": motor}
     return [draw_signals(hits, out / "fig12_13.png", thresholds, "Residues (Figs. 12-13)")]
-
-
-_ = antenna  # the package is the engine behind contact.hit

@@ -312,22 +312,24 @@ pub struct ContactPoint {
     pub arc_length_m: f64,
     /// The assumptions of eq. (18) hold: the contact force is nearly perpendicular to the beam
     /// (no friction along it, at most 45 degrees off the normal plane) and large enough to
-    /// read, and x_c lies on the beam.
+    /// read, x_c lies on the beam, and the deflection it implies is small (under 10 % of l).
     pub confident: bool,
+    /// The cantilever's static deflection at x_c under that force, F x_c^3 / (3 EI) (m).
+    pub deflection_m: f64,
     /// Angle of the contact force from the plane perpendicular to the beam (rad).
     pub force_obliquity_rad: f64,
     pub force_n: f64,
 }
 
-/// Eq. (18) with the gravity wrench of a beam of `mass_kg` and `length_m` removed, at attitude
-/// `attitude_rad`; None for a non-finite input. A contact force below `min_force_n` is too small
+/// Eq. (18) with the gravity wrench of a beam of `mass_kg`, `length_m` and flexural rigidity
+/// `flexural_rigidity_nm2` removed, at attitude `attitude_rad`; None for a non-finite input. A contact force below `min_force_n` is too small
 /// to read (x_c is NaN and not confident): two resolution steps of the Mini40 for one sample,
 /// less for a wrench averaged over many noisy samples.
 pub fn contact_point(
     torque_nm: [f64; 3],
     force_n: [f64; 3],
     attitude_rad: f64,
-    (mass_kg, length_m, gravity_m_s2): (f64, f64, f64),
+    (mass_kg, length_m, flexural_rigidity_nm2, gravity_m_s2): (f64, f64, f64, f64),
     min_force_n: f64,
 ) -> Option<ContactPoint> {
     if !(torque_nm.iter().chain(&force_n).all(|x| x.is_finite()) && attitude_rad.is_finite()) {
@@ -349,6 +351,7 @@ pub fn contact_point(
         return Some(ContactPoint {
             arc_length_m: f64::NAN,
             confident: false,
+            deflection_m: f64::NAN,
             force_obliquity_rad: f64::NAN,
             force_n: fm,
         });
@@ -356,9 +359,13 @@ pub fn contact_point(
     let x = tm / fm;
     let transverse = (f[1] * f[1] + f[2] * f[2]).sqrt();
     let obliquity = f[0].abs().atan2(transverse);
+    let deflection = fm * x.powi(3) / (3.0 * flexural_rigidity_nm2);
     Some(ContactPoint {
         arc_length_m: x,
-        confident: obliquity <= std::f64::consts::FRAC_PI_4 && x <= length_m,
+        confident: obliquity <= std::f64::consts::FRAC_PI_4
+            && x <= length_m
+            && deflection < 0.1 * length_m,
+        deflection_m: deflection,
         force_obliquity_rad: obliquity,
         force_n: fm,
     })
@@ -446,20 +453,32 @@ mod tests {
 
     #[test]
     fn eq18_finds_a_perpendicular_point_load() {
-        // A force of 0.5 N along -Y' at x = 0.7 m: torque about Z' of the beam-on-sensor wrench.
+        // A force of 0.05 N along -Y' at x = 0.7 m (it bends this beam by 6 cm): torque about Z'
+        // of the beam-on-sensor wrench.
         let (m, l, g) = (4.606e-3, 0.98, 9.81);
-        let f = 0.5;
+        let f = 0.05;
         let x = 0.7;
         let force = [0.0, -f, -m * g];
         let torque = [0.0, 0.5 * m * g * l, -f * x];
-        let p = contact_point(torque, force, 0.0, (m, l, g), 0.02).unwrap();
+        let p = contact_point(torque, force, 0.0, (m, l, 0.0953, g), 0.02).unwrap();
         assert!((p.arc_length_m - x).abs() < 1e-12 && p.confident);
         // Along the beam (friction) the assumption fails.
-        let p = contact_point(torque, [0.6, -f, -m * g], 0.0, (m, l, g), 0.02).unwrap();
+        let p = contact_point(torque, [0.06, -f, -m * g], 0.0, (m, l, 0.0953, g), 0.02).unwrap();
         assert!(!p.confident);
-        assert!(contact_point([f64::NAN, 0.0, 0.0], force, 0.0, (m, l, g), 0.02).is_none());
+        assert!(contact_point([f64::NAN, 0.0, 0.0], force, 0.0, (m, l, 0.0953, g), 0.02).is_none());
         // Too small a force to read.
-        let p = contact_point(torque, [0.0, -0.01, -m * g], 0.0, (m, l, g), 0.02).unwrap();
+        let p = contact_point(torque, [0.0, -0.005, -m * g], 0.0, (m, l, 0.0953, g), 0.02).unwrap();
         assert!(p.arc_length_m.is_nan() && !p.confident);
+        // A force that would bend the beam beyond 10 % of its length: beyond eq. (18)'s model.
+        let big = 2.0;
+        let p = contact_point(
+            [0.0, 0.5 * m * g * l, -big * x],
+            [0.0, -big, -m * g],
+            0.0,
+            (m, l, 0.0953, g),
+            0.02,
+        )
+        .unwrap();
+        assert!((p.arc_length_m - x).abs() < 1e-9 && !p.confident, "{p:?}");
     }
 }
