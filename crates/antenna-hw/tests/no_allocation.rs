@@ -106,3 +106,51 @@ fn a_control_tick_does_not_allocate() {
         );
     }
 }
+
+#[test]
+fn an_estimation_tick_does_not_allocate() {
+    use antenna_core::config::Config;
+    use antenna_core::estimation::contact::{ContactDetector, DetectorInput, DetectorSettings};
+    use antenna_core::estimation::position::BeamPositionEstimator;
+    let config = Config::default();
+    let estimator = BeamPositionEstimator::first_mode(&config.beam, 0.008).unwrap();
+    let mut detector = ContactDetector::new(DetectorSettings::paper(
+        config.beam.mass_kg(),
+        config.beam.length_m,
+        9.81,
+        1e-3,
+    ))
+    .unwrap();
+    let mut t = plant(config);
+    let frame = *t.frame();
+    let input = |f: &antenna_hw::SensorFrame| DetectorInput {
+        tick: f.tick,
+        encoder_rad: f.encoder_rad,
+        torque_nm: f.wrench.torque_nm,
+        force_n: f.wrench.force_n,
+    };
+    detector.start_at(&input(&frame));
+    let before = allocations();
+    let mut fired = 0;
+    for k in 0..1000 {
+        t.step_voltage([if k < 300 { 0.8 } else { 0.0 }, 0.0])
+            .unwrap();
+        let f = *t.frame();
+        let gamma = antenna_core::frames::coupling_torques(&f.wrench.torque_nm);
+        let tip = estimator.estimate(0.98, f.encoder_rad, gamma).unwrap();
+        assert!(tip.position_m.iter().all(|x| x.is_finite()));
+        fired += detector
+            .step(&input(&f))
+            .fired
+            .iter()
+            .filter(|x| **x)
+            .count();
+    }
+    assert_eq!(
+        allocations() - before,
+        0,
+        "allocations during estimation ticks"
+    );
+    // The voltage step is a violent free movement: the detectors see it (there is no object).
+    assert!(fired > 0);
+}
