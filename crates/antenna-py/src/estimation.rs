@@ -141,6 +141,38 @@ fn rows<const N: usize>(a: &numpy::ndarray::ArrayView2<'_, f64>, k: usize) -> [f
     std::array::from_fn(|j| a[[k, j]])
 }
 
+/// Samples for the detectors from tick (n,), encoder (n, 2), torque and force (n, 3).
+fn detector_inputs(
+    tick: numpy::PyArrayLike1<'_, i64, AllowTypeChange>,
+    encoder_rad: PyArrayLike2<'_, f64, AllowTypeChange>,
+    torque_nm: PyArrayLike2<'_, f64, AllowTypeChange>,
+    force_n: PyArrayLike2<'_, f64, AllowTypeChange>,
+) -> PyResult<Vec<DetectorInput>> {
+    let (t, e, tq, f) = (
+        tick.as_array(),
+        encoder_rad.as_array(),
+        torque_nm.as_array(),
+        force_n.as_array(),
+    );
+    let n = t.len();
+    if e.shape() != [n, 2] || tq.shape() != [n, 3] || f.shape() != [n, 3] || n == 0 {
+        return Err(InputError::new_err(
+            "need tick (n,), encoder_rad (n, 2), torque_nm (n, 3), force_n (n, 3), n > 0",
+        ));
+    }
+    if t.iter().any(|x| *x < 0) {
+        return Err(InputError::new_err("ticks must not be negative"));
+    }
+    Ok((0..n)
+        .map(|k| DetectorInput {
+            tick: t[k] as u64,
+            encoder_rad: rows(&e, k),
+            torque_nm: rows(&tq, k),
+            force_n: rows(&f, k),
+        })
+        .collect())
+}
+
 #[pymethods]
 impl ContactDetector {
     /// Thresholds of r, dr, s, ds (default: the paper's 0.0045 N m and 0.25 N m/s for both).
@@ -193,26 +225,8 @@ impl ContactDetector {
         torque_nm: PyArrayLike2<'py, f64, AllowTypeChange>,
         force_n: PyArrayLike2<'py, f64, AllowTypeChange>,
     ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
-        let (t, e, tq, f) = (
-            tick.as_array(),
-            encoder_rad.as_array(),
-            torque_nm.as_array(),
-            force_n.as_array(),
-        );
-        let n = t.len();
-        if e.shape() != [n, 2] || tq.shape() != [n, 3] || f.shape() != [n, 3] || n == 0 {
-            return Err(InputError::new_err(
-                "need tick (n,), encoder_rad (n, 2), torque_nm (n, 3), force_n (n, 3), n > 0",
-            ));
-        }
-        let inputs: Vec<DetectorInput> = (0..n)
-            .map(|k| DetectorInput {
-                tick: t[k].max(0) as u64,
-                encoder_rad: rows(&e, k),
-                torque_nm: rows(&tq, k),
-                force_n: rows(&f, k),
-            })
-            .collect();
+        let inputs = detector_inputs(tick, encoder_rad, torque_nm, force_n)?;
+        let n = inputs.len();
         let l = self.length_m;
         let detector = &mut self.inner;
         let est = &estimator.inner;
@@ -247,27 +261,9 @@ impl ContactDetector {
         force_n: PyArrayLike2<'py, f64, AllowTypeChange>,
         start: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let (t, e, tq, f) = (
-            tick.as_array(),
-            encoder_rad.as_array(),
-            torque_nm.as_array(),
-            force_n.as_array(),
-        );
-        let n = t.len();
-        if e.shape() != [n, 2] || tq.shape() != [n, 3] || f.shape() != [n, 3] || n == 0 {
-            return Err(InputError::new_err(
-                "need tick (n,), encoder_rad (n, 2), torque_nm (n, 3), force_n (n, 3), n > 0",
-            ));
-        }
-        if t.iter().any(|x| *x < 0) {
-            return Err(InputError::new_err("ticks must not be negative"));
-        }
-        let input = |k: usize| DetectorInput {
-            tick: t[k] as u64,
-            encoder_rad: rows(&e, k),
-            torque_nm: rows(&tq, k),
-            force_n: rows(&f, k),
-        };
+        let inputs = detector_inputs(tick, encoder_rad, torque_nm, force_n)?;
+        let n = inputs.len();
+        let input = |k: usize| inputs[k];
         let (mut signals, mut fired, mut latched, mut fault) = (
             Vec::with_capacity(4 * n),
             Vec::with_capacity(4 * n),
