@@ -103,6 +103,10 @@ def test_a_controller_faults_on_nan_and_commands_zero_volts() -> None:
     assert c.fault == "non_finite_input"
     c.start_at([0.0, 0.0])
     assert c.fault is None
+    c.start_at([np.nan, 0.0])  # a bad start is a fault too, not a NaN voltage later
+    out = c.step(np.zeros((2, 3)), [0.0, 0.0], [0.0, 0.02])
+    assert out["fault"] == "non_finite_input" and np.all(out["voltage_v"] == 0.0)
+    c.start_at([0.0, 0.0])
     with pytest.raises(antenna.InputError):
         c.mode = "fast"
     with pytest.raises(antenna.InputError):
@@ -117,6 +121,8 @@ def test_bad_closed_loop_requests_are_refused() -> None:
         twin.run_closed_loop(c, np.zeros((10, 2, 3)), mode_switches=[(3, "turbo")])
     with pytest.raises(antenna.InputError):
         twin.apply_impulse(0, 5.0, 1e-3)
+    with pytest.raises(antenna.InputError, match="beyond the run"):
+        twin.run_closed_loop(c, np.zeros((10, 2, 3)), mode_switches=[(10, "integer")])
 
 
 def test_modes_switch_at_run_time_without_a_bump() -> None:

@@ -87,7 +87,7 @@ def test_table9_derivative_detectors_are_fastest_and_s_is_slowest(thresholds) ->
 def test_table5_dr_detects_within_10_ms_at_every_orientation(thresholds) -> None:
     from antenna.reproduce import contact_tables
 
-    jobs = [(o, 0.74, "complete", s, thresholds, False) for o in contact_tables.ORIENTATIONS for s in range(5)]
+    jobs = [(o, 0.74, "complete", s, thresholds, False) for o in contact_tables.ORIENTATIONS for s in range(10)]
     hits = contact_tables._run_all(jobs, "table5 test")
     for o in contact_tables.ORIENTATIONS:
         delays = [h.delays_ms["dr"] for h in hits if h.orientation_deg == o]
@@ -103,6 +103,14 @@ def test_no_false_detection_in_50_free_movements_on_seeds_kept_from_calibration(
     assert not set(seeds) & set(contact.CALIBRATION_SEEDS)
     counts = contact.false_detections(thresholds, seeds)
     assert counts == {"r": 0, "dr": 0, "s": 0, "ds": 0}
+
+
+def test_evaluation_on_calibration_seeds_is_refused(thresholds) -> None:
+    from antenna import contact
+
+    with pytest.raises(ValueError, match="calibration"):
+        contact.false_detections(thresholds, [3, 1004])
+    assert thresholds[3] == thresholds[1]  # ds takes dr's threshold (section 6.3)
 
 
 def test_table6_contact_point_within_2_cm_at_90_75_and_60_degrees(thresholds) -> None:

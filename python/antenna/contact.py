@@ -244,17 +244,29 @@ def calibrate_thresholds(
     config: antenna.Config | None = None, seeds: Iterable[int] = CALIBRATION_SEEDS, margin: float = 0.5
 ) -> list[float]:
     """The paper's thresholds: the largest signal of free movements under complete control,
-    plus ``margin``, over the azimuthal, attitude and combined moves of every seed."""
+    plus ``margin``, over the azimuthal, attitude and combined moves of every seed; as in
+    section 6.3, ds takes dr's threshold (s gets its own, higher one)."""
     jobs = [(mv, s, "complete", config) for s in seeds for mv in control.MOVEMENTS]
     with ThreadPoolExecutor() as pool:
         peaks = np.array(list(pool.map(_peaks, jobs)))
-    return [float(x) for x in (1.0 + margin) * peaks.max(axis=0)]
+    thresholds = [float(x) for x in (1.0 + margin) * peaks.max(axis=0)]
+    thresholds[3] = thresholds[1]
+    return thresholds
+
+
+def check_evaluation_seeds(seeds: Iterable[int]) -> None:
+    """Refuse evaluation seeds that the threshold calibration uses."""
+    shared = sorted(set(seeds) & set(CALIBRATION_SEEDS))
+    if shared:
+        raise ValueError(f"seeds {shared} are the threshold calibration's; evaluate on others")
 
 
 def false_detections(
     thresholds: Sequence[float], seeds: Iterable[int], mode: str = "complete", config: antenna.Config | None = None
 ) -> dict[str, int]:
-    """Detections in free movements (no object), per detector, over every move and seed."""
+    """Free movements (no object) in which each detector fired, over every move and seed."""
+    seeds = list(seeds)
+    check_evaluation_seeds(seeds)
     jobs = [(mv, s, mode, config) for s in seeds for mv in control.MOVEMENTS]
     with ThreadPoolExecutor() as pool:
         peaks = np.array(list(pool.map(_peaks, jobs)))

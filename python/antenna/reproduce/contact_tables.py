@@ -70,14 +70,15 @@ def _run_all(jobs: list[tuple[int, float, str, int, list[float], bool]], label: 
 def thresholds_and_print() -> list[float]:
     thresholds = contact.calibrate_thresholds()
     names = ", ".join(f"{n} {t:.4g}" for n, t in zip(contact.DETECTORS, thresholds, strict=True))
-    print(f"thresholds (free movements, complete control, seeds 1000-1009, +50 %): {names}")
-    print("(the paper's: r 0.0045 N m, dr 0.25 N m/s)")
+    print(f"thresholds (free movements, complete control, seeds 1000-1009, +50 %; ds = dr): {names}")
+    print("(the paper's: r 0.0045 N m, dr and ds 0.25 N m/s)")
     return thresholds
 
 
 def table5(out: Path | None = None, seed: int = 0, trials: int = 10, **_: Any) -> dict[str, Any]:
-    thresholds = thresholds_and_print()
     seeds = list(range(seed, seed + trials))
+    contact.check_evaluation_seeds(seeds)
+    thresholds = thresholds_and_print()
     jobs = [(o, TABLE5_ARC_M, "complete", s, thresholds, False) for o in ORIENTATIONS for s in seeds]
     complete = _run_all(jobs, "complete control")
     motor_jobs = [(o, TABLE5_ARC_M, "motor_only", s, thresholds, False) for o in ORIENTATIONS for s in seeds]
@@ -135,6 +136,7 @@ def table5(out: Path | None = None, seed: int = 0, trials: int = 10, **_: Any) -
 
 
 def table6(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
+    contact.check_evaluation_seeds([seed])
     thresholds = thresholds_and_print()
     jobs = [(o, p / 100.0, "complete", seed, thresholds, True) for o in ORIENTATIONS for p in POSITIONS_CM]
     hits = _run_all(jobs, "hits")
@@ -165,6 +167,7 @@ def table6(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
 
 
 def table9(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
+    contact.check_evaluation_seeds([seed])
     thresholds = thresholds_and_print()
     r = contact.hit(90, TABLE5_ARC_M, "complete", seed, thresholds=thresholds, estimate_point=False)
     ours = {d: {"delay_ms": r.delays_ms[d]} for d in contact.DETECTORS}
@@ -176,6 +179,7 @@ def table9(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
         "paper": {d: {"delay_ms": v} for d, v in PAPER9.items()},
         "ours": ours,
         "approach_rate_rad_s": r.approach_rate_rad_s,
+        "calibration_seeds": list(contact.CALIBRATION_SEEDS),
         "config": antenna.Config().to_dict(),
         "seed": seed,
         "thresholds": dict(zip(contact.DETECTORS, thresholds, strict=True)),

@@ -66,6 +66,8 @@ def reproduce(out: Path | None = None, **_: Any) -> dict[str, Any]:
     ):
         print(f"{key:>28}{EXPECTED[key]:>12.3f}{ours[key]:>12.3f}")
     print(f"stable (no encirclement of -1): {ours['stable']}")
+    print("(a margin here is the angular distance of L(j wc) from -1, as in PAPER-NOTES; stability is the count")
+    print(" of encirclements: the integer-order loop passes -1 on the encircling side at mode 2)")
     print(
         f"integer-order equivalent: {integer['gain']:.4f} / (1 + {integer['pole_time_constant_s']:.4f} s); "
         f"mode 2 margin {summary(integer_report)['mode2_phase_margin_deg']:.1f} deg, "

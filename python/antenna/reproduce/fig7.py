@@ -39,19 +39,35 @@ def reproduce(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any
         mode: {k: v for k, v in control.free_decay_damping(mode, 0, config).items() if k.startswith("zeta")}
         for mode in control.MODES
     }
-    result: dict[str, Any] = {"paper": PAPER, "ours": ours, "seed": seed}
+    ratios = {
+        mv: {
+            "motor_only_over_complete": ours[mv]["motor_only"]["residual_pp_mm"]
+            / ours[mv]["complete"]["residual_pp_mm"],
+            "integer_over_complete": ours[mv]["integer"]["residual_pp_mm"] / ours[mv]["complete"]["residual_pp_mm"],
+        }
+        for mv in control.MOVEMENTS
+    }
+    result: dict[str, Any] = {"paper": PAPER, "ours": ours, "residual_ratios": ratios, "seed": seed}
     print("Fig. 7: 45 degree moves in 1.2 s; residual tip vibration 0.3-2 s after the move (peak to peak)")
     print(f"{'':>12}" + "".join(f"{m:>22}" for m in control.MODES))
     for mv in control.MOVEMENTS:
         cells = "".join(
             f"{ours[mv][m]['residual_pp_mm']:>10.2f} mm {_seconds(ours[mv][m]['settling_s'])}" for m in control.MODES
         )
-        ratio = ours[mv]["motor_only"]["residual_pp_mm"] / ours[mv]["complete"]["residual_pp_mm"]
-        print(f"{mv:>12}{cells}   motor only / complete = {ratio:.1f}")
+        r = ratios[mv]
+        print(
+            f"{mv:>12}{cells}   motor only / complete = {r['motor_only_over_complete']:.1f},"
+            f" integer / complete = {r['integer_over_complete']:.1f}"
+        )
     print("closed-loop damping ratios (free decay after a blow at the tip, azimuthal plane):")
     for m in control.MODES:
         d = ours["damping"][m]
         print(f"{m:>12}: zeta1 {d['zeta1']:.4f}, zeta2 {d['zeta2']:.4f}")
+    print(
+        "(the paper: residual ten times lower with the fractional controller than with its integer"
+        " equivalent; these smooth moves hardly excite mode 2, so on the twin the difference shows"
+        " in zeta2 -- the integer-order loop leaves mode 2 slowly growing -- not in the 2 s residual)"
+    )
     p = PAPER["damping"]["motor_only"]
     print(f"{'paper':>12}: motor only (eq. 2's poles) zeta1 {p['zeta1']:.4f}, zeta2 {p['zeta2']:.4f}")
     if out is not None:

@@ -150,7 +150,10 @@ impl OuterLoopPlant {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Crossover {
     pub omega_rad_s: f64,
-    /// 180 degrees minus |arg L(j w)|: how far L is from -1 in angle.
+    /// 180 degrees minus |arg L(j w)|: how far L is from -1 in angle, the margins of
+    /// PAPER-NOTES. Never negative: which side of -1 the curve passes on is the encirclement
+    /// count's business ([`LoopReport::stable`]); an unstable loop can show a small positive
+    /// margin at the crossover where it encircles -1.
     pub phase_margin_deg: f64,
 }
 
@@ -401,7 +404,9 @@ pub fn design_eq7(
 }
 
 /// The alpha = 1 controller with the same phase margin and crossover of the first mode as
-/// `controller` (the first crossover of its loop).
+/// `controller` (the first crossover of its loop). Both controllers' lags at the crossover lie
+/// in (0, 90 degrees), so [`design_eq7`] picks the same branch for both: the two loops have the
+/// very same L(j wc) there, not only the same distance from -1.
 pub fn integer_equivalent(
     plant: &OuterLoopPlant,
     controller: &FractionalLag,

@@ -280,8 +280,13 @@ impl Controller {
         Ok(controller)
     }
 
-    /// Rest at the motor angles `theta`, references equal to them, faults cleared.
+    /// Rest at the motor angles `theta`, references equal to them, faults cleared. Non-finite
+    /// angles latch the `NonFiniteInput` fault instead (zero volts until a good start).
     pub fn start_at(&mut self, theta: [f64; 2]) {
+        if !theta.iter().all(|t| t.is_finite()) {
+            self.fault = Some(ControlFault::NonFiniteInput);
+            return;
+        }
         for i in 0..2 {
             self.inner[i].start_at(theta[i]);
             self.outer[i].settle(0.0);
@@ -519,6 +524,11 @@ mod tests {
         assert_eq!(c.step(&good).fault, Some(ControlFault::NonFiniteInput));
         c.start_at([0.0, 0.0]);
         assert!(c.step(&good).fault.is_none());
+        // A start at a non-finite angle is a fault too, not a NaN voltage later.
+        c.start_at([f64::NAN, 0.0]);
+        let out = c.step(&good);
+        assert_eq!(out.fault, Some(ControlFault::NonFiniteInput));
+        assert_eq!(out.voltage_v, [0.0, 0.0]);
         let mut bad_reference = good;
         bad_reference.reference[0].acceleration = f64::INFINITY;
         assert_eq!(

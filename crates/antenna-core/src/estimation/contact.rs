@@ -129,6 +129,8 @@ pub struct ContactDetector {
     last_magnitude: [f64; 2],
     latches: [Latch; 4],
     last_tick: Option<u64>,
+    /// The filters hold a state settled on a good sample.
+    started: bool,
     rearm_ticks: u64,
     faults: u64,
 }
@@ -175,6 +177,7 @@ impl ContactDetector {
             last_magnitude: [0.0; 2],
             latches: [latch.clone(), latch.clone(), latch.clone(), latch],
             last_tick: None,
+            started: false,
             rearm_ticks: (s.rearm_s / ts).ceil() as u64,
             faults: 0,
         })
@@ -200,7 +203,16 @@ impl ContactDetector {
     }
 
     /// Start at rest at the motor angles, with the filters settled on `input` (no transient).
+    /// A non-finite sample cannot be a start: it counts as a fault, and the detector starts on
+    /// the next good sample [`Self::step`] gets (which then fires nothing).
     pub fn start_at(&mut self, input: &DetectorInput) {
+        if !Self::finite(input) {
+            self.faults += 1;
+            self.started = false;
+            self.last_tick = None;
+            return;
+        }
+        self.started = true;
         let (r, s) = self.vectors(input, true);
         for i in 0..3 {
             self.residual_filter[i].settle_to(r[i]);
@@ -238,14 +250,18 @@ impl ContactDetector {
         (r, s)
     }
 
-    /// One tick. Allocation free.
-    pub fn step(&mut self, input: &DetectorInput) -> DetectorOutput {
-        let finite = input
+    fn finite(input: &DetectorInput) -> bool {
+        input
             .encoder_rad
             .iter()
             .chain(&input.torque_nm)
             .chain(&input.force_n)
-            .all(|x| x.is_finite());
+            .all(|x| x.is_finite())
+    }
+
+    /// One tick. Allocation free.
+    pub fn step(&mut self, input: &DetectorInput) -> DetectorOutput {
+        let finite = Self::finite(input);
         let fresh = self.last_tick.is_none_or(|t| input.tick > t);
         let mut out = DetectorOutput {
             latched_tick: self.latches.each_ref().map(|l| l.latched),
@@ -254,6 +270,10 @@ impl ContactDetector {
         if !(finite && fresh) {
             self.faults += 1;
             out.fault = true;
+            return out;
+        }
+        if !self.started {
+            self.start_at(input);
             return out;
         }
         let ticks_since = self.last_tick.map(|t| input.tick - t).unwrap_or(1).max(1);
@@ -332,7 +352,10 @@ pub fn contact_point(
     (mass_kg, length_m, flexural_rigidity_nm2, gravity_m_s2): (f64, f64, f64, f64),
     min_force_n: f64,
 ) -> Option<ContactPoint> {
-    if !(torque_nm.iter().chain(&force_n).all(|x| x.is_finite()) && attitude_rad.is_finite()) {
+    if !(torque_nm.iter().chain(&force_n).all(|x| x.is_finite())
+        && attitude_rad.is_finite()
+        && min_force_n.is_finite())
+    {
         return None;
     }
     let (s2, c2) = attitude_rad.sin_cos();
@@ -360,11 +383,16 @@ pub fn contact_point(
     let transverse = (f[1] * f[1] + f[2] * f[2]).sqrt();
     let obliquity = f[0].abs().atan2(transverse);
     let deflection = fm * x.powi(3) / (3.0 * flexural_rigidity_nm2);
+    // One point force on the beam gives a torque r x F perpendicular to the force; several
+    // contacts or friction along the beam do not.
+    let alignment =
+        (t[0] * f[0] + t[1] * f[1] + t[2] * f[2]).abs() / (tm * fm).max(f64::MIN_POSITIVE);
     Some(ContactPoint {
         arc_length_m: x,
         confident: obliquity <= std::f64::consts::FRAC_PI_4
             && x <= length_m
-            && deflection < 0.1 * length_m,
+            && deflection < 0.1 * length_m
+            && alignment < 0.3,
         deflection_m: deflection,
         force_obliquity_rad: obliquity,
         force_n: fm,
@@ -449,6 +477,31 @@ mod tests {
         let out = d.step(&stale);
         assert!(out.fault && !out.fired.iter().any(|f| *f));
         assert_eq!(d.faults(), 2);
+    }
+
+    #[test]
+    fn a_non_finite_first_sample_delays_the_start_instead_of_poisoning_the_filters() {
+        let mut d = ContactDetector::new(settings()).unwrap();
+        let mut bad = at_rest(0);
+        bad.encoder_rad[0] = f64::NAN;
+        d.start_at(&bad);
+        assert_eq!(d.faults(), 1);
+        let mut fired = [false; 4];
+        for k in 1..200u64 {
+            let mut input = at_rest(k);
+            if k >= 100 {
+                input.torque_nm[2] -= 0.02;
+            }
+            let out = d.step(&input);
+            assert!(out.signals.iter().all(|x| x.is_finite()));
+            for i in 0..4 {
+                fired[i] |= out.fired[i];
+            }
+        }
+        assert_eq!(
+            fired, [true; 4],
+            "every detector sees the contact after a bad start"
+        );
     }
 
     #[test]

@@ -232,14 +232,14 @@ impl BeamPositionEstimator {
     }
 
     /// The estimate at arc length x: deflections and world position. `None` for a non-finite
-    /// input (the caller raises its fault flag).
+    /// input or a point off the beam (the caller raises its fault flag).
     pub fn estimate(
         &self,
         x: f64,
         motor_angles_rad: [f64; 2],
         coupling_torque_nm: [f64; 2],
     ) -> Option<BeamEstimate> {
-        if !(x.is_finite()
+        if !((0.0..=self.beam.length).contains(&x)
             && motor_angles_rad.iter().all(|v| v.is_finite())
             && coupling_torque_nm.iter().all(|v| v.is_finite()))
         {
@@ -392,6 +392,8 @@ mod tests {
         assert!(bent[0] < 0.98 && bent[0] > 0.97);
         assert!(e.estimate(0.98, [f64::NAN, 0.0], [0.0, 0.0]).is_none());
         assert!(e.estimate(0.98, [0.0, 0.0], [0.0, f64::INFINITY]).is_none());
+        assert!(e.estimate(-0.1, [0.0, 0.0], [0.0, 0.0]).is_none());
+        assert!(e.estimate(5.0, [0.0, 0.0], [0.0, 0.0]).is_none());
         assert!(BeamPositionEstimator::first_mode(&beam, f64::NAN).is_err());
         assert!(fit_gravity_coefficient(&beam, &[], &[], &[]).is_err());
     }

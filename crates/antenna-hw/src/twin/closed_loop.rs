@@ -71,10 +71,16 @@ impl Plant {
         run: ClosedLoopRun<'_>,
     ) -> (Recording, ControlRecording, Result<(), TwinError>) {
         let ticks = run.reference.len();
-        if let Some(bad) = run.point_arc_lengths_m.iter().find(|s| !s.is_finite()) {
-            let err = TwinError::Input(format!(
-                "recorded points need finite arc lengths, got {bad}"
-            ));
+        let bad_point = run.point_arc_lengths_m.iter().find(|s| !s.is_finite());
+        let late_switch = run.mode_switches.iter().find(|(t, _)| *t >= ticks);
+        if bad_point.is_some() || late_switch.is_some() {
+            let err = TwinError::Input(match (bad_point, late_switch) {
+                (Some(bad), _) => format!("recorded points need finite arc lengths, got {bad}"),
+                (_, Some((t, _))) => {
+                    format!("a mode switch at tick {t} lies beyond the run's {ticks} ticks")
+                }
+                _ => unreachable!(),
+            });
             return (
                 Recording::with_capacity(0, &[]),
                 ControlRecording::with_capacity(0),
