@@ -303,14 +303,6 @@ impl FractionalLag {
     }
 }
 
-/// The biquads of a cascade as [b0, b1, b2, a1, a2].
-pub fn sections_of(s: &SecondOrderSections) -> Vec<[f64; 5]> {
-    s.sections
-        .iter()
-        .map(|q| [q.b[0], q.b[1], q.b[2], q.a[0], q.a[1]])
-        .collect()
-}
-
 /// Tustin image of a factor (s + r): (k + r)(zd - (k - r)/(k + r)) / (zd + 1); for r = inf the
 /// factor stands for a constant, kept as (zd + 1)/(zd + 1) up to the gain 1.
 fn tustin_root(r: f64, k: f64) -> (f64, f64) {
@@ -485,7 +477,7 @@ impl FractionalFilter {
     pub fn coefficients(&self) -> (Vec<f64>, f64, Vec<[f64; 5]>) {
         match &self.form {
             Form::Fir(f) => (f.taps.clone(), 1.0, Vec::new()),
-            Form::Sections(s) => (Vec::new(), s.gain, sections_of(s)),
+            Form::Sections(s) => (Vec::new(), s.gain, s.coefficients()),
         }
     }
 

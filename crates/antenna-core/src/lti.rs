@@ -582,6 +582,14 @@ impl SecondOrderSections {
         }
     }
 
+    /// The biquads as [b0, b1, b2, a1, a2] (the gain apart).
+    pub fn coefficients(&self) -> Vec<[f64; 5]> {
+        self.sections
+            .iter()
+            .map(|q| [q.b[0], q.b[1], q.b[2], q.a[0], q.a[1]])
+            .collect()
+    }
+
     pub fn frequency_response(&self, omega_rad_s: f64) -> Complex<f64> {
         self.sections
             .iter()

@@ -8,7 +8,7 @@
 //! fractional-order controller or its integer-order equivalent. Both controllers run every
 //! tick on the same torque error, so that switching between them is bumpless.
 
-use crate::fractional::{FractionalFilter, sections_of};
+use crate::fractional::FractionalFilter;
 use crate::lti::{LtiError, SecondOrderSections, TransferFunction};
 use crate::trajectory::ReferenceSample;
 
@@ -96,12 +96,12 @@ impl OuterLoop {
             first_mode_rad_s: self.first_mode_rad_s,
             feedforward_torque_nm_s2_per_rad: self.feedforward_torque_nm_s2_per_rad,
             expected_acceleration_gain: self.expected_acceleration.gain,
-            expected_acceleration_sections: sections_of(&self.expected_acceleration),
+            expected_acceleration_sections: self.expected_acceleration.coefficients(),
             fractional_fir_taps: taps,
             fractional_gain: gain,
             fractional_sections: sections,
             integer_gain: self.integer.gain,
-            integer_sections: sections_of(&self.integer),
+            integer_sections: self.integer.coefficients(),
         }
     }
 }

@@ -190,7 +190,7 @@ impl ContactDetector {
     /// The filters as (gain, [b0, b1, b2, a1, a2] per section): the observer of eq. (15) and
     /// F(s), for inspection and re-implementations to check against.
     pub fn coefficients(&self) -> [(f64, Vec<[f64; 5]>); 2] {
-        let sections = |s: &SecondOrderSections| (s.gain, crate::fractional::sections_of(s));
+        let sections = |s: &SecondOrderSections| (s.gain, s.coefficients());
         [
             sections(&self.observer[0]),
             sections(&self.residual_filter[0]),
