@@ -36,6 +36,9 @@ pub struct Config {
     pub simulation: SimulationConfig,
     pub contact: ContactConfig,
     pub control: ControlConfig,
+    pub estimation: EstimationConfig,
+    pub detection: DetectionConfig,
+    pub exploration: ExplorationConfig,
     /// Rigid objects placed in the world frame (used by the twin).
     pub objects: Vec<ObjectConfig>,
 }
@@ -344,6 +347,149 @@ impl Default for ControlConfig {
     }
 }
 
+/// The beam position estimator (eqs. 13-14, 19).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct EstimationConfig {
+    /// mu of eq. (13). When absent it is the static value of this beam, the one that makes the
+    /// estimator exact for the sag under gravity (the paper fitted it against its FEM model).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gravity_coefficient: Option<f64>,
+}
+
+/// One of the four contact detectors of section 4.2.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum DetectorChoice {
+    /// |r|: the residual of the coupling-torque observer.
+    R,
+    /// d|r|/dt: the fastest (Table 9).
+    Dr,
+    /// |s|: the gravity-free sensor torque.
+    S,
+    /// d|s|/dt: as fast as dr, and it needs no model of the beam.
+    #[default]
+    Ds,
+}
+
+impl DetectorChoice {
+    /// Its index in the detectors' arrays (r, dr, s, ds).
+    pub fn index(self) -> usize {
+        match self {
+            DetectorChoice::R => 0,
+            DetectorChoice::Dr => 1,
+            DetectorChoice::S => 2,
+            DetectorChoice::Ds => 3,
+        }
+    }
+}
+
+/// The contact detectors (eqs. 15-17).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DetectionConfig {
+    /// Thresholds of r, dr, s, ds (N m, N m/s, N m, N m/s): the paper's section 5.2 values
+    /// (`python -m antenna reproduce table5` calibrates this twin's by the paper's rule).
+    pub thresholds: [f64; 4],
+    /// F(s) = 1/(1 + tau s)^2 (s).
+    pub filter_time_constant_s: f64,
+    /// A fired detector re-arms after its signal stays below this fraction of its threshold
+    /// for `rearm_s`.
+    pub rearm_fraction: f64,
+    pub rearm_s: f64,
+}
+
+impl Default for DetectionConfig {
+    fn default() -> Self {
+        Self {
+            thresholds: [0.0045, 0.25, 0.0045, 0.25],
+            filter_time_constant_s: 0.004,
+            rearm_fraction: 0.5,
+            rearm_s: 0.2,
+        }
+    }
+}
+
+/// The exploration task (section 6.4 of the paper): tap an object at regular heights.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ExplorationConfig {
+    /// Tip azimuth where every approach starts and every retract ends (rad).
+    pub start_azimuth_rad: f64,
+    /// Tip azimuth the approach sweeps toward; reaching it untouched is a time-out (rad).
+    pub end_azimuth_rad: f64,
+    /// Duration of a whole sweep from start to end (s).
+    pub approach_duration_s: f64,
+    /// After the sweep's end, how long an approach may still wait for a detection (s).
+    pub approach_timeout_s: f64,
+    /// Attitude of the first tap (rad).
+    pub first_attitude_rad: f64,
+    /// Vertical distance between consecutive taps at the contact (m): 0.02 or 0.01 in the paper.
+    pub height_step_m: f64,
+    /// Taps (heights) to explore.
+    pub points: usize,
+    /// Duration of the attitude move between heights (s).
+    pub step_duration_s: f64,
+    /// Duration of the retract from a contact back to the start azimuth (s).
+    pub retract_duration_s: f64,
+    /// Hold before the first approach (s).
+    pub settle_s: f64,
+    /// The detector that stops an approach.
+    pub detector: DetectorChoice,
+    /// An approach waits at most this long for its detector to re-arm (s).
+    pub arm_timeout_s: f64,
+    /// After a detection the tip presses on at this rate (rad/s)...
+    pub press_rate_rad_s: f64,
+    /// ...until the contact's torque exceeds this (N m)...
+    pub press_torque_nm: f64,
+    /// ...or the deflection it implies reaches this fraction of the beam's length...
+    pub press_max_deflection: f64,
+    /// ...and a press that turns this far without either has lost the object (rad).
+    pub max_press_rad: f64,
+    /// The press reads the mean wrench of windows this long (s).
+    pub guard_window_s: f64,
+    /// After the press: time for the impact's vibration to fade (s)...
+    pub hold_settle_s: f64,
+    /// ...then the wrench averaged over this long for eq. (18) (s).
+    pub hold_average_s: f64,
+    /// The smallest mean contact force eq. (18) reads (N).
+    pub min_force_n: f64,
+    /// Deflection (fraction of the length) beyond which the task stops: the estimators are
+    /// linear and hold only below it.
+    pub max_deflection: f64,
+    /// The profile reports a groove where contacts lie this much deeper than the surface (m).
+    pub slot_min_depth_m: f64,
+}
+
+impl Default for ExplorationConfig {
+    fn default() -> Self {
+        Self {
+            start_azimuth_rad: 0.0,
+            end_azimuth_rad: 0.6,
+            approach_duration_s: 1.2,
+            approach_timeout_s: 0.3,
+            first_attitude_rad: 0.0,
+            height_step_m: 0.01,
+            points: 10,
+            step_duration_s: 0.3,
+            retract_duration_s: 1.2,
+            settle_s: 0.5,
+            detector: DetectorChoice::Ds,
+            arm_timeout_s: 1.0,
+            press_rate_rad_s: 0.2,
+            press_torque_nm: 0.022,
+            press_max_deflection: 0.08,
+            max_press_rad: 0.2,
+            guard_window_s: 0.1,
+            hold_settle_s: 1.0,
+            hold_average_s: 3.0,
+            min_force_n: 0.005,
+            max_deflection: 0.1,
+            slot_min_depth_m: 0.004,
+        }
+    }
+}
+
 /// Which beam model the twin integrates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -618,6 +764,22 @@ impl Config {
         }
         positive("control.max_saturation_s", c.max_saturation_s)?;
         positive("control.switch_time_constant_s", c.switch_time_constant_s)?;
+        if let Some(mu) = self.estimation.gravity_coefficient {
+            finite("estimation.gravity_coefficient", mu)?;
+        }
+        let d = &self.detection;
+        for (i, t) in d.thresholds.iter().enumerate() {
+            positive(&format!("detection.thresholds[{i}]"), *t)?;
+        }
+        positive("detection.filter_time_constant_s", d.filter_time_constant_s)?;
+        if !(d.rearm_fraction > 0.0 && d.rearm_fraction < 1.0) {
+            return Err(ConfigError::at(
+                "detection.rearm_fraction",
+                format!("must be in (0, 1), got {}", d.rearm_fraction),
+            ));
+        }
+        non_negative("detection.rearm_s", d.rearm_s)?;
+        self.exploration.validate(self.beam.length_m)?;
         let s = &self.simulation;
         positive("simulation.tick_s", s.tick_s)?;
         let nyquist = 0.5 / s.tick_s;
@@ -660,6 +822,69 @@ impl Config {
         )?;
         for (i, o) in self.objects.iter().enumerate() {
             o.validate(&format!("objects[{i}]"))?;
+        }
+        Ok(())
+    }
+}
+
+impl ExplorationConfig {
+    fn validate(&self, length_m: f64) -> Result<(), ConfigError> {
+        let k = |f: &str| format!("exploration.{f}");
+        finite(&k("start_azimuth_rad"), self.start_azimuth_rad)?;
+        finite(&k("end_azimuth_rad"), self.end_azimuth_rad)?;
+        if self.start_azimuth_rad == self.end_azimuth_rad {
+            return Err(ConfigError::at(
+                k("end_azimuth_rad"),
+                "must differ from start_azimuth_rad (the sweep has no length)",
+            ));
+        }
+        finite(&k("first_attitude_rad"), self.first_attitude_rad)?;
+        finite(&k("height_step_m"), self.height_step_m)?;
+        if self.points == 0 || self.points > 10_000 {
+            return Err(ConfigError::at(
+                k("points"),
+                format!("must be in 1..=10000, got {}", self.points),
+            ));
+        }
+        let rise = self.height_step_m.abs() * (self.points - 1) as f64;
+        if rise >= length_m {
+            return Err(ConfigError::at(
+                k("height_step_m"),
+                format!("the taps would rise {rise} m, more than the beam's length"),
+            ));
+        }
+        for (key, v) in [
+            ("approach_duration_s", self.approach_duration_s),
+            ("step_duration_s", self.step_duration_s),
+            ("retract_duration_s", self.retract_duration_s),
+            ("press_rate_rad_s", self.press_rate_rad_s),
+            ("press_torque_nm", self.press_torque_nm),
+            ("max_press_rad", self.max_press_rad),
+            ("guard_window_s", self.guard_window_s),
+            ("hold_average_s", self.hold_average_s),
+            ("min_force_n", self.min_force_n),
+            ("slot_min_depth_m", self.slot_min_depth_m),
+        ] {
+            positive(&k(key), v)?;
+        }
+        for (key, v) in [
+            ("approach_timeout_s", self.approach_timeout_s),
+            ("settle_s", self.settle_s),
+            ("arm_timeout_s", self.arm_timeout_s),
+            ("hold_settle_s", self.hold_settle_s),
+        ] {
+            non_negative(&k(key), v)?;
+        }
+        for (key, v) in [
+            ("press_max_deflection", self.press_max_deflection),
+            ("max_deflection", self.max_deflection),
+        ] {
+            if !(v > 0.0 && v <= 0.5) {
+                return Err(ConfigError::at(
+                    k(key),
+                    format!("must be a fraction of the length in (0, 0.5], got {v}"),
+                ));
+            }
         }
         Ok(())
     }

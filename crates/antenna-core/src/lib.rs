@@ -10,6 +10,9 @@
 //! - [`frames`]: the world frame X, Y, Z and the rotated sensor frame X', Y', Z'.
 //! - [`filters`]: small discrete filters (biquads, Butterworth band-pass design).
 //! - [`trajectory`]: smooth point-to-point references with analytic derivatives.
+//! - [`control`], [`estimation`]: the controllers and the estimators of sections 3-4.
+//! - [`exploration`]: the tapping task of section 6.4 and the profile it maps.
+//! - [`engine`]: all of them stepped together, one tick at a time.
 
 // Numerical code indexes several arrays by one counter; iterator chains would hide that.
 #![allow(clippy::needless_range_loop)]
@@ -17,7 +20,9 @@
 pub mod beam_theory;
 pub mod config;
 pub mod control;
+pub mod engine;
 pub mod estimation;
+pub mod exploration;
 pub mod filters;
 pub mod fractional;
 pub mod frames;

@@ -175,13 +175,14 @@ fn detector_inputs(
 
 #[pymethods]
 impl ContactDetector {
-    /// Thresholds of r, dr, s, ds (default: the paper's 0.0045 N m and 0.25 N m/s for both).
+    /// Thresholds of r, dr, s, ds (default: the configuration's `detection.thresholds`, the
+    /// paper's 0.0045 N m and 0.25 N m/s for both).
     #[new]
     #[pyo3(signature = (config = None, thresholds = None))]
     fn new(config: Option<&Config>, thresholds: Option<[f64; 4]>) -> PyResult<Self> {
         let c = config.map(|c| c.inner.clone()).unwrap_or_default();
         let (m, l, g) = (c.beam.mass_kg(), c.beam.length_m, c.simulation.gravity_m_s2);
-        let mut s = DetectorSettings::paper(m, l, g, c.simulation.tick_s);
+        let mut s = DetectorSettings::from_config(&c);
         if let Some(t) = thresholds {
             s.thresholds = t;
         }

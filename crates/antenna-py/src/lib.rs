@@ -3,6 +3,7 @@
 
 mod control;
 mod estimation;
+mod exploration;
 
 use antenna_core::config::{Config as CoreConfig, ConfigError as CoreConfigError, ObjectConfig};
 use antenna_hw::twin::{
@@ -531,7 +532,54 @@ impl Twin {
         dict.set_item("control", control_to_dict(py, ctl)?)?;
         dict_or_stopped(py, dict, result)
     }
+
+    /// Run the exploration task of `config` (default: the twin's own configuration) on the
+    /// twin, the whole engine stepping every tick, until the task ends or `max_seconds` of
+    /// simulated time pass. Returns the taps (each with the twin's truth), the missed heights,
+    /// the stop reason, and with `record` every tick's signals under "recording" (the twin's)
+    /// with an "engine" entry. `points` are arc lengths whose positions are recorded.
+    /// Releases the GIL.
+    #[pyo3(signature = (config = None, max_seconds = 600.0, points = None, record = true))]
+    fn explore<'py>(
+        &mut self,
+        py: Python<'py>,
+        config: Option<&Config>,
+        max_seconds: f64,
+        points: Option<PyArrayLike1<'py, f64, AllowTypeChange>>,
+        record: bool,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let c = config
+            .map(|c| c.inner.clone())
+            .unwrap_or_else(|| self.plant.config().clone());
+        if !(max_seconds.is_finite() && max_seconds > 0.0 && max_seconds <= 86_400.0) {
+            return Err(InputError::new_err(format!(
+                "max_seconds must be in (0, 86400], got {max_seconds}"
+            )));
+        }
+        let mut engine = antenna_core::engine::Engine::new(&c)
+            .map_err(|e| ConfigError::new_err(e.to_string()))?;
+        let ticks = (max_seconds / c.simulation.tick_s).ceil() as usize;
+        let p = self::points(points)?;
+        let plant = &mut self.plant;
+        let (rec, eng, found, result) =
+            py.detach(|| plant.run_exploration(&mut engine, ticks, &p, record));
+        let out = exploration::exploration_to_dict(py, found)?;
+        if record {
+            let dict = recording_to_dict(py, rec)?;
+            dict.set_item("engine", exploration::engine_to_dict(py, eng)?)?;
+            out.set_item("recording", dict)?;
+        }
+        match result {
+            Ok(()) => Ok(out),
+            Err(e) => {
+                let err = twin_err(e);
+                err.value(py).setattr("recording", out)?;
+                Err(err)
+            }
+        }
+    }
 }
+
 
 fn control_to_dict<'py>(py: Python<'py>, ctl: ControlRecording) -> PyResult<Bound<'py, PyDict>> {
     let out = PyDict::new(py);
@@ -642,6 +690,7 @@ fn _engine(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(control::tustin, m)?)?;
     m.add_function(wrap_pyfunction!(control::zoh, m)?)?;
     m.add_function(wrap_pyfunction!(control::joint_move, m)?)?;
+    m.add_function(wrap_pyfunction!(exploration::profile, m)?)?;
     m.add("ConfigError", m.py().get_type::<ConfigError>())?;
     m.add("InputError", m.py().get_type::<InputError>())?;
     m.add("TwinStopped", m.py().get_type::<TwinStopped>())?;

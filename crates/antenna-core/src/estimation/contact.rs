@@ -20,6 +20,7 @@
 //! (0, Psi_2, -Psi_1). The azimuthal observer is fed theta_1 and scaled by cos(theta2): at an
 //! attitude the azimuthal plane turns by cos(theta2) theta1.
 
+use crate::config::Config;
 use crate::lti::{LtiError, SecondOrderSections, TransferFunction};
 use crate::paper::EQ2_MODES;
 
@@ -86,6 +87,26 @@ impl DetectorSettings {
             rearm_fraction: 0.5,
             rearm_s: 0.2,
             sample_time_s,
+        }
+    }
+}
+
+impl DetectorSettings {
+    /// The detectors of `config.detection` for the beam of `config`.
+    pub fn from_config(config: &Config) -> Self {
+        let b = &config.beam;
+        let d = &config.detection;
+        Self {
+            thresholds: d.thresholds,
+            filter_time_constant_s: d.filter_time_constant_s,
+            rearm_fraction: d.rearm_fraction,
+            rearm_s: d.rearm_s,
+            ..Self::paper(
+                b.mass_kg(),
+                b.length_m,
+                config.simulation.gravity_m_s2,
+                config.simulation.tick_s,
+            )
         }
     }
 }

@@ -265,6 +265,16 @@ impl BeamPositionEstimator {
     }
 }
 
+/// The mu of eq. (13) that makes the estimator exact for the static sag of `beam` under
+/// gravity: at the tip, with q = rho g, mu l = c(l) q l^2 / 2 - q l^4 / (8 EI) (the first-mode
+/// image of the gravity torque minus the sag).
+pub fn static_gravity_coefficient(beam: &BeamConfig, gravity_m_s2: f64) -> f64 {
+    let u = beam.uniform();
+    let (l, ei) = (u.length, u.flexural_rigidity);
+    let q = u.density * gravity_m_s2;
+    (u.first_mode_deflection_coefficient(l) * q * l * l / 2.0 - q * l.powi(4) / (8.0 * ei)) / l
+}
+
 /// Least-squares mu of eq. (13) from samples of (attitude, Gamma_2, true tip deflection w_2):
 /// w_2 + c(l) Gamma_2 = mu l cos(theta2).
 pub fn fit_gravity_coefficient(

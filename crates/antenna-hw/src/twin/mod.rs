@@ -36,12 +36,15 @@
 //! - `truth.rs`: closing a tick (sensor wrench, sensor frame, ground truth); `sensors.rs` the
 //!   sensors' resolution, range, noise and bias.
 //! - `recording.rs`: a run's signals, ready for numpy.
+//! - `closed_loop.rs`: a controller driving the twin; `exploration.rs`: the whole engine with
+//!   its exploration task, and the truth of every tap.
 
 mod banded;
 mod beam;
 pub mod calibration;
 mod closed_loop;
 mod contact;
+mod exploration;
 mod fem;
 mod modal;
 mod objects;
@@ -54,6 +57,10 @@ pub use banded::{BlockFactor, BlockTridiagonal, NotPositiveDefinite};
 pub use beam::{BeamModel, Interpolation, StepSlot};
 use beam::{axpy, dot};
 pub use closed_loop::{CONTROL_SIGNALS_F64, ClosedLoopRun, ControlRecording};
+pub use exploration::{
+    ENGINE_SIGNALS_BOOL, ENGINE_SIGNALS_F64, ENGINE_SIGNALS_I64, EngineRecording, ExploredPoint,
+    Exploration, TRUTH_WINDOW_TICKS, TrueContact,
+};
 pub use fem::{FemError, FiniteElementBeam};
 pub use modal::ModalBeam;
 pub use objects::{Object, SurfaceDistance};

@@ -1,0 +1,788 @@
+//! The exploration task of section 6.4 of the paper: tap an object at regular heights and map
+//! its profile. A state machine stepped once per tick, inside the control loop:
+//!
+//! ```text
+//! position -> settle -> [arm -> approach -> press -> hold -> retract -> step up] x points -> done
+//! ```
+//!
+//! - position / settle: move to the start pose (`start_azimuth_rad`, `first_attitude_rad`) and
+//!   rest there.
+//! - arm: the detectors restart on the current sample ([`TaskOutput::resync_detector`]): the
+//!   residual detectors' observer is the beam's open-loop model driven by the motor angle, and
+//!   a contact holds the beam where the model lets it swing, so after a contact the model rings
+//!   on for seconds at its own damping (sigma = 0.15 1/s) and its residual (0.01-0.015 N m)
+//!   would keep r and dr from re-arming and mask the next contact. The task then waits until
+//!   the watched detector is armed; one that does not arm within `arm_timeout_s` stops the
+//!   task, since an approach it cannot stop is unsafe. (The default detector is ds, which
+//!   needs no observer; Table 9 puts it within a millisecond of dr.)
+//! - approach: a sweep in azimuth at the current attitude toward `end_azimuth_rad`, under the
+//!   configured control mode. A detection stops it. Reaching the end untouched and waiting
+//!   `approach_timeout_s` more is a clean time-out: the height is recorded as missed and the
+//!   task goes on.
+//! - press: on a detection the control switches to the motor loops, whatever the mode (the
+//!   outer loop would read the contact's torque as vibration and back away from the object),
+//!   the reference jumps to where the tip is (a decelerating beam leads its motor: eq. 19) and
+//!   turns on at `press_rate_rad_s` until the contact's torque (the smoothed torque of the
+//!   deflection bound below) exceeds `press_torque_nm`, or eq. (18) on a window's mean wrench
+//!   implies a deflection at the contact above `press_max_deflection`. A
+//!   press that turns `max_press_rad` without either has lost the object.
+//! - hold: `hold_settle_s` for the impact's vibration to fade, then `hold_average_s` of wrench
+//!   averaged (the sensor's noise of 0.015 N per sample is larger than a sample's worth of the
+//!   contact force of this slender beam); eq. (18) on the mean gives the contact's arc length
+//!   x_c. The contacted point is the beam's point at x_c as the position estimator (eq. 19
+//!   carried to x_c, eq. 14) saw it at the detection tick: where the beam was when it touched
+//!   (the attitude plane's torque averaged over the [`ATTITUDE_AVERAGE_TICKS`] before it).
+//! - release: still on the motor loops, the tip turns back, as slowly as it pressed, to where
+//!   it touched: the beam unloads quasi-statically and leaves the contact with little energy
+//!   stored (a pressed beam let go at once springs off by as much as it was deflected).
+//! - retract: back to the start azimuth under the configured mode.
+//! - step up: an attitude move of `height_step_m / (x_c cos theta2)`, with the last confident
+//!   x_c (the beam's length before there is one), so the next tap lands a height step higher at
+//!   the contact.
+//!
+//! Safety, every tick: the deflection that the contact and the motion cause (gravity's static
+//! sag, known and corrected by eq. 13, is not counted) is bounded from above by the coupling
+//! torques, gravity's removed, through the lumped coefficient l^2 / (3 EI): no single static
+//! load, wherever it acts, gives a larger tip deflection per unit of base torque, and the first
+//! mode gives less. Beyond `max_deflection` of the length the task stops: it releases a contact
+//! (as above), backs away to the start azimuth and ends. [`ExplorationTask::stop`] (an
+//! operator's stop) does the same; a sensor sample that is not finite holds the reference and
+//! ends the task (the controller then faults and cuts the motors).
+//!
+//! Everything the task keeps is sized at construction: a step does not allocate.
+
+pub mod profile;
+
+use crate::config::{Config, ControlMode, ExplorationConfig};
+use crate::estimation::contact::{ContactPoint, DetectorOutput, contact_point};
+use crate::estimation::position::BeamPositionEstimator;
+use crate::trajectory::{JointMove, ReferenceSample};
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("exploration task: {0}")]
+pub struct ExplorationError(pub String);
+
+/// Time constant of each of the two lags that smooth the deflection bound (s). The bound's
+/// coefficient holds for static loads and the first mode; an impact rings the higher modes,
+/// whose base torque per unit of deflection is many times the first mode's (mode 2: 6x), and
+/// would trip the limit on a deflection that is not there. Two 12 ms lags (-3 dB at about
+/// 50 rad/s, between modes 1 and 2) remove them and delay a slow press's bound by about 25 ms,
+/// less than the bound's margin over the true static deflection (15 % and more).
+pub const DEFLECTION_FILTER_S: f64 = 0.012;
+
+/// Ticks before a detection over which the attitude plane's coupling torque is averaged for
+/// the contacted point's height: one sample of the sensor's torque noise (0.4 mN m) is 0.8 mm
+/// of deflection at x = 0.74 m, 16 samples a quarter of it, and the attitude plane's first mode
+/// (2.6 Hz) barely moves in 16 ms.
+pub const ATTITUDE_AVERAGE_TICKS: usize = 16;
+
+/// Where the task is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Phase {
+    #[default]
+    Position,
+    Settle,
+    Arm,
+    Approach,
+    Press,
+    Hold,
+    Release,
+    Retract,
+    StepUp,
+    /// Backing away after a stop, on the motor loops.
+    Abort,
+    Done,
+    Stopped,
+}
+
+impl Phase {
+    /// A stable small integer for logs and arrays.
+    pub fn code(self) -> i64 {
+        self as i64
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Position => "position",
+            Phase::Settle => "settle",
+            Phase::Arm => "arm",
+            Phase::Approach => "approach",
+            Phase::Press => "press",
+            Phase::Hold => "hold",
+            Phase::Release => "release",
+            Phase::Retract => "retract",
+            Phase::StepUp => "step_up",
+            Phase::Abort => "abort",
+            Phase::Done => "done",
+            Phase::Stopped => "stopped",
+        }
+    }
+    /// Every phase, in code order.
+    pub const ALL: [Phase; 12] = [
+        Phase::Position,
+        Phase::Settle,
+        Phase::Arm,
+        Phase::Approach,
+        Phase::Press,
+        Phase::Hold,
+        Phase::Release,
+        Phase::Retract,
+        Phase::StepUp,
+        Phase::Abort,
+        Phase::Done,
+        Phase::Stopped,
+    ];
+}
+
+/// Why the task stopped before its plan was done.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StopReason {
+    /// The beam's deflection went beyond `max_deflection` of its length.
+    DeflectionLimit,
+    /// [`ExplorationTask::stop`].
+    Operator,
+    /// A sensor sample was not finite.
+    SensorFault,
+    /// The controller faulted (it commands zero volts).
+    ControllerFault,
+    /// The watched detector did not re-arm within `arm_timeout_s`.
+    DetectorNotArmed,
+}
+
+impl StopReason {
+    pub fn name(self) -> &'static str {
+        match self {
+            StopReason::DeflectionLimit => "deflection_limit",
+            StopReason::Operator => "operator",
+            StopReason::SensorFault => "sensor_fault",
+            StopReason::ControllerFault => "controller_fault",
+            StopReason::DetectorNotArmed => "detector_not_armed",
+        }
+    }
+}
+
+/// How a tap ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TapOutcome {
+    /// Touched, pressed and measured.
+    Touched,
+    /// Detected, but the press turned `max_press_rad` without finding the force (the beam
+    /// slid off, or the detection was false).
+    Lost,
+}
+
+/// A tap that touched.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactedPoint {
+    /// Which height of the plan (0 first).
+    pub index: usize,
+    pub outcome: TapOutcome,
+    pub detection_tick: u64,
+    /// Motor angles at the detection (rad).
+    pub motor_angles_rad: [f64; 2],
+    /// Eq. (18) on the hold's mean wrench (NaN when the force was too small to read).
+    pub contact: ContactPoint,
+    /// The contacted point in the world frame (m): the estimated beam point at x_c at the
+    /// detection tick (NaN without a readable x_c on the beam).
+    pub position_m: [f64; 3],
+}
+
+/// What happened at a tick, besides the reference.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TaskEvent {
+    Tapped(ContactedPoint),
+    /// The approach at this height ended untouched.
+    Missed { index: usize },
+    Stopped(StopReason),
+    Done,
+}
+
+/// What the task reads at one tick.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TaskInput {
+    pub tick: u64,
+    /// Motor angles, beam side (rad).
+    pub encoder_rad: [f64; 2],
+    /// Coupling torques Gamma_1, Gamma_2 (N m, signed as `frames`).
+    pub coupling_torque_nm: [f64; 2],
+    /// The sensor's torque and force in X', Y', Z'.
+    pub torque_nm: [f64; 3],
+    pub force_n: [f64; 3],
+    /// The detectors' output at this tick.
+    pub detection: DetectorOutput,
+}
+
+/// What the task commands at one tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TaskOutput {
+    /// The tip reference phi* (azimuth, attitude) and its derivatives.
+    pub reference: [ReferenceSample; 2],
+    pub mode: ControlMode,
+    pub phase: Phase,
+    /// The task's conservative estimate of the beam's deflection (m).
+    pub deflection_bound_m: f64,
+    /// Restart the contact detectors on this tick's sample (see the module's docs).
+    pub resync_detector: bool,
+    pub event: Option<TaskEvent>,
+}
+
+/// Running sums of a window of wrench samples.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct WrenchMean {
+    torque: [f64; 3],
+    force: [f64; 3],
+    attitude: f64,
+    samples: u64,
+}
+
+impl WrenchMean {
+    fn add(&mut self, input: &TaskInput) {
+        for i in 0..3 {
+            self.torque[i] += input.torque_nm[i];
+            self.force[i] += input.force_n[i];
+        }
+        self.attitude += input.encoder_rad[1];
+        self.samples += 1;
+    }
+    fn mean(&self) -> ([f64; 3], [f64; 3], f64) {
+        let n = self.samples.max(1) as f64;
+        (
+            self.torque.map(|t| t / n),
+            self.force.map(|f| f / n),
+            self.attitude / n,
+        )
+    }
+}
+
+/// A reference that is either a planned move or a press at a constant rate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Motion {
+    Move(JointMove),
+    Ramp {
+        start: [f64; 2],
+        rate: f64,
+        start_s: f64,
+    },
+}
+
+impl Motion {
+    fn sample(&self, t: f64) -> [ReferenceSample; 2] {
+        match *self {
+            Motion::Move(m) => m.sample(t),
+            Motion::Ramp {
+                start,
+                rate,
+                start_s,
+            } => {
+                let dt = (t - start_s).max(0.0);
+                [
+                    ReferenceSample {
+                        position: start[0] + rate * dt,
+                        velocity: rate,
+                        ..Default::default()
+                    },
+                    ReferenceSample {
+                        position: start[1],
+                        ..Default::default()
+                    },
+                ]
+            }
+        }
+    }
+    fn still(at: [f64; 2], t: f64) -> Self {
+        Motion::Move(JointMove::new(at, at, 1.0, t).expect("finite pose"))
+    }
+}
+
+/// The beam's numbers eq. (18) and the deflection bound need.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct BeamNumbers {
+    mass_kg: f64,
+    length_m: f64,
+    flexural_rigidity_nm2: f64,
+    gravity_m_s2: f64,
+    /// l^2 / (3 EI) (m/(N m)).
+    lumped_coefficient: f64,
+    /// m g l / 2: gravity's torque at theta2 = 0 (N m).
+    gravity_torque_nm: f64,
+}
+
+/// The exploration task.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExplorationTask {
+    plan: ExplorationConfig,
+    /// The mode approaches, retracts and steps run under.
+    mode: ControlMode,
+    beam: BeamNumbers,
+    estimator: BeamPositionEstimator,
+    tick_s: f64,
+    phase: Phase,
+    phase_start_tick: u64,
+    motion: Motion,
+    /// The sweep's sign: +1 toward larger azimuths.
+    direction: f64,
+    /// Plan position: the current height's index and its attitude.
+    index: usize,
+    attitude_rad: f64,
+    /// Last confident x_c (m), for the step up.
+    arc_reference_m: f64,
+    /// The detection being measured.
+    detection: Option<(u64, [f64; 2], [f64; 2])>,
+    /// A stop was decided while in contact: the release ends in the abort's retract.
+    aborting: bool,
+    resync_requested: bool,
+    last_deflection_bound_m: f64,
+    press_start_rad: f64,
+    window: WrenchMean,
+    window_ticks: u64,
+    /// The last ATTITUDE_AVERAGE_TICKS attitude coupling torques, a ring.
+    attitude_torques: [f64; ATTITUDE_AVERAGE_TICKS],
+    attitude_torques_seen: usize,
+    points: Vec<ContactedPoint>,
+    missed: Vec<usize>,
+    stop_reason: Option<StopReason>,
+    stop_requested: bool,
+    started: bool,
+    /// Two first-order lags in cascade on the deflection bound (see [`DEFLECTION_FILTER_S`]).
+    deflection_filter: [[f64; 2]; 2],
+    deflection_filter_started: bool,
+    deflection_filter_gain: f64,
+    last_reference: [ReferenceSample; 2],
+}
+
+impl ExplorationTask {
+    /// The task of `config.exploration`, moving under `config.control.mode`.
+    pub fn new(config: &Config) -> Result<Self, ExplorationError> {
+        config
+            .validate()
+            .map_err(|e| ExplorationError(e.to_string()))?;
+        let mu = config.estimation.gravity_coefficient.unwrap_or_else(|| {
+            crate::estimation::position::static_gravity_coefficient(
+                &config.beam,
+                config.simulation.gravity_m_s2,
+            )
+        });
+        let estimator = BeamPositionEstimator::first_mode(&config.beam, mu)
+            .map_err(|e| ExplorationError(e.to_string()))?;
+        let b = &config.beam;
+        let (l, ei, g) = (
+            b.length_m,
+            b.flexural_rigidity(),
+            config.simulation.gravity_m_s2,
+        );
+        let plan = config.exploration;
+        let tick_s = config.simulation.tick_s;
+        Ok(Self {
+            mode: config.control.mode,
+            beam: BeamNumbers {
+                mass_kg: b.mass_kg(),
+                length_m: l,
+                flexural_rigidity_nm2: ei,
+                gravity_m_s2: g,
+                lumped_coefficient: l * l / (3.0 * ei),
+                gravity_torque_nm: 0.5 * b.mass_kg() * g * l,
+            },
+            estimator,
+            tick_s,
+            phase: Phase::Position,
+            phase_start_tick: 0,
+            motion: Motion::still([plan.start_azimuth_rad, plan.first_attitude_rad], 0.0),
+            direction: (plan.end_azimuth_rad - plan.start_azimuth_rad).signum(),
+            index: 0,
+            attitude_rad: plan.first_attitude_rad,
+            arc_reference_m: l,
+            detection: None,
+            aborting: false,
+            resync_requested: false,
+            last_deflection_bound_m: 0.0,
+            press_start_rad: 0.0,
+            window: WrenchMean::default(),
+            window_ticks: ((plan.guard_window_s / tick_s).round() as u64).max(1),
+            attitude_torques: [0.0; ATTITUDE_AVERAGE_TICKS],
+            attitude_torques_seen: 0,
+            points: Vec::with_capacity(plan.points),
+            missed: Vec::with_capacity(plan.points),
+            stop_reason: None,
+            stop_requested: false,
+            started: false,
+            deflection_filter: [[0.0; 2]; 2],
+            deflection_filter_started: false,
+            deflection_filter_gain: 1.0 - (-tick_s / DEFLECTION_FILTER_S).exp(),
+            last_reference: Default::default(),
+            plan,
+        })
+    }
+
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+    /// The taps so far, in order.
+    pub fn points(&self) -> &[ContactedPoint] {
+        &self.points
+    }
+    /// Plan indices whose approach timed out.
+    pub fn missed(&self) -> &[usize] {
+        &self.missed
+    }
+    pub fn stop_reason(&self) -> Option<StopReason> {
+        self.stop_reason
+    }
+    pub fn is_finished(&self) -> bool {
+        matches!(self.phase, Phase::Done | Phase::Stopped)
+    }
+    pub fn plan(&self) -> &ExplorationConfig {
+        &self.plan
+    }
+    /// The sweep's direction: +1 toward larger azimuths, -1 toward smaller.
+    pub fn sweep_direction(&self) -> f64 {
+        self.direction
+    }
+
+    /// An operator's stop: at the next tick the task backs away and ends.
+    pub fn stop(&mut self) {
+        self.stop_requested = true;
+    }
+
+    /// The controller faulted: the task ends where it is.
+    pub fn controller_fault(&mut self, tick: u64) {
+        if !self.is_finished() {
+            self.stop_reason = Some(StopReason::ControllerFault);
+            self.enter(Phase::Stopped, tick);
+        }
+    }
+
+    fn t(&self, tick: u64) -> f64 {
+        tick as f64 * self.tick_s
+    }
+
+    fn elapsed_s(&self, tick: u64) -> f64 {
+        tick.saturating_sub(self.phase_start_tick) as f64 * self.tick_s
+    }
+
+    fn enter(&mut self, phase: Phase, tick: u64) {
+        self.phase = phase;
+        self.phase_start_tick = tick;
+    }
+
+    fn move_to(&mut self, target: [f64; 2], duration_s: f64, tick: u64) {
+        let from = [
+            self.last_reference[0].position,
+            self.last_reference[1].position,
+        ];
+        self.motion = Motion::Move(
+            JointMove::new(from, target, duration_s, self.t(tick))
+                .unwrap_or_else(|_| JointMove::new(from, from, 1.0, 0.0).expect("finite pose")),
+        );
+    }
+
+    /// An upper bound of the beam's deflection (m), low-passed: see the module's docs.
+    fn deflection_bound_m(&mut self, input: &TaskInput) -> f64 {
+        let b = &self.beam;
+        let c2 = input.encoder_rad[1].cos();
+        let raw = [
+            b.lumped_coefficient * input.coupling_torque_nm[0],
+            b.lumped_coefficient * (input.coupling_torque_nm[1] - b.gravity_torque_nm * c2),
+        ];
+        if !self.deflection_filter_started {
+            self.deflection_filter = [raw, raw];
+            self.deflection_filter_started = true;
+        }
+        let a = self.deflection_filter_gain;
+        for i in 0..2 {
+            self.deflection_filter[0][i] += a * (raw[i] - self.deflection_filter[0][i]);
+            self.deflection_filter[1][i] += a * (self.deflection_filter[0][i] - self.deflection_filter[1][i]);
+        }
+        let [w1, w2] = self.deflection_filter[1];
+        (w1 * w1 + w2 * w2).sqrt()
+    }
+
+    fn input_is_finite(input: &TaskInput) -> bool {
+        input
+            .encoder_rad
+            .iter()
+            .chain(&input.coupling_torque_nm)
+            .chain(&input.torque_nm)
+            .chain(&input.force_n)
+            .all(|x| x.is_finite())
+    }
+
+    fn begin_abort(&mut self, reason: StopReason, tick: u64) -> Option<TaskEvent> {
+        self.stop_reason = Some(reason);
+        if matches!(self.phase, Phase::Press | Phase::Hold) {
+            self.aborting = true;
+            self.start_release(tick);
+            return Some(TaskEvent::Stopped(reason));
+        }
+        if self.phase == Phase::Release {
+            self.aborting = true;
+            return Some(TaskEvent::Stopped(reason));
+        }
+        self.enter(Phase::Abort, tick);
+        let pose = [self.plan.start_azimuth_rad, self.last_reference[1].position];
+        self.move_to(pose, self.plan.retract_duration_s, tick);
+        Some(TaskEvent::Stopped(reason))
+    }
+
+    /// The contact's torque and implied deflection from a window's mean wrench.
+    fn read_contact(&self, window: &WrenchMean) -> Option<ContactPoint> {
+        let (t, f, attitude) = window.mean();
+        let b = &self.beam;
+        contact_point(
+            t,
+            f,
+            attitude,
+            (
+                b.mass_kg,
+                b.length_m,
+                b.flexural_rigidity_nm2,
+                b.gravity_m_s2,
+            ),
+            self.plan.min_force_n,
+        )
+    }
+
+    fn enter_arm(&mut self, tick: u64) {
+        self.enter(Phase::Arm, tick);
+        self.resync_requested = true;
+    }
+
+    /// Turn back to where the tip touched, at about the press's rate.
+    fn start_release(&mut self, tick: u64) {
+        self.enter(Phase::Release, tick);
+        let turned = (self.last_reference[0].position - self.press_start_rad).abs();
+        // A degree-9 move's mean rate is half its peak: twice the press's time keeps the peak
+        // near the press's rate.
+        let duration = (2.0 * turned / self.plan.press_rate_rad_s).max(0.05);
+        self.move_to([self.press_start_rad, self.attitude_rad], duration, tick);
+    }
+
+    fn start_retract(&mut self, tick: u64) {
+        self.enter(Phase::Retract, tick);
+        let target = [self.plan.start_azimuth_rad, self.attitude_rad];
+        self.move_to(target, self.plan.retract_duration_s, tick);
+    }
+
+    fn next_height_or_done(&mut self, tick: u64) -> Option<TaskEvent> {
+        self.index += 1;
+        if self.index >= self.plan.points {
+            self.enter(Phase::Done, tick);
+            return Some(TaskEvent::Done);
+        }
+        let c2 = self.attitude_rad.cos().max(0.2);
+        self.attitude_rad += self.plan.height_step_m / (self.arc_reference_m * c2);
+        self.enter(Phase::StepUp, tick);
+        let target = [self.plan.start_azimuth_rad, self.attitude_rad];
+        self.move_to(target, self.plan.step_duration_s, tick);
+        None
+    }
+
+    /// One tick. Allocation free.
+    pub fn step(&mut self, input: &TaskInput) -> TaskOutput {
+        let tick = input.tick;
+        let mut event = None;
+        if !self.started {
+            self.started = true;
+            let here = input.encoder_rad;
+            let here = if here.iter().all(|x| x.is_finite()) {
+                here
+            } else {
+                [self.plan.start_azimuth_rad, self.plan.first_attitude_rad]
+            };
+            self.last_reference = Motion::still(here, 0.0).sample(0.0);
+            self.enter(Phase::Position, tick);
+            let start = [self.plan.start_azimuth_rad, self.plan.first_attitude_rad];
+            self.move_to(start, self.plan.retract_duration_s, tick);
+        }
+        let finite = Self::input_is_finite(input);
+        let deflection = if finite {
+            self.deflection_bound_m(input)
+        } else {
+            f64::NAN
+        };
+        self.last_deflection_bound_m = deflection;
+        if !self.is_finished() {
+            if !finite {
+                // Nothing can be estimated: hold the reference and end.
+                self.stop_reason = Some(StopReason::SensorFault);
+                self.motion = Motion::still(
+                    [
+                        self.last_reference[0].position,
+                        self.last_reference[1].position,
+                    ],
+                    self.t(tick),
+                );
+                self.enter(Phase::Stopped, tick);
+                event = Some(TaskEvent::Stopped(StopReason::SensorFault));
+            } else if self.phase != Phase::Abort {
+                if deflection > self.plan.max_deflection * self.beam.length_m {
+                    event = self.begin_abort(StopReason::DeflectionLimit, tick);
+                } else if self.stop_requested {
+                    event = self.begin_abort(StopReason::Operator, tick);
+                }
+            }
+        }
+        if finite {
+            self.attitude_torques[self.attitude_torques_seen % ATTITUDE_AVERAGE_TICKS] =
+                input.coupling_torque_nm[1];
+            self.attitude_torques_seen += 1;
+        }
+        if event.is_none() {
+            event = self.advance(input);
+        }
+        let reference = self.motion.sample(self.t(tick));
+        self.last_reference = reference;
+        let mode = match self.phase {
+            Phase::Press | Phase::Hold | Phase::Release => ControlMode::MotorOnly,
+            _ => self.mode,
+        };
+        TaskOutput {
+            reference,
+            mode,
+            phase: self.phase,
+            deflection_bound_m: deflection,
+            resync_detector: std::mem::take(&mut self.resync_requested),
+            event,
+        }
+    }
+
+    fn advance(&mut self, input: &TaskInput) -> Option<TaskEvent> {
+        let tick = input.tick;
+        let now = self.t(tick);
+        let p = self.plan;
+        let moved = matches!(self.motion, Motion::Move(m) if now >= m.end_time_s());
+        match self.phase {
+            Phase::Position if moved => self.enter(Phase::Settle, tick),
+            Phase::Settle if self.elapsed_s(tick) >= p.settle_s => self.enter_arm(tick),
+            Phase::Arm if tick > self.phase_start_tick => {
+                if input.detection.latched_tick[p.detector.index()].is_none() {
+                    self.enter(Phase::Approach, tick);
+                    let target = [p.end_azimuth_rad, self.attitude_rad];
+                    self.move_to(target, p.approach_duration_s, tick);
+                } else if self.elapsed_s(tick) > p.arm_timeout_s {
+                    return self.begin_abort(StopReason::DetectorNotArmed, tick);
+                }
+            }
+            Phase::Approach => {
+                if input.detection.fired[p.detector.index()] {
+                    let n = self.attitude_torques_seen.min(ATTITUDE_AVERAGE_TICKS).max(1);
+                    let attitude_torque =
+                        self.attitude_torques[..n].iter().sum::<f64>() / n as f64;
+                    self.detection = Some((
+                        tick,
+                        input.encoder_rad,
+                        [input.coupling_torque_nm[0], attitude_torque],
+                    ));
+                    // Where the tip is: eq. (19) at l, the azimuthal deflection over l.
+                    let l = self.beam.length_m;
+                    let w1 = self.estimator.deflection(
+                        l,
+                        input.encoder_rad[1],
+                        input.coupling_torque_nm,
+                    )[0];
+                    let tip = input.encoder_rad[0] + w1 / l;
+                    self.press_start_rad = tip;
+                    self.motion = Motion::Ramp {
+                        start: [tip, self.attitude_rad],
+                        rate: self.direction * p.press_rate_rad_s,
+                        start_s: now,
+                    };
+                    self.window = WrenchMean::default();
+                    self.enter(Phase::Press, tick);
+                } else if moved && self.elapsed_s(tick) >= p.approach_duration_s + p.approach_timeout_s
+                {
+                    self.missed.push(self.index);
+                    let index = self.index;
+                    self.start_retract(tick);
+                    return Some(TaskEvent::Missed { index });
+                }
+            }
+            Phase::Press => {
+                // Every tick: the contact's torque, from the (smoothed) torque behind the
+                // deflection bound; every window: eq. (18)'s implied deflection.
+                let torque = self.last_deflection_bound_m / self.beam.lumped_coefficient;
+                let mut enough = torque > p.press_torque_nm;
+                self.window.add(input);
+                if self.window.samples >= self.window_ticks {
+                    let read = self.read_contact(&self.window);
+                    self.window = WrenchMean::default();
+                    enough |= read.is_some_and(|c| {
+                        c.deflection_m.is_finite()
+                            && c.deflection_m > p.press_max_deflection * self.beam.length_m
+                    });
+                }
+                let turned = (self.last_reference[0].position - self.press_start_rad).abs();
+                if enough {
+                    let here = [self.last_reference[0].position, self.attitude_rad];
+                    self.motion = Motion::still(here, now);
+                    self.window = WrenchMean::default();
+                    self.enter(Phase::Hold, tick);
+                } else if turned >= p.max_press_rad {
+                    let point = self.tap(TapOutcome::Lost, None);
+                    self.start_release(tick);
+                    return Some(TaskEvent::Tapped(point));
+                }
+            }
+            Phase::Hold => {
+                let t = self.elapsed_s(tick);
+                if t >= p.hold_settle_s {
+                    self.window.add(input);
+                }
+                if t >= p.hold_settle_s + p.hold_average_s {
+                    let read = self.read_contact(&self.window);
+                    let point = self.tap(TapOutcome::Touched, read);
+                    self.start_release(tick);
+                    return Some(TaskEvent::Tapped(point));
+                }
+            }
+            Phase::Release if moved => {
+                self.detection = None;
+                if self.aborting {
+                    self.enter(Phase::Abort, tick);
+                    let pose = [p.start_azimuth_rad, self.attitude_rad];
+                    self.move_to(pose, p.retract_duration_s, tick);
+                } else {
+                    self.start_retract(tick);
+                }
+            }
+            Phase::Retract if moved => {
+                self.detection = None;
+                return self.next_height_or_done(tick);
+            }
+            Phase::StepUp if moved => self.enter_arm(tick),
+            Phase::Abort if moved => self.enter(Phase::Stopped, tick),
+            _ => {}
+        }
+        None
+    }
+
+    /// Record the tap at the current detection.
+    fn tap(&mut self, outcome: TapOutcome, read: Option<ContactPoint>) -> ContactedPoint {
+        let (tick, angles, torques) = self.detection.unwrap_or_default();
+        let contact = read.unwrap_or(ContactPoint {
+            arc_length_m: f64::NAN,
+            confident: false,
+            deflection_m: f64::NAN,
+            force_obliquity_rad: f64::NAN,
+            force_n: f64::NAN,
+        });
+        let position_m = self
+            .estimator
+            .estimate(contact.arc_length_m, angles, torques)
+            .map(|e| e.position_m)
+            .unwrap_or([f64::NAN; 3]);
+        if outcome == TapOutcome::Touched && contact.confident {
+            self.arc_reference_m = contact.arc_length_m;
+        }
+        let point = ContactedPoint {
+            index: self.index,
+            outcome,
+            detection_tick: tick,
+            motor_angles_rad: angles,
+            contact,
+            position_m,
+        };
+        if self.points.len() < self.points.capacity() {
+            self.points.push(point);
+        }
+        point
+    }
+}

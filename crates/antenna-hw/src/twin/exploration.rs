@@ -1,0 +1,185 @@
+//! The whole engine (detectors, estimator, exploration task, controller) driving the twin tick
+//! by tick as it would drive the robot, with the twin's truth of every tap beside the
+//! engine's estimate.
+
+use antenna_core::config::ControlMode;
+use antenna_core::engine::{Engine, EngineInput};
+use antenna_core::exploration::{ContactedPoint, StopReason, TaskEvent};
+
+use super::{Plant, Recording, TwinError};
+
+/// The engine's signals per tick, flat like [`Recording`].
+pub const ENGINE_SIGNALS_F64: &[(&str, usize)] = &[
+    ("reference_rad", 2),
+    ("commanded_voltage_v", 2),
+    ("detector_signals", 4),
+    ("tip_estimate_m", 3),
+    ("deflection_bound_m", 1),
+];
+pub const ENGINE_SIGNALS_I64: &[(&str, usize)] = &[("phase", 1), ("mode", 1), ("fault", 1)];
+pub const ENGINE_SIGNALS_BOOL: &[(&str, usize)] = &[("detector_fired", 4)];
+
+#[derive(Debug, Clone, Default)]
+pub struct EngineRecording {
+    pub ticks: usize,
+    pub f64s: Vec<Vec<f64>>,
+    pub i64s: Vec<Vec<i64>>,
+    pub bools: Vec<Vec<bool>>,
+}
+
+impl EngineRecording {
+    fn with_capacity(ticks: usize) -> Self {
+        let alloc = |spec: &[(&str, usize)]| -> Vec<Vec<f64>> {
+            spec.iter().map(|(_, k)| Vec::with_capacity(ticks * k)).collect()
+        };
+        Self {
+            ticks: 0,
+            f64s: alloc(ENGINE_SIGNALS_F64),
+            i64s: ENGINE_SIGNALS_I64
+                .iter()
+                .map(|(_, k)| Vec::with_capacity(ticks * k))
+                .collect(),
+            bools: ENGINE_SIGNALS_BOOL
+                .iter()
+                .map(|(_, k)| Vec::with_capacity(ticks * k))
+                .collect(),
+        }
+    }
+}
+
+/// Where and when the twin's beam first touched, for a tap.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrueContact {
+    pub onset_tick: u64,
+    /// Arc length along the beam and world point of the contact at its onset (m).
+    pub arc_length_m: f64,
+    pub point_m: [f64; 3],
+}
+
+/// A tap, as the engine estimated it and as it happened.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExploredPoint {
+    pub tap: ContactedPoint,
+    /// The contact whose onset came last before the detection, within
+    /// [`TRUTH_WINDOW_TICKS`]; None for a detection with no contact behind it.
+    pub truth: Option<TrueContact>,
+}
+
+/// How long before a detection a contact's onset may lie to be that detection's truth.
+pub const TRUTH_WINDOW_TICKS: u64 = 100;
+
+/// What an exploration run found.
+#[derive(Debug, Clone, Default)]
+pub struct Exploration {
+    pub points: Vec<ExploredPoint>,
+    pub missed: Vec<usize>,
+    pub stop_reason: Option<StopReason>,
+    /// The task reached Done or Stopped before `max_ticks`.
+    pub finished: bool,
+    pub ticks: usize,
+    pub sweep_direction: f64,
+}
+
+fn mode_code(mode: ControlMode) -> i64 {
+    match mode {
+        ControlMode::MotorOnly => 0,
+        ControlMode::Complete => 1,
+        ControlMode::Integer => 2,
+    }
+}
+
+impl Plant {
+    /// Step `engine` on the twin until its task ends or `max_ticks` pass. With `record`, every
+    /// tick's signals (twin and engine) are kept; without, only the taps. A twin error stops
+    /// the run and comes back with what came before it.
+    pub fn run_exploration(
+        &mut self,
+        engine: &mut Engine,
+        max_ticks: usize,
+        point_arc_lengths_m: &[f64],
+        record: bool,
+    ) -> (Recording, EngineRecording, Exploration, Result<(), TwinError>) {
+        let capacity = if record { max_ticks.min(10_000_000) } else { 0 };
+        let mut rec = Recording::with_capacity(capacity, point_arc_lengths_m);
+        let mut eng = EngineRecording::with_capacity(capacity);
+        let mut found = Exploration {
+            sweep_direction: engine.task().sweep_direction(),
+            ..Default::default()
+        };
+        // Every contact's onset (bounces make several per tap); a tap's event arrives at the end
+        // of its hold, long after its detection.
+        let mut onsets: Vec<TrueContact> = Vec::new();
+        let mut last_onset_tick = None;
+        let mut result = Ok(());
+        for _ in 0..max_ticks {
+            let frame = *self.frame();
+            let out = engine.step(&EngineInput {
+                tick: frame.tick,
+                encoder_rad: frame.encoder_rad,
+                torque_nm: frame.wrench.torque_nm,
+                force_n: frame.wrench.force_n,
+            });
+            match out.task.event {
+                Some(TaskEvent::Tapped(tap)) => {
+                    let d = tap.detection_tick;
+                    let truth = onsets
+                        .iter()
+                        .rev()
+                        .find(|o| o.onset_tick <= d)
+                        .filter(|o| d - o.onset_tick <= TRUTH_WINDOW_TICKS)
+                        .copied();
+                    found.points.push(ExploredPoint { tap, truth });
+                }
+                Some(TaskEvent::Missed { index }) => found.missed.push(index),
+                Some(TaskEvent::Stopped(reason)) => found.stop_reason = Some(reason),
+                Some(TaskEvent::Done) | None => {}
+            }
+            if let Err(e) = self.step_voltage(out.voltage_v) {
+                result = Err(e);
+                break;
+            }
+            found.ticks += 1;
+            let c = &self.truth().contact;
+            if c.active && c.onset_tick != last_onset_tick {
+                last_onset_tick = c.onset_tick;
+                if let Some(t) = c.onset_tick {
+                    onsets.push(TrueContact {
+                        onset_tick: t,
+                        arc_length_m: c.arc_length_m,
+                        point_m: c.point_m,
+                    });
+                }
+            }
+            if record {
+                self.record(&mut rec, point_arc_lengths_m);
+                let tip = out.tip.map(|t| t.position_m).unwrap_or([f64::NAN; 3]);
+                let rows: [&[f64]; 5] = [
+                    &[out.task.reference[0].position, out.task.reference[1].position],
+                    &out.voltage_v,
+                    &out.detection.signals,
+                    &tip,
+                    &[out.task.deflection_bound_m],
+                ];
+                for (dst, src) in eng.f64s.iter_mut().zip(rows) {
+                    dst.extend_from_slice(src);
+                }
+                let ints = [
+                    out.task.phase.code(),
+                    mode_code(out.task.mode),
+                    out.control.fault.map(|f| f.code()).unwrap_or(0),
+                ];
+                for (dst, src) in eng.i64s.iter_mut().zip(ints) {
+                    dst.push(src);
+                }
+                eng.bools[0].extend_from_slice(&out.detection.fired);
+                eng.ticks += 1;
+            }
+            if engine.task().is_finished() {
+                found.finished = true;
+                break;
+            }
+        }
+        found.missed = engine.task().missed().to_vec();
+        (rec, eng, found, result)
+    }
+}
