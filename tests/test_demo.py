@@ -2,20 +2,19 @@ from __future__ import annotations
 
 import json
 
-import numpy as np
-
-from antenna import demo
+from antenna import demo, exploration
 
 
-def test_demo_writes_its_report_and_complete_control_damps_the_vibration(tmp_path) -> None:
+def test_the_demo_explores_in_both_modes_and_writes_its_report(tmp_path) -> None:
     summary = demo.main(tmp_path)
-    assert (tmp_path / "demo.png").stat().st_size > 10_000
-    saved = json.loads((tmp_path / "summary.json").read_text())
-    assert saved["complete"] == summary["complete"]
-    for mode in ("motor_only", "complete"):
-        assert abs(summary[mode]["final_tip_azimuth_deg"] - 45.0) < 1.0
-        assert summary[mode]["max_voltage_v"] <= 1.2
-    # Motor control only leaves the first mode ringing; complete control damps it.
-    assert summary["motor_only"]["residual_vibration_mm"] > 2.0
-    assert summary["complete"]["residual_vibration_mm"] < 0.2 * summary["motor_only"]["residual_vibration_mm"]
-    assert np.isclose(summary["natural_frequencies_rad_s"][0], 16.4, rtol=0.02)
+    for name in ("report.md", "report.json", "fig15.png", "taps.csv"):
+        assert (tmp_path / name).stat().st_size > 200, name
+    saved = json.loads((tmp_path / "report.json").read_text())
+    assert saved["complete"]["slot_found"] is True
+    assert saved["complete"]["abs_err_mean_mm"] == summary["complete"]["abs_err_mean_mm"]
+    report = (tmp_path / "report.md").read_text()
+    assert "| z^e, complete |" in report and "slot found" in report
+    lines = (tmp_path / "taps.csv").read_text().splitlines()
+    assert len(lines) == 1 + sum(len(summary[m]["z_mm"]) for m in exploration.MODES)
+    # It finishes well inside the two minutes the issue allows.
+    assert summary["wall_s"] < 60

@@ -1,4 +1,4 @@
-"""Command line: ``python -m antenna {demo,reproduce,bench} ...``."""
+"""Command line: ``python -m antenna {demo,move,reproduce,bench} ...``."""
 
 from __future__ import annotations
 
@@ -11,9 +11,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m antenna", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
-    demo = sub.add_parser("demo", help="simulate a 45 degree move and write a figure and a summary")
+    demo = sub.add_parser("demo", help="explore the slotted cylinder by tapping it, both control modes; write a report")
     demo.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
-    demo.add_argument("--plant", choices=["finite_element", "modal"], default="finite_element")
+    demo.add_argument("--seed", type=int, default=0, help="sensor noise seed")
+
+    move = sub.add_parser("move", help="simulate a 45 degree move and write a figure and a summary")
+    move.add_argument("--out", default="out/move", help="output folder (default out/move)")
+    move.add_argument("--plant", choices=["finite_element", "modal"], default="finite_element")
 
     from antenna.reproduce import REPRODUCTIONS, write_json
 
@@ -25,7 +29,7 @@ def main(argv: list[str] | None = None) -> int:
     rep.add_argument("--trials", type=int, default=10, help="trials per case, where the reproduction has trials")
 
     bench = sub.add_parser("bench", help="run a benchmark against its baseline")
-    bench.add_argument("name", choices=["twin", "control", "estimation"])
+    bench.add_argument("name", choices=["twin", "control", "estimation", "exploration"])
     bench.add_argument("--json", dest="json_path", help="write the figures as JSON")
     bench.add_argument("--quick", action="store_true", help="shorter runs (noisier figures)")
 
@@ -33,16 +37,25 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "demo":
         from antenna import demo as demo_module
 
-        demo_module.main(args.out, args.plant)
+        demo_module.main(args.out, args.seed)
+    elif args.command == "move":
+        from antenna import move as move_module
+
+        move_module.main(args.out, args.plant)
     elif args.command == "reproduce":
         result = REPRODUCTIONS[args.name](out=Path(args.out), seed=args.seed, trials=args.trials)
         if args.json_path:
             write_json(result, args.json_path)
             print(f"wrote {args.json_path}")
     elif args.command == "bench":
-        from antenna.bench import control, estimation, twin
+        from antenna.bench import control, estimation, exploration, twin
 
-        benches = {"twin": twin.bench, "control": control.bench, "estimation": estimation.bench}
+        benches = {
+            "twin": twin.bench,
+            "control": control.bench,
+            "estimation": estimation.bench,
+            "exploration": exploration.bench,
+        }
         result = benches[args.name](quick=args.quick)
         if args.json_path:
             write_json(result, args.json_path)

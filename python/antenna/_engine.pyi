@@ -13,6 +13,7 @@ __all__ = [
     "Controller",
     "paper_eq2_modes",
     "point_to_point",
+    "profile",
     "beam_theory",
     "inner_loop_gains",
     "outer_loop_analysis",
@@ -112,6 +113,16 @@ class Twin:
         points: npt.ArrayLike | None = None,
     ) -> dict[str, Any]:
         """Recording plus a "control" dict; reference has shape (ticks, 2, 3..5)."""
+    def explore(
+        self,
+        config: Config | None = None,
+        max_seconds: float = 600.0,
+        points: npt.ArrayLike | None = None,
+        record: bool = True,
+    ) -> dict[str, Any]:
+        """The exploration task on the twin: "points" (taps with their truth), "missed",
+        "stop_reason", "finished", "ticks", "sweep_direction", "phase_names" and, with
+        ``record``, "recording" (with an "engine" dict)."""
 
 _Lag = dict[str, float]
 
@@ -173,6 +184,10 @@ def tustin(
     num: list[float], den: list[float], sample_time_s: float, prewarp_rad_s: float | None = None
 ) -> tuple[list[float], list[float]]: ...
 def zoh(num: list[float], den: list[float], sample_time_s: float) -> tuple[list[float], list[float]]: ...
+def profile(points_m: npt.ArrayLike, sweep_direction: float, min_depth_m: float) -> dict[str, Any]:
+    """Heights, depths and residuals of the points (sorted by height), the surface line and
+    the grooves deeper than ``min_depth_m``."""
+
 def joint_move(
     start: npt.ArrayLike,
     end: npt.ArrayLike,

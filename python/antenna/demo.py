@@ -1,14 +1,17 @@
-"""The main demo: the paper's 45 degree azimuthal move in 1.2 s on the twin, in closed loop.
+"""The main demo: the antenna maps the slotted cylinder of the paper's Fig. 10b by tapping it.
 
-The engine's controller drives the twin twice: with motor control only (the paper's standard
-baseline) and with complete control (inner loops plus the fractional-order vibration-damping
-loop). The demo shows what the beam does, what the force/torque sensor reads and where the tip
-goes, and writes a figure and a summary.
+The engine's exploration task runs on the twin at 1 kHz, taps the object every 10 mm of height
+(the paper's Table 8 experiment) once under complete control and once under motor control only,
+and the demo writes a folder with the report: ``report.md`` (a table like Table 8 and what each
+run found), ``report.json`` (the same figures), ``fig15.png`` (the tip's trajectories and the
+contacted points over the true profile) and ``taps.csv`` (every tap, estimated and true).
 """
 
 from __future__ import annotations
 
+import csv
 import json
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -16,86 +19,89 @@ from typing import Any
 import numpy as np
 
 import antenna
-from antenna import plots
+from antenna import exploration
+from antenna.reproduce import exploration_tables
 
-MOVE_DEG = 45.0
-MOVE_S = 1.2
-START_S = 0.2
-RUN_S = 3.5
-MODES = ("motor_only", "complete")
+STEP = "10mm"
 
 
-def run(plant: str = "finite_element") -> tuple[dict[str, Any], dict[str, dict[str, Any]]]:
-    config = antenna.Config().updated({"simulation": {"plant": plant}})
-    runs: dict[str, dict[str, Any]] = {}
-    wall = 0.0
-    end_s = START_S + MOVE_S
-    summary: dict[str, Any] = {"plant": plant, "move_deg": MOVE_DEG, "move_s": MOVE_S, "simulated_s": RUN_S}
-    for mode in MODES:
-        c = config.updated({"control": {"mode": mode}})
-        twin = antenna.Twin(c)
-        ticks = int(round(RUN_S / twin.tick_s))
-        reference = antenna.joint_move([0.0, 0.0], [np.radians(MOVE_DEG), 0.0], MOVE_S, ticks, START_S, twin.tick_s)
-        start = time.perf_counter()
-        rec = twin.run_closed_loop(antenna.Controller(c), reference)
-        wall += time.perf_counter() - start
-        runs[mode] = rec
-        deflection = rec["tip_deflection_m"][:, 0]
-        after = rec["time_s"] > end_s + 0.3
-        summary[mode] = {
-            "max_tip_deflection_mm": float(1e3 * np.abs(deflection).max()),
-            "residual_vibration_mm": float(1e3 * np.abs(deflection[after]).max()),
-            "max_coupling_torque_nm": float(np.abs(rec["coupling_torque_nm"][:, 0]).max()),
-            "final_tip_azimuth_deg": float(np.degrees(rec["tip_angles_rad"][-1, 0])),
-            "max_voltage_v": float(np.abs(rec["control"]["commanded_voltage_v"]).max()),
-        }
-        summary["natural_frequencies_rad_s"] = twin.natural_frequencies()[:3].tolist()
-    summary["wall_s"] = wall
-    summary["real_time_factor"] = len(MODES) * RUN_S / wall
-    return summary, runs
+def _row(values: list[float]) -> str:
+    return " | ".join("-" if not np.isfinite(v) else f"{v:.1f}" for v in values)
 
 
-def draw(runs: dict[str, dict[str, Any]], path: Path) -> Path:
-    fig, axes = plots.new_figure(2, 2, size=(11, 7))
-    for mode, rec in runs.items():
-        t = rec["time_s"]
-        label = mode.replace("_", " ")
-        axes[0][0].plot(t, np.degrees(rec["tip_angles_rad"][:, 0]), label=f"tip phi_1, {label}")
-        axes[0][1].plot(t, 1e3 * rec["tip_deflection_m"][:, 0], lw=0.9, label=label)
-        axes[1][0].plot(t, -rec["torque_nm"][:, 2], lw=0.6, label=f"sensor -Gamma_z', {label}")
-        axes[1][1].plot(t, rec["control"]["commanded_voltage_v"][:, 0], lw=0.8, label=label)
-    axes[0][0].plot(t, np.degrees(runs["complete"]["theta_rad"][:, 0]), ":", color="k", label="motor theta_1, complete")
-    axes[0][0].set_ylabel("azimuth (deg)")
-    axes[0][0].set_title("45 degree azimuthal move in 1.2 s")
-    axes[0][1].set_ylabel("tip deflection (mm)")
-    axes[0][1].set_title("Beam vibration")
-    axes[1][0].set_xlabel("time (s)")
-    axes[1][0].set_ylabel("coupling torque (N m)")
-    axes[1][1].set_xlabel("time (s)")
-    axes[1][1].set_ylabel("motor 1 voltage (V)")
-    for row in axes:
-        for a in row:
-            a.grid(True, alpha=0.3)
-            a.legend(fontsize=8)
-    return plots.save(fig, path)
-
-
-def main(out: str | Path, plant: str = "finite_element") -> dict[str, Any]:
-    out = Path(out)
-    print(f"antenna {antenna.__version__}: a {MOVE_DEG:.0f} degree move in {MOVE_S} s, closed loop ({plant})")
-    summary, runs = run(plant)
-    figure = draw(runs, out / "demo.png")
-    summary["figure"] = str(figure)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    print(f"  beam modes        {', '.join(f'{w:.1f}' for w in summary['natural_frequencies_rad_s'])} rad/s")
-    for mode in MODES:
+def report_markdown(trials: dict[str, exploration.Trial], summary: dict[str, Any]) -> str:
+    n = exploration.POINTS[STEP]
+    head = "| Point | " + " | ".join(str(i + 1) for i in range(n)) + " |\n|---|" + "---|" * n + "\n"
+    lines = [
+        f"# Exploration of the slotted cylinder, {STEP} steps (antenna {antenna.__version__})",
+        "",
+        "Heights above the object's ground (mm): z is the twin's truth, z^e the engine's estimate",
+        "(eqs. 18-19). The paper's Table 8 is beside it in `report.json`.",
+        "",
+        head.rstrip("\n"),
+    ]
+    for mode, t in trials.items():
+        pad = [float("nan")] * (n - len(t.z_mm))
+        lines.append(f"| z, {mode} | {_row(list(t.z_mm) + pad)} |")
+    for mode, t in trials.items():
+        pad = [float("nan")] * (n - len(t.ze_mm))
+        lines.append(f"| z^e, {mode} | {_row(list(t.ze_mm) + pad)} |")
+    lines.append("")
+    for mode, t in trials.items():
         s = summary[mode]
-        print(
-            f"  {mode:>10}: max tip deflection {s['max_tip_deflection_mm']:5.1f} mm, "
-            f"residual vibration {s['residual_vibration_mm']:5.2f} mm (0.3 s after the move on), "
-            f"final tip azimuth {s['final_tip_azimuth_deg']:.2f} deg"
+        found = ", ".join(f"{a:.1f}-{b:.1f} mm" for a, b in t.grooves_mm) or "none"
+        lines.append(
+            f"- {mode}: step mean {s['step_mean_mm']:.2f} mm, step std (about 10 mm) {s['step_std_mm']:.2f} mm, "
+            f"mean |z - z^e| {s['abs_err_mean_mm']:.2f} mm; grooves reported: {found}; "
+            f"slot {'found' if t.slot_found else 'not found'}"
+            + (f"; stopped: {t.stop_reason}" if t.stop_reason else "")
         )
-    print(f"  {2 * RUN_S} s simulated in {summary['wall_s']:.3f} s ({summary['real_time_factor']:.0f} x real time)")
-    print(f"  wrote {figure} and {out / 'summary.json'}")
+    return "\n".join(lines) + "\n"
+
+
+def main(out: str | Path = "out/demo", seed: int = 0) -> dict[str, Any]:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    print(f"antenna {antenna.__version__}: exploring the slotted cylinder (Fig. 10b) by tapping it every 10 mm")
+    trials: dict[str, exploration.Trial] = {}
+    summary: dict[str, Any] = {"step": STEP, "seed": seed}
+    start = time.perf_counter()
+    for mode in exploration.MODES:
+        print(f"  {mode.replace('_', ' ')} ...", end="", flush=True, file=sys.stderr)
+        t0 = time.perf_counter()
+        trials[mode] = t = exploration.explore(STEP, mode, seed)
+        wall = time.perf_counter() - t0
+        print(f" {len(t.z_mm)} taps in {t.simulated_s:.0f} s simulated ({wall:.1f} s)", file=sys.stderr)
+        summary[mode] = exploration.summarise([t]) | {
+            "grooves_mm": t.grooves_mm,
+            "slot_found": t.slot_found,
+            "stop_reason": t.stop_reason,
+            "simulated_s": t.simulated_s,
+            "wall_s": wall,
+        }
+    summary["wall_s"] = time.perf_counter() - start
+    summary["paper"] = {m: exploration_tables.paper_entry(STEP, m) for m in exploration.MODES}
+    figure = exploration_tables.draw(STEP, trials, out / "fig15.png")
+    (out / "report.md").write_text(report_markdown(trials, summary))
+    (out / "report.json").write_text(json.dumps(summary, indent=2) + "\n")
+    with (out / "taps.csv").open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["mode", "tap", "z_mm", "ze_mm", "arc_m", "true_arc_m", "x_m", "y_m", "true_x_m", "true_y_m"])
+        for mode, t in trials.items():
+            for i in range(len(t.z_mm)):
+                w.writerow(
+                    [mode, i, t.z_mm[i], t.ze_mm[i], t.arc_m[i], t.true_arc_m[i]]
+                    + [t.points_m[i, 0], t.points_m[i, 1], t.true_points_m[i, 0], t.true_points_m[i, 1]]
+                )
+    for mode in exploration.MODES:
+        s, t = summary[mode], trials[mode]
+        found = ", ".join(f"{a:.0f} mm" for a, _ in t.grooves_mm) or "none"
+        print(
+            f"  {mode:>10}: steps {s['step_mean_mm']:.1f} +- {s['step_std_mm']:.1f} mm, "
+            f"|z - z^e| {s['abs_err_mean_mm']:.2f} mm, groove at {found}: "
+            f"slot {'FOUND' if t.slot_found else 'not found'}"
+        )
+    print("  the paper: slot found with complete control in 10/10 trials, with motor control only in 0/10")
+    written = ", ".join(str(p) for p in (out / "report.md", out / "report.json", figure, out / "taps.csv"))
+    print(f"  wrote {written} ({summary['wall_s']:.1f} s)")
     return summary

@@ -5,8 +5,12 @@
 
 use crate::config::Config;
 use crate::control::{ControlInput, ControlOutput, Controller};
-use crate::estimation::contact::{ContactDetector, DetectorInput, DetectorOutput, DetectorSettings};
-use crate::estimation::position::{BeamEstimate, BeamPositionEstimator, static_gravity_coefficient};
+use crate::estimation::contact::{
+    ContactDetector, DetectorInput, DetectorOutput, DetectorSettings,
+};
+use crate::estimation::position::{
+    BeamEstimate, BeamPositionEstimator, static_gravity_coefficient,
+};
 use crate::exploration::{ExplorationTask, TaskInput, TaskOutput};
 use crate::frames;
 

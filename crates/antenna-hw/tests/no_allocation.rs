@@ -154,3 +154,38 @@ fn an_estimation_tick_does_not_allocate() {
     // The voltage step is a violent free movement: the detectors see it (there is no object).
     assert!(fired > 0);
 }
+
+#[test]
+fn an_engine_tick_with_its_exploration_task_does_not_allocate() {
+    use antenna_core::config::{Config, ObjectConfig};
+    use antenna_core::engine::{Engine, EngineInput};
+    let mut config = Config::default();
+    config.exploration.points = 2;
+    config.exploration.hold_average_s = 0.5;
+    config.objects.push(ObjectConfig::Cylinder {
+        base_m: [0.67, 0.32, -0.2],
+        axis: [0.0, 0.0, 1.0],
+        radius_m: 0.03,
+        length_m: 0.4,
+    });
+    let mut engine = Engine::new(&config).unwrap();
+    let mut t = plant(config);
+    let before = allocations();
+    let mut phases = [false; 12];
+    for _ in 0..12_000 {
+        let f = *t.frame();
+        let out = engine.step(&EngineInput {
+            tick: f.tick,
+            encoder_rad: f.encoder_rad,
+            torque_nm: f.wrench.torque_nm,
+            force_n: f.wrench.force_n,
+        });
+        phases[out.task.phase.code() as usize] = true;
+        t.step_voltage(out.voltage_v).unwrap();
+    }
+    let after = allocations();
+    assert_eq!(after - before, 0, "allocations during engine ticks");
+    // The ticks went through every phase of a tap, so each was counted.
+    let seen = phases.iter().filter(|&&p| p).count();
+    assert!(seen >= 9, "phases seen: {phases:?}");
+}

@@ -580,7 +580,6 @@ impl Twin {
     }
 }
 
-
 fn control_to_dict<'py>(py: Python<'py>, ctl: ControlRecording) -> PyResult<Bound<'py, PyDict>> {
     let out = PyDict::new(py);
     let t = ctl.ticks;

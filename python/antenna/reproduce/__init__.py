@@ -12,7 +12,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from antenna.reproduce import contact_tables, fig4, fig6, fig7, table3, table4
+from antenna.reproduce import contact_tables, exploration_tables, fig4, fig6, fig7, table3, table4
 
 REPRODUCTIONS: dict[str, Callable[..., dict[str, Any]]] = {
     "fig4": fig4.reproduce,
@@ -23,6 +23,8 @@ REPRODUCTIONS: dict[str, Callable[..., dict[str, Any]]] = {
     "table5": contact_tables.table5,
     "table6": contact_tables.table6,
     "table9": contact_tables.table9,
+    "table7": exploration_tables.table7,
+    "table8": exploration_tables.table8,
 }
 
 

@@ -191,7 +191,9 @@ pub struct ContactedPoint {
 pub enum TaskEvent {
     Tapped(ContactedPoint),
     /// The approach at this height ended untouched.
-    Missed { index: usize },
+    Missed {
+        index: usize,
+    },
     Stopped(StopReason),
     Done,
 }
@@ -489,7 +491,8 @@ impl ExplorationTask {
         let a = self.deflection_filter_gain;
         for i in 0..2 {
             self.deflection_filter[0][i] += a * (raw[i] - self.deflection_filter[0][i]);
-            self.deflection_filter[1][i] += a * (self.deflection_filter[0][i] - self.deflection_filter[1][i]);
+            self.deflection_filter[1][i] +=
+                a * (self.deflection_filter[0][i] - self.deflection_filter[1][i]);
         }
         let [w1, w2] = self.deflection_filter[1];
         (w1 * w1 + w2 * w2).sqrt()
@@ -663,9 +666,8 @@ impl ExplorationTask {
             }
             Phase::Approach => {
                 if input.detection.fired[p.detector.index()] {
-                    let n = self.attitude_torques_seen.min(ATTITUDE_AVERAGE_TICKS).max(1);
-                    let attitude_torque =
-                        self.attitude_torques[..n].iter().sum::<f64>() / n as f64;
+                    let n = self.attitude_torques_seen.clamp(1, ATTITUDE_AVERAGE_TICKS);
+                    let attitude_torque = self.attitude_torques[..n].iter().sum::<f64>() / n as f64;
                     self.detection = Some((
                         tick,
                         input.encoder_rad,
@@ -687,7 +689,8 @@ impl ExplorationTask {
                     };
                     self.window = WrenchMean::default();
                     self.enter(Phase::Press, tick);
-                } else if moved && self.elapsed_s(tick) >= p.approach_duration_s + p.approach_timeout_s
+                } else if moved
+                    && self.elapsed_s(tick) >= p.approach_duration_s + p.approach_timeout_s
                 {
                     self.missed.push(self.index);
                     let index = self.index;

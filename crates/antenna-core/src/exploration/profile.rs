@@ -224,10 +224,27 @@ mod tests {
         pts[3] = tangent_point(0.75, 0.02, 0.06);
         // Mirrored in y: the same object swept toward -azimuth.
         let mirrored: Vec<_> = pts.iter().map(|p| [p[0], -p[1], p[2]]).collect();
-        assert_eq!(Profile::from_points(&pts, 1.0, 0.004).unwrap().grooves.len(), 1);
-        assert_eq!(Profile::from_points(&mirrored, -1.0, 0.004).unwrap().grooves.len(), 1);
+        assert_eq!(
+            Profile::from_points(&pts, 1.0, 0.004)
+                .unwrap()
+                .grooves
+                .len(),
+            1
+        );
+        assert_eq!(
+            Profile::from_points(&mirrored, -1.0, 0.004)
+                .unwrap()
+                .grooves
+                .len(),
+            1
+        );
         // Swept the other way, a groove would be a bump: nothing is reported.
-        assert!(Profile::from_points(&pts, -1.0, 0.004).unwrap().grooves.is_empty());
+        assert!(
+            Profile::from_points(&pts, -1.0, 0.004)
+                .unwrap()
+                .grooves
+                .is_empty()
+        );
     }
 
     #[test]

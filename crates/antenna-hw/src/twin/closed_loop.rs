@@ -53,7 +53,8 @@ pub struct ClosedLoopRun<'a> {
     pub point_arc_lengths_m: &'a [f64],
 }
 
-fn mode_code(mode: ControlMode) -> i64 {
+/// The control mode as recorded: 0 motor only, 1 complete, 2 integer.
+pub(super) fn mode_code(mode: ControlMode) -> i64 {
     match mode {
         ControlMode::MotorOnly => 0,
         ControlMode::Complete => 1,

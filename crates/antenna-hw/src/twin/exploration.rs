@@ -2,10 +2,10 @@
 //! by tick as it would drive the robot, with the twin's truth of every tap beside the
 //! engine's estimate.
 
-use antenna_core::config::ControlMode;
 use antenna_core::engine::{Engine, EngineInput};
 use antenna_core::exploration::{ContactedPoint, StopReason, TaskEvent};
 
+use super::closed_loop::mode_code;
 use super::{Plant, Recording, TwinError};
 
 /// The engine's signals per tick, flat like [`Recording`].
@@ -30,7 +30,9 @@ pub struct EngineRecording {
 impl EngineRecording {
     fn with_capacity(ticks: usize) -> Self {
         let alloc = |spec: &[(&str, usize)]| -> Vec<Vec<f64>> {
-            spec.iter().map(|(_, k)| Vec::with_capacity(ticks * k)).collect()
+            spec.iter()
+                .map(|(_, k)| Vec::with_capacity(ticks * k))
+                .collect()
         };
         Self {
             ticks: 0,
@@ -80,14 +82,6 @@ pub struct Exploration {
     pub sweep_direction: f64,
 }
 
-fn mode_code(mode: ControlMode) -> i64 {
-    match mode {
-        ControlMode::MotorOnly => 0,
-        ControlMode::Complete => 1,
-        ControlMode::Integer => 2,
-    }
-}
-
 impl Plant {
     /// Step `engine` on the twin until its task ends or `max_ticks` pass. With `record`, every
     /// tick's signals (twin and engine) are kept; without, only the taps. A twin error stops
@@ -98,7 +92,12 @@ impl Plant {
         max_ticks: usize,
         point_arc_lengths_m: &[f64],
         record: bool,
-    ) -> (Recording, EngineRecording, Exploration, Result<(), TwinError>) {
+    ) -> (
+        Recording,
+        EngineRecording,
+        Exploration,
+        Result<(), TwinError>,
+    ) {
         let capacity = if record { max_ticks.min(10_000_000) } else { 0 };
         let mut rec = Recording::with_capacity(capacity, point_arc_lengths_m);
         let mut eng = EngineRecording::with_capacity(capacity);
@@ -154,7 +153,10 @@ impl Plant {
                 self.record(&mut rec, point_arc_lengths_m);
                 let tip = out.tip.map(|t| t.position_m).unwrap_or([f64::NAN; 3]);
                 let rows: [&[f64]; 5] = [
-                    &[out.task.reference[0].position, out.task.reference[1].position],
+                    &[
+                        out.task.reference[0].position,
+                        out.task.reference[1].position,
+                    ],
                     &out.voltage_v,
                     &out.detection.signals,
                     &tip,

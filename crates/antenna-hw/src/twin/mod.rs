@@ -58,8 +58,8 @@ pub use beam::{BeamModel, Interpolation, StepSlot};
 use beam::{axpy, dot};
 pub use closed_loop::{CONTROL_SIGNALS_F64, ClosedLoopRun, ControlRecording};
 pub use exploration::{
-    ENGINE_SIGNALS_BOOL, ENGINE_SIGNALS_F64, ENGINE_SIGNALS_I64, EngineRecording, ExploredPoint,
-    Exploration, TRUTH_WINDOW_TICKS, TrueContact,
+    ENGINE_SIGNALS_BOOL, ENGINE_SIGNALS_F64, ENGINE_SIGNALS_I64, EngineRecording, Exploration,
+    ExploredPoint, TRUTH_WINDOW_TICKS, TrueContact,
 };
 pub use fem::{FemError, FiniteElementBeam};
 pub use modal::ModalBeam;

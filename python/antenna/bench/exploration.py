@@ -1,0 +1,59 @@
+"""``bench exploration``: the exploration task's throughput on the twin and the main demo's
+wall time.
+
+- ``points_per_sim_s``: contacted points per simulated second of the 10 mm exploration under
+  complete control (every phase included: approach, press, the 4 s hold eq. 18 averages over,
+  release, retract, step), with ``abs_err_mean_mm``, its mean |z - z^e|: the paper's accuracy
+  (its Table 8 under complete control: 0.8 mm) is the bar the throughput is quoted at.
+- Beside it, in the same run, the same exploration under motor control only: the same
+  throughput by construction (the same task) and the accuracy it reaches, as the ratio
+  ``motor_only_step_std_mm / step_std_mm``.
+- ``demo_wall_s``: the wall time of the main demo (both explorations and the report), with the
+  real-time factor of the twin and the engine together.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from typing import Any
+
+import numpy as np
+
+from antenna import demo, exploration
+
+
+def bench(quick: bool = False) -> dict[str, Any]:
+    trials = 2 if quick else 5
+    complete = [exploration.explore("10mm", "complete", s) for s in range(trials)]
+    motor = [exploration.explore("10mm", "motor_only", s) for s in range(trials)]
+    c, m = exploration.summarise(complete), exploration.summarise(motor)
+    points = sum(int(np.isfinite(t.ze_mm).sum()) for t in complete)
+    simulated = sum(t.simulated_s for t in complete)
+    with tempfile.TemporaryDirectory() as out:
+        start = time.perf_counter()
+        summary = demo.main(out)
+        demo_wall = time.perf_counter() - start
+    demo_simulated = sum(summary[mode]["simulated_s"] for mode in exploration.MODES)
+    result: dict[str, Any] = {
+        "points_per_sim_s": points / simulated,
+        "abs_err_mean_mm": c["abs_err_mean_mm"],
+        "step_std_mm": c["step_std_mm"],
+        "motor_only_abs_err_mean_mm": m["abs_err_mean_mm"],
+        "motor_only_step_std_mm": m["step_std_mm"],
+        "step_std_ratio": m["step_std_mm"] / c["step_std_mm"],
+        "demo_wall_s": demo_wall,
+        "demo_real_time_factor": demo_simulated / demo_wall,
+        "trials": trials,
+    }
+    print(f"bench exploration: the 10 mm exploration of the slotted cylinder, {trials} trials per mode")
+    print(
+        f"  complete control: {result['points_per_sim_s']:.3f} points per simulated s at "
+        f"|z - z^e| {c['abs_err_mean_mm']:.2f} mm (the paper: 0.8 mm), step std {c['step_std_mm']:.2f} mm"
+    )
+    print(
+        f"  motor control only (same task): |z - z^e| {m['abs_err_mean_mm']:.2f} mm, step std "
+        f"{m['step_std_mm']:.2f} mm: {result['step_std_ratio']:.1f}x the step irregularity"
+    )
+    print(f"  main demo: {demo_wall:.1f} s wall ({result['demo_real_time_factor']:.0f}x real time)")
+    return result

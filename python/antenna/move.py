@@ -1,0 +1,101 @@
+"""The paper's 45 degree azimuthal move in 1.2 s on the twin, in closed loop (``python -m antenna move``).
+
+The engine's controller drives the twin twice: with motor control only (the paper's standard
+baseline) and with complete control (inner loops plus the fractional-order vibration-damping
+loop). It shows what the beam does, what the force/torque sensor reads and where the tip
+goes, and writes a figure and a summary.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import antenna
+from antenna import plots
+
+MOVE_DEG = 45.0
+MOVE_S = 1.2
+START_S = 0.2
+RUN_S = 3.5
+MODES = ("motor_only", "complete")
+
+
+def run(plant: str = "finite_element") -> tuple[dict[str, Any], dict[str, dict[str, Any]]]:
+    config = antenna.Config().updated({"simulation": {"plant": plant}})
+    runs: dict[str, dict[str, Any]] = {}
+    wall = 0.0
+    end_s = START_S + MOVE_S
+    summary: dict[str, Any] = {"plant": plant, "move_deg": MOVE_DEG, "move_s": MOVE_S, "simulated_s": RUN_S}
+    for mode in MODES:
+        c = config.updated({"control": {"mode": mode}})
+        twin = antenna.Twin(c)
+        ticks = int(round(RUN_S / twin.tick_s))
+        reference = antenna.joint_move([0.0, 0.0], [np.radians(MOVE_DEG), 0.0], MOVE_S, ticks, START_S, twin.tick_s)
+        start = time.perf_counter()
+        rec = twin.run_closed_loop(antenna.Controller(c), reference)
+        wall += time.perf_counter() - start
+        runs[mode] = rec
+        deflection = rec["tip_deflection_m"][:, 0]
+        after = rec["time_s"] > end_s + 0.3
+        summary[mode] = {
+            "max_tip_deflection_mm": float(1e3 * np.abs(deflection).max()),
+            "residual_vibration_mm": float(1e3 * np.abs(deflection[after]).max()),
+            "max_coupling_torque_nm": float(np.abs(rec["coupling_torque_nm"][:, 0]).max()),
+            "final_tip_azimuth_deg": float(np.degrees(rec["tip_angles_rad"][-1, 0])),
+            "max_voltage_v": float(np.abs(rec["control"]["commanded_voltage_v"]).max()),
+        }
+        summary["natural_frequencies_rad_s"] = twin.natural_frequencies()[:3].tolist()
+    summary["wall_s"] = wall
+    summary["real_time_factor"] = len(MODES) * RUN_S / wall
+    return summary, runs
+
+
+def draw(runs: dict[str, dict[str, Any]], path: Path) -> Path:
+    fig, axes = plots.new_figure(2, 2, size=(11, 7))
+    for mode, rec in runs.items():
+        t = rec["time_s"]
+        label = mode.replace("_", " ")
+        axes[0][0].plot(t, np.degrees(rec["tip_angles_rad"][:, 0]), label=f"tip phi_1, {label}")
+        axes[0][1].plot(t, 1e3 * rec["tip_deflection_m"][:, 0], lw=0.9, label=label)
+        axes[1][0].plot(t, -rec["torque_nm"][:, 2], lw=0.6, label=f"sensor -Gamma_z', {label}")
+        axes[1][1].plot(t, rec["control"]["commanded_voltage_v"][:, 0], lw=0.8, label=label)
+    axes[0][0].plot(t, np.degrees(runs["complete"]["theta_rad"][:, 0]), ":", color="k", label="motor theta_1, complete")
+    axes[0][0].set_ylabel("azimuth (deg)")
+    axes[0][0].set_title("45 degree azimuthal move in 1.2 s")
+    axes[0][1].set_ylabel("tip deflection (mm)")
+    axes[0][1].set_title("Beam vibration")
+    axes[1][0].set_xlabel("time (s)")
+    axes[1][0].set_ylabel("coupling torque (N m)")
+    axes[1][1].set_xlabel("time (s)")
+    axes[1][1].set_ylabel("motor 1 voltage (V)")
+    for row in axes:
+        for a in row:
+            a.grid(True, alpha=0.3)
+            a.legend(fontsize=8)
+    return plots.save(fig, path)
+
+
+def main(out: str | Path, plant: str = "finite_element") -> dict[str, Any]:
+    out = Path(out)
+    print(f"antenna {antenna.__version__}: a {MOVE_DEG:.0f} degree move in {MOVE_S} s, closed loop ({plant})")
+    summary, runs = run(plant)
+    figure = draw(runs, out / "move.png")
+    summary["figure"] = str(figure)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    print(f"  beam modes        {', '.join(f'{w:.1f}' for w in summary['natural_frequencies_rad_s'])} rad/s")
+    for mode in MODES:
+        s = summary[mode]
+        print(
+            f"  {mode:>10}: max tip deflection {s['max_tip_deflection_mm']:5.1f} mm, "
+            f"residual vibration {s['residual_vibration_mm']:5.2f} mm (0.3 s after the move on), "
+            f"final tip azimuth {s['final_tip_azimuth_deg']:.2f} deg"
+        )
+    print(f"  {2 * RUN_S} s simulated in {summary['wall_s']:.3f} s ({summary['real_time_factor']:.0f} x real time)")
+    print(f"  wrote {figure} and {out / 'summary.json'}")
+    return summary

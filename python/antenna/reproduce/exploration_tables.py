@@ -1,0 +1,178 @@
+"""Tables 7 and 8 and Figs. 14 and 15: mapping the slotted cylinder by tapping it.
+
+Each table runs :func:`antenna.exploration.explore` with one height step (20 mm, 5 taps:
+Table 7; 10 mm, 10 taps: Table 8) under complete control and under motor control only,
+``trials`` times each with different seeds, and prints beside the paper's values the first
+trial's contacted heights z (the twin's truth, where the paper used its optical tracker) and z^e
+(the engine's estimate, eqs. 18-19), then over all trials the mean of the differences between
+consecutive contacted points, their standard deviation about the nominal step (the paper's
+figure), the mean and standard deviation of |z - z^e|, and in how many trials the slot was
+found. The figure (Fig. 14 or 15) shows the first trial's tip trajectories in both modes and the
+contacted points over the object's true profile.
+"""
+
+from __future__ import annotations
+
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import antenna
+from antenna import exploration, plots
+
+PAPER = {
+    "20mm": {
+        "complete": {"z_mm": [0.1, 20.8, 40.8, 59.7, 80.5], "ze_mm": [0.0, 21.5, 42.5, 60.0, 80.0]},
+        "motor_only": {"z_mm": [-3.0, 55.7, 74.7, 73.2, 81.6], "ze_mm": [-18.0, 67.5, 75.5, 76.0, 73.5]},
+    },
+    "10mm": {
+        "complete": {
+            "z_mm": [0.1, 9.8, 21.5, 30.1, 41.1, 51.2, 59.6, 69.8, 81.3, 89.6],
+            "ze_mm": [0.0, 10.5, 21.0, 28.5, 39.5, 52.0, 59.0, 70.0, 80.0, 88.5],
+        },
+        "motor_only": {
+            "z_mm": [-1.1, 40.0, 52.6, 53.1, 54.2, 71.0, 84.5, 84.7, 80.5, 81.3],
+            "ze_mm": [1.0, 41.0, 54.0, 51.0, 42.5, 62.0, 79.0, 74.5, 84.0, 91.0],
+        },
+    },
+}
+# Section 6.4's figures (the step's mean and its standard deviation about the nominal step) and
+# the trials that found the slot, out of ten.
+PAPER_SUMMARY = {
+    "20mm": {"complete": (20.1, 0.8, 10), "motor_only": (21.2, 22.9, 0)},
+    "10mm": {"complete": (10.0, 1.2, 10), "motor_only": (9.2, 13.2, 0)},
+}
+
+
+def paper_entry(step: str, mode: str) -> dict[str, Any]:
+    z, ze = PAPER[step][mode]["z_mm"], PAPER[step][mode]["ze_mm"]
+    mean, std, found = PAPER_SUMMARY[step][mode]
+    errs = np.abs(np.subtract(z, ze))
+    return {
+        "z_mm": z,
+        "ze_mm": ze,
+        "step_mean_mm": mean,
+        "step_std_mm": std,
+        "abs_err_mean_mm": float(errs.mean()),
+        "abs_err_std_mm": float(errs.std()),
+        "slot_found_trials": found,
+        "trials": 10,
+    }
+
+
+def run_trials(step: str, mode: str, seeds: list[int], label: str = "") -> list[exploration.Trial]:
+    trials: list[exploration.Trial] = []
+    with ThreadPoolExecutor() as pool:
+        for i, t in enumerate(pool.map(lambda s: exploration.explore(step, mode, s), seeds)):
+            trials.append(t)
+            if label:
+                print(f"\r  {label}: {i + 1}/{len(seeds)} explorations", end="", file=sys.stderr, flush=True)
+    if label:
+        print(file=sys.stderr)
+    return trials
+
+
+def draw(step: str, firsts: dict[str, exploration.Trial], path: Path) -> Path:
+    """Fig. 14/15: the tip's trajectories and the contacted points over the true profile."""
+    colours = {"complete": "tab:blue", "motor_only": "tab:red"}
+    fig, axes = plots.new_figure(1, 2, size=(12, 5))
+    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
+    axes[0][0].remove()
+    for mode, t in firsts.items():
+        tip = t.tip_m
+        ax3.plot(tip[:, 0], tip[:, 1], 1e3 * (tip[:, 2] - t.ground_m), color=colours[mode], lw=0.6, label=mode)
+    ax3.set_xlabel("X (m)")
+    ax3.set_ylabel("Y (m)")
+    ax3.set_zlabel("height above the object's ground (mm)")
+    ax3.set_title(f"tip trajectories, {step} steps")
+    ax3.legend()
+    ax = axes[0][1]
+    # The true profile: the cylinder's side along the sweep, the slot 10 mm deep.
+    depth = np.array([0.0, 0.0, 10.0, 10.0, 0.0, 0.0])
+    lo, hi = exploration.SLOT_MM
+    height = np.array([-20.0, lo, lo, hi, hi, 140.0])
+    ax.plot(depth, height, color="0.4", lw=2, label="object (true)")
+    for mode, t in firsts.items():
+        ok = np.isfinite(t.points_m).all(axis=1)
+        if not ok.any():
+            continue
+        p = antenna._engine.profile(t.points_m[ok], 1.0, 0.004)
+        order = np.argsort(p["index"])
+        # Depth beyond the object's surface line, taken from the truth's points at the surface.
+        tp = antenna._engine.profile(t.true_points_m[ok], 1.0, 0.004)
+        surface = np.asarray(tp["depth_m"])[~np.asarray(tp["in_groove"])]
+        offset = float(np.median(surface)) if surface.size else 0.0
+        d = 1e3 * (np.asarray(p["depth_m"])[order] - offset)
+        ax.plot(d, t.ze_mm[ok], "o", mfc="none", color=colours[mode], label=f"{mode}: estimated")
+    ax.set_xlabel("depth along the sweep beyond the surface (mm)")
+    ax.set_ylabel("height above the object's ground (mm)")
+    ax.set_title("contacted points")
+    ax.set_xlim(-8, 16)
+    ax.legend(fontsize=8)
+    return plots.save(fig, path)
+
+
+def _table(step: str, figure: str, out: Path | None, seed: int, trials: int) -> dict[str, Any]:
+    seeds = list(range(seed, seed + trials))
+    ours: dict[str, dict[str, Any]] = {}
+    firsts: dict[str, exploration.Trial] = {}
+    stops: dict[str, list[str]] = {}
+    for mode in exploration.MODES:
+        ts = run_trials(step, mode, seeds, f"{step}, {mode}")
+        ours[mode] = exploration.summarise(ts)
+        firsts[mode] = ts[0]
+        stops[mode] = [f"seed {t.seed}: {t.stop_reason}" for t in ts if t.stop_reason]
+    paper = {mode: paper_entry(step, mode) for mode in exploration.MODES}
+    print(f"Table {'7' if step == '20mm' else '8'}: contacted heights, {step} steps (first trial, mm; paper / ours)")
+    for mode in exploration.MODES:
+        for key, name in (("z_mm", "z"), ("ze_mm", "z^e")):
+            cells = "".join(
+                f"{p:>7.1f}/{o:<6.1f}" for p, o in zip(paper[mode][key], ours[mode][key] + [np.nan] * 10, strict=False)
+            )
+            print(f"  {name:>3} {mode:>10}: {cells}")
+    print(f"over {trials} trials (paper / ours):")
+    for mode in exploration.MODES:
+        p, o = paper[mode], ours[mode]
+
+        def f(x: float | None) -> str:
+            return "nan" if x is None else f"{x:.2f}"
+
+        print(
+            f"  {mode:>10}: step mean {p['step_mean_mm']:.1f}/{f(o['step_mean_mm'])} mm, "
+            f"step std {p['step_std_mm']:.1f}/{f(o['step_std_mm'])} mm, "
+            f"|z - z^e| {p['abs_err_mean_mm']:.2f}/{f(o['abs_err_mean_mm'])} "
+            f"+- {p['abs_err_std_mm']:.2f}/{f(o['abs_err_std_mm'])} mm, "
+            f"slot found {p['slot_found_trials']}/10 / {o['slot_found_trials']}/{o['trials']}"
+        )
+        if stops[mode]:
+            print(f"    stopped early: {', '.join(stops[mode])}")
+    result: dict[str, Any] = {
+        "paper": {step: paper},
+        "ours": {step: ours},
+        "seeds": seeds,
+        "stopped": stops,
+        "setup": {
+            "contact_arc_m": exploration.CONTACT_ARC_M,
+            "contact_azimuth_rad": exploration.CONTACT_AZIMUTH_RAD,
+            "slot_mm": list(exploration.SLOT_MM),
+            "slot_tolerance_mm": exploration.SLOT_TOLERANCE_MM,
+            "step_std_about": "the nominal step, as the paper",
+        },
+        "config": exploration.config_for(step, "complete", seed).to_dict(),
+    }
+    if out is not None:
+        path = draw(step, firsts, Path(out) / f"{figure}.png")
+        print(f"wrote {path}")
+        result["figure"] = str(path)
+    return result
+
+
+def table7(out: Path | None = None, seed: int = 0, trials: int = 10, **_: Any) -> dict[str, Any]:
+    return _table("20mm", "fig14", out, seed, trials)
+
+
+def table8(out: Path | None = None, seed: int = 0, trials: int = 10, **_: Any) -> dict[str, Any]:
+    return _table("10mm", "fig15", out, seed, trials)

@@ -1,0 +1,141 @@
+"""The exploration task (Tables 7-8): what the issue's "done when" asks, each asserted."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import antenna
+from antenna import exploration
+from antenna._engine import InputError, profile
+
+SEEDS = range(10)
+LENGTH_M = antenna.Config().to_dict()["beam"]["length_m"]
+PHASES = antenna.Twin(antenna.Config()).explore(max_seconds=0.01)["phase_names"]
+
+
+@pytest.fixture(scope="module")
+def trials() -> dict[tuple[str, str], list[exploration.Trial]]:
+    from concurrent.futures import ThreadPoolExecutor
+
+    jobs = [(step, mode, s) for step in exploration.STEPS_MM for mode in exploration.MODES for s in SEEDS]
+    with ThreadPoolExecutor() as pool:
+        done = list(pool.map(lambda j: exploration.explore(*j), jobs))
+    out: dict[tuple[str, str], list[exploration.Trial]] = {}
+    for (step, mode, _), t in zip(jobs, done, strict=True):
+        out.setdefault((step, mode), []).append(t)
+    return out
+
+
+@pytest.mark.parametrize("step", ["20mm", "10mm"])
+def test_complete_control_finds_the_slot_every_time_at_the_papers_accuracy(trials, step) -> None:
+    ts = trials[(step, "complete")]
+    s = exploration.summarise(ts)
+    assert s["slot_found_trials"] == 10, [t.grooves_mm for t in ts]
+    assert s["abs_err_mean_mm"] <= 1.0
+    assert s["step_std_mm"] <= 1.5
+    assert abs(s["step_mean_mm"] - exploration.STEPS_MM[step]) < 0.5
+    for t in ts:
+        assert t.finished and t.stop_reason is None and not t.missed
+        assert len(t.z_mm) == exploration.POINTS[step]
+        # The one groove is where the slot is, and the tap in it touched the slot's floor.
+        ((lo, hi),) = t.grooves_mm
+        assert exploration.SLOT_MM[0] - 2 <= lo <= hi <= exploration.SLOT_MM[1] + 2
+
+
+@pytest.mark.parametrize("step", ["20mm", "10mm"])
+def test_motor_control_only_degrades_the_same_exploration(trials, step) -> None:
+    c = exploration.summarise(trials[(step, "complete")])
+    m = exploration.summarise(trials[(step, "motor_only")])
+    # The vibration the outer loop would have damped scatters the taps' heights...
+    assert m["step_std_mm"] > 5 * c["step_std_mm"]
+    assert m["step_std_mm"] > 1.5
+    # ...and the estimate of where the beam touched is worse.
+    assert m["abs_err_mean_mm"] > c["abs_err_mean_mm"]
+    assert m["slot_found_trials"] < 10
+
+
+def _contact_deflection(rec: dict) -> np.ndarray:
+    """The true tip deflection beyond gravity's sag at rest (m)."""
+    return np.linalg.norm(rec["tip_deflection_m"] - rec["tip_deflection_m"][0], axis=1)
+
+
+def _ticks_beyond_before(deflection: np.ndarray, stop: int, limit: float) -> int:
+    """The longest run of consecutive ticks beyond `limit` before tick `stop`."""
+    longest = run = 0
+    for beyond in deflection[:stop] > limit:
+        run = run + 1 if beyond else 0
+        longest = max(longest, run)
+    return longest
+
+
+@pytest.mark.parametrize("mode", exploration.MODES)
+def test_an_exploration_keeps_the_beam_within_its_linear_range(mode) -> None:
+    t = exploration.explore("10mm", mode, seed=3, keep_recording=True)
+    d = _contact_deflection(t.recording)
+    assert _ticks_beyond_before(d, len(d), 0.1 * LENGTH_M) == 0
+    # The task's bound is above the truth wherever the beam is loaded quasi-statically: in the
+    # holds, once the press's transient has faded (hold_settle_s).
+    phases = t.recording["engine"]["phase"]
+    hold = phases == PHASES.index("hold")
+    settled = hold & (np.convolve(hold, np.ones(1000), "full")[: len(hold)] >= 1000)
+    bound = t.recording["engine"]["deflection_bound_m"]
+    assert settled.sum() > 10_000
+    assert (bound[settled] >= d[settled]).all()
+
+
+def test_an_overpress_is_stopped_at_the_deflection_limit_within_a_tick() -> None:
+    # A press that would never stop by itself: only the 10 % limit ends it.
+    overpress = {"press_torque_nm": 1.0, "press_max_deflection": 0.5, "max_press_rad": 0.5}
+    base = antenna.Config().updated({"exploration": overpress})
+    t = exploration.explore("10mm", "complete", seed=1, config=base, keep_recording=True)
+    assert t.stop_reason == "deflection_limit"
+    rec = t.recording
+    names = PHASES
+    phases = rec["engine"]["phase"]
+    pressing = np.flatnonzero(phases == names.index("press"))
+    stop = int(pressing[-1]) + 1
+    assert names[phases[stop]] == "release"
+    d = _contact_deflection(rec)
+    assert _ticks_beyond_before(d, stop, 0.1 * LENGTH_M) <= 1
+    # It did push far: within 2 cm of the limit.
+    assert d[:stop].max() > 0.1 * LENGTH_M - 0.02
+    # And it backed away: the beam unloads and the task ends stopped at the start azimuth.
+    assert d[-1] < 0.01
+    assert names[phases[-1]] == "stopped"
+    assert abs(rec["encoder_rad"][-1, 0]) < 5e-3
+
+
+def test_an_approach_that_never_touches_ends_in_a_clean_time_out() -> None:
+    config = exploration.config_for("20mm", "complete", 0)
+    out = antenna.Twin(config).explore()
+    assert out["finished"] and out["stop_reason"] is None
+    assert out["points"] == [] and out["missed"] == list(range(5))
+    assert abs(out["recording"]["encoder_rad"][-1, 0]) < 5e-3
+
+
+def test_the_same_seed_reproduces_the_same_points_exactly() -> None:
+    a = exploration.explore("20mm", "motor_only", seed=4)
+    b = exploration.explore("20mm", "motor_only", seed=4)
+    c = exploration.explore("20mm", "motor_only", seed=5)
+    assert np.array_equal(a.points_m, b.points_m) and np.array_equal(a.true_points_m, b.true_points_m)
+    assert np.array_equal(a.tip_m, b.tip_m)
+    assert not np.array_equal(a.points_m, c.points_m)
+
+
+def test_the_profile_refuses_bad_points() -> None:
+    with pytest.raises(InputError, match="not finite"):
+        profile(np.array([[0.7, 0.0, np.nan]]), 1.0, 0.004)
+    with pytest.raises(InputError, match="shape"):
+        profile(np.zeros((3, 2)), 1.0, 0.004)
+    with pytest.raises(InputError, match="direction"):
+        profile(np.zeros((3, 3)), 0.0, 0.004)
+
+
+def test_a_bad_exploration_configuration_names_its_key() -> None:
+    with pytest.raises(antenna.ConfigError, match="exploration.press_max_deflection"):
+        antenna.Config().updated({"exploration": {"press_max_deflection": 0.9}})
+    with pytest.raises(antenna.ConfigError, match="exploration.height_step_m"):
+        antenna.Config().updated({"exploration": {"height_step_m": 0.2, "points": 10}})
+    with pytest.raises(antenna.ConfigError, match="exploration.end_azimuth_rad"):
+        antenna.Config().updated({"exploration": {"end_azimuth_rad": 0.0}})
