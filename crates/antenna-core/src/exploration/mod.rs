@@ -2,7 +2,8 @@
 //! its profile. A state machine stepped once per tick, inside the control loop:
 //!
 //! ```text
-//! position -> settle -> [arm -> approach -> press -> hold -> retract -> step up] x points -> done
+//! position -> settle -> [arm -> approach -> press -> hold -> release -> retract -> step up]
+//!                        x points -> done    (any phase -> abort -> stopped on a stop)
 //! ```
 //!
 //! - position / settle: move to the start pose (`start_azimuth_rad`, `first_attitude_rad`) and
@@ -24,8 +25,7 @@
 //!   the reference jumps to where the tip is (a decelerating beam leads its motor: eq. 19) and
 //!   turns on at `press_rate_rad_s` until the contact's torque (the smoothed torque of the
 //!   deflection bound below) exceeds `press_torque_nm`, or eq. (18) on a window's mean wrench
-//!   implies a deflection at the contact above `press_max_deflection`. A
-//!   press that turns `max_press_rad` without either has lost the object.
+//!   implies a deflection at the contact above `press_max_deflection`. A press that turns `max_press_rad` without either has lost the object.
 //! - hold: `hold_settle_s` for the impact's vibration to fade, then `hold_average_s` of wrench
 //!   averaged (the sensor's noise of 0.015 N per sample is larger than a sample's worth of the
 //!   contact force of this slender beam); eq. (18) on the mean gives the contact's arc length
