@@ -7,6 +7,7 @@
 // Numerical code indexes several arrays by one counter; iterator chains would hide that.
 #![allow(clippy::needless_range_loop)]
 
+pub mod drivers;
 pub mod hardware;
 pub mod twin;
 
