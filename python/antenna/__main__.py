@@ -29,9 +29,10 @@ def main(argv: list[str] | None = None) -> int:
     rep.add_argument("--trials", type=int, default=10, help="trials per case, where the reproduction has trials")
 
     bench = sub.add_parser("bench", help="run a benchmark against its baseline")
-    bench.add_argument("name", choices=["twin", "control", "estimation", "exploration"])
+    bench.add_argument("name", choices=["twin", "control", "estimation", "exploration", "runtime"])
     bench.add_argument("--json", dest="json_path", help="write the figures as JSON")
     bench.add_argument("--quick", action="store_true", help="shorter runs (noisier figures)")
+    bench.add_argument("--minutes", type=float, default=10.0, help="bench runtime: minutes per case")
 
     args = parser.parse_args(argv)
     if args.command == "demo":
@@ -48,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
             write_json(result, args.json_path)
             print(f"wrote {args.json_path}")
     elif args.command == "bench":
-        from antenna.bench import control, estimation, exploration, twin
+        from antenna.bench import control, estimation, exploration, runtime, twin
 
         benches = {
             "twin": twin.bench,
@@ -56,7 +57,10 @@ def main(argv: list[str] | None = None) -> int:
             "estimation": estimation.bench,
             "exploration": exploration.bench,
         }
-        result = benches[args.name](quick=args.quick)
+        if args.name == "runtime":
+            result = runtime.bench(quick=args.quick, minutes=args.minutes)
+        else:
+            result = benches[args.name](quick=args.quick)
         if args.json_path:
             write_json(result, args.json_path)
             print(f"wrote {args.json_path}")

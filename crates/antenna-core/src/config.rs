@@ -39,6 +39,8 @@ pub struct Config {
     pub estimation: EstimationConfig,
     pub detection: DetectionConfig,
     pub exploration: ExplorationConfig,
+    pub runtime: RuntimeConfig,
+    pub hardware: HardwareConfig,
     /// Rigid objects placed in the world frame (used by the twin).
     pub objects: Vec<ObjectConfig>,
 }
@@ -490,6 +492,97 @@ impl Default for ExplorationConfig {
     }
 }
 
+/// The robot's real-time runner (antenna-hw `runtime`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RuntimeConfig {
+    /// Pace ticks on the monotonic clock; false runs the twin as fast as it goes on a simulated
+    /// clock (refused for real hardware).
+    pub paced: bool,
+    /// SCHED_FIFO priority of the tick thread, 1-99 (0: normal scheduling).
+    pub realtime_priority: i32,
+    /// Pin the tick thread to this CPU.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cpu: Option<usize>,
+    /// Lock the process's memory (no page faults on the tick path).
+    pub lock_memory: bool,
+    /// Periods skipped by overruns beyond which the run stops and cuts the motors.
+    pub max_overruns: u64,
+}
+
+impl Default for RuntimeConfig {
+    fn default() -> Self {
+        Self {
+            paced: true,
+            realtime_priority: 80,
+            cpu: None,
+            lock_memory: true,
+            max_overruns: 100,
+        }
+    }
+}
+
+/// Which hardware the engine drives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum HardwareBackend {
+    /// The digital twin of this configuration.
+    #[default]
+    Twin,
+    /// The motor and encoder board on a serial line and an ATI Net F/T over UDP.
+    SerialNetft,
+    /// The paper's NI PCI-6229 and PCI-6220 through comedi (the `comedi` cargo feature).
+    Comedi,
+}
+
+/// The robot's devices.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct HardwareConfig {
+    pub backend: HardwareBackend,
+    /// The motor and encoder board.
+    pub serial_port: String,
+    pub serial_baud: u32,
+    /// Encoder counts per radian at the beam, per motor (the paper's 7e-5 rad resolution).
+    pub encoder_counts_per_rad: [f64; 2],
+    /// The Net F/T: address, counts per N and per N m.
+    pub netft_address: String,
+    pub netft_counts_per_force: f64,
+    pub netft_counts_per_torque: f64,
+    /// Sensor data older than this is stale: a fault (s).
+    pub stale_after_s: f64,
+    /// comedi: the encoder/motor card (PCI-6229) and the F/T card (PCI-6220).
+    pub comedi_motion_device: String,
+    pub comedi_ft_device: String,
+    /// The F/T transducer's calibration matrix: volts of its six gauges to (Fx Fy Fz Tx Ty Tz).
+    pub ft_calibration: [[f64; 6]; 6],
+    /// Volts per volt of motor command at the analog outputs (the amplifiers' input scale).
+    pub motor_output_scale: [f64; 2],
+}
+
+impl Default for HardwareConfig {
+    fn default() -> Self {
+        let mut identity = [[0.0; 6]; 6];
+        for (i, row) in identity.iter_mut().enumerate() {
+            row[i] = 1.0;
+        }
+        Self {
+            backend: HardwareBackend::Twin,
+            serial_port: "/dev/ttyACM0".into(),
+            serial_baud: 921_600,
+            encoder_counts_per_rad: [1.0 / 7e-5; 2],
+            netft_address: "192.168.1.1:49152".into(),
+            netft_counts_per_force: 1e6,
+            netft_counts_per_torque: 1e6,
+            stale_after_s: 0.01,
+            comedi_motion_device: "/dev/comedi0".into(),
+            comedi_ft_device: "/dev/comedi1".into(),
+            ft_calibration: identity,
+            motor_output_scale: [1.0; 2],
+        }
+    }
+}
+
 /// Which beam model the twin integrates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -780,6 +873,52 @@ impl Config {
         }
         non_negative("detection.rearm_s", d.rearm_s)?;
         self.exploration.validate(self.beam.length_m)?;
+        let r = &self.runtime;
+        if !(0..=99).contains(&r.realtime_priority) {
+            return Err(ConfigError::at(
+                "runtime.realtime_priority",
+                format!("must be 0 (none) or 1-99, got {}", r.realtime_priority),
+            ));
+        }
+        let h = &self.hardware;
+        if h.backend != HardwareBackend::Twin && !r.paced {
+            return Err(ConfigError::at(
+                "runtime.paced",
+                "real hardware runs paced in real time (only the twin may run free)",
+            ));
+        }
+        for i in 0..2 {
+            positive(
+                &format!("hardware.encoder_counts_per_rad[{i}]"),
+                h.encoder_counts_per_rad[i],
+            )?;
+            positive(
+                &format!("hardware.motor_output_scale[{i}]"),
+                h.motor_output_scale[i],
+            )?;
+        }
+        if h.backend == HardwareBackend::SerialNetft {
+            if h.netft_address.parse::<std::net::SocketAddr>().is_err() {
+                return Err(ConfigError::at(
+                    "hardware.netft_address",
+                    format!("must be an IP address and port, got `{}`", h.netft_address),
+                ));
+            }
+            if h.serial_port.is_empty() {
+                return Err(ConfigError::at("hardware.serial_port", "must name a port"));
+            }
+        }
+        positive("hardware.netft_counts_per_force", h.netft_counts_per_force)?;
+        positive(
+            "hardware.netft_counts_per_torque",
+            h.netft_counts_per_torque,
+        )?;
+        positive("hardware.stale_after_s", h.stale_after_s)?;
+        for (i, row) in h.ft_calibration.iter().enumerate() {
+            for (j, v) in row.iter().enumerate() {
+                finite(&format!("hardware.ft_calibration[{i}][{j}]"), *v)?;
+            }
+        }
         let s = &self.simulation;
         positive("simulation.tick_s", s.tick_s)?;
         let nyquist = 0.5 / s.tick_s;

@@ -9,6 +9,8 @@
 
 pub mod drivers;
 pub mod hardware;
+pub mod robot;
+pub mod runtime;
 pub mod twin;
 
 pub use hardware::{Hardware, HardwareError, LimitSwitches, MotorCommand, SensorFrame, Wrench};

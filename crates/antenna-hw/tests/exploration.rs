@@ -80,7 +80,7 @@ fn an_approach_that_never_touches_times_out_and_the_task_goes_on() {
     let (_, _, found, result) = plant.run_exploration(&mut engine, 60_000, &[], false);
     result.unwrap();
     assert!(found.finished, "ended in time");
-    assert_eq!(engine.task().phase(), Phase::Done);
+    assert_eq!(engine.task().unwrap().phase(), Phase::Done);
     assert!(found.stop_reason.is_none());
     assert!(found.points.is_empty());
     assert_eq!(found.missed, vec![0, 1]);
@@ -111,20 +111,23 @@ fn an_operator_stop_backs_away_and_ends() {
     let mut engine = Engine::new(&c).unwrap();
     let mut plant = Plant::new(c.clone()).unwrap();
     // Into the first sweep.
-    while engine.task().phase() != Phase::Approach || plant.frame().encoder_rad[0] < 0.2 {
+    while engine.task().unwrap().phase() != Phase::Approach || plant.frame().encoder_rad[0] < 0.2 {
         let out = engine.step(&input(&plant));
         plant.step_voltage(out.voltage_v).unwrap();
     }
-    engine.task_mut().stop();
+    engine.task_mut().unwrap().stop();
     let mut ticks = 0;
-    while !engine.task().is_finished() {
+    while !engine.task().unwrap().is_finished() {
         let out = engine.step(&input(&plant));
         plant.step_voltage(out.voltage_v).unwrap();
         ticks += 1;
         assert!(ticks < 5_000, "the stop ends within the retract");
     }
-    assert_eq!(engine.task().phase(), Phase::Stopped);
-    assert_eq!(engine.task().stop_reason(), Some(StopReason::Operator));
+    assert_eq!(engine.task().unwrap().phase(), Phase::Stopped);
+    assert_eq!(
+        engine.task().unwrap().stop_reason(),
+        Some(StopReason::Operator)
+    );
     for _ in 0..500 {
         let out = engine.step(&input(&plant));
         plant.step_voltage(out.voltage_v).unwrap();
@@ -144,14 +147,17 @@ fn a_non_finite_sample_stops_the_task_and_the_motors() {
     let mut bad = input(&plant);
     bad.torque_nm[1] = f64::NAN;
     let out = engine.step(&bad);
-    assert_eq!(out.task.phase, Phase::Stopped);
-    assert_eq!(engine.task().stop_reason(), Some(StopReason::SensorFault));
+    assert_eq!(out.task.unwrap().phase, Phase::Stopped);
+    assert_eq!(
+        engine.task().unwrap().stop_reason(),
+        Some(StopReason::SensorFault)
+    );
     assert_eq!(out.voltage_v, [0.0, 0.0]);
     assert!(out.control.fault.is_some());
     // It stays stopped on good samples after.
     bad.tick += 1;
     bad.torque_nm[1] = 0.02;
     let out = engine.step(&bad);
-    assert_eq!(out.task.phase, Phase::Stopped);
+    assert_eq!(out.task.unwrap().phase, Phase::Stopped);
     assert_eq!(out.voltage_v, [0.0, 0.0]);
 }

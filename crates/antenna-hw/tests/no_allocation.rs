@@ -180,7 +180,7 @@ fn an_engine_tick_with_its_exploration_task_does_not_allocate() {
             torque_nm: f.wrench.torque_nm,
             force_n: f.wrench.force_n,
         });
-        phases[out.task.phase.code() as usize] = true;
+        phases[out.task.unwrap().phase.code() as usize] = true;
         t.step_voltage(out.voltage_v).unwrap();
     }
     let after = allocations();

@@ -140,6 +140,8 @@ pub enum StopReason {
     DeflectionLimit,
     /// [`ExplorationTask::stop`].
     Operator,
+    /// [`ExplorationTask::safety_stop`]: the runtime's safety monitor.
+    Safety,
     /// A sensor sample was not finite.
     SensorFault,
     /// The controller faulted (it commands zero volts).
@@ -153,6 +155,7 @@ impl StopReason {
         match self {
             StopReason::DeflectionLimit => "deflection_limit",
             StopReason::Operator => "operator",
+            StopReason::Safety => "safety",
             StopReason::SensorFault => "sensor_fault",
             StopReason::ControllerFault => "controller_fault",
             StopReason::DetectorNotArmed => "detector_not_armed",
@@ -295,6 +298,55 @@ impl Motion {
     }
 }
 
+/// The task's conservative, smoothed bound of the deflection that contact and motion cause
+/// (see the module's docs); the runtime's safety monitor uses the same one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DeflectionBound {
+    /// l^2 / (3 EI) (m/(N m)) and m g l / 2 (N m).
+    lumped_coefficient: f64,
+    gravity_torque_nm: f64,
+    filter: [[f64; 2]; 2],
+    started: bool,
+    gain: f64,
+}
+
+impl DeflectionBound {
+    pub fn new(config: &Config) -> Self {
+        let b = &config.beam;
+        let l = b.length_m;
+        Self {
+            lumped_coefficient: l * l / (3.0 * b.flexural_rigidity()),
+            gravity_torque_nm: 0.5 * b.mass_kg() * config.simulation.gravity_m_s2 * l,
+            filter: [[0.0; 2]; 2],
+            started: false,
+            gain: 1.0 - (-config.simulation.tick_s / DEFLECTION_FILTER_S).exp(),
+        }
+    }
+    /// l^2 / (3 EI): the bound per N m of torque.
+    pub fn coefficient(&self) -> f64 {
+        self.lumped_coefficient
+    }
+    /// The bound at this tick (m), from the motor attitude and the coupling torques.
+    pub fn update(&mut self, attitude_rad: f64, coupling_torque_nm: [f64; 2]) -> f64 {
+        let c2 = attitude_rad.cos();
+        let raw = [
+            self.lumped_coefficient * coupling_torque_nm[0],
+            self.lumped_coefficient * (coupling_torque_nm[1] - self.gravity_torque_nm * c2),
+        ];
+        if !self.started {
+            self.filter = [raw, raw];
+            self.started = true;
+        }
+        let a = self.gain;
+        for i in 0..2 {
+            self.filter[0][i] += a * (raw[i] - self.filter[0][i]);
+            self.filter[1][i] += a * (self.filter[0][i] - self.filter[1][i]);
+        }
+        let [w1, w2] = self.filter[1];
+        (w1 * w1 + w2 * w2).sqrt()
+    }
+}
+
 /// The beam's numbers eq. (18) and the deflection bound need.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct BeamNumbers {
@@ -302,10 +354,6 @@ struct BeamNumbers {
     length_m: f64,
     flexural_rigidity_nm2: f64,
     gravity_m_s2: f64,
-    /// l^2 / (3 EI) (m/(N m)).
-    lumped_coefficient: f64,
-    /// m g l / 2: gravity's torque at theta2 = 0 (N m).
-    gravity_torque_nm: f64,
 }
 
 /// The exploration task.
@@ -342,12 +390,9 @@ pub struct ExplorationTask {
     points: Vec<ContactedPoint>,
     missed: Vec<usize>,
     stop_reason: Option<StopReason>,
-    stop_requested: bool,
+    stop_requested: Option<StopReason>,
     started: bool,
-    /// Two first-order lags in cascade on the deflection bound (see [`DEFLECTION_FILTER_S`]).
-    deflection_filter: [[f64; 2]; 2],
-    deflection_filter_started: bool,
-    deflection_filter_gain: f64,
+    bound: DeflectionBound,
     last_reference: [ReferenceSample; 2],
 }
 
@@ -380,8 +425,6 @@ impl ExplorationTask {
                 length_m: l,
                 flexural_rigidity_nm2: ei,
                 gravity_m_s2: g,
-                lumped_coefficient: l * l / (3.0 * ei),
-                gravity_torque_nm: 0.5 * b.mass_kg() * g * l,
             },
             estimator,
             tick_s,
@@ -404,11 +447,9 @@ impl ExplorationTask {
             points: Vec::with_capacity(plan.points),
             missed: Vec::with_capacity(plan.points),
             stop_reason: None,
-            stop_requested: false,
+            stop_requested: None,
             started: false,
-            deflection_filter: [[0.0; 2]; 2],
-            deflection_filter_started: false,
-            deflection_filter_gain: 1.0 - (-tick_s / DEFLECTION_FILTER_S).exp(),
+            bound: DeflectionBound::new(config),
             last_reference: Default::default(),
             plan,
         })
@@ -441,7 +482,12 @@ impl ExplorationTask {
 
     /// An operator's stop: at the next tick the task backs away and ends.
     pub fn stop(&mut self) {
-        self.stop_requested = true;
+        self.stop_requested.get_or_insert(StopReason::Operator);
+    }
+
+    /// The runtime's safety monitor saw a fault whose reaction is to retract: as [`Self::stop`].
+    pub fn safety_stop(&mut self) {
+        self.stop_requested.get_or_insert(StopReason::Safety);
     }
 
     /// The controller faulted: the task ends where it is.
@@ -474,28 +520,6 @@ impl ExplorationTask {
             JointMove::new(from, target, duration_s, self.t(tick))
                 .unwrap_or_else(|_| JointMove::new(from, from, 1.0, 0.0).expect("finite pose")),
         );
-    }
-
-    /// An upper bound of the beam's deflection (m), low-passed: see the module's docs.
-    fn deflection_bound_m(&mut self, input: &TaskInput) -> f64 {
-        let b = &self.beam;
-        let c2 = input.encoder_rad[1].cos();
-        let raw = [
-            b.lumped_coefficient * input.coupling_torque_nm[0],
-            b.lumped_coefficient * (input.coupling_torque_nm[1] - b.gravity_torque_nm * c2),
-        ];
-        if !self.deflection_filter_started {
-            self.deflection_filter = [raw, raw];
-            self.deflection_filter_started = true;
-        }
-        let a = self.deflection_filter_gain;
-        for i in 0..2 {
-            self.deflection_filter[0][i] += a * (raw[i] - self.deflection_filter[0][i]);
-            self.deflection_filter[1][i] +=
-                a * (self.deflection_filter[0][i] - self.deflection_filter[1][i]);
-        }
-        let [w1, w2] = self.deflection_filter[1];
-        (w1 * w1 + w2 * w2).sqrt()
     }
 
     fn input_is_finite(input: &TaskInput) -> bool {
@@ -597,7 +621,8 @@ impl ExplorationTask {
         }
         let finite = Self::input_is_finite(input);
         let deflection = if finite {
-            self.deflection_bound_m(input)
+            self.bound
+                .update(input.encoder_rad[1], input.coupling_torque_nm)
         } else {
             f64::NAN
         };
@@ -615,11 +640,11 @@ impl ExplorationTask {
                 );
                 self.enter(Phase::Stopped, tick);
                 event = Some(TaskEvent::Stopped(StopReason::SensorFault));
-            } else if self.phase != Phase::Abort {
+            } else if self.phase != Phase::Abort && !self.aborting {
                 if deflection > self.plan.max_deflection * self.beam.length_m {
                     event = self.begin_abort(StopReason::DeflectionLimit, tick);
-                } else if self.stop_requested {
-                    event = self.begin_abort(StopReason::Operator, tick);
+                } else if let Some(reason) = self.stop_requested {
+                    event = self.begin_abort(reason, tick);
                 }
             }
         }
@@ -701,7 +726,7 @@ impl ExplorationTask {
             Phase::Press => {
                 // Every tick: the contact's torque, from the (smoothed) torque behind the
                 // deflection bound; every window: eq. (18)'s implied deflection.
-                let torque = self.last_deflection_bound_m / self.beam.lumped_coefficient;
+                let torque = self.last_deflection_bound_m / self.bound.coefficient();
                 let mut enough = torque > p.press_torque_nm;
                 self.window.add(input);
                 if self.window.samples >= self.window_ticks {

@@ -102,7 +102,7 @@ impl Plant {
         let mut rec = Recording::with_capacity(capacity, point_arc_lengths_m);
         let mut eng = EngineRecording::with_capacity(capacity);
         let mut found = Exploration {
-            sweep_direction: engine.task().sweep_direction(),
+            sweep_direction: engine.task().map_or(1.0, |t| t.sweep_direction()),
             ..Default::default()
         };
         // Every contact's onset (bounces make several per tap); a tap's event arrives at the end
@@ -118,7 +118,7 @@ impl Plant {
                 torque_nm: frame.wrench.torque_nm,
                 force_n: frame.wrench.force_n,
             });
-            match out.task.event {
+            match out.task.and_then(|t| t.event) {
                 Some(TaskEvent::Tapped(tap)) => {
                     let d = tap.detection_tick;
                     let truth = onsets
@@ -153,21 +153,18 @@ impl Plant {
                 self.record(&mut rec, point_arc_lengths_m);
                 let tip = out.tip.map(|t| t.position_m).unwrap_or([f64::NAN; 3]);
                 let rows: [&[f64]; 5] = [
-                    &[
-                        out.task.reference[0].position,
-                        out.task.reference[1].position,
-                    ],
+                    &[out.reference[0].position, out.reference[1].position],
                     &out.voltage_v,
                     &out.detection.signals,
                     &tip,
-                    &[out.task.deflection_bound_m],
+                    &[out.deflection_bound_m],
                 ];
                 for (dst, src) in eng.f64s.iter_mut().zip(rows) {
                     dst.extend_from_slice(src);
                 }
                 let ints = [
-                    out.task.phase.code(),
-                    mode_code(out.task.mode),
+                    out.task.map_or(-1, |t| t.phase.code()),
+                    mode_code(out.mode),
                     out.control.fault.map(|f| f.code()).unwrap_or(0),
                 ];
                 for (dst, src) in eng.i64s.iter_mut().zip(ints) {
@@ -176,12 +173,15 @@ impl Plant {
                 eng.bools[0].extend_from_slice(&out.detection.fired);
                 eng.ticks += 1;
             }
-            if engine.task().is_finished() {
+            if engine.task().is_none_or(|t| t.is_finished()) {
                 found.finished = true;
                 break;
             }
         }
-        found.missed = engine.task().missed().to_vec();
+        found.missed = engine
+            .task()
+            .map(|t| t.missed().to_vec())
+            .unwrap_or_default();
         (rec, eng, found, result)
     }
 }

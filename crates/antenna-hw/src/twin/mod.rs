@@ -325,6 +325,8 @@ pub struct Twin<B: BeamModel> {
     contact_onset: Option<(u64, f64)>,
     /// Why the twin stopped, if it did.
     fault: Option<String>,
+    /// The motor voltages last commanded through `Hardware` (zero after `stop_motors`).
+    commanded_v: [f64; 2],
     backup: Backup,
     scratch: Scratch,
 }
@@ -384,6 +386,10 @@ impl Plant {
         dispatch!(self, t => t.clear_objects())
     }
     /// World position of the point at `arc_length_m` along the beam (clamped to [0, l]).
+    /// The motor voltages last commanded through `Hardware` (zero after `stop_motors`).
+    pub fn commanded_voltage_v(&self) -> [f64; 2] {
+        dispatch!(self, t => t.commanded_v)
+    }
     pub fn point_position(&self, arc_length_m: f64) -> Result<[f64; 3], TwinError> {
         if !arc_length_m.is_finite() {
             return Err(TwinError::Input(format!(
@@ -560,6 +566,7 @@ impl<B: BeamModel> Twin<B> {
             active_points: 0,
             contact_onset: None,
             fault: None,
+            commanded_v: [0.0; 2],
             backup: Backup::new(n),
             scratch,
         };
@@ -763,6 +770,7 @@ impl<B: BeamModel> Hardware for Twin<B> {
                 return Err(HardwareError::NonFiniteCommand { index, value });
             }
         }
+        self.commanded_v = command.voltage_v;
         self.advance(Drive::Voltage(command.voltage_v))
             .map_err(|e| match e {
                 TwinError::Diverged(reason) => HardwareError::Fault(reason),
@@ -773,6 +781,8 @@ impl<B: BeamModel> Hardware for Twin<B> {
     /// The twin applies a command over the tick that `write_command` runs, so there is no
     /// voltage left to cut between ticks: stopping is immediate and takes no time.
     fn stop_motors(&mut self) -> Result<(), HardwareError> {
+        // The twin applies a voltage for a tick when it steps; what stops is the command.
+        self.commanded_v = [0.0; 2];
         Ok(())
     }
 

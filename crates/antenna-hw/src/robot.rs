@@ -1,0 +1,157 @@
+//! The robot as a `Hardware` backend: the serial motor and encoder board and the ATI Net F/T.
+//!
+//! Each read polls both devices without blocking. Board data older than
+//! `hardware.stale_after_s`, a board whose watchdog tripped, or a Net F/T fault (status word,
+//! silence) make the read fail, which the runner's safety treats as a cut. Encoder angles are
+//! counts over `encoder_counts_per_rad`, relative to the counts of the first state (the motors
+//! start at their zero, as the paper's experiments did).
+
+use std::net::SocketAddr;
+use std::time::Instant;
+
+use antenna_core::config::Config;
+
+use crate::drivers::netft::{NetFt, NetFtConfig, NetFtCounts};
+use crate::drivers::serial_board::{SerialBoard, SerialCounts};
+use crate::hardware::{Hardware, HardwareError, MotorCommand, SensorFrame, Wrench};
+
+/// The serial board and the Net F/T.
+#[derive(Debug)]
+pub struct SerialNetFtHardware {
+    board: SerialBoard,
+    ft: NetFt,
+    counts_per_rad: [f64; 2],
+    zero_counts: Option<[i32; 2]>,
+    stale_after_s: f64,
+    tick_s: f64,
+    start: Instant,
+    last_state_s: f64,
+    tick: u64,
+    wrench: Wrench,
+}
+
+impl SerialNetFtHardware {
+    /// Open both devices (the configuration was validated).
+    pub fn open(config: &Config) -> Result<Self, HardwareError> {
+        let h = &config.hardware;
+        let board = SerialBoard::open(&h.serial_port, h.serial_baud)
+            .map_err(|e| HardwareError::Device(e.to_string()))?;
+        let address: SocketAddr = h.netft_address.parse().map_err(|_| {
+            HardwareError::Device(format!("bad Net F/T address {}", h.netft_address))
+        })?;
+        let mut ft_config = NetFtConfig::new(address);
+        ft_config.counts_per_force = h.netft_counts_per_force;
+        ft_config.counts_per_torque = h.netft_counts_per_torque;
+        ft_config.silent_after_s = h.stale_after_s;
+        let ft =
+            NetFt::connect(ft_config, 0.0).map_err(|e| HardwareError::Device(e.to_string()))?;
+        Ok(Self {
+            board,
+            ft,
+            counts_per_rad: h.encoder_counts_per_rad,
+            zero_counts: None,
+            stale_after_s: h.stale_after_s,
+            tick_s: config.simulation.tick_s,
+            start: Instant::now(),
+            last_state_s: 0.0,
+            tick: 0,
+            wrench: Wrench::default(),
+        })
+    }
+
+    pub fn board_counts(&self) -> SerialCounts {
+        self.board.counts()
+    }
+    pub fn netft_counts(&self) -> NetFtCounts {
+        self.ft.counts()
+    }
+
+    /// Wait up to `timeout_s` for data from both devices, moving nothing (for `antenna check`).
+    pub fn probe(&mut self, timeout_s: f64) -> Result<String, HardwareError> {
+        let start = Instant::now();
+        let mut wrench = None;
+        while start.elapsed().as_secs_f64() < timeout_s {
+            self.board
+                .poll()
+                .map_err(|e| HardwareError::Device(e.to_string()))?;
+            if let Ok(Some(w)) = self.ft.poll(start.elapsed().as_secs_f64()) {
+                wrench = Some(w);
+            }
+            if let (Some(s), Some(w)) = (self.board.latest(), wrench) {
+                return Ok(format!(
+                    "board: encoder counts {:?}, limits {:?}, watchdog tripped {}; Net F/T: force {:?} N, torque {:?} N m",
+                    s.encoder_counts,
+                    s.limits.as_array(),
+                    s.watchdog_tripped,
+                    w.force_n,
+                    w.torque_nm
+                ));
+            }
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+        Err(HardwareError::Device(format!(
+            "no data within {timeout_s} s: board {}, Net F/T {}",
+            if self.board.latest().is_some() {
+                "answered"
+            } else {
+                "silent"
+            },
+            if wrench.is_some() {
+                "answered"
+            } else {
+                "silent"
+            }
+        )))
+    }
+}
+
+impl Hardware for SerialNetFtHardware {
+    fn read_sensors(&mut self) -> Result<SensorFrame, HardwareError> {
+        let now = self.start.elapsed().as_secs_f64();
+        let fresh = self
+            .board
+            .poll()
+            .map_err(|e| HardwareError::Device(e.to_string()))?;
+        if fresh > 0 {
+            self.last_state_s = now;
+        }
+        let state = self
+            .board
+            .latest()
+            .filter(|_| now - self.last_state_s <= self.stale_after_s)
+            .ok_or_else(|| HardwareError::Device("the board's state is stale".into()))?;
+        if state.watchdog_tripped {
+            return Err(HardwareError::Fault("the board's watchdog tripped".into()));
+        }
+        match self.ft.poll(now) {
+            Ok(Some(w)) => self.wrench = w,
+            Ok(None) => {}
+            Err(f) => return Err(HardwareError::Device(format!("Net F/T: {f:?}"))),
+        }
+        let zero = *self.zero_counts.get_or_insert(state.encoder_counts);
+        self.tick += 1;
+        Ok(SensorFrame {
+            tick: self.tick,
+            time_s: now,
+            encoder_rad: [0, 1].map(|i| {
+                (state.encoder_counts[i].wrapping_sub(zero[i])) as f64 / self.counts_per_rad[i]
+            }),
+            wrench: self.wrench,
+            limit_switches: state.limits,
+            wrench_saturated: false,
+        })
+    }
+    fn write_command(&mut self, command: &MotorCommand) -> Result<(), HardwareError> {
+        self.board
+            .send(command.voltage_v, true)
+            .map_err(|e| HardwareError::Device(e.to_string()))
+    }
+    fn stop_motors(&mut self) -> Result<(), HardwareError> {
+        let board = self.board.send([0.0; 2], false);
+        let _ = self.ft.stop();
+        board.map_err(|e| HardwareError::Device(e.to_string()))
+    }
+    fn tick_s(&self) -> f64 {
+        self.tick_s
+    }
+}

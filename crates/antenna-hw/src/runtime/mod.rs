@@ -1,0 +1,25 @@
+//! The robot's runtime: the 1 kHz runner with its clock, timing statistics, real-time setup,
+//! signal handling and the safety monitor.
+//!
+//! - [`runner`]: the loop: absolute deadlines, the overrun policy, safety every tick, zero volts
+//!   on every way out (a fault, the end, SIGINT/SIGTERM, a panic).
+//! - [`clock`]: the monotonic clock (`clock_nanosleep` with `TIMER_ABSTIME`), a simulated one,
+//!   and the naive relative sleep the benchmark compares against.
+//! - [`stats`]: jitter and work histograms, lock-free, readable while the run goes.
+//! - [`safety`]: the faults and their reactions.
+//! - [`rt`]: SCHED_FIFO, mlockall, CPU affinity, each a warning when refused.
+//! - [`signals`]: SIGINT/SIGTERM set a flag the runner reads each tick.
+//! - [`inject`]: a `Hardware` wrapper that injects faults, for tests and drills.
+
+pub mod clock;
+pub mod inject;
+pub mod rt;
+pub mod runner;
+pub mod safety;
+pub mod signals;
+pub mod stats;
+
+pub use clock::{Clock, MonotonicClock, RelativeSleepClock, SimulatedClock};
+pub use runner::{RunReport, RunnerConfig, TickInfo, run};
+pub use safety::{Reaction, SafetyFault, SafetyMonitor};
+pub use stats::{TimingSnapshot, TimingStats};

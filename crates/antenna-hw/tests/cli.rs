@@ -1,0 +1,151 @@
+//! The `antenna` binary: configurations refused with the key named, a paced minute with its
+//! statistics, and the motors at zero after SIGTERM and after a panic.
+
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn antenna() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_antenna"))
+}
+
+fn temp(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("antenna-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+fn stats(path: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+#[test]
+fn a_wrong_configuration_is_refused_before_anything_moves_with_the_key_named() {
+    let bad = temp("bad.toml");
+    std::fs::write(&bad, "[exploration]\npress_max_deflection = 0.9\n").unwrap();
+    for cmd in ["check", "run"] {
+        let out = antenna()
+            .args([cmd, "--config"])
+            .arg(&bad)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("exploration.press_max_deflection"), "{err}");
+    }
+    std::fs::write(
+        &bad,
+        "[hardware]\nbackend = \"serial_netft\"\nnetft_address = \"nowhere\"\n",
+    )
+    .unwrap();
+    let out = antenna()
+        .args(["check", "--config"])
+        .arg(&bad)
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("hardware.netft_address"));
+    let out = antenna().args(["run", "--bogus"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn the_example_configurations_are_valid() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config");
+    for name in ["twin.toml", "robot-serial-netft.toml", "robot-comedi.toml"] {
+        let text = std::fs::read_to_string(root.join(name)).unwrap();
+        antenna_core::config::Config::from_toml_str(&text)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
+    let out = antenna()
+        .args(["check", "--config"])
+        .arg(root.join("twin.toml"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn a_paced_minute_at_1khz_reports_jitter_and_overruns() {
+    let path = temp("minute.json");
+    let out = antenna()
+        .args(["run", "--duration", "60", "--stats-json"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s = stats(&path);
+    for key in [
+        "ticks",
+        "overruns",
+        "jitter_p50_us",
+        "jitter_p99_us",
+        "jitter_p999_us",
+        "jitter_max_us",
+        "tick_work_p999_us",
+    ] {
+        assert!(s[key].is_number(), "{key}: {s}");
+    }
+    // 60,000 ticks ran (periods skipped by overruns, if any, are counted apart).
+    assert_eq!(s["ticks"].as_u64().unwrap(), 60_000);
+    let p = |k: &str| s[k].as_f64().unwrap();
+    assert!(p("jitter_p50_us") <= p("jitter_p99_us") && p("jitter_p99_us") <= p("jitter_p999_us"));
+    assert!(p("jitter_p999_us") <= p("jitter_max_us"));
+    assert_eq!(s["last_command_v"].as_array().unwrap().len(), 2);
+    assert_eq!(s["motors_stopped"], true);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("60000 ticks"), "{stdout}");
+}
+
+#[test]
+fn sigterm_stops_the_run_with_the_motors_at_zero() {
+    let path = temp("sigterm.json");
+    let mut child = antenna()
+        .args(["run", "--duration", "30", "--stats-json"])
+        .arg(&path)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(700));
+    // SAFETY: plain kill of our own child.
+    unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+    let start = Instant::now();
+    let status = child.wait().unwrap();
+    assert!(start.elapsed() < Duration::from_secs(5));
+    assert!(status.success());
+    let s = stats(&path);
+    assert_eq!(s["signalled"], true);
+    assert_eq!(s["motors_stopped"], true);
+    assert!(s["ticks"].as_u64().unwrap() < 30_000);
+}
+
+#[test]
+fn a_panic_on_the_tick_path_stops_the_motors_and_is_reported() {
+    let path = temp("panic.json");
+    let out = antenna()
+        .args([
+            "run",
+            "--duration",
+            "2",
+            "--inject",
+            "panic@200",
+            "--stats-json",
+        ])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let s = stats(&path);
+    assert_eq!(s["fault"], "panic");
+    assert_eq!(s["motors_stopped"], true);
+    assert_eq!(s["ticks"].as_u64().unwrap(), 200);
+    // (The binary also checks the twin's commanded voltage is zero before it reports.)
+    assert!(String::from_utf8_lossy(&out.stderr).contains("injected panic"));
+}

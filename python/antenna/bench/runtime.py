@@ -1,0 +1,83 @@
+"""``bench runtime``: the robot runner's timing with the twin and full control, at 1 kHz.
+
+It builds the ``antenna`` binary (``cargo build --release --bin antenna``) and runs
+``antenna run`` (the engine holding the antenna under complete control: detectors, estimator
+and both loops every tick) for ``minutes`` each, idle and with both cores loaded by busy
+processes, paced by absolute deadlines (``clock_nanosleep`` with ``TIMER_ABSTIME``) and, as the
+baseline measured in the same run, by a naive relative sleep. It reports the wake-up jitter at
+the median, 99th and 99.9th percentiles and the maximum, the overruns, the tick's work at the
+99.9th percentile as a share of the period, and the ratio of the baseline's p99.9 jitter to the
+runner's.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[3]
+GOALS = {"jitter_p999_us": 200.0, "tick_work_share": 0.05, "overruns_idle": 0}
+
+
+def _binary() -> Path:
+    subprocess.run(["cargo", "build", "--release", "--quiet", "--bin", "antenna"], cwd=ROOT, check=True)
+    return ROOT / "target" / "release" / "antenna"
+
+
+def _spin(stop_at: float) -> None:
+    while time.time() < stop_at:
+        pass
+
+
+def _run(binary: Path, seconds: float, clock: str, loaded: bool) -> dict[str, Any]:
+    load: list[multiprocessing.Process] = []
+    if loaded:
+        stop_at = time.time() + seconds + 5
+        load = [multiprocessing.Process(target=_spin, args=(stop_at,)) for _ in range(os.cpu_count() or 2)]
+        for p in load:
+            p.start()
+    try:
+        with tempfile.TemporaryDirectory() as d:
+            path = Path(d) / "stats.json"
+            subprocess.run(
+                [str(binary), "run", "--duration", str(seconds), "--clock", clock, "--stats-json", str(path)],
+                check=True,
+                capture_output=True,
+            )
+            stats: dict[str, Any] = json.loads(path.read_text())
+    finally:
+        for p in load:
+            p.terminate()
+            p.join()
+    stats["tick_work_share"] = stats["tick_work_p999_us"] / 1000.0
+    return stats
+
+
+def bench(quick: bool = False, minutes: float = 10.0) -> dict[str, Any]:
+    seconds = 10.0 if quick else 60.0 * minutes
+    binary = _binary()
+    keys = ("jitter_p50_us", "jitter_p99_us", "jitter_p999_us", "jitter_max_us", "overruns", "tick_work_share")
+    result: dict[str, Any] = {"seconds": seconds, "goals": GOALS}
+    print(f"bench runtime: antenna run, twin, complete control, 1 kHz, {seconds:.0f} s per case")
+    for load in ("idle", "loaded"):
+        for clock in ("monotonic", "relative"):
+            s = _run(binary, seconds, clock, load == "loaded")
+            name = f"{load}_{clock}"
+            result[name] = {k: s[k] for k in keys} | {"ticks": s["ticks"]}
+            print(
+                f"  {load:>6}, {'absolute deadlines' if clock == 'monotonic' else 'relative sleep (baseline)':>26}: "
+                f"jitter p50 {s['jitter_p50_us']:.0f} us, p99 {s['jitter_p99_us']:.0f} us, "
+                f"p99.9 {s['jitter_p999_us']:.0f} us, max {s['jitter_max_us']:.0f} us; overruns {s['overruns']}; "
+                f"tick work p99.9 {100 * s['tick_work_share']:.1f} % of the period"
+            )
+        result[f"{load}_ratio"] = result[f"{load}_relative"]["jitter_p999_us"] / max(
+            result[f"{load}_monotonic"]["jitter_p999_us"], 1.0
+        )
+        print(f"  {load}: the baseline's p99.9 jitter is {result[f'{load}_ratio']:.1f}x the runner's")
+    return result
