@@ -189,3 +189,40 @@ fn an_engine_tick_with_its_exploration_task_does_not_allocate() {
     let seen = phases.iter().filter(|&&p| p).count();
     assert!(seen >= 9, "phases seen: {phases:?}");
 }
+
+#[test]
+fn the_runners_tick_loop_does_not_allocate() {
+    use antenna_core::config::Config;
+    use antenna_core::engine::Engine;
+    use antenna_hw::runtime::{RunnerConfig, SafetyMonitor, SimulatedClock, TimingStats, run};
+    let config = Config::default();
+    let mut engine = Engine::new(&config).unwrap();
+    let mut t = plant(config.clone());
+    let monitor = SafetyMonitor::new(&config);
+    let stats = TimingStats::new();
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let runner = RunnerConfig {
+        period_ns: 1_000_000,
+        max_ticks: Some(5_000),
+        max_overruns: 100,
+        end_with_task: false,
+    };
+    let mut clock = SimulatedClock::new();
+    let mut last: f64 = 0.0;
+    let before = allocations();
+    let report = run(
+        &mut t,
+        &mut engine,
+        &mut clock,
+        &runner,
+        &monitor,
+        &stats,
+        &stop,
+        |_, f, _| last = f64::max(last, f.encoder_rad[0]),
+    );
+    let after = allocations();
+    assert!(report.fault.is_none());
+    assert_eq!(report.timing.ticks, 5_000);
+    assert!(last > 0.1, "the exploration's sweep moved the antenna");
+    assert_eq!(after - before, 0, "allocations in the runner's loop");
+}

@@ -251,3 +251,38 @@ fn a_paced_second_keeps_its_period_on_the_monotonic_clock() {
     assert_eq!(plant.commanded_voltage_v(), [0.0, 0.0]);
     assert!(plant.tick_s() > 0.0);
 }
+
+#[test]
+fn the_statistics_can_be_read_while_the_run_goes() {
+    let config = Config::default();
+    let mut engine = Engine::holding(&config).unwrap();
+    let mut plant = Plant::new(config.clone()).unwrap();
+    let stats = TimingStats::new();
+    let stop = AtomicBool::new(false);
+    let monitor = SafetyMonitor::new(&config);
+    let seen = std::thread::scope(|s| {
+        let runner = s.spawn(|| {
+            run(
+                &mut plant,
+                &mut engine,
+                &mut MonotonicClock,
+                &runner(100_000),
+                &monitor,
+                &stats,
+                &stop,
+                |_, _, _| {},
+            )
+        });
+        let mut seen = Vec::new();
+        for _ in 0..5 {
+            std::thread::sleep(std::time::Duration::from_millis(100));
+            seen.push(stats.snapshot().ticks);
+        }
+        stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        let report = runner.join().unwrap();
+        assert!(report.signalled && report.motors_stopped);
+        seen
+    });
+    assert!(seen.windows(2).all(|w| w[1] > w[0]), "{seen:?}");
+    assert_eq!(plant.commanded_voltage_v(), [0.0, 0.0]);
+}

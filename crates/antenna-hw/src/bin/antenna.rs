@@ -23,7 +23,7 @@ use std::sync::atomic::AtomicBool;
 
 use antenna_core::config::{Config, HardwareBackend};
 use antenna_core::engine::Engine;
-use antenna_core::exploration::TaskEvent;
+use antenna_core::exploration::{ContactedPoint, TaskEvent};
 use antenna_hw::Hardware;
 use antenna_hw::runtime::inject::{FaultInjector, Injection};
 use antenna_hw::runtime::rt::{self, RealTimeRequest};
@@ -183,7 +183,8 @@ fn go<H: Hardware + Send, C: Clock + Send>(
                     eprintln!("antenna: warning: {w}");
                 }
             }
-            let mut taps = Vec::new();
+            // Sized before the run: the tick path does not allocate.
+            let mut taps: Vec<ContactedPoint> = Vec::with_capacity(config.exploration.points + 16);
             let report = run(
                 hardware,
                 &mut engine,
@@ -193,18 +194,26 @@ fn go<H: Hardware + Send, C: Clock + Send>(
                 &stats,
                 stop,
                 |_, _, out| {
-                    if let Some(TaskEvent::Tapped(p)) = out.task.and_then(|t| t.event) {
-                        taps.push(format!(
-                            "tap {}: x_c {:.3} m, point [{:.4}, {:.4}, {:.4}] m",
-                            p.index,
-                            p.contact.arc_length_m,
-                            p.position_m[0],
-                            p.position_m[1],
-                            p.position_m[2]
-                        ));
+                    if let Some(TaskEvent::Tapped(p)) = out.task.and_then(|t| t.event)
+                        && taps.len() < taps.capacity()
+                    {
+                        taps.push(p);
                     }
                 },
             );
+            let taps = taps
+                .iter()
+                .map(|p| {
+                    format!(
+                        "tap {}: x_c {:.3} m, point [{:.4}, {:.4}, {:.4}] m",
+                        p.index,
+                        p.contact.arc_length_m,
+                        p.position_m[0],
+                        p.position_m[1],
+                        p.position_m[2]
+                    )
+                })
+                .collect();
             (report, taps)
         })
         .join()
