@@ -3,9 +3,10 @@
 //! reach the board, and when the board falls silent the run cuts the motors (a disabled, zero
 //! command is the last thing the board gets).
 
-use std::ffi::CStr;
+mod pty;
+
 use std::net::UdpSocket;
-use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
+use std::os::fd::AsRawFd;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread;
@@ -18,40 +19,7 @@ use antenna_hw::drivers::netft::RdtRecord;
 use antenna_hw::drivers::serial_board::{BoardCommand, BoardState};
 use antenna_hw::robot::SerialNetFtHardware;
 use antenna_hw::runtime::{MonotonicClock, RunnerConfig, SafetyMonitor, TimingStats, run};
-
-fn pty() -> (OwnedFd, String) {
-    let (mut master, mut slave) = (0, 0);
-    let mut name = [0 as libc::c_char; 128];
-    // SAFETY: openpty fills valid buffers.
-    assert_eq!(
-        unsafe {
-            libc::openpty(
-                &mut master,
-                &mut slave,
-                name.as_mut_ptr(),
-                std::ptr::null(),
-                std::ptr::null(),
-            )
-        },
-        0
-    );
-    // SAFETY: fresh descriptors; the slave stays open (leaked) so the pty lives.
-    let master = unsafe { OwnedFd::from_raw_fd(master) };
-    // SAFETY: termios on a valid descriptor.
-    unsafe {
-        let mut t: libc::termios = std::mem::zeroed();
-        libc::tcgetattr(master.as_raw_fd(), &mut t);
-        libc::cfmakeraw(&mut t);
-        libc::tcsetattr(master.as_raw_fd(), libc::TCSANOW, &t);
-        libc::fcntl(master.as_raw_fd(), libc::F_SETFL, libc::O_NONBLOCK);
-    }
-    let _ = slave;
-    // SAFETY: NUL-terminated by openpty.
-    let path = unsafe { CStr::from_ptr(name.as_ptr()) }
-        .to_string_lossy()
-        .into_owned();
-    (master, path)
-}
+use pty::pty;
 
 #[test]
 fn the_engine_runs_on_the_board_and_the_sensor_and_cuts_when_the_board_falls_silent() {

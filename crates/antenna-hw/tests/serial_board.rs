@@ -1,61 +1,16 @@
 //! The serial board driver over a pseudo-terminal pair against a fake board: garbage bytes and
 //! truncated frames between the states, none of the valid frames lost, nothing panics.
 
-use std::ffi::CStr;
-use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
+mod pty;
+
+use std::os::fd::AsRawFd;
 use std::thread;
 use std::time::{Duration, Instant};
 
 use antenna_hw::LimitSwitches;
 use antenna_hw::drivers::framing::{FrameDecoder, MAX_FRAME, encode_frame};
 use antenna_hw::drivers::serial_board::{BoardCommand, BoardState, SerialBoard};
-
-/// A pty pair: the master (the fake board's end) and the slave's path (the driver's port).
-fn pty() -> (OwnedFd, String) {
-    let (mut master, mut slave) = (0, 0);
-    let mut name = [0 as libc::c_char; 128];
-    // SAFETY: openpty writes the two descriptors and the slave's name into valid buffers.
-    let r = unsafe {
-        libc::openpty(
-            &mut master,
-            &mut slave,
-            name.as_mut_ptr(),
-            std::ptr::null(),
-            std::ptr::null(),
-        )
-    };
-    assert_eq!(r, 0, "openpty: {}", std::io::Error::last_os_error());
-    // SAFETY: both descriptors were just opened and are owned here.
-    let (master, _slave) = unsafe { (OwnedFd::from_raw_fd(master), OwnedFd::from_raw_fd(slave)) };
-    // Raw on the master's side too, so no byte is translated.
-    // SAFETY: plain termios calls on a valid descriptor.
-    unsafe {
-        let mut t: libc::termios = std::mem::zeroed();
-        libc::tcgetattr(master.as_raw_fd(), &mut t);
-        libc::cfmakeraw(&mut t);
-        libc::tcsetattr(master.as_raw_fd(), libc::TCSANOW, &t);
-    }
-    // SAFETY: name is NUL-terminated by openpty.
-    let path = unsafe { CStr::from_ptr(name.as_ptr()) }
-        .to_string_lossy()
-        .into_owned();
-    std::mem::forget(_slave);
-    (master, path)
-}
-
-fn write_all(fd: i32, mut bytes: &[u8]) {
-    while !bytes.is_empty() {
-        // SAFETY: bytes is a valid buffer.
-        let n = unsafe { libc::write(fd, bytes.as_ptr().cast(), bytes.len()) };
-        if n < 0 {
-            let e = std::io::Error::last_os_error();
-            assert_eq!(e.kind(), std::io::ErrorKind::WouldBlock, "{e}");
-            thread::sleep(Duration::from_micros(200));
-            continue;
-        }
-        bytes = &bytes[n as usize..];
-    }
-}
+use pty::{pty, write_all};
 
 fn state(seq: u8, k: i32) -> BoardState {
     BoardState {

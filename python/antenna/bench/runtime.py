@@ -35,6 +35,10 @@ def _spin(stop_at: float) -> None:
         pass
 
 
+# The benchmark measures timing: it counts overruns instead of stopping at the safety limit.
+BENCH_CONFIG = "[runtime]\nmax_overruns = 1000000000\n"
+
+
 def _run(binary: Path, seconds: float, clock: str, loaded: bool) -> dict[str, Any]:
     load: list[multiprocessing.Process] = []
     if loaded:
@@ -45,11 +49,12 @@ def _run(binary: Path, seconds: float, clock: str, loaded: bool) -> dict[str, An
     try:
         with tempfile.TemporaryDirectory() as d:
             path = Path(d) / "stats.json"
-            subprocess.run(
-                [str(binary), "run", "--duration", str(seconds), "--clock", clock, "--stats-json", str(path)],
-                check=True,
-                capture_output=True,
-            )
+            config = Path(d) / "bench.toml"
+            config.write_text(BENCH_CONFIG)
+            args = ["run", "--config", str(config), "--duration", str(seconds), "--clock", clock]
+            done = subprocess.run([str(binary), *args, "--stats-json", str(path)], capture_output=True, text=True)
+            if not path.exists():
+                raise RuntimeError(f"antenna run failed: {done.stderr}")
             stats: dict[str, Any] = json.loads(path.read_text())
     finally:
         for p in load:
@@ -69,7 +74,7 @@ def bench(quick: bool = False, minutes: float = 10.0) -> dict[str, Any]:
         for clock in ("monotonic", "relative"):
             s = _run(binary, seconds, clock, load == "loaded")
             name = f"{load}_{clock}"
-            result[name] = {k: s[k] for k in keys} | {"ticks": s["ticks"]}
+            result[name] = {k: s[k] for k in keys} | {"ticks": s["ticks"], "fault": s["fault"]}
             print(
                 f"  {load:>6}, {'absolute deadlines' if clock == 'monotonic' else 'relative sleep (baseline)':>26}: "
                 f"jitter p50 {s['jitter_p50_us']:.0f} us, p99 {s['jitter_p99_us']:.0f} us, "
