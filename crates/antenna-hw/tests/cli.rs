@@ -70,8 +70,14 @@ fn the_example_configurations_are_valid() {
 #[test]
 fn a_paced_minute_at_1khz_reports_jitter_and_overruns() {
     let path = temp("minute.json");
+    // This test is about the statistics, not this machine's timing: a loaded machine may
+    // overrun more than the default safety limit (whose cut is tested on a simulated clock).
+    let config = temp("minute.toml");
+    std::fs::write(&config, "[runtime]\nmax_overruns = 1000000000\n").unwrap();
     let out = antenna()
-        .args(["run", "--duration", "60", "--stats-json"])
+        .args(["run", "--duration", "60", "--config"])
+        .arg(&config)
+        .arg("--stats-json")
         .arg(&path)
         .output()
         .unwrap();
