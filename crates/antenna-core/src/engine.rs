@@ -8,9 +8,7 @@ use crate::control::{ControlInput, ControlOutput, Controller};
 use crate::estimation::contact::{
     ContactDetector, DetectorInput, DetectorOutput, DetectorSettings,
 };
-use crate::estimation::position::{
-    BeamEstimate, BeamPositionEstimator, static_gravity_coefficient,
-};
+use crate::estimation::position::{BeamEstimate, BeamPositionEstimator};
 use crate::exploration::{DeflectionBound, ExplorationTask, TaskInput, TaskOutput};
 use crate::frames;
 use crate::trajectory::ReferenceSample;
@@ -76,11 +74,8 @@ impl Engine {
         let controller = Controller::new(config).map_err(|e| err(e.to_string()))?;
         let detector = ContactDetector::new(DetectorSettings::from_config(config))
             .map_err(|e| err(e.to_string()))?;
-        let mu = config.estimation.gravity_coefficient.unwrap_or_else(|| {
-            static_gravity_coefficient(&config.beam, config.simulation.gravity_m_s2)
-        });
         let estimator =
-            BeamPositionEstimator::first_mode(&config.beam, mu).map_err(|e| err(e.to_string()))?;
+            BeamPositionEstimator::from_config(config).map_err(|e| err(e.to_string()))?;
         Ok(Self {
             controller,
             detector,
@@ -138,6 +133,7 @@ impl Engine {
                     torque_nm: input.torque_nm,
                     force_n: input.force_n,
                     detection,
+                    deflection_bound_m,
                 });
                 if out.resync_detector {
                     self.detector.start_at(&detector_input);

@@ -130,6 +130,15 @@ impl BeamPositionEstimator {
         Ok(out)
     }
 
+    /// The first-mode estimator of `config`: `estimation.gravity_coefficient`, or this beam's
+    /// [`static_gravity_coefficient`] when it is absent.
+    pub fn from_config(config: &crate::config::Config) -> Result<Self, EstimatorError> {
+        let mu = config.estimation.gravity_coefficient.unwrap_or_else(|| {
+            static_gravity_coefficient(&config.beam, config.simulation.gravity_m_s2)
+        });
+        Self::first_mode(&config.beam, mu)
+    }
+
     /// The paper's estimator, eq. (19), with `mu` from [`fit_gravity_coefficient`].
     pub fn first_mode(beam: &BeamConfig, gravity_coefficient: f64) -> Result<Self, EstimatorError> {
         Self::new(beam, DeflectionModel::FirstMode, gravity_coefficient)

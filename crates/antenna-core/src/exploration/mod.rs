@@ -214,6 +214,8 @@ pub struct TaskInput {
     pub force_n: [f64; 3],
     /// The detectors' output at this tick.
     pub detection: DetectorOutput,
+    /// The [`DeflectionBound`] at this tick (m), computed once by the engine.
+    pub deflection_bound_m: f64,
 }
 
 /// What the task commands at one tick.
@@ -326,8 +328,12 @@ impl DeflectionBound {
     pub fn coefficient(&self) -> f64 {
         self.lumped_coefficient
     }
-    /// The bound at this tick (m), from the motor attitude and the coupling torques.
+    /// The bound at this tick (m), from the motor attitude and the coupling torques; NaN for
+    /// a sample that is not finite, which leaves the filter as it was.
     pub fn update(&mut self, attitude_rad: f64, coupling_torque_nm: [f64; 2]) -> f64 {
+        if !(attitude_rad.is_finite() && coupling_torque_nm.iter().all(|x| x.is_finite())) {
+            return f64::NAN;
+        }
         let c2 = attitude_rad.cos();
         let raw = [
             self.lumped_coefficient * coupling_torque_nm[0],
@@ -347,9 +353,11 @@ impl DeflectionBound {
     }
 }
 
-/// The beam's numbers eq. (18) and the deflection bound need.
+/// The beam's numbers eq. (18) and the press need.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct BeamNumbers {
+    /// l^2 / (3 EI): the deflection bound per N m of torque.
+    lumped_coefficient: f64,
     mass_kg: f64,
     length_m: f64,
     flexural_rigidity_nm2: f64,
@@ -392,7 +400,6 @@ pub struct ExplorationTask {
     stop_reason: Option<StopReason>,
     stop_requested: Option<StopReason>,
     started: bool,
-    bound: DeflectionBound,
     last_reference: [ReferenceSample; 2],
 }
 
@@ -402,13 +409,7 @@ impl ExplorationTask {
         config
             .validate()
             .map_err(|e| ExplorationError(e.to_string()))?;
-        let mu = config.estimation.gravity_coefficient.unwrap_or_else(|| {
-            crate::estimation::position::static_gravity_coefficient(
-                &config.beam,
-                config.simulation.gravity_m_s2,
-            )
-        });
-        let estimator = BeamPositionEstimator::first_mode(&config.beam, mu)
+        let estimator = BeamPositionEstimator::from_config(config)
             .map_err(|e| ExplorationError(e.to_string()))?;
         let b = &config.beam;
         let (l, ei, g) = (
@@ -421,6 +422,7 @@ impl ExplorationTask {
         Ok(Self {
             mode: config.control.mode,
             beam: BeamNumbers {
+                lumped_coefficient: l * l / (3.0 * ei),
                 mass_kg: b.mass_kg(),
                 length_m: l,
                 flexural_rigidity_nm2: ei,
@@ -449,7 +451,6 @@ impl ExplorationTask {
             stop_reason: None,
             stop_requested: None,
             started: false,
-            bound: DeflectionBound::new(config),
             last_reference: Default::default(),
             plan,
         })
@@ -621,8 +622,7 @@ impl ExplorationTask {
         }
         let finite = Self::input_is_finite(input);
         let deflection = if finite {
-            self.bound
-                .update(input.encoder_rad[1], input.coupling_torque_nm)
+            input.deflection_bound_m
         } else {
             f64::NAN
         };
@@ -726,7 +726,7 @@ impl ExplorationTask {
             Phase::Press => {
                 // Every tick: the contact's torque, from the (smoothed) torque behind the
                 // deflection bound; every window: eq. (18)'s implied deflection.
-                let torque = self.last_deflection_bound_m / self.bound.coefficient();
+                let torque = self.last_deflection_bound_m / self.beam.lumped_coefficient;
                 let mut enough = torque > p.press_torque_nm;
                 self.window.add(input);
                 if self.window.samples >= self.window_ticks {

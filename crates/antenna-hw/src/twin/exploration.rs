@@ -27,24 +27,20 @@ pub struct EngineRecording {
     pub bools: Vec<Vec<bool>>,
 }
 
+/// One vector per signal of `spec`, sized for `ticks`.
+fn columns<T>(spec: &[(&str, usize)], ticks: usize) -> Vec<Vec<T>> {
+    spec.iter()
+        .map(|(_, k)| Vec::with_capacity(ticks * k))
+        .collect()
+}
+
 impl EngineRecording {
     fn with_capacity(ticks: usize) -> Self {
-        let alloc = |spec: &[(&str, usize)]| -> Vec<Vec<f64>> {
-            spec.iter()
-                .map(|(_, k)| Vec::with_capacity(ticks * k))
-                .collect()
-        };
         Self {
             ticks: 0,
-            f64s: alloc(ENGINE_SIGNALS_F64),
-            i64s: ENGINE_SIGNALS_I64
-                .iter()
-                .map(|(_, k)| Vec::with_capacity(ticks * k))
-                .collect(),
-            bools: ENGINE_SIGNALS_BOOL
-                .iter()
-                .map(|(_, k)| Vec::with_capacity(ticks * k))
-                .collect(),
+            f64s: columns(ENGINE_SIGNALS_F64, ticks),
+            i64s: columns(ENGINE_SIGNALS_I64, ticks),
+            bools: columns(ENGINE_SIGNALS_BOOL, ticks),
         }
     }
 }
