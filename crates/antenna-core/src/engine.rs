@@ -11,7 +11,7 @@ use crate::estimation::contact::{
 use crate::estimation::position::{BeamEstimate, BeamPositionEstimator};
 use crate::exploration::{DeflectionBound, ExplorationTask, TaskInput, TaskOutput};
 use crate::frames;
-use crate::trajectory::ReferenceSample;
+use crate::trajectory::{JointMove, ReferenceSample};
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("engine: {0}")]
@@ -45,8 +45,51 @@ pub struct EngineOutput {
     pub task: Option<TaskOutput>,
 }
 
+/// What an operator can ask of a running engine (validated by [`Engine::command`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum EngineCommand {
+    /// The control mode of the holding engine (a running task sets its own).
+    SetMode(ControlMode),
+    /// Move the tip to these motor angles (azimuth, attitude; rad) in `duration_s`, with the
+    /// smooth point-to-point profile of `trajectory`.
+    SetTarget {
+        target_rad: [f64; 2],
+        duration_s: f64,
+    },
+    /// Start the exploration task of the engine's configuration.
+    StartTask,
+    /// The operator's stop of the running task: it backs away and ends.
+    StopTask,
+}
+
+/// Why a command was refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum CommandRefusal {
+    #[error("a task is running: it sets the mode and the target")]
+    TaskRunning,
+    #[error("no task is running")]
+    NoTask,
+    #[error("the target is not finite")]
+    NonFiniteTarget,
+    #[error("the target lies beyond the travel limits (less a margin of 0.05 rad)")]
+    TargetOutOfRange,
+    #[error("the move is too fast (duration below 0.1 s, or above 2 rad/s on average)")]
+    MoveTooFast,
+    #[error("the controller has faulted: only a stop is accepted")]
+    ControllerFaulted,
+    #[error("the exploration task could not be built from the configuration")]
+    TaskUnavailable,
+}
+
+/// Commanded targets stay this far inside the travel limits (rad).
+pub const TARGET_MARGIN_RAD: f64 = 0.05;
+/// The fastest commanded move, on average over its duration (rad/s), and the shortest (s).
+pub const MAX_TARGET_RATE_RAD_S: f64 = 2.0;
+pub const MIN_MOVE_S: f64 = 0.1;
+
 /// Detectors, estimator, exploration task and controller, stepped together. A holding engine
-/// has no task: it holds the tip where the motors were at its first tick.
+/// has no task: it holds the tip where the motors were at its first tick, or where a
+/// [`EngineCommand::SetTarget`] moved it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Engine {
     controller: Controller,
@@ -55,8 +98,16 @@ pub struct Engine {
     task: Option<ExplorationTask>,
     bound: DeflectionBound,
     hold: [f64; 2],
+    /// A commanded move of the holding engine, and the tick it started at.
+    target_move: Option<(JointMove, u64)>,
     mode: ControlMode,
     length_m: f64,
+    tick_s: f64,
+    limits_rad: [[f64; 2]; 2],
+    /// Kept to build a task on [`EngineCommand::StartTask`].
+    config: Config,
+    last_tick: u64,
+    last_reference: [ReferenceSample; 2],
     started: bool,
 }
 
@@ -83,10 +134,102 @@ impl Engine {
             task: None,
             bound: DeflectionBound::new(config),
             hold: config.simulation.initial_theta_rad,
+            target_move: None,
             mode: config.control.mode,
             length_m: config.beam.length_m,
+            tick_s: config.simulation.tick_s,
+            limits_rad: [
+                [
+                    config.motors.azimuth.limit_min_rad,
+                    config.motors.azimuth.limit_max_rad,
+                ],
+                [
+                    config.motors.attitude.limit_min_rad,
+                    config.motors.attitude.limit_max_rad,
+                ],
+            ],
+            config: config.clone(),
+            last_tick: 0,
+            last_reference: Default::default(),
             started: false,
         })
+    }
+
+    /// A task that ended gives way to holding where it left the reference.
+    fn drop_finished_task(&mut self) {
+        if self.task.take().is_some() {
+            self.hold = [
+                self.last_reference[0].position,
+                self.last_reference[1].position,
+            ];
+        }
+    }
+
+    /// A task runs (it has not finished).
+    pub fn task_running(&self) -> bool {
+        self.task.as_ref().is_some_and(|t| !t.is_finished())
+    }
+
+    /// Apply an operator's command before the next tick, or say why not. Starting a task
+    /// builds it (its tap list is allocated then); every other command is allocation free.
+    pub fn command(&mut self, command: EngineCommand) -> Result<(), CommandRefusal> {
+        let faulted = self.controller.fault().is_some();
+        match command {
+            EngineCommand::StopTask => match self.task.as_mut() {
+                Some(t) if !t.is_finished() => {
+                    t.stop();
+                    Ok(())
+                }
+                _ => Err(CommandRefusal::NoTask),
+            },
+            _ if faulted => Err(CommandRefusal::ControllerFaulted),
+            _ if self.task_running() => Err(CommandRefusal::TaskRunning),
+            EngineCommand::SetMode(mode) => {
+                self.drop_finished_task();
+                self.mode = mode;
+                Ok(())
+            }
+            EngineCommand::SetTarget {
+                target_rad,
+                duration_s,
+            } => {
+                if !(target_rad.iter().all(|x| x.is_finite()) && duration_s.is_finite()) {
+                    return Err(CommandRefusal::NonFiniteTarget);
+                }
+                for (axis, &t) in target_rad.iter().enumerate() {
+                    let [lo, hi] = self.limits_rad[axis];
+                    if t < lo + TARGET_MARGIN_RAD || t > hi - TARGET_MARGIN_RAD {
+                        return Err(CommandRefusal::TargetOutOfRange);
+                    }
+                }
+                let start = [
+                    self.last_reference[0].position,
+                    self.last_reference[1].position,
+                ];
+                let start = if self.started { start } else { self.hold };
+                let travel = (target_rad[0] - start[0])
+                    .abs()
+                    .max((target_rad[1] - start[1]).abs());
+                if duration_s < MIN_MOVE_S || travel / duration_s > MAX_TARGET_RATE_RAD_S {
+                    return Err(CommandRefusal::MoveTooFast);
+                }
+                self.drop_finished_task();
+                let m = JointMove::new(start, target_rad, duration_s, 0.0)
+                    .map_err(|_| CommandRefusal::NonFiniteTarget)?;
+                self.target_move = Some((m, self.last_tick + 1));
+                self.hold = target_rad;
+                Ok(())
+            }
+            EngineCommand::StartTask => {
+                let mut config = self.config.clone();
+                config.control.mode = self.mode;
+                let task =
+                    ExplorationTask::new(&config).map_err(|_| CommandRefusal::TaskUnavailable)?;
+                self.target_move = None;
+                self.task = Some(task);
+                Ok(())
+            }
+        }
     }
 
     pub fn task(&self) -> Option<&ExplorationTask> {
@@ -145,9 +288,21 @@ impl Engine {
                     position: p,
                     ..Default::default()
                 };
-                ([still(self.hold[0]), still(self.hold[1])], self.mode, None)
+                let reference = match self.target_move {
+                    Some((m, start)) => {
+                        let t = input.tick.saturating_sub(start) as f64 * self.tick_s;
+                        if t >= m.end_time_s() {
+                            self.target_move = None;
+                        }
+                        m.sample(t)
+                    }
+                    None => [still(self.hold[0]), still(self.hold[1])],
+                };
+                (reference, self.mode, None)
             }
         };
+        self.last_tick = input.tick;
+        self.last_reference = reference;
         self.controller.set_mode(mode);
         let control = self.controller.step(&ControlInput {
             reference,

@@ -9,8 +9,11 @@
 
 pub mod drivers;
 pub mod hardware;
+pub mod logging;
+pub mod replay;
 pub mod robot;
 pub mod runtime;
+pub mod telemetry;
 pub mod twin;
 
 pub use hardware::{Hardware, HardwareError, LimitSwitches, MotorCommand, SensorFrame, Wrench};

@@ -194,7 +194,9 @@ fn an_engine_tick_with_its_exploration_task_does_not_allocate() {
 fn the_runners_tick_loop_does_not_allocate() {
     use antenna_core::config::Config;
     use antenna_core::engine::Engine;
-    use antenna_hw::runtime::{RunnerConfig, SafetyMonitor, SimulatedClock, TimingStats, run};
+    use antenna_hw::runtime::{
+        RunnerConfig, SafetyMonitor, SimulatedClock, TimingStats, observe_fn, run,
+    };
     let config = Config::default();
     let mut engine = Engine::new(&config).unwrap();
     let mut t = plant(config.clone());
@@ -218,7 +220,7 @@ fn the_runners_tick_loop_does_not_allocate() {
         &monitor,
         &stats,
         &stop,
-        |_, f, _| last = f64::max(last, f.encoder_rad[0]),
+        observe_fn(|_, f, _| last = f64::max(last, f.encoder_rad[0])),
     );
     let after = allocations();
     assert!(report.fault.is_none());

@@ -18,7 +18,9 @@ use antenna_hw::drivers::framing::{FrameDecoder, MAX_FRAME, encode_frame};
 use antenna_hw::drivers::netft::RdtRecord;
 use antenna_hw::drivers::serial_board::{BoardCommand, BoardState};
 use antenna_hw::robot::SerialNetFtHardware;
-use antenna_hw::runtime::{MonotonicClock, RunnerConfig, SafetyMonitor, TimingStats, run};
+use antenna_hw::runtime::{
+    MonotonicClock, RunnerConfig, SafetyMonitor, TimingStats, observe_fn, run,
+};
 use pty::pty;
 
 #[test]
@@ -103,13 +105,13 @@ fn the_engine_runs_on_the_board_and_the_sensor_and_cuts_when_the_board_falls_sil
         &SafetyMonitor::new(&config),
         &stats,
         &AtomicBool::new(false),
-        |t, f, _| {
+        observe_fn(|t, f, _| {
             frames.push(*f);
             if t.index == 400 {
                 // The board falls silent.
                 silence.store(false, Ordering::Relaxed);
             }
-        },
+        }),
     );
     let fault = report.fault.clone().expect("the silent board is a fault");
     assert_eq!(fault.name(), "hardware");

@@ -10,7 +10,7 @@ use antenna_hw::Hardware;
 use antenna_hw::runtime::inject::{FaultInjector, Injection};
 use antenna_hw::runtime::{
     MonotonicClock, Reaction, RunReport, RunnerConfig, SafetyFault, SafetyMonitor, SimulatedClock,
-    TickInfo, TimingStats, run,
+    TickInfo, TimingStats, observe_fn, run,
 };
 use antenna_hw::twin::Plant;
 
@@ -50,7 +50,7 @@ fn simulate(
         &SafetyMonitor::new(config),
         &stats,
         &stop,
-        |t, _, _| ticks.push(*t),
+        observe_fn(|t, _, _| ticks.push(*t)),
     );
     let commanded = hw.inner.commanded_voltage_v();
     (report, ticks, commanded)
@@ -238,7 +238,7 @@ fn a_paced_second_keeps_its_period_on_the_monotonic_clock() {
         &SafetyMonitor::new(&config),
         &stats,
         &AtomicBool::new(false),
-        |t, _, _| deadlines.push((t.deadline_ns, t.wake_ns)),
+        observe_fn(|t, _, _| deadlines.push((t.deadline_ns, t.wake_ns))),
     );
     let t = report.timing;
     // Whatever the machine's load, deadlines stay on the period grid: every tick ran or was
@@ -270,7 +270,7 @@ fn the_statistics_can_be_read_while_the_run_goes() {
                 &monitor,
                 &stats,
                 &stop,
-                |_, _, _| {},
+                observe_fn(|_, _, _| {}),
             )
         });
         let mut seen = Vec::new();

@@ -20,6 +20,8 @@ pub mod signals;
 pub mod stats;
 
 pub use clock::{Clock, MonotonicClock, RelativeSleepClock, SimulatedClock};
-pub use runner::{RunReport, RunnerConfig, TickInfo, run};
+pub use runner::{
+    ObserveFn, RunReport, RunnerConfig, TickInfo, TickObserver, TickVerdict, observe_fn, run,
+};
 pub use safety::{Reaction, SafetyFault, SafetyMonitor};
 pub use stats::{TimingSnapshot, TimingStats};

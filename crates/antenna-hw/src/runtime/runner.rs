@@ -49,6 +49,8 @@ pub struct RunReport {
     pub fault_tick: Option<u64>,
     /// The stop flag ended the run.
     pub signalled: bool,
+    /// An operator's command stopped the motors and ended the run.
+    pub operator_stop: bool,
     pub task_finished: bool,
     /// The last command written before the motors were stopped.
     pub last_command_v: [f64; 2],
@@ -56,8 +58,69 @@ pub struct RunReport {
     pub motors_stopped: bool,
 }
 
-/// Run `engine` on `hardware` (see the module's docs). `observe` sees every tick's frame and
-/// engine output (keep it allocation free on a real-time run).
+/// What the runner tells an observer about a tick besides the frame and the engine's output.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct TickVerdict {
+    /// The code of the run's first safety fault so far (0: none), see `SafetyFault::code`.
+    pub safety_fault: u32,
+    /// The motors were cut at this tick (the engine's command was not written).
+    pub cut: bool,
+}
+
+/// Hooks into every tick; keep them allocation free on a real-time run. [`observe_fn`] makes
+/// one of a closure that only observes.
+pub trait TickObserver {
+    /// Before the engine steps: apply the operator's commands. Returning true stops the
+    /// motors and ends the run (an operator's stop: not a fault).
+    fn before_step(&mut self, _engine: &mut Engine) -> bool {
+        false
+    }
+    /// After the tick, the one whose fault cut the motors included.
+    fn observe(
+        &mut self,
+        tick: &TickInfo,
+        frame: &SensorFrame,
+        out: &EngineOutput,
+        verdict: TickVerdict,
+    );
+}
+
+impl<T: TickObserver + ?Sized> TickObserver for &mut T {
+    fn before_step(&mut self, engine: &mut Engine) -> bool {
+        (**self).before_step(engine)
+    }
+    fn observe(
+        &mut self,
+        tick: &TickInfo,
+        frame: &SensorFrame,
+        out: &EngineOutput,
+        v: TickVerdict,
+    ) {
+        (**self).observe(tick, frame, out, v)
+    }
+}
+
+/// An observer that calls `f` after every tick (see [`observe_fn`]).
+pub struct ObserveFn<F>(pub F);
+
+/// The observer of a closure that sees each tick's frame and engine output.
+pub fn observe_fn<F: FnMut(&TickInfo, &SensorFrame, &EngineOutput)>(f: F) -> ObserveFn<F> {
+    ObserveFn(f)
+}
+
+impl<F: FnMut(&TickInfo, &SensorFrame, &EngineOutput)> TickObserver for ObserveFn<F> {
+    fn observe(
+        &mut self,
+        tick: &TickInfo,
+        frame: &SensorFrame,
+        out: &EngineOutput,
+        _: TickVerdict,
+    ) {
+        (self.0)(tick, frame, out)
+    }
+}
+
+/// Run `engine` on `hardware` (see the module's docs), with `observer` on every tick.
 #[allow(clippy::too_many_arguments)]
 pub fn run<H: Hardware, C: Clock>(
     hardware: &mut H,
@@ -67,11 +130,12 @@ pub fn run<H: Hardware, C: Clock>(
     monitor: &SafetyMonitor,
     stats: &TimingStats,
     stop: &AtomicBool,
-    mut observe: impl FnMut(&TickInfo, &SensorFrame, &EngineOutput),
+    mut observer: impl TickObserver,
 ) -> RunReport {
     let mut fault: Option<SafetyFault> = None;
     let mut fault_tick = None;
     let mut signalled = false;
+    let mut operator_stop = false;
     let mut last_command_v = [0.0; 2];
     let period = config.period_ns.max(1);
     let body = catch_unwind(AssertUnwindSafe(|| {
@@ -94,6 +158,10 @@ pub fn run<H: Hardware, C: Clock>(
                     return;
                 }
             };
+            if observer.before_step(engine) {
+                operator_stop = true;
+                return;
+            }
             let mut seen = monitor.check_frame(&frame);
             let mut cut = false;
             let out = engine.step(&EngineInput {
@@ -122,27 +190,34 @@ pub fn run<H: Hardware, C: Clock>(
                     fault_tick = Some(index);
                 }
             }
+            let info = TickInfo {
+                index,
+                deadline_ns: next,
+                wake_ns: wake,
+            };
+            let mut verdict = TickVerdict {
+                safety_fault: fault.as_ref().map_or(0, |f| f.code()),
+                cut,
+            };
             if cut {
+                observer.observe(&info, &frame, &out, verdict);
                 return;
             }
             let command = MotorCommand {
                 voltage_v: out.voltage_v,
             };
             if let Err(e) = hardware.write_command(&command) {
-                fault.get_or_insert(SafetyFault::Hardware(e.to_string()));
+                let f = fault.get_or_insert(SafetyFault::Hardware(e.to_string()));
                 fault_tick.get_or_insert(index);
+                verdict = TickVerdict {
+                    safety_fault: f.code(),
+                    cut: true,
+                };
+                observer.observe(&info, &frame, &out, verdict);
                 return;
             }
             last_command_v = command.voltage_v;
-            observe(
-                &TickInfo {
-                    index,
-                    deadline_ns: next,
-                    wake_ns: wake,
-                },
-                &frame,
-                &out,
-            );
+            observer.observe(&info, &frame, &out, verdict);
             index += 1;
             stats.ticks.fetch_add(1, Ordering::Relaxed);
             let end = clock.now_ns();
@@ -180,6 +255,7 @@ pub fn run<H: Hardware, C: Clock>(
         fault,
         fault_tick,
         signalled,
+        operator_stop,
         task_finished: engine.task().is_some_and(|t| t.is_finished()),
         last_command_v,
         motors_stopped,

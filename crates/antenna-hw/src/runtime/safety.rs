@@ -47,6 +47,19 @@ impl SafetyFault {
             _ => Reaction::Cut,
         }
     }
+    /// A stable code for the published state (0 is "no fault").
+    pub fn code(&self) -> u32 {
+        match self {
+            SafetyFault::LimitSwitch(_) => 1,
+            SafetyFault::Controller(_) => 2,
+            SafetyFault::Deflection { .. } => 3,
+            SafetyFault::WrenchRange => 4,
+            SafetyFault::NonFiniteSensor => 5,
+            SafetyFault::Hardware(_) => 6,
+            SafetyFault::Overruns(_) => 7,
+            SafetyFault::Panic(_) => 8,
+        }
+    }
     pub fn name(&self) -> &'static str {
         match self {
             SafetyFault::LimitSwitch(_) => "limit_switch",

@@ -1,0 +1,687 @@
+//! Logs in MCAP: the writer the recorder and simulated runs use, a reader that survives a
+//! truncated file, `info` and `recover`.
+//!
+//! A log holds:
+//! - `/antenna/state`: one [`AntennaState`] per tick, encoded `cdr` with a `ros2msg` schema
+//!   (the struct's bytes behind the 4-byte CDR header; Foxglove and `mcap-ros2-support`
+//!   decode it, numpy reads it as a structured array);
+//! - `/antenna/events`: what happened, as JSON with a JSON Schema (task phases, taps,
+//!   contacts, commands, faults, lost samples), derived from the states as they are written;
+//! - metadata `antenna`: the software version, the configuration (TOML) and the run.
+//!
+//! Chunks are zstd-compressed and closed at least every second of log time, so a crash loses
+//! at most the last second.
+
+pub mod recorder;
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use mcap::records::{MessageHeader, Metadata, Record};
+use mcap::{Compression, WriteOptions, Writer};
+
+use crate::telemetry::ipc::RunMeta;
+use crate::telemetry::state::{
+    AntennaState, STATE_SCHEMA_NAME, STATE_TYPE_NAME, STATE_VERSION, ros2_message_definition,
+};
+
+pub const STATE_TOPIC: &str = "/antenna/state";
+pub const EVENTS_TOPIC: &str = "/antenna/events";
+pub const METADATA_NAME: &str = "antenna";
+/// The CDR encapsulation header: little-endian plain CDR.
+pub const CDR_HEADER: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
+/// A chunk is closed at least this often (log time, ns).
+pub const FLUSH_INTERVAL_NS: u64 = 1_000_000_000;
+
+const EVENTS_SCHEMA: &str = r#"{
+  "title": "antenna.Event",
+  "description": "Something that happened in a run of the antenna's engine",
+  "type": "object",
+  "properties": {
+    "tick": {"type": "integer", "description": "the engine's tick"},
+    "time_s": {"type": "number", "description": "the sensors' time"},
+    "kind": {"type": "string", "enum": ["phase", "tap", "contact", "command", "fault", "cut", "lost_samples"]},
+    "detail": {"type": "string", "description": "the event in words"},
+    "values": {"type": "object", "description": "the event's numbers"}
+  },
+  "required": ["tick", "time_s", "kind", "detail"]
+}"#;
+
+#[derive(Debug, thiserror::Error)]
+pub enum LogError {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: mcap: {source}")]
+    Mcap {
+        path: PathBuf,
+        source: mcap::McapError,
+    },
+    #[error("{path}: not an antenna log: {detail}")]
+    NotAntennaLog { path: PathBuf, detail: String },
+}
+
+/// What a finished log holds.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct LogSummary {
+    pub path: PathBuf,
+    pub states: u64,
+    pub events: u64,
+    /// Samples missing from the state sequence.
+    pub lost_samples: u64,
+    pub bytes: u64,
+}
+
+/// Writes an antenna log (see the module's docs).
+pub struct LogWriter {
+    writer: Writer<BufWriter<File>>,
+    path: PathBuf,
+    state_channel: u16,
+    events_channel: u16,
+    start_unix_ns: u64,
+    last_flush_ns: Option<u64>,
+    previous: Option<AntennaState>,
+    states: u64,
+    events: u64,
+    lost_samples: u64,
+    message: Vec<u8>,
+}
+
+impl LogWriter {
+    pub fn create(path: impl AsRef<Path>, meta: &RunMeta) -> Result<Self, LogError> {
+        let path = path.as_ref().to_path_buf();
+        let mcap_err = |source| LogError::Mcap {
+            path: path.clone(),
+            source,
+        };
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|source| LogError::Io {
+                path: path.clone(),
+                source,
+            })?;
+        }
+        let file = File::create(&path).map_err(|source| LogError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        let mut writer = WriteOptions::new()
+            .compression(Some(Compression::Zstd))
+            .chunk_size(Some(16 << 20))
+            .profile("")
+            .library(format!("antenna {}", env!("CARGO_PKG_VERSION")))
+            .create(BufWriter::new(file))
+            .map_err(mcap_err)?;
+        let mut info = BTreeMap::new();
+        info.insert("software_version".into(), meta.software_version.clone());
+        info.insert("config_toml".into(), meta.config_toml.clone());
+        info.insert("backend".into(), meta.backend.clone());
+        info.insert("started_unix_ns".into(), meta.started_unix_ns.to_string());
+        info.insert("state_type_name".into(), STATE_TYPE_NAME.into());
+        info.insert("state_version".into(), STATE_VERSION.to_string());
+        info.insert("state_size".into(), AntennaState::SIZE.to_string());
+        writer
+            .write_metadata(&Metadata {
+                name: METADATA_NAME.into(),
+                metadata: info,
+            })
+            .map_err(mcap_err)?;
+        let schema = writer
+            .add_schema(
+                STATE_SCHEMA_NAME,
+                "ros2msg",
+                ros2_message_definition().as_bytes(),
+            )
+            .map_err(mcap_err)?;
+        let mut channel_meta = BTreeMap::new();
+        channel_meta.insert("state_version".into(), STATE_VERSION.to_string());
+        let state_channel = writer
+            .add_channel(schema, STATE_TOPIC, "cdr", &channel_meta)
+            .map_err(mcap_err)?;
+        let events_schema = writer
+            .add_schema("antenna.Event", "jsonschema", EVENTS_SCHEMA.as_bytes())
+            .map_err(mcap_err)?;
+        let events_channel = writer
+            .add_channel(events_schema, EVENTS_TOPIC, "json", &BTreeMap::new())
+            .map_err(mcap_err)?;
+        Ok(Self {
+            writer,
+            path,
+            state_channel,
+            events_channel,
+            start_unix_ns: meta.started_unix_ns,
+            last_flush_ns: None,
+            previous: None,
+            states: 0,
+            events: 0,
+            lost_samples: 0,
+            message: Vec::with_capacity(CDR_HEADER.len() + AntennaState::SIZE),
+        })
+    }
+
+    fn mcap_err(&self, source: mcap::McapError) -> LogError {
+        LogError::Mcap {
+            path: self.path.clone(),
+            source,
+        }
+    }
+
+    /// One tick's state, and the events it brings.
+    pub fn write_state(&mut self, state: &AntennaState) -> Result<(), LogError> {
+        let log_time = self.start_unix_ns + (state.time_s[0].max(0.0) * 1e9).round() as u64;
+        for (kind, detail, values) in events_between(self.previous.as_ref(), state) {
+            self.write_event(state, log_time, kind, &detail, values)?;
+        }
+        if let Some(p) = &self.previous {
+            self.lost_samples += state.sequence[0].saturating_sub(p.sequence[0] + 1);
+        }
+        self.message.clear();
+        self.message.extend_from_slice(&CDR_HEADER);
+        self.message.extend_from_slice(state.as_bytes());
+        let header = MessageHeader {
+            channel_id: self.state_channel,
+            sequence: state.sequence[0] as u32,
+            log_time,
+            publish_time: log_time,
+        };
+        self.writer
+            .write_to_known_channel(&header, &self.message)
+            .map_err(|e| self.mcap_err(e))?;
+        self.states += 1;
+        self.previous = Some(*state);
+        let last = *self.last_flush_ns.get_or_insert(log_time);
+        if log_time.saturating_sub(last) >= FLUSH_INTERVAL_NS {
+            self.writer.flush().map_err(|e| self.mcap_err(e))?;
+            self.last_flush_ns = Some(log_time);
+        }
+        Ok(())
+    }
+
+    fn write_event(
+        &mut self,
+        state: &AntennaState,
+        log_time: u64,
+        kind: &str,
+        detail: &str,
+        values: serde_json::Value,
+    ) -> Result<(), LogError> {
+        let event = serde_json::json!({
+            "tick": state.tick[0],
+            "time_s": state.time_s[0],
+            "kind": kind,
+            "detail": detail,
+            "values": values,
+        });
+        let data = serde_json::to_vec(&event).expect("an event serialises");
+        let header = MessageHeader {
+            channel_id: self.events_channel,
+            sequence: self.events as u32,
+            log_time,
+            publish_time: log_time,
+        };
+        self.writer
+            .write_to_known_channel(&header, &data)
+            .map_err(|e| self.mcap_err(e))?;
+        self.events += 1;
+        Ok(())
+    }
+
+    /// Close the last chunk and write the summary.
+    pub fn finish(mut self) -> Result<LogSummary, LogError> {
+        self.writer.finish().map_err(|e| self.mcap_err(e))?;
+        let mut inner = self.writer.into_inner();
+        inner.flush().map_err(|source| LogError::Io {
+            path: self.path.clone(),
+            source,
+        })?;
+        let bytes = std::fs::metadata(&self.path).map(|m| m.len()).unwrap_or(0);
+        Ok(LogSummary {
+            path: self.path,
+            states: self.states,
+            events: self.events,
+            lost_samples: self.lost_samples,
+            bytes,
+        })
+    }
+}
+
+fn phase_name(code: u32) -> &'static str {
+    use antenna_core::exploration::Phase;
+    match code {
+        0 => "none",
+        c => Phase::ALL
+            .get(c as usize - 1)
+            .map_or("unknown", |p| p.name()),
+    }
+}
+
+/// The events from one state to the next.
+fn events_between(
+    previous: Option<&AntennaState>,
+    s: &AntennaState,
+) -> Vec<(&'static str, String, serde_json::Value)> {
+    use serde_json::json;
+    let mut events = Vec::new();
+    let p = previous.copied().unwrap_or_default();
+    if let Some(prev) = previous {
+        let missing = s.sequence[0].saturating_sub(prev.sequence[0] + 1);
+        if missing > 0 {
+            events.push((
+                "lost_samples",
+                format!("{missing} samples lost before this one"),
+                json!({"missing": missing, "after_sequence": prev.sequence[0]}),
+            ));
+        }
+    }
+    if s.task_phase != p.task_phase || previous.is_none() && s.task_phase[0] != 0 {
+        events.push((
+            "phase",
+            format!(
+                "task: {} -> {}",
+                phase_name(p.task_phase[0]),
+                phase_name(s.task_phase[0])
+            ),
+            json!({"from": p.task_phase[0], "to": s.task_phase[0]}),
+        ));
+    }
+    if s.detector_latched[0] != 0 && p.detector_latched[0] == 0 {
+        events.push((
+            "contact",
+            format!("contact detected (detectors {:04b})", s.detector_latched[0]),
+            json!({"detectors": s.detector_latched[0]}),
+        ));
+    }
+    if s.taps[0] > p.taps[0] {
+        events.push((
+            "tap",
+            format!(
+                "tap {}: x_c {:.3} m at [{:.4}, {:.4}, {:.4}] m",
+                s.taps[0],
+                s.contact_arc_length_m[0],
+                s.contact_point_m[0],
+                s.contact_point_m[1],
+                s.contact_point_m[2]
+            ),
+            json!({
+                "taps": s.taps[0],
+                "arc_length_m": finite_or_null(s.contact_arc_length_m[0]),
+                "point_m": s.contact_point_m.map(finite_or_null),
+                "detection_tick": s.contact_tick[0],
+            }),
+        ));
+    }
+    if s.command_kind[0] != 0 {
+        events.push((
+            "command",
+            format!(
+                "command {} (kind {}): {}",
+                s.command_id[0],
+                s.command_kind[0],
+                if s.command_refusal[0] == 0 {
+                    "accepted".to_string()
+                } else {
+                    format!("refused (code {})", s.command_refusal[0])
+                }
+            ),
+            json!({
+                "id": s.command_id[0],
+                "kind": s.command_kind[0],
+                "refusal": s.command_refusal[0],
+                "mode": s.command_mode[0],
+                "target_rad": s.command_target_rad.map(finite_or_null),
+                "duration_s": finite_or_null(s.command_duration_s[0]),
+            }),
+        ));
+    }
+    if s.safety_fault[0] != 0 && p.safety_fault[0] != s.safety_fault[0] {
+        events.push((
+            "fault",
+            format!("safety fault (code {})", s.safety_fault[0]),
+            json!({"code": s.safety_fault[0]}),
+        ));
+    }
+    let cut = crate::telemetry::state::fault_bits::CUT;
+    if s.fault_flags[0] & cut != 0 && p.fault_flags[0] & cut == 0 {
+        events.push(("cut", "motors cut".into(), json!({})));
+    }
+    events
+}
+
+fn finite_or_null(x: f64) -> serde_json::Value {
+    if x.is_finite() {
+        serde_json::json!(x)
+    } else {
+        serde_json::Value::Null
+    }
+}
+
+/// A channel as read back.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChannelLog {
+    pub topic: String,
+    pub schema_name: String,
+    pub schema_encoding: String,
+    pub message_encoding: String,
+    pub messages: u64,
+    pub first_log_time_ns: Option<u64>,
+    pub last_log_time_ns: Option<u64>,
+}
+
+/// A log read from its start up to its end, or up to its last whole chunk.
+#[derive(Debug, Clone, Default)]
+pub struct LogContents {
+    pub metadata: BTreeMap<String, BTreeMap<String, String>>,
+    pub channels: Vec<ChannelLog>,
+    pub states: Vec<AntennaState>,
+    /// The events as JSON text.
+    pub events: Vec<(u64, String)>,
+    pub whole_chunks: u64,
+    /// The file ended before its summary: why the reading stopped.
+    pub truncated: Option<String>,
+    /// Every record up to and including the last whole chunk, for `recover` (opcode-free
+    /// copies are rebuilt from the parsed fields).
+    raw: Vec<RawMessage>,
+    schemas: BTreeMap<u16, (String, String, Vec<u8>)>,
+    channel_defs: BTreeMap<u16, (u16, String, String, BTreeMap<String, String>)>,
+}
+
+#[derive(Debug, Clone)]
+struct RawMessage {
+    channel_id: u16,
+    sequence: u32,
+    log_time: u64,
+    publish_time: u64,
+    data: Vec<u8>,
+}
+
+impl LogContents {
+    /// The run's configuration from the metadata.
+    pub fn config(&self) -> Option<Result<antenna_core::config::Config, String>> {
+        let toml = self.metadata.get(METADATA_NAME)?.get("config_toml")?;
+        Some(antenna_core::config::Config::from_toml_str(toml).map_err(|e| e.to_string()))
+    }
+    /// Samples missing from the state sequence, as (after this sequence, how many).
+    pub fn state_gaps(&self) -> Vec<(u64, u64)> {
+        self.states
+            .windows(2)
+            .filter_map(|w| {
+                let missing = w[1].sequence[0].saturating_sub(w[0].sequence[0] + 1);
+                (missing > 0).then_some((w[0].sequence[0], missing))
+            })
+            .collect()
+    }
+    pub fn duration_s(&self) -> f64 {
+        match (self.states.first(), self.states.last()) {
+            (Some(a), Some(b)) => b.time_s[0] - a.time_s[0],
+            _ => 0.0,
+        }
+    }
+}
+
+/// Read a log (all of it, or up to the last whole chunk of a truncated one). A state whose
+/// layout is not this build's is an error, not a misreading.
+pub fn read_log(path: impl AsRef<Path>) -> Result<LogContents, LogError> {
+    let path = path.as_ref();
+    let bytes = std::fs::read(path).map_err(|source| LogError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    read_log_bytes(path, &bytes)
+}
+
+fn read_log_bytes(path: &Path, bytes: &[u8]) -> Result<LogContents, LogError> {
+    let not_ours = |detail: String| LogError::NotAntennaLog {
+        path: path.to_path_buf(),
+        detail,
+    };
+    if bytes.len() < mcap::MAGIC.len() || bytes[..mcap::MAGIC.len()] != *mcap::MAGIC {
+        return Err(not_ours("no MCAP magic at its start".into()));
+    }
+    let mut out = LogContents::default();
+    let reader = mcap::read::LinearReader::new_with_options(
+        bytes,
+        mcap::read::Options::IgnoreEndMagic.into(),
+    )
+    .map_err(|source| LogError::Mcap {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let mut ended = false;
+    for record in reader {
+        let record = match record {
+            Ok(r) => r,
+            Err(e) => {
+                out.truncated = Some(e.to_string());
+                break;
+            }
+        };
+        match record {
+            Record::DataEnd(_) => {
+                ended = true;
+                break;
+            }
+            Record::Chunk { header, data } => {
+                // Parse the whole chunk before taking any of it: a chunk is all or nothing.
+                let inner: Result<Vec<_>, _> =
+                    mcap::read::ChunkReader::new(header, &data).and_then(|r| r.collect());
+                match inner {
+                    Ok(records) => {
+                        for r in records {
+                            take(&mut out, r, path)?;
+                        }
+                        out.whole_chunks += 1;
+                    }
+                    Err(e) => {
+                        out.truncated = Some(format!("a damaged chunk: {e}"));
+                        break;
+                    }
+                }
+            }
+            other => take(&mut out, other, path)?,
+        }
+    }
+    if !ended && out.truncated.is_none() {
+        out.truncated = Some("the file ends before its data-end record".into());
+    }
+    Ok(out)
+}
+
+fn take(out: &mut LogContents, record: Record<'_>, path: &Path) -> Result<(), LogError> {
+    match record {
+        Record::Metadata(m) => {
+            out.metadata.insert(m.name, m.metadata);
+        }
+        Record::Schema { header, data } => {
+            out.schemas
+                .insert(header.id, (header.name, header.encoding, data.into_owned()));
+        }
+        Record::Channel(c) => {
+            let (schema_name, schema_encoding) = out
+                .schemas
+                .get(&c.schema_id)
+                .map(|(n, e, _)| (n.clone(), e.clone()))
+                .unwrap_or_default();
+            if !out.channels.iter().any(|x| x.topic == c.topic) {
+                out.channels.push(ChannelLog {
+                    topic: c.topic.clone(),
+                    schema_name,
+                    schema_encoding,
+                    message_encoding: c.message_encoding.clone(),
+                    messages: 0,
+                    first_log_time_ns: None,
+                    last_log_time_ns: None,
+                });
+            }
+            out.channel_defs
+                .insert(c.id, (c.schema_id, c.topic, c.message_encoding, c.metadata));
+        }
+        Record::Message { header, data } => {
+            let Some((_, topic, _, _)) = out.channel_defs.get(&header.channel_id) else {
+                return Err(LogError::NotAntennaLog {
+                    path: path.to_path_buf(),
+                    detail: format!("a message on unknown channel {}", header.channel_id),
+                });
+            };
+            let topic = topic.clone();
+            if let Some(c) = out.channels.iter_mut().find(|c| c.topic == topic) {
+                c.messages += 1;
+                c.first_log_time_ns.get_or_insert(header.log_time);
+                c.last_log_time_ns = Some(header.log_time);
+            }
+            if topic == STATE_TOPIC {
+                let state = data
+                    .strip_prefix(&CDR_HEADER)
+                    .and_then(AntennaState::from_bytes)
+                    .ok_or_else(|| LogError::NotAntennaLog {
+                        path: path.to_path_buf(),
+                        detail: format!(
+                            "a state of {} bytes; this build reads {} (version {STATE_VERSION})",
+                            data.len(),
+                            CDR_HEADER.len() + AntennaState::SIZE
+                        ),
+                    })?;
+                state.check().map_err(|e| LogError::NotAntennaLog {
+                    path: path.to_path_buf(),
+                    detail: e.to_string(),
+                })?;
+                out.states.push(state);
+            } else if topic == EVENTS_TOPIC {
+                out.events
+                    .push((header.log_time, String::from_utf8_lossy(&data).into_owned()));
+            }
+            out.raw.push(RawMessage {
+                channel_id: header.channel_id,
+                sequence: header.sequence,
+                log_time: header.log_time,
+                publish_time: header.publish_time,
+                data: data.into_owned(),
+            });
+        }
+        _ => {}
+    }
+    Ok(())
+}
+
+/// What `recover` saved.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecoverReport {
+    pub messages: u64,
+    pub states: u64,
+    pub whole_chunks: u64,
+    /// Why the input's reading stopped (None: it was whole).
+    pub truncated: Option<String>,
+}
+
+/// Rewrite `input` (truncated, say) up to its last whole chunk as a valid log at `output`.
+pub fn recover(
+    input: impl AsRef<Path>,
+    output: impl AsRef<Path>,
+) -> Result<RecoverReport, LogError> {
+    let contents = read_log(&input)?;
+    let output = output.as_ref();
+    let mcap_err = |source| LogError::Mcap {
+        path: output.to_path_buf(),
+        source,
+    };
+    let file = File::create(output).map_err(|source| LogError::Io {
+        path: output.to_path_buf(),
+        source,
+    })?;
+    let mut writer = WriteOptions::new()
+        .compression(Some(Compression::Zstd))
+        .profile("")
+        .create(BufWriter::new(file))
+        .map_err(mcap_err)?;
+    for (name, metadata) in &contents.metadata {
+        writer
+            .write_metadata(&Metadata {
+                name: name.clone(),
+                metadata: metadata.clone(),
+            })
+            .map_err(mcap_err)?;
+    }
+    let mut schema_ids = BTreeMap::new();
+    for (id, (name, encoding, data)) in &contents.schemas {
+        schema_ids.insert(
+            *id,
+            writer.add_schema(name, encoding, data).map_err(mcap_err)?,
+        );
+    }
+    let mut channel_ids = BTreeMap::new();
+    for (id, (schema, topic, encoding, metadata)) in &contents.channel_defs {
+        let schema = schema_ids.get(schema).copied().unwrap_or(0);
+        channel_ids.insert(
+            *id,
+            writer
+                .add_channel(schema, topic, encoding, metadata)
+                .map_err(mcap_err)?,
+        );
+    }
+    for m in &contents.raw {
+        let header = MessageHeader {
+            channel_id: channel_ids[&m.channel_id],
+            sequence: m.sequence,
+            log_time: m.log_time,
+            publish_time: m.publish_time,
+        };
+        writer
+            .write_to_known_channel(&header, &m.data)
+            .map_err(mcap_err)?;
+    }
+    writer.finish().map_err(mcap_err)?;
+    writer.into_inner().flush().map_err(|source| LogError::Io {
+        path: output.to_path_buf(),
+        source,
+    })?;
+    Ok(RecoverReport {
+        messages: contents.raw.len() as u64,
+        states: contents.states.len() as u64,
+        whole_chunks: contents.whole_chunks,
+        truncated: contents.truncated,
+    })
+}
+
+/// `antenna info`: channels, counts, duration, gaps, in words.
+pub fn describe(contents: &LogContents) -> String {
+    let mut text = String::new();
+    if let Some(m) = contents.metadata.get(METADATA_NAME) {
+        text += &format!(
+            "antenna {} on {}, state version {}\n",
+            m.get("software_version").map_or("?", |s| s.as_str()),
+            m.get("backend").map_or("?", |s| s.as_str()),
+            m.get("state_version").map_or("?", |s| s.as_str()),
+        );
+    }
+    for c in &contents.channels {
+        let span = match (c.first_log_time_ns, c.last_log_time_ns) {
+            (Some(a), Some(b)) => (b - a) as f64 * 1e-9,
+            _ => 0.0,
+        };
+        text += &format!(
+            "{:<18} {:>9} messages over {:>9.3} s  ({} / {}: {})\n",
+            c.topic, c.messages, span, c.message_encoding, c.schema_encoding, c.schema_name
+        );
+    }
+    if let (Some(a), Some(b)) = (contents.states.first(), contents.states.last()) {
+        text += &format!(
+            "ticks {} .. {}, {:.3} s\n",
+            a.tick[0],
+            b.tick[0],
+            contents.duration_s()
+        );
+    }
+    let gaps = contents.state_gaps();
+    let missing: u64 = gaps.iter().map(|g| g.1).sum();
+    text += &format!("gaps: {} ({} samples missing)\n", gaps.len(), missing);
+    for (after, n) in gaps.iter().take(10) {
+        text += &format!("  {n} missing after sequence {after}\n");
+    }
+    text += &format!("whole chunks: {}\n", contents.whole_chunks);
+    if let Some(why) = &contents.truncated {
+        text += &format!("truncated: read up to the last whole chunk ({why})\n");
+    }
+    text
+}

@@ -1,0 +1,503 @@
+//! [`AntennaState`]: what the engine did at one tick, as one fixed-size `#[repr(C)]` value.
+//!
+//! It is published through iceoryx2 every tick and recorded in MCAP byte for byte. Its layout
+//! is described once, by [`STATE_FIELDS`] (generated with the struct), from which come the
+//! recorded schema (a ROS 2 message definition, decoded by Foxglove and `mcap-ros2-support`)
+//! and the layout Python checks its ctypes structure against. Every field is naturally aligned
+//! and the struct has no padding, so its bytes are also its CDR encoding.
+//!
+//! Change a field, and bump [`STATE_VERSION`]: a subscriber built for another version is then
+//! refused (iceoryx2 checks the type name, size and alignment; [`AntennaState::check`] the
+//! version and the torn-sample guard).
+
+use antenna_core::config::ControlMode;
+use antenna_core::engine::EngineOutput;
+use antenna_core::exploration::{Phase, StopReason, TaskEvent};
+use antenna_core::frames;
+use iceoryx2::prelude::ZeroCopySend;
+use nalgebra::Vector3;
+
+use crate::hardware::SensorFrame;
+use crate::runtime::TickInfo;
+
+/// The iceoryx2 type name of [`AntennaState`] (Python's ctypes structure says the same).
+pub const STATE_TYPE_NAME: &str = "antenna::AntennaState";
+/// Bumped with every change of [`AntennaState`]'s fields.
+pub const STATE_VERSION: u32 = 1;
+/// The ROS 2 message name of the recorded schema.
+pub const STATE_SCHEMA_NAME: &str = "antenna_msgs/msg/AntennaState";
+/// "No tick" in the tick fields.
+pub const NO_TICK: u64 = u64::MAX;
+
+/// A primitive of the state's layout.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FieldType {
+    F64,
+    U64,
+    U32,
+}
+
+impl FieldType {
+    pub fn size(self) -> usize {
+        match self {
+            FieldType::F64 | FieldType::U64 => 8,
+            FieldType::U32 => 4,
+        }
+    }
+    /// The ROS 2 message type.
+    pub fn ros2(self) -> &'static str {
+        match self {
+            FieldType::F64 => "float64",
+            FieldType::U64 => "uint64",
+            FieldType::U32 => "uint32",
+        }
+    }
+    /// The name Python's layout check uses ("f64", "u64", "u32", as iceoryx2 names them).
+    pub fn name(self) -> &'static str {
+        match self {
+            FieldType::F64 => "f64",
+            FieldType::U64 => "u64",
+            FieldType::U32 => "u32",
+        }
+    }
+}
+
+/// One field of [`AntennaState`]: its name, element type, element count and byte offset.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Field {
+    pub name: &'static str,
+    pub ty: FieldType,
+    pub count: usize,
+    pub offset: usize,
+}
+
+macro_rules! field_type {
+    (f64) => {
+        FieldType::F64
+    };
+    (u64) => {
+        FieldType::U64
+    };
+    (u32) => {
+        FieldType::U32
+    };
+}
+
+/// The struct and its field table from one list, so the two cannot disagree.
+macro_rules! state_payload {
+    ($(#[$meta:meta])* pub struct $name:ident {
+        $($(#[doc = $doc:literal])* $field:ident : $ty:tt [$count:literal],)*
+    }) => {
+        $(#[$meta])*
+        pub struct $name {
+            $($(#[doc = $doc])* pub $field: [$ty; $count],)*
+        }
+        /// The fields of [`AntennaState`], in order.
+        pub const STATE_FIELDS: &[Field] = &[
+            $(Field {
+                name: stringify!($field),
+                ty: field_type!($ty),
+                count: $count,
+                offset: core::mem::offset_of!($name, $field),
+            },)*
+        ];
+    };
+}
+
+state_payload! {
+    /// The state at one tick. Angles in rad, lengths in m, forces in N, torques in N m, volts.
+    /// Scalars are arrays of one so that every field has the same shape in the table; bit sets
+    /// and codes are documented on their fields. NaN means "not available".
+    #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+    #[type_name("antenna::AntennaState")]
+    #[repr(C)]
+    pub struct AntennaState {
+        /// [`STATE_VERSION`].
+        version: u32[1],
+        /// 0 motor only, 1 complete, 2 integer.
+        control_mode: u32[1],
+        /// The engine's tick index.
+        tick: u64[1],
+        /// Samples published before this one by this publisher: a gap is a lost sample.
+        sequence: u64[1],
+        /// CLOCK_MONOTONIC when the sample was written (ns; 0 in a simulated run).
+        publish_time_ns: u64[1],
+        /// The tick's deadline and wake-up on the runner's clock (ns).
+        deadline_ns: u64[1],
+        wake_ns: u64[1],
+        /// The sensors' time (s).
+        time_s: f64[1],
+        /// Motor angles theta1, theta2 (beam side).
+        encoder_rad: f64[2],
+        /// The force/torque sensor in X', Y', Z'.
+        force_n: f64[3],
+        torque_nm: f64[3],
+        /// Bits 0-3: azimuth min, azimuth max, attitude min, attitude max.
+        limit_switches: u32[1],
+        /// Bit 0: the F/T sensor saturated; bit 1: the detectors refused the sample.
+        sensor_flags: u32[1],
+        /// The tip reference phi* and its rate.
+        reference_rad: f64[2],
+        reference_rate_rad_s: f64[2],
+        /// theta*, the motor references of the inner loops.
+        motor_reference_rad: f64[2],
+        /// The command (zero on the tick the motors were cut).
+        voltage_v: f64[2],
+        torque_error_nm: f64[2],
+        /// Gamma1, Gamma2.
+        coupling_torque_nm: f64[2],
+        /// The estimated tip: its angles phi1, phi2, world position and deflections.
+        tip_angles_rad: f64[2],
+        tip_position_m: f64[3],
+        tip_deflection_m: f64[2],
+        deflection_bound_m: f64[1],
+        /// |r^f|, d|r^f|/dt, |s^f|, d|s^f|/dt.
+        detector_signals: f64[4],
+        /// Bits 0-3: the detector fired at this tick.
+        detector_fired: u32[1],
+        /// Bits 0-3: the detector is latched (fired, not yet re-armed).
+        detector_latched: u32[1],
+        /// The tick each detector last fired ([`NO_TICK`]: never or re-armed).
+        detector_latched_tick: u64[4],
+        /// 0 free, 1 a detector is latched, 2 the task presses or holds a contact.
+        contact_state: u32[1],
+        /// 0 no task, else the exploration phase's code + 1.
+        task_phase: u32[1],
+        /// 0 none, else the task's stop reason's code (see [`stop_reason_code`]).
+        task_stop_reason: u32[1],
+        /// Taps made so far.
+        taps: u32[1],
+        /// The last tap: x_c, its world point, its detection tick.
+        contact_arc_length_m: f64[1],
+        contact_point_m: f64[3],
+        contact_tick: u64[1],
+        /// The operator's command handled before this tick (one at most per tick): its kind
+        /// (0: none), 0 if accepted or its refusal code, the commands handled so far, its mode.
+        command_kind: u32[1],
+        command_refusal: u32[1],
+        commands: u32[1],
+        command_mode: u32[1],
+        command_id: u64[1],
+        command_target_rad: f64[2],
+        command_duration_s: f64[1],
+        /// Bit 0 controller fault, bit 1-2 actuator saturated (azimuth, attitude), bit 3 a
+        /// safety fault was seen (see `safety_fault`), bit 4 the motors were cut at this tick.
+        fault_flags: u32[1],
+        /// 0 none, else the runner's safety fault's code (see `SafetyFault::code`).
+        safety_fault: u32[1],
+        /// Equal to `sequence`: a sample whose two ends disagree was torn.
+        sequence_check: u64[1],
+    }
+}
+
+/// Bits of [`AntennaState::fault_flags`].
+pub mod fault_bits {
+    pub const CONTROLLER: u32 = 1 << 0;
+    pub const SATURATED_AZIMUTH: u32 = 1 << 1;
+    pub const SATURATED_ATTITUDE: u32 = 1 << 2;
+    pub const SAFETY: u32 = 1 << 3;
+    pub const CUT: u32 = 1 << 4;
+}
+
+/// What is wrong with a received sample.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum StateCheckError {
+    #[error("state version {got}, this build reads version {expected}")]
+    Version { got: u32, expected: u32 },
+    #[error("torn sample: sequence {sequence} but check {check}")]
+    Torn { sequence: u64, check: u64 },
+}
+
+impl Default for AntennaState {
+    fn default() -> Self {
+        // Plain data: all zeros is a valid value; NaN where zero would be a lie.
+        let mut s: AntennaState = unsafe { core::mem::zeroed() };
+        s.version = [STATE_VERSION];
+        s.tip_angles_rad = [f64::NAN; 2];
+        s.tip_position_m = [f64::NAN; 3];
+        s.tip_deflection_m = [f64::NAN; 2];
+        s.contact_arc_length_m = [f64::NAN];
+        s.contact_point_m = [f64::NAN; 3];
+        s.contact_tick = [NO_TICK];
+        s.detector_latched_tick = [NO_TICK; 4];
+        s
+    }
+}
+
+impl AntennaState {
+    pub const SIZE: usize = core::mem::size_of::<AntennaState>();
+
+    /// The version and the torn-sample guard.
+    pub fn check(&self) -> Result<(), StateCheckError> {
+        if self.version[0] != STATE_VERSION {
+            return Err(StateCheckError::Version {
+                got: self.version[0],
+                expected: STATE_VERSION,
+            });
+        }
+        if self.sequence[0] != self.sequence_check[0] {
+            return Err(StateCheckError::Torn {
+                sequence: self.sequence[0],
+                check: self.sequence_check[0],
+            });
+        }
+        Ok(())
+    }
+
+    /// The state's bytes (its CDR body as well).
+    pub fn as_bytes(&self) -> &[u8] {
+        // SAFETY: repr(C) plain data without padding (checked by a test), so every byte is
+        // initialised.
+        unsafe { core::slice::from_raw_parts((self as *const Self).cast::<u8>(), Self::SIZE) }
+    }
+
+    /// A state from its bytes; None for a wrong length.
+    pub fn from_bytes(bytes: &[u8]) -> Option<Self> {
+        if bytes.len() != Self::SIZE {
+            return None;
+        }
+        let mut s = Self::default();
+        // SAFETY: every bit pattern is a valid AntennaState (integers and floats only).
+        unsafe {
+            core::ptr::copy_nonoverlapping(
+                bytes.as_ptr(),
+                (&mut s as *mut Self).cast::<u8>(),
+                Self::SIZE,
+            );
+        }
+        Some(s)
+    }
+}
+
+/// The ROS 2 message definition of [`AntennaState`] (the recorded schema).
+pub fn ros2_message_definition() -> String {
+    let mut text = String::new();
+    for f in STATE_FIELDS {
+        if f.count == 1 {
+            text += &format!("{} {}\n", f.ty.ros2(), f.name);
+        } else {
+            text += &format!("{}[{}] {}\n", f.ty.ros2(), f.count, f.name);
+        }
+    }
+    text
+}
+
+pub fn control_mode_code(mode: ControlMode) -> u32 {
+    match mode {
+        ControlMode::MotorOnly => 0,
+        ControlMode::Complete => 1,
+        ControlMode::Integer => 2,
+    }
+}
+
+pub fn stop_reason_code(reason: StopReason) -> u32 {
+    match reason {
+        StopReason::DeflectionLimit => 1,
+        StopReason::Operator => 2,
+        StopReason::Safety => 3,
+        StopReason::SensorFault => 4,
+        StopReason::ControllerFault => 5,
+        StopReason::DetectorNotArmed => 6,
+    }
+}
+
+/// Builds each tick's [`AntennaState`], keeping what outlives a tick (the sequence, the last
+/// tap, the stop reason). Allocation free.
+#[derive(Debug, Clone, Default)]
+pub struct StateBuilder {
+    sequence: u64,
+    taps: u32,
+    stop_reason: u32,
+    contact_arc_length_m: f64,
+    contact_point_m: [f64; 3],
+    contact_tick: u64,
+    seen_tap: bool,
+    commands: u32,
+    pending_command: Option<(super::command::AntennaCommand, u32)>,
+}
+
+impl StateBuilder {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The command handled before the next tick, and its outcome (0 accepted, else the
+    /// refusal code): the next state carries it.
+    pub fn command_handled(&mut self, command: &super::command::AntennaCommand, refusal: u32) {
+        self.commands += 1;
+        self.pending_command = Some((*command, refusal));
+    }
+
+    /// Samples built so far.
+    pub fn sequence(&self) -> u64 {
+        self.sequence
+    }
+
+    /// The state of one tick. `safety_fault` is the runner's fault code (0 none); `cut` says
+    /// the motors got zero volts at this tick instead of the engine's command.
+    pub fn build(
+        &mut self,
+        tick: &TickInfo,
+        frame: &SensorFrame,
+        out: &EngineOutput,
+        safety_fault: u32,
+        cut: bool,
+        publish_time_ns: u64,
+    ) -> AntennaState {
+        let mut s = AntennaState::default();
+        self.fill(&mut s, tick, frame, out, safety_fault, cut, publish_time_ns);
+        s
+    }
+
+    /// As [`Self::build`], writing into `s` (an iceoryx2 sample, say).
+    #[allow(clippy::too_many_arguments)]
+    pub fn fill(
+        &mut self,
+        s: &mut AntennaState,
+        tick: &TickInfo,
+        frame: &SensorFrame,
+        out: &EngineOutput,
+        safety_fault: u32,
+        cut: bool,
+        publish_time_ns: u64,
+    ) {
+        if let Some(task) = out.task {
+            match task.event {
+                Some(TaskEvent::Tapped(p)) => {
+                    self.taps += 1;
+                    self.seen_tap = true;
+                    self.contact_arc_length_m = p.contact.arc_length_m;
+                    self.contact_point_m = p.position_m;
+                    self.contact_tick = p.detection_tick;
+                }
+                Some(TaskEvent::Stopped(r)) => self.stop_reason = stop_reason_code(r),
+                _ => {}
+            }
+        }
+        *s = AntennaState::default();
+        s.control_mode = [control_mode_code(out.mode)];
+        s.tick = [frame.tick];
+        s.sequence = [self.sequence];
+        s.sequence_check = [self.sequence];
+        s.publish_time_ns = [publish_time_ns];
+        s.deadline_ns = [tick.deadline_ns];
+        s.wake_ns = [tick.wake_ns];
+        s.time_s = [frame.time_s];
+        s.encoder_rad = frame.encoder_rad;
+        s.force_n = frame.wrench.force_n;
+        s.torque_nm = frame.wrench.torque_nm;
+        s.limit_switches = [bits(&frame.limit_switches.as_array())];
+        s.sensor_flags =
+            [u32::from(frame.wrench_saturated) | (u32::from(out.detection.fault) << 1)];
+        s.reference_rad = [out.reference[0].position, out.reference[1].position];
+        s.reference_rate_rad_s = [out.reference[0].velocity, out.reference[1].velocity];
+        s.motor_reference_rad = out.control.motor_reference_rad;
+        s.voltage_v = if cut { [0.0; 2] } else { out.voltage_v };
+        s.torque_error_nm = out.control.torque_error_nm;
+        s.coupling_torque_nm = frames::coupling_torques(&frame.wrench.torque_nm);
+        if let Some(tip) = out.tip {
+            let (phi1, phi2) = frames::spherical_angles(&Vector3::from(tip.position_m));
+            s.tip_angles_rad = [phi1, phi2];
+            s.tip_position_m = tip.position_m;
+            s.tip_deflection_m = tip.deflection_m;
+        }
+        s.deflection_bound_m = [out.deflection_bound_m];
+        s.detector_signals = out.detection.signals;
+        s.detector_fired = [bits(&out.detection.fired)];
+        let latched = out.detection.latched_tick.map(|t| t.is_some());
+        s.detector_latched = [bits(&latched)];
+        s.detector_latched_tick = out.detection.latched_tick.map(|t| t.unwrap_or(NO_TICK));
+        let phase = out.task.map(|t| t.phase);
+        let pressing = matches!(phase, Some(Phase::Press | Phase::Hold));
+        s.contact_state = [if pressing {
+            2
+        } else if latched.iter().any(|&l| l) {
+            1
+        } else {
+            0
+        }];
+        s.task_phase = [phase.map_or(0, |p| p.code() as u32 + 1)];
+        s.task_stop_reason = [self.stop_reason];
+        s.taps = [self.taps];
+        if self.seen_tap {
+            s.contact_arc_length_m = [self.contact_arc_length_m];
+            s.contact_point_m = self.contact_point_m;
+            s.contact_tick = [self.contact_tick];
+        }
+        s.commands = [self.commands];
+        if let Some((c, refusal)) = self.pending_command.take() {
+            s.command_kind = [c.kind];
+            s.command_refusal = [refusal];
+            s.command_mode = [c.mode];
+            s.command_id = [c.id];
+            s.command_target_rad = c.target_rad;
+            s.command_duration_s = [c.duration_s];
+        }
+        let c = &out.control;
+        s.fault_flags = [u32::from(c.fault.is_some())
+            | (u32::from(c.saturated[0]) << 1)
+            | (u32::from(c.saturated[1]) << 2)
+            | (u32::from(safety_fault != 0) << 3)
+            | (u32::from(cut) << 4)];
+        s.safety_fault = [safety_fault];
+        self.sequence += 1;
+    }
+}
+
+fn bits<const N: usize>(flags: &[bool; N]) -> u32 {
+    flags
+        .iter()
+        .enumerate()
+        .fold(0, |acc, (i, &b)| acc | (u32::from(b) << i))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_table_covers_the_struct_without_padding() {
+        let mut next = 0;
+        for f in STATE_FIELDS {
+            assert_eq!(
+                f.offset, next,
+                "{} is not where the last field ended",
+                f.name
+            );
+            assert_eq!(f.offset % f.ty.size(), 0, "{} is not aligned", f.name);
+            next = f.offset + f.ty.size() * f.count;
+        }
+        assert_eq!(next, AntennaState::SIZE, "trailing padding");
+        assert_eq!(core::mem::align_of::<AntennaState>(), 8);
+        assert_eq!(STATE_FIELDS.last().unwrap().name, "sequence_check");
+    }
+
+    #[test]
+    fn bytes_round_trip_and_the_guards_hold() {
+        let s = AntennaState {
+            sequence: [41],
+            sequence_check: [41],
+            encoder_rad: [0.25, -0.5],
+            ..Default::default()
+        };
+        let back = AntennaState::from_bytes(s.as_bytes()).unwrap();
+        assert_eq!(back.encoder_rad, s.encoder_rad);
+        assert!(back.check().is_ok());
+        assert!(AntennaState::from_bytes(&s.as_bytes()[1..]).is_none());
+        let mut torn = back;
+        torn.sequence_check = [40];
+        assert!(matches!(torn.check(), Err(StateCheckError::Torn { .. })));
+        let mut old = back;
+        old.version = [STATE_VERSION + 1];
+        assert!(matches!(old.check(), Err(StateCheckError::Version { .. })));
+    }
+
+    #[test]
+    fn the_schema_names_every_field_with_its_type() {
+        let text = ros2_message_definition();
+        assert!(text.starts_with("uint32 version\n"));
+        assert!(text.contains("float64[3] force_n\n"));
+        assert!(text.contains("uint64[4] detector_latched_tick\n"));
+        assert_eq!(text.lines().count(), STATE_FIELDS.len());
+    }
+}
