@@ -8,6 +8,10 @@ import numpy.typing as npt
 from typing_extensions import Self
 
 __all__ = [
+    "layouts",
+    "describe_log",
+    "recover_log",
+    "replay_log",
     "Config",
     "Twin",
     "Controller",
@@ -119,10 +123,12 @@ class Twin:
         max_seconds: float = 600.0,
         points: npt.ArrayLike | None = None,
         record: bool = True,
+        log: str | PathLike[str] | None = None,
     ) -> dict[str, Any]:
         """The exploration task on the twin: "points" (taps with their truth), "missed",
-        "stop_reason", "finished", "ticks", "sweep_direction", "phase_names" and, with
-        ``record``, "recording" (with an "engine" dict)."""
+        "stop_reason", "finished", "ticks", "sweep_direction", "phase_names", with
+        ``record`` "recording" (with an "engine" dict), and with ``log`` the MCAP log's
+        summary under "log"."""
 
 _Lag = dict[str, float]
 
@@ -243,3 +249,16 @@ class ContactDetector:
         torque_nm: npt.ArrayLike,
         force_n: npt.ArrayLike,
     ) -> npt.NDArray[np.float64]: ...
+
+def layouts() -> dict[str, dict[str, Any]]:
+    """The Rust layouts of the shared-memory payloads ("AntennaState", "AntennaCommand",
+    "CommandReply"): type_name, size, alignment, version and fields (name, type, count, offset)."""
+
+def describe_log(path: str | PathLike[str]) -> str:
+    """A log's channels, counts, duration, gaps and truncation, in words (``antenna info``)."""
+
+def recover_log(path: str | PathLike[str], out: str | PathLike[str]) -> dict[str, Any]:
+    """Rewrite a truncated log up to its last whole chunk (``antenna recover``)."""
+
+def replay_log(path: str | PathLike[str], config: Config | None = None) -> dict[str, Any]:
+    """Replay a log through a new engine; "mismatched_ticks" and the first differing tick."""

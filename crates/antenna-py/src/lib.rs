@@ -4,6 +4,7 @@
 mod control;
 mod estimation;
 mod exploration;
+mod logs;
 
 use antenna_core::config::{Config as CoreConfig, ConfigError as CoreConfigError, ObjectConfig};
 use antenna_hw::twin::{
@@ -537,9 +538,10 @@ impl Twin {
     /// twin, the whole engine stepping every tick, until the task ends or `max_seconds` of
     /// simulated time pass. Returns the taps (each with the twin's truth), the missed heights,
     /// the stop reason, and with `record` every tick's signals under "recording" (the twin's)
-    /// with an "engine" entry. `points` are arc lengths whose positions are recorded.
-    /// Releases the GIL.
-    #[pyo3(signature = (config = None, max_seconds = 600.0, points = None, record = true))]
+    /// with an "engine" entry. `points` are arc lengths whose positions are recorded. With
+    /// `log`, every tick's state is written to that MCAP file as the robot's recorder writes
+    /// it (its summary under "log"). Releases the GIL.
+    #[pyo3(signature = (config = None, max_seconds = 600.0, points = None, record = true, log = None))]
     fn explore<'py>(
         &mut self,
         py: Python<'py>,
@@ -547,6 +549,7 @@ impl Twin {
         max_seconds: f64,
         points: Option<PyArrayLike1<'py, f64, AllowTypeChange>>,
         record: bool,
+        log: Option<std::path::PathBuf>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let c = config
             .map(|c| c.inner.clone())
@@ -560,10 +563,31 @@ impl Twin {
             .map_err(|e| ConfigError::new_err(e.to_string()))?;
         let ticks = (max_seconds / c.simulation.tick_s).ceil() as usize;
         let p = self::points(points)?;
+        let mut writer = match &log {
+            Some(path) => {
+                let meta = antenna_hw::telemetry::ipc::RunMeta::new(&c, "twin");
+                Some(
+                    antenna_hw::logging::LogWriter::create(path, &meta)
+                        .map_err(|e| pyo3::exceptions::PyOSError::new_err(e.to_string()))?,
+                )
+            }
+            None => None,
+        };
         let plant = &mut self.plant;
-        let (rec, eng, found, result) =
-            py.detach(|| plant.run_exploration(&mut engine, ticks, &p, record));
+        let (rec, eng, found, result) = py.detach(|| {
+            plant.run_exploration_logged(&mut engine, ticks, &p, record, writer.as_mut())
+        });
+        let log_error = found.log_error.clone();
         let out = exploration::exploration_to_dict(py, found)?;
+        if let Some(w) = writer {
+            let summary = py
+                .detach(|| w.finish())
+                .map_err(|e| pyo3::exceptions::PyOSError::new_err(e.to_string()))?;
+            if let Some(e) = log_error {
+                return Err(pyo3::exceptions::PyOSError::new_err(e));
+            }
+            out.set_item("log", logs::summary_to_dict(py, &summary)?)?;
+        }
         if record {
             let dict = recording_to_dict(py, rec)?;
             dict.set_item("engine", exploration::engine_to_dict(py, eng)?)?;
@@ -690,6 +714,10 @@ fn _engine(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(control::zoh, m)?)?;
     m.add_function(wrap_pyfunction!(control::joint_move, m)?)?;
     m.add_function(wrap_pyfunction!(exploration::profile, m)?)?;
+    m.add_function(wrap_pyfunction!(logs::layouts, m)?)?;
+    m.add_function(wrap_pyfunction!(logs::describe_log, m)?)?;
+    m.add_function(wrap_pyfunction!(logs::recover_log, m)?)?;
+    m.add_function(wrap_pyfunction!(logs::replay_log, m)?)?;
     m.add("ConfigError", m.py().get_type::<ConfigError>())?;
     m.add("InputError", m.py().get_type::<InputError>())?;
     m.add("TwinStopped", m.py().get_type::<TwinStopped>())?;

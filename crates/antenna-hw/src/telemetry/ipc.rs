@@ -12,6 +12,7 @@
 //! (SIGKILL) are removed when a node is created.
 
 use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::port::server::Server;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
@@ -21,6 +22,8 @@ use super::state::AntennaState;
 
 /// The largest subscriber buffer a subscriber may ask for (4 s at 1 kHz).
 pub const MAX_SUBSCRIBER_BUFFER: usize = 4096;
+/// How often (ticks) the meta publisher connects to new subscribers.
+pub const META_CONNECT_TICKS: u32 = 16;
 /// Subscribers one state service serves.
 pub const MAX_SUBSCRIBERS: usize = 16;
 /// Commands taken per tick (the rest wait): one, so that each state carries the whole
@@ -126,9 +129,11 @@ type CommandService = iceoryx2::service::port_factory::request_response::PortFac
 pub struct EngineEndpoint {
     // Field order is drop order: ports before their services, services before the node.
     state: Publisher<ipc::Service, AntennaState, ()>,
-    _meta: Publisher<ipc::Service, [u8], ()>,
+    meta: Publisher<ipc::Service, [u8], ()>,
     commands: Server<ipc::Service, AntennaCommand, (), CommandReply, ()>,
     state_name: String,
+    /// Ticks since the meta publisher last looked for new subscribers.
+    meta_age: std::cell::Cell<u32>,
     _services: (StateService, MetaService, CommandService),
     _node: Node<ipc::Service>,
     pub dead_nodes_cleaned: u64,
@@ -195,9 +200,10 @@ impl EngineEndpoint {
             .map_err(|e| service_error(command_name.as_str(), e))?;
         Ok(Self {
             state,
-            _meta: meta_publisher,
+            meta: meta_publisher,
             commands,
             state_name: state_name.to_string(),
+            meta_age: std::cell::Cell::new(0),
             _services: (state_service, meta_service, command_service),
             _node: node,
             dead_nodes_cleaned,
@@ -212,6 +218,15 @@ impl EngineEndpoint {
         };
         let sample = self.state.loan_uninit().map_err(|e| err(&e))?;
         sample.write_payload(*state).send().map_err(|e| err(&e))?;
+        // The meta is sent once; a subscriber that came later gets it from the history when
+        // the publisher connects to it, which it does here (cheap when nothing changed).
+        let age = self.meta_age.get() + 1;
+        if age >= META_CONNECT_TICKS {
+            let _ = self.meta.update_connections();
+            self.meta_age.set(0);
+        } else {
+            self.meta_age.set(age);
+        }
         Ok(())
     }
 

@@ -6,6 +6,9 @@ use antenna_core::engine::{Engine, EngineInput};
 use antenna_core::exploration::{ContactedPoint, StopReason, TaskEvent};
 
 use super::closed_loop::mode_code;
+use crate::logging::LogWriter;
+use crate::runtime::TickInfo;
+use crate::telemetry::StateBuilder;
 use super::{Plant, Recording, TwinError};
 
 /// The engine's signals per tick, flat like [`Recording`].
@@ -76,6 +79,8 @@ pub struct Exploration {
     pub finished: bool,
     pub ticks: usize,
     pub sweep_direction: f64,
+    /// Why the run's log stopped early, if it did.
+    pub log_error: Option<String>,
 }
 
 impl Plant {
@@ -94,6 +99,25 @@ impl Plant {
         Exploration,
         Result<(), TwinError>,
     ) {
+        self.run_exploration_logged(engine, max_ticks, point_arc_lengths_m, record, None)
+    }
+
+    /// As [`Self::run_exploration`], writing every tick's state to `log` as the robot's
+    /// recorder would (a failure to write ends the log and is reported in `log_error`).
+    pub fn run_exploration_logged(
+        &mut self,
+        engine: &mut Engine,
+        max_ticks: usize,
+        point_arc_lengths_m: &[f64],
+        record: bool,
+        mut log: Option<&mut LogWriter>,
+    ) -> (
+        Recording,
+        EngineRecording,
+        Exploration,
+        Result<(), TwinError>,
+    ) {
+        let mut states = StateBuilder::new();
         let capacity = if record { max_ticks.min(10_000_000) } else { 0 };
         let mut rec = Recording::with_capacity(capacity, point_arc_lengths_m);
         let mut eng = EngineRecording::with_capacity(capacity);
@@ -128,6 +152,18 @@ impl Plant {
                 Some(TaskEvent::Missed { index }) => found.missed.push(index),
                 Some(TaskEvent::Stopped(reason)) => found.stop_reason = Some(reason),
                 Some(TaskEvent::Done) | None => {}
+            }
+            if let Some(writer) = log.as_deref_mut() {
+                let tick = TickInfo {
+                    index: found.ticks as u64,
+                    deadline_ns: 0,
+                    wake_ns: 0,
+                };
+                let state = states.build(&tick, &frame, &out, 0, false, 0);
+                if let Err(e) = writer.write_state(&state) {
+                    found.log_error = Some(e.to_string());
+                    log = None;
+                }
             }
             if let Err(e) = self.step_voltage(out.voltage_v) {
                 result = Err(e);

@@ -1,0 +1,168 @@
+//! Logs and the state's layout, for Python: the layouts Python's ctypes structures are
+//! checked against, and the Rust side of `antenna info`, `recover` and `replay`.
+
+use std::path::PathBuf;
+
+use antenna_hw::logging::{self, LogSummary};
+use antenna_hw::telemetry::command::{AntennaCommand, CommandReply, REASON_BYTES};
+use antenna_hw::telemetry::state::{AntennaState, STATE_FIELDS, STATE_TYPE_NAME, STATE_VERSION};
+use pyo3::exceptions::{PyOSError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::Config;
+
+fn log_err(e: logging::LogError) -> PyErr {
+    match e {
+        logging::LogError::Io { .. } => PyOSError::new_err(e.to_string()),
+        _ => PyValueError::new_err(e.to_string()),
+    }
+}
+
+pub(crate) fn summary_to_dict<'py>(py: Python<'py>, s: &LogSummary) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("path", s.path.clone())?;
+    d.set_item("states", s.states)?;
+    d.set_item("events", s.events)?;
+    d.set_item("lost_samples", s.lost_samples)?;
+    d.set_item("bytes", s.bytes)?;
+    Ok(d)
+}
+
+type FieldRow = (&'static str, &'static str, usize, usize);
+
+fn layout<'py>(
+    py: Python<'py>,
+    type_name: &str,
+    size: usize,
+    alignment: usize,
+    version: u32,
+    fields: Vec<FieldRow>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("type_name", type_name)?;
+    d.set_item("size", size)?;
+    d.set_item("alignment", alignment)?;
+    d.set_item("version", version)?;
+    d.set_item("fields", fields)?;
+    Ok(d)
+}
+
+/// The Rust layouts of the shared-memory payloads: for each, its iceoryx2 type name, size,
+/// alignment, version and fields as (name, type, count, byte offset); types are "f64", "u64",
+/// "u32" and "u8".
+#[pyfunction]
+pub(crate) fn layouts(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    use antenna_hw::telemetry::command::{COMMAND_TYPE_NAME, COMMAND_VERSION, REPLY_TYPE_NAME};
+    use core::mem::{align_of, offset_of, size_of};
+    let out = PyDict::new(py);
+    let state_fields = STATE_FIELDS
+        .iter()
+        .map(|f| (f.name, f.ty.name(), f.count, f.offset))
+        .collect();
+    out.set_item(
+        "AntennaState",
+        layout(
+            py,
+            STATE_TYPE_NAME,
+            size_of::<AntennaState>(),
+            align_of::<AntennaState>(),
+            STATE_VERSION,
+            state_fields,
+        )?,
+    )?;
+    macro_rules! row {
+        ($t:ty, $f:ident, $ty:literal, $n:expr) => {
+            (stringify!($f), $ty, $n, offset_of!($t, $f))
+        };
+    }
+    out.set_item(
+        "AntennaCommand",
+        layout(
+            py,
+            COMMAND_TYPE_NAME,
+            size_of::<AntennaCommand>(),
+            align_of::<AntennaCommand>(),
+            COMMAND_VERSION,
+            vec![
+                row!(AntennaCommand, version, "u32", 1),
+                row!(AntennaCommand, kind, "u32", 1),
+                row!(AntennaCommand, id, "u64", 1),
+                row!(AntennaCommand, mode, "u32", 1),
+                row!(AntennaCommand, reserved, "u32", 1),
+                row!(AntennaCommand, target_rad, "f64", 2),
+                row!(AntennaCommand, duration_s, "f64", 1),
+            ],
+        )?,
+    )?;
+    out.set_item(
+        "CommandReply",
+        layout(
+            py,
+            REPLY_TYPE_NAME,
+            size_of::<CommandReply>(),
+            align_of::<CommandReply>(),
+            COMMAND_VERSION,
+            vec![
+                row!(CommandReply, version, "u32", 1),
+                row!(CommandReply, accepted, "u32", 1),
+                row!(CommandReply, id, "u64", 1),
+                row!(CommandReply, tick, "u64", 1),
+                row!(CommandReply, code, "u32", 1),
+                row!(CommandReply, reserved, "u32", 1),
+                row!(CommandReply, reason, "u8", REASON_BYTES),
+            ],
+        )?,
+    )?;
+    Ok(out)
+}
+
+/// `antenna info`: a log's channels, counts, duration, gaps and truncation, in words.
+#[pyfunction]
+pub(crate) fn describe_log(py: Python<'_>, path: PathBuf) -> PyResult<String> {
+    let contents = py.detach(|| logging::read_log(&path)).map_err(log_err)?;
+    Ok(logging::describe(&contents))
+}
+
+/// `antenna recover`: rewrite a (truncated) log up to its last whole chunk.
+#[pyfunction]
+pub(crate) fn recover_log(py: Python<'_>, path: PathBuf, out: PathBuf) -> PyResult<Bound<'_, PyDict>> {
+    let r = py.detach(|| logging::recover(&path, &out)).map_err(log_err)?;
+    let d = PyDict::new(py);
+    d.set_item("messages", r.messages)?;
+    d.set_item("states", r.states)?;
+    d.set_item("whole_chunks", r.whole_chunks)?;
+    d.set_item("truncated", r.truncated)?;
+    Ok(d)
+}
+
+/// Replay a log's sensor readings through a new engine (built from `config`, or from the
+/// log's own) and compare each tick's computed state with the recording.
+#[pyfunction]
+#[pyo3(signature = (path, config = None))]
+pub(crate) fn replay_log<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+    config: Option<&Config>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let config = config.map(|c| c.inner.clone());
+    let contents = py.detach(|| logging::read_log(&path)).map_err(log_err)?;
+    let r = py
+        .detach(|| antenna_hw::replay::replay(&contents, config.as_ref()))
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let d = PyDict::new(py);
+    d.set_item("ticks", r.ticks)?;
+    d.set_item("recorded_ticks", contents.states.len())?;
+    d.set_item("mismatched_ticks", r.mismatched_ticks)?;
+    match &r.first_mismatch {
+        Some((tick, fields)) => {
+            d.set_item("first_mismatch_tick", *tick)?;
+            d.set_item("first_mismatch_fields", fields.clone())?;
+        }
+        None => {
+            d.set_item("first_mismatch_tick", py.None())?;
+            d.set_item("first_mismatch_fields", Vec::<&str>::new())?;
+        }
+    }
+    Ok(d)
+}

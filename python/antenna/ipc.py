@@ -1,0 +1,437 @@
+"""The engine's live state and commands over iceoryx2 shared memory, from Python.
+
+The engine (``antenna run``) publishes an :class:`AntennaState` every tick on the service
+``PREFIX/state`` (``antenna`` by default), the run's metadata on ``PREFIX/meta`` and takes
+:class:`AntennaCommand` requests on ``PREFIX/command``. The ctypes structures here mirror the
+Rust ``#[repr(C)]`` types field for field; :func:`check_layouts` compares them with the layouts
+the compiled engine reports, and iceoryx2 itself refuses a structure whose type name, size or
+alignment differs from the publisher's.
+
+>>> with StateSubscriber.open("antenna") as sub:  # doctest: +SKIP
+...     for state in sub.wait_for_states(timeout_s=1.0):
+...         print(state.tick, state.tip_angles_rad[0])
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import time
+from collections.abc import Iterator
+from types import TracebackType
+from typing import Any, ClassVar
+
+from antenna import _engine
+
+__all__ = [
+    "AntennaCommand",
+    "AntennaState",
+    "CommandClient",
+    "CommandError",
+    "CommandReply",
+    "LayoutMismatch",
+    "StateSubscriber",
+    "check_layouts",
+    "STATE_VERSION",
+    "COMMAND_VERSION",
+]
+
+STATE_VERSION = 1
+COMMAND_VERSION = 1
+
+_C = {"f64": ctypes.c_double, "u64": ctypes.c_uint64, "u32": ctypes.c_uint32, "u8": ctypes.c_uint8}
+
+
+class AntennaState(ctypes.Structure):
+    """One tick of the engine (crates/antenna-hw/src/telemetry/state.rs documents each field)."""
+
+    _fields_: ClassVar[list[tuple[str, Any]]] = [
+        ("version", ctypes.c_uint32),
+        ("control_mode", ctypes.c_uint32),
+        ("tick", ctypes.c_uint64),
+        ("sequence", ctypes.c_uint64),
+        ("publish_time_ns", ctypes.c_uint64),
+        ("deadline_ns", ctypes.c_uint64),
+        ("wake_ns", ctypes.c_uint64),
+        ("time_s", ctypes.c_double),
+        ("encoder_rad", ctypes.c_double * 2),
+        ("force_n", ctypes.c_double * 3),
+        ("torque_nm", ctypes.c_double * 3),
+        ("limit_switches", ctypes.c_uint32),
+        ("sensor_flags", ctypes.c_uint32),
+        ("reference_rad", ctypes.c_double * 2),
+        ("reference_rate_rad_s", ctypes.c_double * 2),
+        ("motor_reference_rad", ctypes.c_double * 2),
+        ("voltage_v", ctypes.c_double * 2),
+        ("torque_error_nm", ctypes.c_double * 2),
+        ("coupling_torque_nm", ctypes.c_double * 2),
+        ("tip_angles_rad", ctypes.c_double * 2),
+        ("tip_position_m", ctypes.c_double * 3),
+        ("tip_deflection_m", ctypes.c_double * 2),
+        ("deflection_bound_m", ctypes.c_double),
+        ("detector_signals", ctypes.c_double * 4),
+        ("detector_fired", ctypes.c_uint32),
+        ("detector_latched", ctypes.c_uint32),
+        ("detector_latched_tick", ctypes.c_uint64 * 4),
+        ("contact_state", ctypes.c_uint32),
+        ("task_phase", ctypes.c_uint32),
+        ("task_stop_reason", ctypes.c_uint32),
+        ("taps", ctypes.c_uint32),
+        ("contact_arc_length_m", ctypes.c_double),
+        ("contact_point_m", ctypes.c_double * 3),
+        ("contact_tick", ctypes.c_uint64),
+        ("command_kind", ctypes.c_uint32),
+        ("command_refusal", ctypes.c_uint32),
+        ("commands", ctypes.c_uint32),
+        ("command_mode", ctypes.c_uint32),
+        ("command_id", ctypes.c_uint64),
+        ("command_target_rad", ctypes.c_double * 2),
+        ("command_duration_s", ctypes.c_double),
+        ("fault_flags", ctypes.c_uint32),
+        ("safety_fault", ctypes.c_uint32),
+        ("sequence_check", ctypes.c_uint64),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "antenna::AntennaState"
+
+    def copy(self) -> AntennaState:
+        """A copy that outlives the shared-memory sample."""
+        c = AntennaState()
+        ctypes.memmove(ctypes.byref(c), ctypes.byref(self), ctypes.sizeof(AntennaState))
+        return c
+
+    def torn(self) -> bool:
+        """The two ends of the sample disagree."""
+        return bool(self.sequence != self.sequence_check)
+
+
+class AntennaCommand(ctypes.Structure):
+    """An operator's command (crates/antenna-hw/src/telemetry/command.rs)."""
+
+    _fields_: ClassVar[list[tuple[str, Any]]] = [
+        ("version", ctypes.c_uint32),
+        ("kind", ctypes.c_uint32),
+        ("id", ctypes.c_uint64),
+        ("mode", ctypes.c_uint32),
+        ("reserved", ctypes.c_uint32),
+        ("target_rad", ctypes.c_double * 2),
+        ("duration_s", ctypes.c_double),
+    ]
+
+    SET_MODE: ClassVar[int] = 1
+    SET_TARGET: ClassVar[int] = 2
+    START_TASK: ClassVar[int] = 3
+    STOP_TASK: ClassVar[int] = 4
+    STOP_MOTORS: ClassVar[int] = 5
+
+    @staticmethod
+    def type_name() -> str:
+        return "antenna::AntennaCommand"
+
+
+class CommandReply(ctypes.Structure):
+    """The engine's answer to a command."""
+
+    _fields_: ClassVar[list[tuple[str, Any]]] = [
+        ("version", ctypes.c_uint32),
+        ("accepted", ctypes.c_uint32),
+        ("id", ctypes.c_uint64),
+        ("tick", ctypes.c_uint64),
+        ("code", ctypes.c_uint32),
+        ("reserved", ctypes.c_uint32),
+        ("reason", ctypes.c_uint8 * 112),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "antenna::CommandReply"
+
+    def reason_text(self) -> str:
+        raw = bytes(self.reason)
+        return raw.split(b"\0", 1)[0].decode("utf-8", "replace")
+
+
+class LayoutMismatch(RuntimeError):
+    """A ctypes structure does not match the Rust layout (or a sample's version differs)."""
+
+
+class CommandError(RuntimeError):
+    """A command was refused (``code``, ``reason``) or not answered."""
+
+    def __init__(self, message: str, code: int = 0, reason: str = "") -> None:
+        super().__init__(message)
+        self.code = code
+        self.reason = reason
+
+
+def _ctypes_layout(structure: type[ctypes.Structure]) -> list[tuple[str, str, int, int]]:
+    rows = []
+    for name, ctype in structure._fields_:
+        descriptor = getattr(structure, name)
+        if issubclass(ctype, ctypes.Array):
+            element, count = ctype._type_, ctype._length_
+        else:
+            element, count = ctype, 1
+        kind = next((k for k, c in _C.items() if c is element), element.__name__)
+        rows.append((name, kind, count, descriptor.offset))
+    return rows
+
+
+def check_layouts() -> None:
+    """Compare every ctypes structure here with the Rust layout; raise LayoutMismatch if any
+    field's name, type, count or offset, or the size or alignment, differs."""
+    rust = _engine.layouts()
+    for structure in (AntennaState, AntennaCommand, CommandReply):
+        theirs = rust[structure.__name__]
+        problems = []
+        if theirs["type_name"] != structure.type_name():  # type: ignore[attr-defined]
+            problems.append(f"type name {theirs['type_name']!r}")
+        if theirs["size"] != ctypes.sizeof(structure):
+            problems.append(f"size {theirs['size']} (ctypes {ctypes.sizeof(structure)})")
+        if theirs["alignment"] != ctypes.alignment(structure):
+            problems.append(f"alignment {theirs['alignment']} (ctypes {ctypes.alignment(structure)})")
+        ours = _ctypes_layout(structure)
+        rust_rows = [tuple(r) for r in theirs["fields"]]
+        if ours != rust_rows:
+            for a, b in zip(ours, rust_rows, strict=False):
+                if a != b:
+                    problems.append(f"field {a} but Rust has {b}")
+                    break
+            if len(ours) != len(rust_rows):
+                problems.append(f"{len(ours)} fields, Rust has {len(rust_rows)}")
+        expected_version = STATE_VERSION if structure is AntennaState else COMMAND_VERSION
+        if theirs["version"] != expected_version:
+            problems.append(f"version {theirs['version']} (Python reads {expected_version})")
+        if problems:
+            raise LayoutMismatch(f"{structure.__name__}: " + "; ".join(problems))
+
+
+def _iox2() -> Any:
+    import iceoryx2 as iox2
+
+    # iceoryx2 warns that it runs on its default configuration; that is intended.
+    iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
+    return iox2
+
+
+def _node(iox2: Any, name: str) -> Any:
+    return (
+        iox2.NodeBuilder.new()
+        .name(iox2.NodeName.new(name))
+        .signal_handling_mode(iox2.SignalHandlingMode.Disabled)
+        .create(iox2.ServiceType.Ipc)
+    )
+
+
+class StateSubscriber:
+    """A subscriber to an engine's state (and its metadata).
+
+    ``buffer`` samples wait in shared memory between two receives (at most 4096: 4 s at
+    1 kHz); when it is full the oldest is overwritten, which :attr:`lost` counts from the
+    sequence numbers. A sample whose version differs, or that is torn, raises LayoutMismatch.
+    """
+
+    def __init__(self, node: Any, state_service: Any, meta_service: Any, subscriber: Any, meta: Any) -> None:
+        self._node = node
+        self._state_service = state_service
+        self._meta_service = meta_service
+        self._subscriber = subscriber
+        self._meta_subscriber = meta
+        self._meta: dict[str, Any] | None = None
+        self.received = 0
+        self.lost = 0
+        self._last_sequence: int | None = None
+
+    @classmethod
+    def open(cls, prefix: str = "antenna", buffer: int = 1024, wait_s: float = 0.0) -> StateSubscriber:
+        """Open the engine's services; wait up to ``wait_s`` for an engine to create them.
+
+        Raises LayoutMismatch when the published type is not this AntennaState, and
+        TimeoutError when no engine publishes under ``prefix``."""
+        check_layouts()
+        iox2 = _iox2()
+        node = _node(iox2, "antenna_py_subscriber")
+        deadline = time.monotonic() + wait_s
+        while True:
+            try:
+                state_service = (
+                    node.service_builder(iox2.ServiceName.new(f"{prefix}/state"))
+                    .publish_subscribe(AntennaState)
+                    .open()
+                )
+                meta_service = (
+                    node.service_builder(iox2.ServiceName.new(f"{prefix}/meta"))
+                    .publish_subscribe(iox2.Slice[ctypes.c_uint8])
+                    .open()
+                )
+                break
+            except iox2.PublishSubscribeOpenError as e:
+                text = str(e)
+                if "IncompatibleTypes" in text or "Incompatible" in text:
+                    raise LayoutMismatch(
+                        f"{prefix}/state publishes another type than {AntennaState.type_name()} "
+                        f"of {ctypes.sizeof(AntennaState)} bytes: {text}"
+                    ) from e
+                if time.monotonic() >= deadline:
+                    raise TimeoutError(f"no engine publishes under {prefix!r} ({text})") from e
+                time.sleep(0.02)
+        subscriber = state_service.subscriber_builder().buffer_size(max(1, min(buffer, 4096))).create()
+        meta = meta_service.subscriber_builder().history_request(1).create()
+        return cls(node, state_service, meta_service, subscriber, meta)
+
+    def __enter__(self) -> StateSubscriber:
+        return self
+
+    def __exit__(
+        self, kind: type[BaseException] | None, value: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        self.close()
+
+    def close(self) -> None:
+        for port in (self._subscriber, self._meta_subscriber):
+            if port is not None:
+                port.delete()
+        self._subscriber = self._meta_subscriber = None
+
+    def receive(self) -> AntennaState | None:
+        """The next state (a copy), or None when none is waiting."""
+        sample = self._subscriber.receive()
+        if sample is None:
+            return None
+        state = sample.payload().contents.copy()
+        sample.delete()
+        if state.version != STATE_VERSION:
+            raise LayoutMismatch(f"state version {state.version}; this package reads {STATE_VERSION}")
+        if state.torn():
+            raise LayoutMismatch(f"torn sample: sequence {state.sequence} but check {state.sequence_check}")
+        if self._last_sequence is not None and state.sequence > self._last_sequence + 1:
+            self.lost += state.sequence - self._last_sequence - 1
+        self._last_sequence = state.sequence
+        self.received += 1
+        return state
+
+    def drain(self) -> list[AntennaState]:
+        """Every state waiting now."""
+        out = []
+        while (s := self.receive()) is not None:
+            out.append(s)
+        return out
+
+    def publisher_connected(self) -> bool:
+        return bool(self._state_service.dynamic_config.number_of_publishers() > 0)
+
+    def meta(self) -> dict[str, Any] | None:
+        """The run's metadata (software version, configuration TOML, backend, start time)."""
+        if self._meta is None:
+            sample = self._meta_subscriber.receive()
+            if sample is not None:
+                self._meta = json.loads(bytes(sample.payload().as_memory_view()).decode())
+                sample.delete()
+        return self._meta
+
+    def wait_for_states(self, timeout_s: float = 1.0, poll_s: float = 0.0005) -> Iterator[AntennaState]:
+        """States as they arrive, until none has come for ``timeout_s``."""
+        last = time.monotonic()
+        while True:
+            s = self.receive()
+            if s is not None:
+                last = time.monotonic()
+                yield s
+                continue
+            if time.monotonic() - last > timeout_s:
+                return
+            time.sleep(poll_s)
+
+
+class CommandClient:
+    """Sends operator commands to an engine and waits for its reply."""
+
+    def __init__(self, node: Any, service: Any, client: Any) -> None:
+        self._node = node
+        self._service = service
+        self._client = client
+        self._next_id = 1
+
+    @classmethod
+    def open(cls, prefix: str = "antenna", wait_s: float = 0.0) -> CommandClient:
+        check_layouts()
+        iox2 = _iox2()
+        node = _node(iox2, "antenna_py_commander")
+        deadline = time.monotonic() + wait_s
+        while True:
+            try:
+                service = (
+                    node.service_builder(iox2.ServiceName.new(f"{prefix}/command"))
+                    .request_response(AntennaCommand, CommandReply)
+                    .open()
+                )
+                break
+            except iox2.RequestResponseOpenError as e:
+                if time.monotonic() >= deadline:
+                    raise TimeoutError(f"no engine takes commands under {prefix!r} ({e})") from e
+                time.sleep(0.02)
+        return cls(node, service, service.client_builder().create())
+
+    def close(self) -> None:
+        if self._client is not None:
+            self._client.delete()
+            self._client = None
+
+    def __enter__(self) -> CommandClient:
+        return self
+
+    def __exit__(
+        self, kind: type[BaseException] | None, value: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        self.close()
+
+    def send(self, command: AntennaCommand, timeout_s: float = 1.0) -> CommandReply:
+        """Send ``command`` and return the engine's reply (accepted or not)."""
+        command.version = COMMAND_VERSION
+        command.id = self._next_id
+        self._next_id += 1
+        pending = self._client.send_copy(command)
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            response = pending.receive()
+            if response is not None:
+                reply: CommandReply = response.payload().contents
+                out = CommandReply()
+                ctypes.memmove(ctypes.byref(out), ctypes.byref(reply), ctypes.sizeof(CommandReply))
+                response.delete()
+                pending.delete()
+                return out
+            time.sleep(0.0005)
+        pending.delete()
+        raise CommandError(f"no reply to command {command.id} within {timeout_s} s")
+
+    def _do(self, command: AntennaCommand, timeout_s: float) -> CommandReply:
+        reply = self.send(command, timeout_s)
+        if not reply.accepted:
+            raise CommandError(
+                f"command refused (code {reply.code}): {reply.reason_text()}", reply.code, reply.reason_text()
+            )
+        return reply
+
+    def set_mode(self, mode: str, timeout_s: float = 1.0) -> CommandReply:
+        codes = {"motor_only": 0, "complete": 1, "integer": 2}
+        if mode not in codes:
+            raise ValueError(f"mode must be one of {sorted(codes)}, got {mode!r}")
+        c = AntennaCommand(kind=AntennaCommand.SET_MODE, mode=codes[mode])
+        return self._do(c, timeout_s)
+
+    def set_target(self, azimuth_rad: float, attitude_rad: float, duration_s: float, timeout_s: float = 1.0) -> CommandReply:
+        c = AntennaCommand(kind=AntennaCommand.SET_TARGET, duration_s=duration_s)
+        c.target_rad[0], c.target_rad[1] = azimuth_rad, attitude_rad
+        return self._do(c, timeout_s)
+
+    def start_task(self, timeout_s: float = 1.0) -> CommandReply:
+        return self._do(AntennaCommand(kind=AntennaCommand.START_TASK), timeout_s)
+
+    def stop_task(self, timeout_s: float = 1.0) -> CommandReply:
+        return self._do(AntennaCommand(kind=AntennaCommand.STOP_TASK), timeout_s)
+
+    def stop_motors(self, timeout_s: float = 1.0) -> CommandReply:
+        return self._do(AntennaCommand(kind=AntennaCommand.STOP_MOTORS), timeout_s)
