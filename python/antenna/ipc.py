@@ -320,7 +320,7 @@ class StateSubscriber:
         return out
 
     def publisher_connected(self) -> bool:
-        return bool(self._state_service.dynamic_config.number_of_publishers() > 0)
+        return bool(self._state_service.dynamic_config.number_of_publishers > 0)
 
     def meta(self) -> dict[str, Any] | None:
         """The run's metadata (software version, configuration TOML, backend, start time)."""

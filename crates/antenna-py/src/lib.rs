@@ -5,6 +5,7 @@ mod control;
 mod estimation;
 mod exploration;
 mod logs;
+mod runtime;
 
 use antenna_core::config::{Config as CoreConfig, ConfigError as CoreConfigError, ObjectConfig};
 use antenna_hw::twin::{
@@ -715,6 +716,7 @@ fn _engine(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(control::joint_move, m)?)?;
     m.add_function(wrap_pyfunction!(exploration::profile, m)?)?;
     m.add_function(wrap_pyfunction!(logs::layouts, m)?)?;
+    m.add_function(wrap_pyfunction!(runtime::run_engine, m)?)?;
     m.add_function(wrap_pyfunction!(logs::describe_log, m)?)?;
     m.add_function(wrap_pyfunction!(logs::recover_log, m)?)?;
     m.add_function(wrap_pyfunction!(logs::replay_log, m)?)?;
