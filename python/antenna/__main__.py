@@ -29,7 +29,7 @@ def main(argv: list[str] | None = None) -> int:
     rep.add_argument("--trials", type=int, default=10, help="trials per case, where the reproduction has trials")
 
     bench = sub.add_parser("bench", help="run a benchmark against its baseline")
-    bench.add_argument("name", choices=["twin", "control", "estimation", "exploration", "runtime"])
+    bench.add_argument("name", choices=["twin", "control", "estimation", "exploration", "runtime", "ipc"])
     bench.add_argument("--json", dest="json_path", help="write the figures as JSON")
     bench.add_argument("--quick", action="store_true", help="shorter runs (noisier figures)")
     bench.add_argument("--minutes", type=float, default=10.0, help="bench runtime: minutes per case")
@@ -49,13 +49,14 @@ def main(argv: list[str] | None = None) -> int:
             write_json(result, args.json_path)
             print(f"wrote {args.json_path}")
     elif args.command == "bench":
-        from antenna.bench import control, estimation, exploration, runtime, twin
+        from antenna.bench import control, estimation, exploration, ipc, runtime, twin
 
         benches = {
             "twin": twin.bench,
             "control": control.bench,
             "estimation": estimation.bench,
             "exploration": exploration.bench,
+            "ipc": ipc.bench,
         }
         if args.name == "runtime":
             result = runtime.bench(quick=args.quick, minutes=args.minutes)

@@ -9,6 +9,7 @@ from typing_extensions import Self
 
 __all__ = [
     "layouts",
+    "run_engine",
     "describe_log",
     "recover_log",
     "replay_log",
@@ -262,3 +263,13 @@ def recover_log(path: str | PathLike[str], out: str | PathLike[str]) -> dict[str
 
 def replay_log(path: str | PathLike[str], config: Config | None = None) -> dict[str, Any]:
     """Replay a log through a new engine; "mismatched_ticks" and the first differing tick."""
+
+def run_engine(
+    config: Config | None = None,
+    seconds: float = 10.0,
+    explore: bool = False,
+    log: str | PathLike[str] | None = None,
+    prefix: str | None = None,
+) -> dict[str, Any]:
+    """The robot's runner on the twin (simulated clock): "ticks", "fault", "task_finished",
+    "motors_stopped", "taps" and the MCAP log's summary under "log"."""

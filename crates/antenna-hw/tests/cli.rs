@@ -14,6 +14,11 @@ fn temp(name: &str) -> std::path::PathBuf {
     dir.join(name)
 }
 
+/// An iceoryx2 prefix of this test alone (tests run in parallel, each engine publishes).
+fn prefix(test: &str) -> String {
+    format!("cli-{}-{test}", std::process::id())
+}
+
 fn stats(path: &std::path::Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
@@ -75,7 +80,7 @@ fn a_paced_minute_at_1khz_reports_jitter_and_overruns() {
     let config = temp("minute.toml");
     std::fs::write(&config, "[runtime]\nmax_overruns = 1000000000\n").unwrap();
     let out = antenna()
-        .args(["run", "--duration", "60", "--config"])
+        .args(["run", "--duration", "60", "--prefix", &prefix("minute"), "--config"])
         .arg(&config)
         .arg("--stats-json")
         .arg(&path)
@@ -113,7 +118,7 @@ fn a_paced_minute_at_1khz_reports_jitter_and_overruns() {
 fn sigterm_stops_the_run_with_the_motors_at_zero() {
     let path = temp("sigterm.json");
     let mut child = antenna()
-        .args(["run", "--duration", "30", "--stats-json"])
+        .args(["run", "--duration", "30", "--prefix", &prefix("sigterm"), "--stats-json"])
         .arg(&path)
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
@@ -138,6 +143,8 @@ fn a_panic_on_the_tick_path_stops_the_motors_and_is_reported() {
     let out = antenna()
         .args([
             "run",
+            "--prefix",
+            &prefix("panic"),
             "--duration",
             "2",
             "--inject",

@@ -432,6 +432,11 @@ pub fn read_log(path: impl AsRef<Path>) -> Result<LogContents, LogError> {
     read_log_bytes(path, &bytes)
 }
 
+/// [`read_log`] of a log in memory (received over a network, say).
+pub fn read_log_from_bytes(bytes: &[u8]) -> Result<LogContents, LogError> {
+    read_log_bytes(Path::new("(memory)"), bytes)
+}
+
 fn read_log_bytes(path: &Path, bytes: &[u8]) -> Result<LogContents, LogError> {
     let not_ours = |detail: String| LogError::NotAntennaLog {
         path: path.to_path_buf(),

@@ -1,0 +1,200 @@
+//! MCAP logs: a ten-minute run at 1 kHz has every tick, a log cut anywhere is read up to its
+//! last whole chunk (each chunk at most a second), `recover` makes a whole file of it, and a
+//! replay through the estimators reproduces the recording bit for bit (and sees a change).
+
+use std::process::Command;
+
+use antenna_core::config::{Config, ObjectConfig};
+use antenna_core::engine::Engine;
+use antenna_hw::Plant;
+use antenna_hw::logging::{self, LogWriter, STATE_TOPIC};
+use antenna_hw::replay::replay;
+use antenna_hw::telemetry::ipc::RunMeta;
+
+fn temp(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("antenna-logging-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// The slotted cylinder in front of the beam, as in the exploration demo.
+fn explored() -> Config {
+    let mut c = Config::default();
+    c.exploration.points = 3;
+    let r = 0.03;
+    let (arc, azimuth) = (0.74_f64, 0.4_f64);
+    let (s, co) = azimuth.sin_cos();
+    c.objects.push(ObjectConfig::Cylinder {
+        base_m: [arc * co - r * s, arc * s + r * co, -0.2],
+        axis: [0.0, 0.0, 1.0],
+        radius_m: r,
+        length_m: 0.4,
+    });
+    c
+}
+
+/// An exploration of the twin, logged; the log's path and the taps made.
+fn logged_exploration(config: &Config, name: &str, seconds: f64) -> (std::path::PathBuf, usize) {
+    let path = temp(name);
+    let mut writer = LogWriter::create(&path, &RunMeta::new(config, "twin")).unwrap();
+    let mut engine = Engine::new(config).unwrap();
+    let mut plant = Plant::new(config.clone()).unwrap();
+    let ticks = (seconds / config.simulation.tick_s) as usize;
+    let (_, _, found, result) =
+        plant.run_exploration_logged(&mut engine, ticks, &[], false, Some(&mut writer));
+    result.unwrap();
+    assert!(found.log_error.is_none());
+    writer.finish().unwrap();
+    (path, found.points.len())
+}
+
+/// A log cut at `bytes`: one that lost even its header reads as empty.
+fn read_cut(bytes: &[u8]) -> logging::LogContents {
+    logging::read_log_from_bytes(bytes).unwrap_or_else(|e| logging::LogContents {
+        truncated: Some(e.to_string()),
+        ..Default::default()
+    })
+}
+
+/// The end offsets of the file's chunk records (walking MCAP's opcode/length framing).
+fn chunk_ends(bytes: &[u8]) -> Vec<usize> {
+    let mut ends = Vec::new();
+    let mut at = 8; // the magic
+    while at + 9 <= bytes.len() {
+        let op = bytes[at];
+        let len = u64::from_le_bytes(bytes[at + 1..at + 9].try_into().unwrap()) as usize;
+        let end = at + 9 + len;
+        if op == 0x06 {
+            ends.push(end);
+        }
+        if op == 0x0F {
+            break; // data end
+        }
+        at = end;
+    }
+    ends
+}
+
+#[test]
+fn a_replay_reproduces_the_recorded_estimates_exactly_and_sees_a_change() {
+    let config = explored();
+    let (path, taps) = logged_exploration(&config, "explore.mcap", 40.0);
+    assert!(taps >= 1, "the run should have tapped the cylinder");
+    let contents = logging::read_log(&path).unwrap();
+    assert!(contents.truncated.is_none());
+    let r = replay(&contents, None).unwrap();
+    assert_eq!(r.ticks as usize, contents.states.len());
+    assert_eq!(r.mismatched_ticks, 0, "{:?}", r.first_mismatch);
+    // Every computed field was compared: contacts, taps and the task's phases are in there.
+    let last = contents.states.last().unwrap();
+    assert!(last.taps[0] as usize == taps && last.contact_arc_length_m[0].is_finite());
+    // A new detector threshold changes what is computed, from some tick on.
+    let mut changed = config.clone();
+    changed.detection.thresholds[0] *= 0.5;
+    changed.detection.thresholds[2] *= 0.5;
+    let r = replay(&contents, Some(&changed)).unwrap();
+    let (tick, fields) = r.first_mismatch.expect("a changed threshold must show");
+    assert!(r.mismatched_ticks > 0 && tick > 0, "{tick}");
+    assert!(!fields.is_empty());
+    // A log that does not start at the first tick cannot be replayed.
+    let mut late = contents.clone();
+    late.states.drain(..10);
+    assert!(replay(&late, None).is_err());
+}
+
+#[test]
+fn a_log_cut_anywhere_reads_up_to_its_last_whole_chunk_and_recovers() {
+    let config = explored();
+    let (path, _) = logged_exploration(&config, "cut.mcap", 12.0);
+    let bytes = std::fs::read(&path).unwrap();
+    let whole = logging::read_log(&path).unwrap();
+    let n = whole.states.len();
+    assert_eq!(n, 12_000);
+    let ends = chunk_ends(&bytes);
+    assert!(ends.len() >= 12, "a chunk at least every second: {}", ends.len());
+    // States per chunk: at most one second of them.
+    let mut before = Vec::new();
+    for &e in &ends {
+        before.push(read_cut(&bytes[..e]).states.len());
+    }
+    for w in before.windows(2) {
+        assert!(w[1] > w[0] && w[1] - w[0] <= 1001, "{} -> {}", w[0], w[1]);
+    }
+    // Cuts at many offsets, chunk boundaries and their neighbours among them.
+    let mut cuts: Vec<usize> = (0..97).map(|k| 8 + k * (bytes.len() - 9) / 97).collect();
+    for &e in ends.iter().take(4) {
+        cuts.extend([e - 1, e, e + 1]);
+    }
+    let out = temp("recovered.mcap");
+    for cut in cuts {
+        let part = read_cut(&bytes[..cut]);
+        let expected = ends
+            .iter()
+            .zip(&before)
+            .filter(|(e, _)| **e <= cut)
+            .map(|(_, b)| *b)
+            .last()
+            .unwrap_or(0);
+        let got = part.states.len();
+        assert_eq!(got, expected, "cut at byte {cut}");
+        assert!(part.truncated.is_some(), "cut at byte {cut} not seen");
+        for (a, b) in part.states.iter().zip(&whole.states) {
+            assert_eq!(a.as_bytes(), b.as_bytes());
+        }
+        // What is lost is the chunk that was being written: at most a second.
+        let lost_until_next_chunk = before.iter().find(|b| **b > got).map_or(n - got, |b| b - got);
+        assert!(lost_until_next_chunk <= 1001);
+        if cut % 5 == 0 && !part.metadata.is_empty() {
+            let cut_path = temp("cut-part.mcap");
+            std::fs::write(&cut_path, &bytes[..cut]).unwrap();
+            let r = logging::recover(&cut_path, &out).unwrap();
+            assert_eq!(r.states as usize, got);
+            let back = logging::read_log(&out).unwrap();
+            assert!(back.truncated.is_none(), "the recovered file is whole");
+            assert_eq!(back.states.len(), got);
+            assert!(back.config().unwrap().is_ok());
+        }
+    }
+    // Not an MCAP file at all: an error, not a panic.
+    std::fs::write(temp("junk.mcap"), b"definitely not mcap").unwrap();
+    assert!(logging::read_log(temp("junk.mcap")).is_err());
+}
+
+#[test]
+fn a_ten_minute_run_at_1khz_records_every_tick() {
+    let config = temp("sim.toml");
+    std::fs::write(&config, "[runtime]\npaced = false\n").unwrap();
+    let log = temp("ten-minutes.mcap");
+    let out = Command::new(env!("CARGO_BIN_EXE_antenna"))
+        .args(["run", "--duration", "600", "--no-publish", "--record"])
+        .arg(&log)
+        .arg("--config")
+        .arg(&config)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let contents = logging::read_log(&log).unwrap();
+    assert!(contents.truncated.is_none());
+    assert_eq!(contents.states.len(), 600_000);
+    assert!(contents.state_gaps().is_empty());
+    for (k, s) in contents.states.iter().enumerate() {
+        assert_eq!(s.tick[0], k as u64);
+        assert_eq!(s.sequence[0], k as u64);
+    }
+    let state = contents
+        .channels
+        .iter()
+        .find(|c| c.topic == STATE_TOPIC)
+        .unwrap();
+    assert_eq!(state.messages, 600_000);
+    assert_eq!(state.schema_encoding, "ros2msg");
+    // At least one chunk per second, so a crash would have lost at most one.
+    assert!(contents.whole_chunks >= 599, "{}", contents.whole_chunks);
+    let info = Command::new(env!("CARGO_BIN_EXE_antenna"))
+        .arg("info")
+        .arg(&log)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&info.stdout);
+    assert!(text.contains("600000 messages") && text.contains("gaps: 0"), "{text}");
+}

@@ -1,0 +1,176 @@
+"""``bench ipc``: the engine's state from one process to another through iceoryx2 shared memory,
+against UDP on loopback, and what recording it costs.
+
+It builds the ``antenna`` and ``antenna-ipc-bench`` binaries (``cargo build --release``) and runs:
+
+- ``antenna-ipc-bench iceoryx2-pub`` and ``iceoryx2-sub``, two processes: the publisher sends an
+  ``AntennaState`` (480 bytes) at 1 kHz on absolute deadlines through the engine's iceoryx2
+  state service, stamped with CLOCK_MONOTONIC right before it is published; the subscriber
+  busy-polls it and takes its clock on arrival. 20 s (3 s with ``--quick``) after 1 s of
+  warm-up, which is discarded. The publish-to-receive latency at the median, 99th and 99.9th
+  percentiles (``latency_us_p50`` ...) and the samples lost (from the sequence numbers).
+- As the baseline in the same run, ``udp-pub`` and ``udp-sub``: the same payload's bytes over a
+  UDP socket on 127.0.0.1, the receiver busy-polling a non-blocking socket the same way;
+  ``ratio`` is the baseline's median latency over iceoryx2's.
+- ``antenna run --record`` (the twin at 1 kHz in real time, 60 s; 30 s with ``--quick``), whose
+  recorder thread subscribes to the state and writes the MCAP log: the log's size per hour
+  (``record_mb_per_hour``) and the recorder thread's CPU time as a share of one core
+  (``record_cpu_share``), with the samples it lost.
+
+The goals are printed beside the figures: a median latency under 2 us and at least 10x below
+the baseline's, and recording under 5 % of one core.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import tempfile
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[3]
+GOALS = {"latency_us_p50_below": 2.0, "ratio_at_least": 10.0, "record_cpu_share_below": 0.05}
+# How long a process may take beyond its measured seconds (the warm-up, start-up, the end).
+SLACK_S = 30.0
+
+
+def _binaries() -> tuple[Path, Path]:
+    command = ["cargo", "build", "--release", "--quiet", "--bin", "antenna", "--bin", "antenna-ipc-bench"]
+    subprocess.run(command, cwd=ROOT, check=True)
+    release = ROOT / "target" / "release"
+    return release / "antenna", release / "antenna-ipc-bench"
+
+
+def _finish(process: subprocess.Popen[str], name: str, timeout: float) -> str:
+    """Wait for ``process``; its stdout, or a RuntimeError with its stderr."""
+    try:
+        out, err = process.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        out, err = process.communicate()
+        raise RuntimeError(f"{name} did not finish within {timeout:.0f} s: {err.strip()}") from None
+    if process.returncode != 0:
+        raise RuntimeError(f"{name} failed (exit {process.returncode}): {err.strip()}")
+    return out
+
+
+def _pair(bench: Path, transport: str, seconds: float, folder: Path) -> dict[str, Any]:
+    """One publisher process and one subscriber process; the subscriber's figures."""
+    out = folder / f"{transport}.json"
+    secs = str(seconds)
+    popen: dict[str, Any] = {"stdout": subprocess.PIPE, "stderr": subprocess.PIPE, "text": True}
+    processes: list[subprocess.Popen[str]] = []
+    try:
+        if transport == "iceoryx2":
+            # The subscriber retries until the publisher has created the services.
+            prefix = f"antenna_ipc_bench_{os.getpid()}"
+            sub = subprocess.Popen([str(bench), "iceoryx2-sub", prefix, secs, str(out)], **popen)
+            processes.append(sub)
+            pub_args = ["iceoryx2-pub", prefix, secs]
+        else:
+            # The subscriber binds a free port and says which: the publisher starts after that.
+            sub = subprocess.Popen([str(bench), "udp-sub", "0", secs, str(out)], **popen)
+            processes.append(sub)
+            assert sub.stdout is not None
+            line = sub.stdout.readline().split()
+            if len(line) != 2 or line[0] != "port":
+                _finish(sub, "udp-sub", SLACK_S)
+                raise RuntimeError(f"udp-sub did not say its port: {line}")
+            pub_args = ["udp-pub", line[1], secs]
+        pub = subprocess.Popen([str(bench), *pub_args], **popen)
+        processes.append(pub)
+        published = _finish(pub, pub_args[0], seconds + SLACK_S)
+        _finish(sub, f"{transport}-sub", SLACK_S)
+    finally:
+        for p in processes:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+    result: dict[str, Any] = json.loads(out.read_text())
+    result["publisher"] = json.loads(published.strip().splitlines()[-1])
+    return result
+
+
+def _record(antenna: Path, seconds: float, folder: Path) -> dict[str, Any]:
+    """``antenna run --record``: its stats' recording section, with the run's fault if any."""
+    log, stats = folder / "bench.mcap", folder / "stats.json"
+    prefix = f"antenna_ipc_bench_record_{os.getpid()}"
+    args = ["run", "--duration", str(seconds), "--record", str(log), "--prefix", prefix, "--stats-json", str(stats)]
+    done = subprocess.run([str(antenna), *args], capture_output=True, text=True, timeout=seconds + SLACK_S)
+    if not stats.exists():
+        raise RuntimeError(f"antenna run --record failed (exit {done.returncode}): {done.stderr.strip()}")
+    run: dict[str, Any] = json.loads(stats.read_text())
+    recording = run.get("recording")
+    if not isinstance(recording, dict) or recording.get("recorder_cpu_s") is None:
+        raise RuntimeError(f"antenna run --record did not record from its recorder thread: {done.stderr.strip()}")
+    recording["exit_status"] = done.returncode
+    recording["fault"] = run.get("fault")
+    return recording
+
+
+def _mark(met: bool) -> str:
+    return "met" if met else "NOT met"
+
+
+def bench(quick: bool = False) -> dict[str, Any]:
+    seconds = 3.0 if quick else 20.0
+    record_seconds = 30.0 if quick else 60.0
+    antenna, bench_binary = _binaries()
+    print(
+        f"bench ipc: AntennaState (480 B) from one process to another at 1 kHz, {seconds:.0f} s per transport "
+        f"after 1 s of warm-up; the recorder over {record_seconds:.0f} s"
+    )
+    with tempfile.TemporaryDirectory() as d:
+        folder = Path(d)
+        shm = _pair(bench_binary, "iceoryx2", seconds, folder)
+        udp = _pair(bench_binary, "udp", seconds, folder)
+        rec = _record(antenna, record_seconds, folder)
+    states = max(int(rec["states"]), 1)
+    result: dict[str, Any] = {
+        "latency_us_p50": shm["p50_us"],
+        "latency_us_p99": shm["p99_us"],
+        "latency_us_p999": shm["p999_us"],
+        "latency_us_max": shm["max_us"],
+        "lost_samples": shm["lost"],
+        "udp_latency_us_p50": udp["p50_us"],
+        "udp_latency_us_p99": udp["p99_us"],
+        "udp_latency_us_p999": udp["p999_us"],
+        "udp_latency_us_max": udp["max_us"],
+        "udp_lost_samples": udp["lost"],
+        "ratio": udp["p50_us"] / max(shm["p50_us"], 1e-3),
+        "record_mb_per_hour": rec["bytes"] / states * 3.6e6 / 1e6,
+        "record_cpu_share": rec["recorder_cpu_s"] / max(rec["recorder_wall_s"], 1e-9),
+        "record_lost_samples": rec["lost_samples"],
+        "seconds": seconds,
+        "record_seconds": record_seconds,
+        "cpus": os.cpu_count(),
+        "goals": GOALS,
+        "iceoryx2": shm,
+        "udp": udp,
+        "recording": rec,
+    }
+    result["goals_met"] = {
+        "latency_us_p50": result["latency_us_p50"] < GOALS["latency_us_p50_below"],
+        "ratio": result["ratio"] >= GOALS["ratio_at_least"],
+        "record_cpu_share": result["record_cpu_share"] < GOALS["record_cpu_share_below"],
+    }
+    met = result["goals_met"]
+    for name, s in (("iceoryx2 shared memory", shm), ("UDP loopback (baseline)", udp)):
+        print(
+            f"  {name:>23}: p50 {s['p50_us']:.2f} us, p99 {s['p99_us']:.2f} us, p99.9 {s['p999_us']:.1f} us, "
+            f"max {s['max_us']:.0f} us; {s['count']} samples, {s['lost']} lost"
+        )
+    print(
+        f"  latency p50 {result['latency_us_p50']:.2f} us (goal < {GOALS['latency_us_p50_below']:.0f} us: "
+        f"{_mark(met['latency_us_p50'])}); the baseline's p50 is {result['ratio']:.1f}x iceoryx2's "
+        f"(goal >= {GOALS['ratio_at_least']:.0f}x: {_mark(met['ratio'])})"
+    )
+    fault = f"; the run's fault: {rec['fault']}" if rec["fault"] else ""
+    print(
+        f"  recorder: {result['record_mb_per_hour']:.1f} MB per hour, {100 * result['record_cpu_share']:.2f} % of "
+        f"one core (goal < {100 * GOALS['record_cpu_share_below']:.0f} %: {_mark(met['record_cpu_share'])}), "
+        f"{rec['states']} states, {rec['lost_samples']} lost{fault}"
+    )
+    return result
