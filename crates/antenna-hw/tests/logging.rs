@@ -50,10 +50,7 @@ fn logged_exploration(config: &Config, name: &str, seconds: f64) -> (std::path::
 
 /// A log cut at `bytes`: one that lost even its header reads as empty.
 fn read_cut(bytes: &[u8]) -> logging::LogContents {
-    logging::read_log_from_bytes(bytes).unwrap_or_else(|e| logging::LogContents {
-        truncated: Some(e.to_string()),
-        ..Default::default()
-    })
+    logging::read_log_from_bytes(bytes).unwrap_or_default()
 }
 
 /// The end offsets of the file's chunk records (walking MCAP's opcode/length framing).

@@ -90,6 +90,7 @@ def _pair(bench: Path, transport: str, seconds: float, folder: Path) -> dict[str
                 p.wait()
     result: dict[str, Any] = json.loads(out.read_text())
     result["publisher"] = json.loads(published.strip().splitlines()[-1])
+    print(f"  the machine: {os.cpu_count()} CPUs, 1-minute load {load_before:.2f} before, {load_after:.2f} after")
     return result
 
 
@@ -122,11 +123,13 @@ def bench(quick: bool = False) -> dict[str, Any]:
         f"bench ipc: AntennaState (480 B) from one process to another at 1 kHz, {seconds:.0f} s per transport "
         f"after 1 s of warm-up; the recorder over {record_seconds:.0f} s"
     )
+    load_before = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as d:
         folder = Path(d)
         shm = _pair(bench_binary, "iceoryx2", seconds, folder)
         udp = _pair(bench_binary, "udp", seconds, folder)
         rec = _record(antenna, record_seconds, folder)
+    load_after = os.getloadavg()[0]
     states = max(int(rec["states"]), 1)
     result: dict[str, Any] = {
         "latency_us_p50": shm["p50_us"],
@@ -143,9 +146,14 @@ def bench(quick: bool = False) -> dict[str, Any]:
         "record_mb_per_hour": rec["bytes"] / states * 3.6e6 / 1e6,
         "record_cpu_share": rec["recorder_cpu_s"] / max(rec["recorder_wall_s"], 1e-9),
         "record_lost_samples": rec["lost_samples"],
+        "publish_call_us_p50": shm["publisher"]["send_call_us_p50"],
+        "udp_send_call_us_p50": udp["publisher"]["send_call_us_p50"],
         "seconds": seconds,
         "record_seconds": record_seconds,
         "cpus": os.cpu_count(),
+        # Other work on the machine disturbs the busy-polling subscribers: the 1-minute load.
+        "loadavg_before": load_before,
+        "loadavg_after": load_after,
         "goals": GOALS,
         "iceoryx2": shm,
         "udp": udp,
@@ -160,7 +168,8 @@ def bench(quick: bool = False) -> dict[str, Any]:
     for name, s in (("iceoryx2 shared memory", shm), ("UDP loopback (baseline)", udp)):
         print(
             f"  {name:>23}: p50 {s['p50_us']:.2f} us, p99 {s['p99_us']:.2f} us, p99.9 {s['p999_us']:.1f} us, "
-            f"max {s['max_us']:.0f} us; {s['count']} samples, {s['lost']} lost"
+            f"max {s['max_us']:.0f} us; {s['count']} samples, {s['lost']} lost; the publishing call itself: "
+            f"p50 {s['publisher']['send_call_us_p50']:.2f} us"
         )
     print(
         f"  latency p50 {result['latency_us_p50']:.2f} us (goal < {GOALS['latency_us_p50_below']:.0f} us: "
@@ -173,4 +182,5 @@ def bench(quick: bool = False) -> dict[str, Any]:
         f"one core (goal < {100 * GOALS['record_cpu_share_below']:.0f} %: {_mark(met['record_cpu_share'])}), "
         f"{rec['states']} states, {rec['lost_samples']} lost{fault}"
     )
+    print(f"  the machine: {os.cpu_count()} CPUs, 1-minute load {load_before:.2f} before, {load_after:.2f} after")
     return result

@@ -12,7 +12,9 @@
 //! deadlines ([`MonotonicClock`]), for a warm-up of [`WARMUP_SAMPLES`] (1 s, discarded) and then
 //! `SECONDS` more; it stamps `publish_time_ns` with CLOCK_MONOTONIC (system-wide, so valid in
 //! the other process) right before it publishes, numbers the samples from 0 in `sequence`, and
-//! prints `{"published", "failures", "wake_late_max_us"}` on stdout when it is done.
+//! prints `{"published", "failures", "wake_late_max_us", "send_call_us_p50", "send_call_us_p99"}`
+//! on stdout when it is done (`send_call`: how long the publishing call itself took, a part of
+//! the latency).
 //!
 //! The other process busy-polls, never sleeping: `StateSubscriber::receive` on the state service
 //! `PREFIX/state` the publisher's `EngineEndpoint` creates (the subscriber may start first: it
