@@ -2,7 +2,9 @@ from __future__ import annotations
 
 import json
 
+import antenna
 from antenna import demo, exploration
+from antenna.logs import read_log
 
 
 def test_the_demo_explores_in_both_modes_and_writes_its_report(tmp_path) -> None:
@@ -16,5 +18,12 @@ def test_the_demo_explores_in_both_modes_and_writes_its_report(tmp_path) -> None
     assert "| z^e, complete |" in report and "slot found" in report
     lines = (tmp_path / "taps.csv").read_text().splitlines()
     assert len(lines) == 1 + sum(len(summary[m]["z_mm"]) for m in exploration.MODES)
+    # Each mode's run is kept as an MCAP log that replays exactly.
+    for mode in exploration.MODES:
+        path = tmp_path / f"exploration-{mode}.mcap"
+        log = read_log(path)
+        kinds = list(log["/antenna/events"]["kind"])
+        assert kinds.count("tap") == len(summary[mode]["z_mm"])
+        assert antenna._engine.replay_log(path)["mismatched_ticks"] == 0
     # It finishes well inside the two minutes the issue allows.
     assert summary["wall_s"] < 60

@@ -22,6 +22,7 @@ from antenna._engine import (
     __version__,
     beam_theory,
     calibrate_gravity_coefficient,
+    describe_log,
     design_eq7,
     fractional_discretisation,
     frequency_grid,
@@ -32,11 +33,21 @@ from antenna._engine import (
     outer_loop_analysis,
     paper_eq2_modes,
     point_to_point,
+    recover_log,
+    replay_log,
+    run_engine,
     tustin,
     zoh,
 )
+from antenna.logs import Log, read_log
 
 __all__ = [
+    "Log",
+    "read_log",
+    "describe_log",
+    "recover_log",
+    "replay_log",
+    "run_engine",
     "BeamPositionEstimator",
     "Config",
     "ContactDetector",

@@ -69,7 +69,7 @@ def main(out: str | Path = "out/demo", seed: int = 0) -> dict[str, Any]:
     for mode in exploration.MODES:
         print(f"  {mode.replace('_', ' ')} ...", end="", flush=True, file=sys.stderr)
         t0 = time.perf_counter()
-        trials[mode] = t = exploration.explore(STEP, mode, seed)
+        trials[mode] = t = exploration.explore(STEP, mode, seed, log=out / f"exploration-{mode}.mcap")
         wall = time.perf_counter() - t0
         print(f" {len(t.z_mm)} taps in {t.simulated_s:.0f} s simulated ({wall:.1f} s)", file=sys.stderr)
         summary[mode] = exploration.summarise([t]) | {

@@ -21,6 +21,7 @@ slot (57-67 mm) give or take ``SLOT_TOLERANCE_MM``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -135,15 +136,17 @@ def explore(
     seed: int = 0,
     config: antenna.Config | None = None,
     keep_recording: bool = False,
+    log: str | Path | None = None,
 ) -> Trial:
-    """One exploration of the slotted cylinder (see the module's docs)."""
+    """One exploration of the slotted cylinder (see the module's docs); with ``log``, every
+    tick's state is written to that MCAP file (read it with :func:`antenna.read_log`)."""
     if step not in STEPS_MM:
         raise ValueError(f"step must be one of {sorted(STEPS_MM)}, got {step!r}")
     cfg = config_for(step, mode, seed, config)
     ground = ground_height_m(cfg)
     twin = antenna.Twin(cfg)
     twin.add_object(slotted_cylinder(ground, trial_shift_m(seed)))
-    out = twin.explore(max_seconds=MAX_SECONDS)
+    out = twin.explore(max_seconds=MAX_SECONDS, log=log)
     rec = out["recording"]
     taps = out["points"]
     nan3 = [np.nan] * 3

@@ -167,15 +167,16 @@ class CommandError(RuntimeError):
 
 
 def _ctypes_layout(structure: type[ctypes.Structure]) -> list[tuple[str, str, int, int]]:
-    rows = []
-    for name, ctype in structure._fields_:
-        descriptor = getattr(structure, name)
+    rows: list[tuple[str, str, int, int]] = []
+    fields: list[tuple[str, Any]] = list(structure._fields_)  # type: ignore[arg-type]
+    for name, ctype in fields:
+        offset = int(getattr(structure, name).offset)
+        element: Any = ctype
+        count = 1
         if issubclass(ctype, ctypes.Array):
-            element, count = ctype._type_, ctype._length_
-        else:
-            element, count = ctype, 1
-        kind = next((k for k, c in _C.items() if c is element), element.__name__)
-        rows.append((name, kind, count, descriptor.offset))
+            element, count = ctype._type_, int(ctype._length_)
+        kind = next((k for k, c in _C.items() if c is element), str(getattr(element, "__name__", element)))
+        rows.append((str(name), kind, count, offset))
     return rows
 
 
@@ -183,10 +184,15 @@ def check_layouts() -> None:
     """Compare every ctypes structure here with the Rust layout; raise LayoutMismatch if any
     field's name, type, count or offset, or the size or alignment, differs."""
     rust = _engine.layouts()
-    for structure in (AntennaState, AntennaCommand, CommandReply):
+    structures: tuple[type[AntennaState] | type[AntennaCommand] | type[CommandReply], ...] = (
+        AntennaState,
+        AntennaCommand,
+        CommandReply,
+    )
+    for structure in structures:
         theirs = rust[structure.__name__]
         problems = []
-        if theirs["type_name"] != structure.type_name():  # type: ignore[attr-defined]
+        if theirs["type_name"] != structure.type_name():
             problems.append(f"type name {theirs['type_name']!r}")
         if theirs["size"] != ctypes.sizeof(structure):
             problems.append(f"size {theirs['size']} (ctypes {ctypes.sizeof(structure)})")
@@ -209,7 +215,7 @@ def check_layouts() -> None:
 
 
 def _iox2() -> Any:
-    import iceoryx2 as iox2
+    import iceoryx2 as iox2  # type: ignore[import-untyped]
 
     # iceoryx2 warns that it runs on its default configuration; that is intended.
     iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
@@ -257,9 +263,7 @@ class StateSubscriber:
         while True:
             try:
                 state_service = (
-                    node.service_builder(iox2.ServiceName.new(f"{prefix}/state"))
-                    .publish_subscribe(AntennaState)
-                    .open()
+                    node.service_builder(iox2.ServiceName.new(f"{prefix}/state")).publish_subscribe(AntennaState).open()
                 )
                 meta_service = (
                     node.service_builder(iox2.ServiceName.new(f"{prefix}/meta"))
@@ -284,9 +288,7 @@ class StateSubscriber:
     def __enter__(self) -> StateSubscriber:
         return self
 
-    def __exit__(
-        self, kind: type[BaseException] | None, value: BaseException | None, tb: TracebackType | None
-    ) -> None:
+    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None, tb: TracebackType | None) -> None:
         self.close()
 
     def close(self) -> None:
@@ -300,7 +302,7 @@ class StateSubscriber:
         sample = self._subscriber.receive()
         if sample is None:
             return None
-        state = sample.payload().contents.copy()
+        state: AntennaState = sample.payload().contents.copy()
         sample.delete()
         if state.version != STATE_VERSION:
             raise LayoutMismatch(f"state version {state.version}; this package reads {STATE_VERSION}")
@@ -382,9 +384,7 @@ class CommandClient:
     def __enter__(self) -> CommandClient:
         return self
 
-    def __exit__(
-        self, kind: type[BaseException] | None, value: BaseException | None, tb: TracebackType | None
-    ) -> None:
+    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None, tb: TracebackType | None) -> None:
         self.close()
 
     def send(self, command: AntennaCommand, timeout_s: float = 1.0) -> CommandReply:
@@ -422,7 +422,9 @@ class CommandClient:
         c = AntennaCommand(kind=AntennaCommand.SET_MODE, mode=codes[mode])
         return self._do(c, timeout_s)
 
-    def set_target(self, azimuth_rad: float, attitude_rad: float, duration_s: float, timeout_s: float = 1.0) -> CommandReply:
+    def set_target(
+        self, azimuth_rad: float, attitude_rad: float, duration_s: float, timeout_s: float = 1.0
+    ) -> CommandReply:
         c = AntennaCommand(kind=AntennaCommand.SET_TARGET, duration_s=duration_s)
         c.target_rad[0], c.target_rad[1] = azimuth_rad, attitude_rad
         return self._do(c, timeout_s)

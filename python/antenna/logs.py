@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 from mcap.exceptions import McapError
+from mcap.reader import breakup_chunk  # type: ignore[attr-defined]
 from mcap.records import Channel, Chunk, DataEnd, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
@@ -97,7 +98,7 @@ class Log(Mapping[str, dict[str, npt.NDArray[Any]]]):
         """The channel as a pandas DataFrame (array fields become columns NAME_0, NAME_1, ...).
         Needs pandas."""
         try:
-            import pandas as pd
+            import pandas as pd  # type: ignore[import-untyped]
         except ImportError as e:
             raise ImportError("Log.frame needs pandas: pip install pandas") from e
         columns: dict[str, Any] = {}
@@ -148,8 +149,6 @@ def read_log(path: str | PathLike[str]) -> Log:
             for record in records:
                 if isinstance(record, Chunk):
                     # A chunk is taken whole or not at all (its records arrive only once it is).
-                    from mcap.reader import breakup_chunk
-
                     inner = breakup_chunk(record, validate_crc=True)
                     whole_chunks += 1
                     for r in inner:

@@ -80,7 +80,14 @@ fn a_paced_minute_at_1khz_reports_jitter_and_overruns() {
     let config = temp("minute.toml");
     std::fs::write(&config, "[runtime]\nmax_overruns = 1000000000\n").unwrap();
     let out = antenna()
-        .args(["run", "--duration", "60", "--prefix", &prefix("minute"), "--config"])
+        .args([
+            "run",
+            "--duration",
+            "60",
+            "--prefix",
+            &prefix("minute"),
+            "--config",
+        ])
         .arg(&config)
         .arg("--stats-json")
         .arg(&path)
@@ -118,7 +125,14 @@ fn a_paced_minute_at_1khz_reports_jitter_and_overruns() {
 fn sigterm_stops_the_run_with_the_motors_at_zero() {
     let path = temp("sigterm.json");
     let mut child = antenna()
-        .args(["run", "--duration", "30", "--prefix", &prefix("sigterm"), "--stats-json"])
+        .args([
+            "run",
+            "--duration",
+            "30",
+            "--prefix",
+            &prefix("sigterm"),
+            "--stats-json",
+        ])
         .arg(&path)
         .stdout(Stdio::null())
         .stderr(Stdio::piped())

@@ -108,7 +108,11 @@ fn a_log_cut_anywhere_reads_up_to_its_last_whole_chunk_and_recovers() {
     let n = whole.states.len();
     assert_eq!(n, 12_000);
     let ends = chunk_ends(&bytes);
-    assert!(ends.len() >= 12, "a chunk at least every second: {}", ends.len());
+    assert!(
+        ends.len() >= 12,
+        "a chunk at least every second: {}",
+        ends.len()
+    );
     // States per chunk: at most one second of them.
     let mut before = Vec::new();
     for &e in &ends {
@@ -130,7 +134,7 @@ fn a_log_cut_anywhere_reads_up_to_its_last_whole_chunk_and_recovers() {
             .zip(&before)
             .filter(|(e, _)| **e <= cut)
             .map(|(_, b)| *b)
-            .last()
+            .next_back()
             .unwrap_or(0);
         let got = part.states.len();
         assert_eq!(got, expected, "cut at byte {cut}");
@@ -139,7 +143,10 @@ fn a_log_cut_anywhere_reads_up_to_its_last_whole_chunk_and_recovers() {
             assert_eq!(a.as_bytes(), b.as_bytes());
         }
         // What is lost is the chunk that was being written: at most a second.
-        let lost_until_next_chunk = before.iter().find(|b| **b > got).map_or(n - got, |b| b - got);
+        let lost_until_next_chunk = before
+            .iter()
+            .find(|b| **b > got)
+            .map_or(n - got, |b| b - got);
         assert!(lost_until_next_chunk <= 1001);
         if cut % 5 == 0 && !part.metadata.is_empty() {
             let cut_path = temp("cut-part.mcap");
@@ -169,7 +176,11 @@ fn a_ten_minute_run_at_1khz_records_every_tick() {
         .arg(&config)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let contents = logging::read_log(&log).unwrap();
     assert!(contents.truncated.is_none());
     assert_eq!(contents.states.len(), 600_000);
@@ -193,5 +204,8 @@ fn a_ten_minute_run_at_1khz_records_every_tick() {
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&info.stdout);
-    assert!(text.contains("600000 messages") && text.contains("gaps: 0"), "{text}");
+    assert!(
+        text.contains("600000 messages") && text.contains("gaps: 0"),
+        "{text}"
+    );
 }

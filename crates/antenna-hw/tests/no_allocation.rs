@@ -228,3 +228,70 @@ fn the_runners_tick_loop_does_not_allocate() {
     assert!(last > 0.1, "the exploration's sweep moved the antenna");
     assert_eq!(after - before, 0, "allocations in the runner's loop");
 }
+
+/// The telemetry observer (state building, command polling) allocates nothing; iceoryx2
+/// 0.10's loan allocates one small reference-counted block per published sample (its
+/// `ChunkMutSharedState`), exactly one, served by the allocator's thread cache, and a new
+/// subscriber's connection allocates once.
+#[test]
+fn telemetry_allocates_only_iceoryx2s_one_block_per_published_sample() {
+    use antenna_core::config::Config;
+    use antenna_core::engine::Engine;
+    use antenna_hw::runtime::{RunnerConfig, SafetyMonitor, SimulatedClock, TimingStats, run};
+    use antenna_hw::telemetry::ipc::{EngineEndpoint, RunMeta, StateSubscriber};
+    use antenna_hw::telemetry::{AntennaState, Telemetry};
+    let config = Config::default();
+    let runner = RunnerConfig {
+        period_ns: 1_000_000,
+        max_ticks: Some(3_000),
+        max_overruns: 100,
+        end_with_task: false,
+    };
+    let (monitor, stats) = (SafetyMonitor::new(&config), TimingStats::new());
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    // The observer without an endpoint: nothing at all.
+    let mut telemetry = Telemetry::new(None, None, 16);
+    let mut engine = Engine::new(&config).unwrap();
+    let mut t = plant(config.clone());
+    let mut clock = SimulatedClock::new();
+    let before = allocations();
+    let report = run(
+        &mut t,
+        &mut engine,
+        &mut clock,
+        &runner,
+        &monitor,
+        &stats,
+        &stop,
+        &mut telemetry,
+    );
+    assert_eq!(allocations() - before, 0, "allocations in the observer");
+    assert!(report.fault.is_none() && telemetry.samples() == 3_000);
+    // Publishing and polling for commands, with a subscriber connected.
+    let prefix = format!("noalloc-{}", std::process::id());
+    let endpoint = EngineEndpoint::create(&prefix, &RunMeta::new(&config, "test")).unwrap();
+    let subscriber = StateSubscriber::open(&prefix, 4096).unwrap().unwrap();
+    let state = AntennaState::default();
+    // Connecting a new subscriber allocates (once per subscriber, in iceoryx2): the state's
+    // at the first sample, the meta's within META_CONNECT_TICKS.
+    for _ in 0..2 * antenna_hw::telemetry::ipc::META_CONNECT_TICKS {
+        endpoint.publish(&state).unwrap();
+    }
+    let before = allocations();
+    for _ in 0..2_000 {
+        endpoint.publish(&state).unwrap();
+        endpoint
+            .serve_commands(|_| unreachable!("no command"))
+            .unwrap();
+    }
+    assert_eq!(
+        allocations() - before,
+        2_000,
+        "one block per sample, none else"
+    );
+    let mut received = 0;
+    while subscriber.receive().unwrap().is_some() {
+        received += 1;
+    }
+    assert_eq!(received, 2_032);
+}

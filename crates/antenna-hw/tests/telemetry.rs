@@ -31,13 +31,17 @@ fn state(sequence: u64) -> AntennaState {
 fn every_sample_arrives_whole_and_in_order() {
     let p = prefix("order");
     let endpoint = EngineEndpoint::create(&p, &RunMeta::new(&Config::default(), "test")).unwrap();
-    let subscriber = StateSubscriber::open(&p, 4096).unwrap().expect("the services exist");
+    let subscriber = StateSubscriber::open(&p, 4096)
+        .unwrap()
+        .expect("the services exist");
     let meta = subscriber.meta().unwrap();
     // The meta is sent before the subscriber came: it arrives once the publisher connects.
     for k in 0..3000 {
         endpoint.publish(&state(k)).unwrap();
     }
-    let meta = meta.or_else(|| subscriber.meta().unwrap()).expect("the run's meta");
+    let meta = meta
+        .or_else(|| subscriber.meta().unwrap())
+        .expect("the run's meta");
     assert_eq!(meta.backend, "test");
     assert!(meta.config_toml.contains("[beam]"));
     let mut got = Vec::new();
@@ -86,7 +90,9 @@ fn a_subscriber_of_another_layout_is_refused() {
         .service_builder(&name)
         .publish_subscribe::<OlderState>()
         .open();
-    let e = wrong.err().expect("another layout must be refused");
+    let Err(e) = wrong else {
+        panic!("another layout must be refused");
+    };
     assert!(format!("{e:?}").contains("Incompatible"), "{e:?}");
     // The right type opens.
     assert!(StateSubscriber::open(&p, 16).unwrap().is_some());
@@ -129,7 +135,8 @@ fn a_process_killed_while_publishing_does_not_stop_the_next_run() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
     assert_eq!(v["published"], 1000);
     assert_eq!(v["publish_failures"], 0);
 }
@@ -157,11 +164,26 @@ fn commands_are_validated_and_a_target_is_reached_smoothly() {
         target_rad: target,
         duration_s,
     };
-    assert_eq!(engine.command(go([f64::NAN, 0.0], 1.0)), Err(CommandRefusal::NonFiniteTarget));
-    assert_eq!(engine.command(go([1.6, 0.0], 1.0)), Err(CommandRefusal::TargetOutOfRange));
-    assert_eq!(engine.command(go([0.5, 0.0], 0.05)), Err(CommandRefusal::MoveTooFast));
-    assert_eq!(engine.command(go([1.0, 0.0], 0.2)), Err(CommandRefusal::MoveTooFast));
-    assert_eq!(engine.command(EngineCommand::StopTask), Err(CommandRefusal::NoTask));
+    assert_eq!(
+        engine.command(go([f64::NAN, 0.0], 1.0)),
+        Err(CommandRefusal::NonFiniteTarget)
+    );
+    assert_eq!(
+        engine.command(go([1.6, 0.0], 1.0)),
+        Err(CommandRefusal::TargetOutOfRange)
+    );
+    assert_eq!(
+        engine.command(go([0.5, 0.0], 0.05)),
+        Err(CommandRefusal::MoveTooFast)
+    );
+    assert_eq!(
+        engine.command(go([1.0, 0.0], 0.2)),
+        Err(CommandRefusal::MoveTooFast)
+    );
+    assert_eq!(
+        engine.command(EngineCommand::StopTask),
+        Err(CommandRefusal::NoTask)
+    );
     engine.command(go([0.3, -0.1], 1.0)).unwrap();
     // The reference moves from where it was to the target in the move's time, monotonically,
     // and the motors follow.
@@ -178,14 +200,22 @@ fn commands_are_validated_and_a_target_is_reached_smoothly() {
     }
     assert!((last - 0.3).abs() < 1e-12);
     let theta = plant.frame().encoder_rad;
-    assert!((theta[0] - 0.3).abs() < 0.01 && (theta[1] + 0.1).abs() < 0.01, "{theta:?}");
+    assert!(
+        (theta[0] - 0.3).abs() < 0.01 && (theta[1] + 0.1).abs() < 0.01,
+        "{theta:?}"
+    );
     // A task owns the mode and the target while it runs.
     engine.command(EngineCommand::StartTask).unwrap();
     assert!(engine.task_running());
     assert_eq!(
-        engine.command(EngineCommand::SetMode(antenna_core::config::ControlMode::MotorOnly)),
+        engine.command(EngineCommand::SetMode(
+            antenna_core::config::ControlMode::MotorOnly
+        )),
         Err(CommandRefusal::TaskRunning)
     );
-    assert_eq!(engine.command(go([0.1, 0.0], 1.0)), Err(CommandRefusal::TaskRunning));
+    assert_eq!(
+        engine.command(go([0.1, 0.0], 1.0)),
+        Err(CommandRefusal::TaskRunning)
+    );
     engine.command(EngineCommand::StopTask).unwrap();
 }

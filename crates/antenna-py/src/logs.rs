@@ -19,7 +19,10 @@ fn log_err(e: logging::LogError) -> PyErr {
     }
 }
 
-pub(crate) fn summary_to_dict<'py>(py: Python<'py>, s: &LogSummary) -> PyResult<Bound<'py, PyDict>> {
+pub(crate) fn summary_to_dict<'py>(
+    py: Python<'py>,
+    s: &LogSummary,
+) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("path", s.path.clone())?;
     d.set_item("states", s.states)?;
@@ -126,8 +129,14 @@ pub(crate) fn describe_log(py: Python<'_>, path: PathBuf) -> PyResult<String> {
 
 /// `antenna recover`: rewrite a (truncated) log up to its last whole chunk.
 #[pyfunction]
-pub(crate) fn recover_log(py: Python<'_>, path: PathBuf, out: PathBuf) -> PyResult<Bound<'_, PyDict>> {
-    let r = py.detach(|| logging::recover(&path, &out)).map_err(log_err)?;
+pub(crate) fn recover_log(
+    py: Python<'_>,
+    path: PathBuf,
+    out: PathBuf,
+) -> PyResult<Bound<'_, PyDict>> {
+    let r = py
+        .detach(|| logging::recover(&path, &out))
+        .map_err(log_err)?;
     let d = PyDict::new(py);
     d.set_item("messages", r.messages)?;
     d.set_item("states", r.states)?;

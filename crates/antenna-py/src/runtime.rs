@@ -47,7 +47,9 @@ pub(crate) fn run_engine<'py>(
     let mut plant = Plant::new(config.clone()).map_err(|e| InputError::new_err(e.to_string()))?;
     let meta = RunMeta::new(&config, "twin");
     let writer = match &log {
-        Some(path) => Some(LogWriter::create(path, &meta).map_err(|e| PyOSError::new_err(e.to_string()))?),
+        Some(path) => {
+            Some(LogWriter::create(path, &meta).map_err(|e| PyOSError::new_err(e.to_string()))?)
+        }
         None => None,
     };
     let runner = RunnerConfig {

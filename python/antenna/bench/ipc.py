@@ -12,10 +12,11 @@ It builds the ``antenna`` and ``antenna-ipc-bench`` binaries (``cargo build --re
 - As the baseline in the same run, ``udp-pub`` and ``udp-sub``: the same payload's bytes over a
   UDP socket on 127.0.0.1, the receiver busy-polling a non-blocking socket the same way;
   ``ratio`` is the baseline's median latency over iceoryx2's.
-- ``antenna run --record`` (the twin at 1 kHz in real time, 60 s; 30 s with ``--quick``), whose
-  recorder thread subscribes to the state and writes the MCAP log: the log's size per hour
-  (``record_mb_per_hour``) and the recorder thread's CPU time as a share of one core
-  (``record_cpu_share``), with the samples it lost.
+- ``antenna run --record`` (the twin at 1 kHz in real time, 60 s; 30 s with ``--quick``; overruns
+  counted, not stopping the run, as in ``bench runtime``), whose recorder thread subscribes to
+  the state and writes the MCAP log: the log's size per hour (``record_mb_per_hour``) and the
+  recorder thread's CPU time as a share of one core (``record_cpu_share``), with the samples it
+  lost.
 
 The goals are printed beside the figures: a median latency under 2 us and at least 10x below
 the baseline's, and recording under 5 % of one core.
@@ -90,15 +91,21 @@ def _pair(bench: Path, transport: str, seconds: float, folder: Path) -> dict[str
                 p.wait()
     result: dict[str, Any] = json.loads(out.read_text())
     result["publisher"] = json.loads(published.strip().splitlines()[-1])
-    print(f"  the machine: {os.cpu_count()} CPUs, 1-minute load {load_before:.2f} before, {load_after:.2f} after")
     return result
 
 
+# As in ``bench runtime``: a loaded machine's overruns are counted instead of ending the run at
+# the safety limit (which would cut the recording short; its cost per state is the same).
+BENCH_CONFIG = "[runtime]\nmax_overruns = 1000000000\n"
+
+
 def _record(antenna: Path, seconds: float, folder: Path) -> dict[str, Any]:
-    """``antenna run --record``: its stats' recording section, with the run's fault if any."""
-    log, stats = folder / "bench.mcap", folder / "stats.json"
+    """``antenna run --record``: its stats' recording section, with the run's ticks, overruns and fault."""
+    log, stats, config = folder / "bench.mcap", folder / "stats.json", folder / "bench.toml"
+    config.write_text(BENCH_CONFIG)
     prefix = f"antenna_ipc_bench_record_{os.getpid()}"
-    args = ["run", "--duration", str(seconds), "--record", str(log), "--prefix", prefix, "--stats-json", str(stats)]
+    args = ["run", "--config", str(config), "--duration", str(seconds), "--record", str(log), "--prefix", prefix]
+    args += ["--stats-json", str(stats)]
     done = subprocess.run([str(antenna), *args], capture_output=True, text=True, timeout=seconds + SLACK_S)
     if not stats.exists():
         raise RuntimeError(f"antenna run --record failed (exit {done.returncode}): {done.stderr.strip()}")
@@ -108,6 +115,8 @@ def _record(antenna: Path, seconds: float, folder: Path) -> dict[str, Any]:
         raise RuntimeError(f"antenna run --record did not record from its recorder thread: {done.stderr.strip()}")
     recording["exit_status"] = done.returncode
     recording["fault"] = run.get("fault")
+    recording["ticks"] = run.get("ticks")
+    recording["overruns"] = run.get("overruns")
     return recording
 
 
@@ -146,6 +155,7 @@ def bench(quick: bool = False) -> dict[str, Any]:
         "record_mb_per_hour": rec["bytes"] / states * 3.6e6 / 1e6,
         "record_cpu_share": rec["recorder_cpu_s"] / max(rec["recorder_wall_s"], 1e-9),
         "record_lost_samples": rec["lost_samples"],
+        "record_run_overruns": rec["overruns"],
         "publish_call_us_p50": shm["publisher"]["send_call_us_p50"],
         "udp_send_call_us_p50": udp["publisher"]["send_call_us_p50"],
         "seconds": seconds,
@@ -180,7 +190,7 @@ def bench(quick: bool = False) -> dict[str, Any]:
     print(
         f"  recorder: {result['record_mb_per_hour']:.1f} MB per hour, {100 * result['record_cpu_share']:.2f} % of "
         f"one core (goal < {100 * GOALS['record_cpu_share_below']:.0f} %: {_mark(met['record_cpu_share'])}), "
-        f"{rec['states']} states, {rec['lost_samples']} lost{fault}"
+        f"{rec['states']} states, {rec['lost_samples']} lost; the run's overruns: {rec['overruns']}{fault}"
     )
     print(f"  the machine: {os.cpu_count()} CPUs, 1-minute load {load_before:.2f} before, {load_after:.2f} after")
     return result

@@ -63,10 +63,17 @@ def paper_entry(step: str, mode: str) -> dict[str, Any]:
     }
 
 
-def run_trials(step: str, mode: str, seeds: list[int], label: str = "") -> list[exploration.Trial]:
+def run_trials(
+    step: str, mode: str, seeds: list[int], label: str = "", first_log: Path | None = None
+) -> list[exploration.Trial]:
+    """The explorations of ``seeds``; with ``first_log``, the first one's run is written there as MCAP."""
     trials: list[exploration.Trial] = []
+
+    def one(seed: int) -> exploration.Trial:
+        return exploration.explore(step, mode, seed, log=first_log if seed == seeds[0] else None)
+
     with ThreadPoolExecutor() as pool:
-        for i, t in enumerate(pool.map(lambda s: exploration.explore(step, mode, s), seeds)):
+        for i, t in enumerate(pool.map(one, seeds)):
             trials.append(t)
             if label:
                 print(f"\r  {label}: {i + 1}/{len(seeds)} explorations", end="", file=sys.stderr, flush=True)
@@ -121,7 +128,8 @@ def _table(step: str, figure: str, out: Path | None, seed: int, trials: int) -> 
     firsts: dict[str, exploration.Trial] = {}
     stops: dict[str, list[str]] = {}
     for mode in exploration.MODES:
-        ts = run_trials(step, mode, seeds, f"{step}, {mode}")
+        log = out / f"table{'7' if step == '20mm' else '8'}-{mode}.mcap" if out else None
+        ts = run_trials(step, mode, seeds, f"{step}, {mode}", first_log=log)
         ours[mode] = exploration.summarise(ts)
         firsts[mode] = ts[0]
         stops[mode] = [f"seed {t.seed}: {t.stop_reason}" for t in ts if t.stop_reason]

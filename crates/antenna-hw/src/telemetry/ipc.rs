@@ -12,9 +12,9 @@
 //! (SIGKILL) are removed when a node is created.
 
 use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::port::server::Server;
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 
 use super::command::{AntennaCommand, CommandReply};

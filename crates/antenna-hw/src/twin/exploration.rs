@@ -6,10 +6,10 @@ use antenna_core::engine::{Engine, EngineInput};
 use antenna_core::exploration::{ContactedPoint, StopReason, TaskEvent};
 
 use super::closed_loop::mode_code;
+use super::{Plant, Recording, TwinError};
 use crate::logging::LogWriter;
 use crate::runtime::TickInfo;
 use crate::telemetry::StateBuilder;
-use super::{Plant, Recording, TwinError};
 
 /// The engine's signals per tick, flat like [`Recording`].
 pub const ENGINE_SIGNALS_F64: &[(&str, usize)] = &[
