@@ -1,4 +1,4 @@
-"""Command line: ``python -m antenna {demo,move,reproduce,bench} ...``."""
+"""Command line: ``python -m antenna {demo,move,reproduce,bench,view,info} ...``."""
 
 from __future__ import annotations
 
@@ -34,6 +34,15 @@ def main(argv: list[str] | None = None) -> int:
     bench.add_argument("--quick", action="store_true", help="shorter runs (noisier figures)")
     bench.add_argument("--minutes", type=float, default=10.0, help="bench runtime: minutes per case")
 
+    view = sub.add_parser("view", help="show a running engine's state live (iceoryx2)")
+    view.add_argument("--prefix", default="antenna", help="the engine's iceoryx2 prefix (default antenna)")
+    view.add_argument("--plot", action="store_true", help="also draw the last seconds in a window")
+    view.add_argument("--seconds", type=float, default=None, help="stop after this long")
+    view.add_argument("--wait", type=float, default=10.0, help="seconds to wait for an engine")
+
+    info = sub.add_parser("info", help="describe an MCAP log: channels, counts, duration, gaps")
+    info.add_argument("log")
+
     args = parser.parse_args(argv)
     if args.command == "demo":
         from antenna import demo as demo_module
@@ -48,6 +57,14 @@ def main(argv: list[str] | None = None) -> int:
         if args.json_path:
             write_json(result, args.json_path)
             print(f"wrote {args.json_path}")
+    elif args.command == "view":
+        from antenna import live
+
+        return live.main(args.prefix, plot=args.plot, seconds=args.seconds, wait_s=args.wait)
+    elif args.command == "info":
+        from antenna import _engine
+
+        print(_engine.describe_log(args.log), end="")
     elif args.command == "bench":
         from antenna.bench import control, estimation, exploration, ipc, runtime, twin
 

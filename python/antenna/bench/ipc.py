@@ -5,8 +5,11 @@ It builds the ``antenna`` and ``antenna-ipc-bench`` binaries (``cargo build --re
 
 - ``antenna-ipc-bench iceoryx2-pub`` and ``iceoryx2-sub``, two processes: the publisher sends an
   ``AntennaState`` (480 bytes) at 1 kHz on absolute deadlines through the engine's iceoryx2
-  state service, stamped with CLOCK_MONOTONIC right before it is published; the subscriber
-  busy-polls it and takes its clock on arrival. 20 s (3 s with ``--quick``) after 1 s of
+  state service (``EngineEndpoint::publish``: loan a sample in shared memory, copy the state in,
+  stamp it with CLOCK_MONOTONIC, hand it over with ``send``); the subscriber busy-polls it and
+  takes its clock on arrival. The latency runs from the hand-over to the arrival, as for UDP
+  (stamped right before ``send``); the whole publishing call (loan, copy and hand-over) is
+  reported beside it (``publish_call_us_p50``). 20 s (3 s with ``--quick``) after 1 s of
   warm-up, which is discarded. The publish-to-receive latency at the median, 99th and 99.9th
   percentiles (``latency_us_p50`` ...) and the samples lost (from the sequence numbers).
 - As the baseline in the same run, ``udp-pub`` and ``udp-sub``: the same payload's bytes over a

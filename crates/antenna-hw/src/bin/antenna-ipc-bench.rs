@@ -10,8 +10,9 @@
 //!
 //! One process publishes an [`AntennaState`] (480 bytes) at 1 kHz, sleeping to absolute
 //! deadlines ([`MonotonicClock`]), for a warm-up of [`WARMUP_SAMPLES`] (1 s, discarded) and then
-//! `SECONDS` more; it stamps `publish_time_ns` with CLOCK_MONOTONIC (system-wide, so valid in
-//! the other process) right before it publishes, numbers the samples from 0 in `sequence`, and
+//! `SECONDS` more; `publish_time_ns` holds CLOCK_MONOTONIC (system-wide, so valid in the other
+//! process) at the hand-over: stamped right before `send` on the UDP socket, and by
+//! `EngineEndpoint::publish` between its copy into the loaned sample and its `send`, numbers the samples from 0 in `sequence`, and
 //! prints `{"published", "failures", "wake_late_max_us", "send_call_us_p50", "send_call_us_p99"}`
 //! on stdout when it is done (`send_call`: how long the publishing call itself took, a part of
 //! the latency).

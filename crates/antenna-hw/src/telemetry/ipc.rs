@@ -210,14 +210,19 @@ impl EngineEndpoint {
         })
     }
 
-    /// Publish one state (never blocks; allocation free).
+    /// Publish one state (never blocks), its `publish_time_ns` stamped at the hand-over.
+    /// iceoryx2 0.10 allocates one small block per loaned sample (see the no-allocation
+    /// tests); nothing else here allocates.
     pub fn publish(&self, state: &AntennaState) -> Result<(), IpcError> {
         let err = |e: &dyn std::fmt::Debug| IpcError::Send {
             service: self.state_name.clone(),
             detail: format!("{e:?}"),
         };
         let sample = self.state.loan_uninit().map_err(|e| err(&e))?;
-        sample.write_payload(*state).send().map_err(|e| err(&e))?;
+        let mut sample = sample.write_payload(*state);
+        // Stamped as it is handed over, so that subscribers measure the transport.
+        sample.payload_mut().publish_time_ns = [super::monotonic_ns()];
+        sample.send().map_err(|e| err(&e))?;
         // The meta is sent once; a subscriber that came later gets it from the history when
         // the publisher connects to it, which it does here (cheap when nothing changed).
         let age = self.meta_age.get() + 1;
