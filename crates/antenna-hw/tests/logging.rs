@@ -209,3 +209,52 @@ fn a_ten_minute_run_at_1khz_records_every_tick() {
         "{text}"
     );
 }
+
+#[test]
+fn the_tick_that_cuts_the_motors_is_logged_with_its_fault() {
+    use antenna_hw::runtime::inject::{FaultInjector, Injection};
+    use antenna_hw::runtime::{RunnerConfig, SafetyMonitor, SimulatedClock, TimingStats, run};
+    use antenna_hw::telemetry::Telemetry;
+    use antenna_hw::telemetry::state::fault_bits;
+    let config = Config::default();
+    let path = temp("cut-by-a-fault.mcap");
+    let writer = LogWriter::create(&path, &RunMeta::new(&config, "twin")).unwrap();
+    let mut telemetry = Telemetry::new(None, Some(writer), 4);
+    let plant = Plant::new(config.clone()).unwrap();
+    let mut hw = FaultInjector::new(plant, Injection::NonFinite, 300, None);
+    let mut engine = Engine::holding(&config).unwrap();
+    let report = run(
+        &mut hw,
+        &mut engine,
+        &mut SimulatedClock::new(),
+        &RunnerConfig {
+            period_ns: 1_000_000,
+            max_ticks: Some(1_000),
+            max_overruns: 100,
+            end_with_task: false,
+        },
+        &SafetyMonitor::new(&config),
+        &TimingStats::new(),
+        &std::sync::atomic::AtomicBool::new(false),
+        &mut telemetry,
+    );
+    assert_eq!(report.fault_tick, Some(300));
+    telemetry.finish().unwrap();
+    let log = logging::read_log(&path).unwrap();
+    assert_eq!(log.states.len(), 301, "ticks 0-299 and the tick that cut");
+    let last = log.states.last().unwrap();
+    assert_eq!(last.tick[0], 300);
+    assert_ne!(last.fault_flags[0] & fault_bits::CUT, 0);
+    assert_eq!(last.safety_fault[0], report.fault.unwrap().code());
+    assert_eq!(last.voltage_v, [0.0, 0.0]);
+    assert!(
+        log.states[..300]
+            .iter()
+            .all(|s| s.fault_flags[0] & fault_bits::CUT == 0)
+    );
+    let kinds: Vec<String> = log.events.iter().map(|(_, e)| e.clone()).collect();
+    assert!(
+        kinds.iter().any(|e| e.contains("\"kind\":\"cut\"")),
+        "{kinds:?}"
+    );
+}

@@ -100,10 +100,11 @@ impl<T: TickObserver + ?Sized> TickObserver for &mut T {
     }
 }
 
-/// An observer that calls `f` after every tick (see [`observe_fn`]).
+/// An observer that calls `f` after every tick whose command was written (see [`observe_fn`]).
 pub struct ObserveFn<F>(pub F);
 
-/// The observer of a closure that sees each tick's frame and engine output.
+/// The observer of a closure that sees the frame and engine output of each tick whose command
+/// was written (not the tick that cut the motors).
 pub fn observe_fn<F: FnMut(&TickInfo, &SensorFrame, &EngineOutput)>(f: F) -> ObserveFn<F> {
     ObserveFn(f)
 }
@@ -114,9 +115,11 @@ impl<F: FnMut(&TickInfo, &SensorFrame, &EngineOutput)> TickObserver for ObserveF
         tick: &TickInfo,
         frame: &SensorFrame,
         out: &EngineOutput,
-        _: TickVerdict,
+        verdict: TickVerdict,
     ) {
-        (self.0)(tick, frame, out)
+        if !verdict.cut {
+            (self.0)(tick, frame, out)
+        }
     }
 }
 
