@@ -5,6 +5,7 @@ from __future__ import annotations
 import ctypes
 import json
 import subprocess
+import tempfile
 import time
 from pathlib import Path
 
@@ -39,8 +40,13 @@ def test_a_structure_with_a_moved_field_is_refused(monkeypatch: pytest.MonkeyPat
 
 
 def _engine(binary: Path, prefix: str, seconds: float, *extra: str) -> subprocess.Popen[bytes]:
+    """The engine on the twin in real time. These tests are about the state and the commands,
+    not this machine's timing: overruns on a loaded machine must not cut the run (the cut
+    itself is tested on a simulated clock)."""
+    config = Path(tempfile.mkdtemp()) / "loose.toml"
+    config.write_text("[runtime]\nmax_overruns = 1000000000\n")
     return subprocess.Popen(
-        [str(binary), "run", "--duration", str(seconds), "--prefix", prefix, *extra],
+        [str(binary), "run", "--duration", str(seconds), "--prefix", prefix, "--config", str(config), *extra],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
     )
@@ -109,22 +115,22 @@ def test_commands_are_validated_in_the_tick_answered_and_replayed(
         ipc.CommandClient.open(prefix, wait_s=20) as c,
     ):
         with pytest.raises(ipc.CommandError) as refused:
-            c.set_target(2.0, 0.0, 1.0)
+            c.set_target(2.0, 0.0, 1.0, timeout_s=10)
         assert refused.value.code == 13 and "travel limits" in refused.value.reason
         with pytest.raises(ipc.CommandError, match="too fast"):
-            c.set_target(0.5, 0.0, 0.1)
-        unknown = c.send(ipc.AntennaCommand(kind=99))
+            c.set_target(0.5, 0.0, 0.1, timeout_s=10)
+        unknown = c.send(ipc.AntennaCommand(kind=99), timeout_s=10)
         assert not unknown.accepted and unknown.code == 2 and unknown.reason_text() == "unknown command kind"
-        accepted = c.set_target(0.2, 0.05, 0.8)
+        accepted = c.set_target(0.2, 0.05, 0.8, timeout_s=10)
         assert accepted.accepted and accepted.tick > 0
         time.sleep(1.5)
         last = sub.drain()[-1]
         assert abs(last.reference_rad[0] - 0.2) < 1e-12 and abs(last.encoder_rad[0] - 0.2) < 0.01
         assert last.commands == 4
-        c.set_mode("motor_only")
+        c.set_mode("motor_only", timeout_s=10)
         time.sleep(0.2)
         assert sub.drain()[-1].control_mode == 0
-        c.stop_motors()
+        c.stop_motors(timeout_s=10)
     engine.wait(timeout=30)
     report = json.loads(stats.read_text())
     assert report["operator_stop"] is True and report["motors_stopped"] is True

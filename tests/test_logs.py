@@ -154,3 +154,21 @@ def test_a_log_of_another_state_layout_is_refused(tmp_path: Path) -> None:
     with pytest.raises(antenna.ipc.LayoutMismatch, match="layout"):
         read_log(path)
     assert state_message_definition().startswith("uint32 version\nuint32 control_mode\n")
+
+
+def test_twin_runs_are_logged_and_read_back_as_the_same_arrays(tmp_path: Path) -> None:
+    from antenna import control
+    from antenna.logs import write_runs
+
+    run = control.move("azimuthal", "complete").run
+    path = write_runs(tmp_path / "runs" / "move.mcap", {"azimuthal complete": run}, antenna.Config(), "a move")
+    log = read_log(path)
+    back = log["/twin/azimuthal complete"]
+    for key in ("time_s", "encoder_rad", "tip_position_m", "tick", "contact_active"):
+        assert np.array_equal(back[key], run[key]) and back[key].dtype == run[key].dtype, key
+    assert np.array_equal(back["control_saturated"], run["control"]["saturated"])
+    assert log.truncated is None and log.metadata["antenna"]["description"] == "a move"
+    with path.open("rb") as f:  # Foxglove's decoder reads the same values
+        for _, _, _, m in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+            assert list(m.encoder_rad) == list(run["encoder_rad"][0]) and m.tick == run["tick"][0]
+            break

@@ -17,10 +17,12 @@ from __future__ import annotations
 
 import ctypes
 import json
+import re
 import struct
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from os import PathLike
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -30,16 +32,36 @@ from mcap.reader import breakup_chunk  # type: ignore[attr-defined]
 from mcap.records import Channel, Chunk, DataEnd, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
+from antenna import _engine
 from antenna._engine import Config
 from antenna.ipc import STATE_VERSION, AntennaState, LayoutMismatch
 
-__all__ = ["Log", "read_log", "state_dtype", "state_message_definition", "STATE_TOPIC", "EVENTS_TOPIC"]
+__all__ = [
+    "Log",
+    "read_log",
+    "write_runs",
+    "state_dtype",
+    "state_message_definition",
+    "STATE_TOPIC",
+    "EVENTS_TOPIC",
+]
 
 STATE_TOPIC = "/antenna/state"
 EVENTS_TOPIC = "/antenna/events"
 STATE_SCHEMA_NAME = "antenna_msgs/msg/AntennaState"
 CDR_HEADER = b"\x00\x01\x00\x00"
 _ROS2 = {ctypes.c_double: "float64", ctypes.c_uint64: "uint64", ctypes.c_uint32: "uint32"}
+# ROS 2 primitives <-> numpy, for the twin's recordings (``write_runs``).
+_ROS2_NUMPY = {
+    "float64": "<f8",
+    "int64": "<i8",
+    "uint64": "<u8",
+    "uint32": "<u4",
+    "int32": "<i4",
+    "bool": "u1",
+    "uint8": "u1",
+}
+_NUMPY_ROS2 = {"f": "float64", "i": "int64", "u": "uint64", "b": "bool"}
 
 
 def state_dtype() -> np.dtype[Any]:
@@ -187,6 +209,18 @@ def read_log(path: str | PathLike[str]) -> Log:
             for name in raw_states.dtype.names or ():
                 columns[name] = np.ascontiguousarray(raw_states[name])
             out[channel.topic] = columns
+        elif channel.message_encoding == "cdr" and schema is not None and schema.encoding == "ros2msg":
+            layout = _dtype_of_definition(schema.data.decode())
+            if layout is None:
+                out[channel.topic] = {"log_time_ns": log_time, "data": np.array(data, dtype=object)}
+                continue
+            dtype, bools = layout
+            rows = np.frombuffer(b"".join(d[len(CDR_HEADER) : len(CDR_HEADER) + dtype.itemsize] for d in data), dtype)
+            columns = {"log_time_ns": log_time}
+            for name in dtype.names or ():
+                values = np.ascontiguousarray(rows[name])
+                columns[name] = values.astype(bool) if name in bools else values
+            out[channel.topic] = columns
         elif channel.message_encoding == "json":
             decoded = [json.loads(d) for d in data]
             if channel.topic == EVENTS_TOPIC:
@@ -203,6 +237,102 @@ def read_log(path: str | PathLike[str]) -> Log:
         else:
             out[channel.topic] = {"log_time_ns": log_time, "data": np.array(data, dtype=object)}
     return Log(out, metadata, schema_of, whole_chunks, truncated, raw_states)
+
+
+def _dtype_of_definition(definition: str) -> tuple[np.dtype[Any], set[str]] | None:
+    """The numpy dtype of a ROS 2 message of fixed-size primitives, naturally aligned without
+    padding (as ``write_runs`` lays it out), and its bool fields; None for anything else."""
+    fields: list[tuple[str, str, tuple[int, ...]]] = []
+    bools: set[str] = set()
+    offset = 0
+    for line in definition.splitlines():
+        line = line.split("#", 1)[0].strip()
+        if not line:
+            continue
+        kind, name = line.split()[:2]
+        count = 1
+        if kind.endswith("]"):
+            kind, _, n = kind[:-1].partition("[")
+            if not n.isdigit():
+                return None
+            count = int(n)
+        if kind not in _ROS2_NUMPY:
+            return None
+        if kind == "bool":
+            bools.add(name)
+        size = np.dtype(_ROS2_NUMPY[kind]).itemsize
+        if offset % size:
+            return None  # CDR would pad here: not one of ours
+        fields.append((name, _ROS2_NUMPY[kind], (count,) if count > 1 else ()))
+        offset += size * count
+    return (np.dtype(fields), bools) if fields else None
+
+
+def _columns(run: Mapping[str, Any], prefix: str = "") -> dict[str, npt.NDArray[Any]]:
+    flat: dict[str, npt.NDArray[Any]] = {}
+    for key, value in run.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            flat |= _columns(value, f"{name}_")
+        elif isinstance(value, np.ndarray) and value.dtype.kind in _NUMPY_ROS2 and value.ndim in (1, 2):
+            flat[name] = value
+    return flat
+
+
+def write_runs(
+    path: str | PathLike[str],
+    runs: Mapping[str, Mapping[str, Any]],
+    config: Config | None = None,
+    description: str = "",
+    tick_s: float = 1e-3,
+) -> Path:
+    """Write twin recordings (the dicts ``Twin.run_*`` return) to an MCAP log, one topic
+    ``/twin/NAME`` per run, one message per tick (CDR with a ROS 2 schema made from the run's
+    signals: Foxglove plots them), with the configuration as metadata. :func:`read_log` reads
+    them back as the same arrays. Returns the path."""
+    from mcap.writer import CompressionType, Writer
+
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "wb") as f:
+        writer = Writer(f, compression=CompressionType.ZSTD, chunk_size=1 << 20)
+        writer.start(profile="", library=f"antenna {_engine.__version__}")
+        meta = {"software_version": _engine.__version__, "description": description}
+        if config is not None:
+            meta["config_toml"] = config.to_toml()
+        writer.add_metadata("antenna", meta)
+        for name, run in runs.items():
+            columns = _columns(run)
+            n = len(columns.get("tick", columns.get("time_s", np.zeros(0))))
+            columns = {k: v for k, v in columns.items() if len(v) == n and (v.ndim == 1 or v.shape[1] > 0)}
+            # 8-byte fields first, then the bytes: no padding, so the rows are their CDR bodies.
+            order = sorted(columns, key=lambda k: -columns[k].dtype.itemsize)
+            fields, lines = [], []
+            for k in order:
+                v = columns[k]
+                ros = _NUMPY_ROS2[v.dtype.kind]
+                base = _ROS2_NUMPY[ros]
+                shape = (v.shape[1],) if v.ndim == 2 else ()
+                fields.append((k, base, shape))
+                lines.append(f"{ros}[{shape[0]}] {k}" if shape else f"{ros} {k}")
+            dtype = np.dtype(fields)
+            rows = np.zeros(n, dtype)
+            for k in order:
+                rows[k] = columns[k]
+            # ROS 2 message names are CamelCase letters and digits.
+            message = "Twin" + "".join(part.capitalize() for part in re.split(r"[^A-Za-z0-9]+", name) if part)
+            definition = ("\n".join(lines) + "\n").encode()
+            schema = writer.register_schema(f"antenna_msgs/msg/{message}", "ros2msg", definition)
+            channel = writer.register_channel(f"/twin/{name}", "cdr", schema)
+            times = columns["time_s"] if "time_s" in columns else np.arange(n) * tick_s
+            raw = rows.tobytes()
+            size = dtype.itemsize
+            for i in range(n):
+                t = int(round(float(times[i]) * 1e9))
+                writer.add_message(
+                    channel, log_time=t, data=CDR_HEADER + raw[i * size : (i + 1) * size], publish_time=t
+                )
+        writer.finish()  # type: ignore[no-untyped-call]
+    return Path(path)
 
 
 def _take(

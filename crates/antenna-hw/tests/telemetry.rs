@@ -16,6 +16,14 @@ fn prefix(test: &str) -> String {
     format!("telemetry-{}-{test}", std::process::id())
 }
 
+/// A configuration whose overrun limit a loaded machine cannot reach: these tests are about
+/// the state, not this machine's timing (the cut is tested on a simulated clock).
+fn loose_config() -> std::path::PathBuf {
+    let path = std::env::temp_dir().join(format!("telemetry-{}-loose.toml", std::process::id()));
+    std::fs::write(&path, "[runtime]\nmax_overruns = 1000000000\n").unwrap();
+    path
+}
+
 fn state(sequence: u64) -> AntennaState {
     AntennaState {
         tick: [sequence],
@@ -102,7 +110,8 @@ fn a_subscriber_of_another_layout_is_refused() {
 fn a_process_killed_while_publishing_does_not_stop_the_next_run() {
     let p = prefix("sigkill");
     let mut child = Command::new(env!("CARGO_BIN_EXE_antenna"))
-        .args(["run", "--duration", "60", "--prefix", &p])
+        .args(["run", "--duration", "60", "--prefix", &p, "--config"])
+        .arg(loose_config())
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
@@ -128,6 +137,8 @@ fn a_process_killed_while_publishing_does_not_stop_the_next_run() {
     let out = Command::new(env!("CARGO_BIN_EXE_antenna"))
         .args(["run", "--duration", "1", "--prefix", &p, "--stats-json"])
         .arg(&stats)
+        .arg("--config")
+        .arg(loose_config())
         .output()
         .unwrap();
     assert!(
@@ -218,4 +229,38 @@ fn commands_are_validated_and_a_target_is_reached_smoothly() {
         Err(CommandRefusal::TaskRunning)
     );
     engine.command(EngineCommand::StopTask).unwrap();
+}
+
+#[test]
+fn antenna_record_attaches_to_a_running_engine_and_records_it_to_its_end() {
+    let p = prefix("record");
+    let dir = std::env::temp_dir().join(format!("antenna-record-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let log = dir.join("attached.mcap");
+    let mut engine = Command::new(env!("CARGO_BIN_EXE_antenna"))
+        .args(["run", "--duration", "4", "--prefix", &p, "--config"])
+        .arg(loose_config())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let recorder = Command::new(env!("CARGO_BIN_EXE_antenna"))
+        .args(["record", "--prefix", &p, "--wait", "20"])
+        .arg(&log)
+        .output()
+        .unwrap();
+    assert!(engine.wait().unwrap().success());
+    assert!(
+        recorder.status.success(),
+        "{}",
+        String::from_utf8_lossy(&recorder.stderr)
+    );
+    let contents = antenna_hw::logging::read_log(&log).unwrap();
+    assert!(contents.truncated.is_none());
+    // From whenever it attached to the engine's last tick, nothing missing.
+    assert!(contents.states.len() > 2_000, "{}", contents.states.len());
+    assert!(contents.state_gaps().is_empty());
+    assert_eq!(contents.states.last().unwrap().tick[0], 3_999);
+    // The configuration came from the engine's meta service.
+    assert!(contents.config().unwrap().is_ok());
 }

@@ -20,6 +20,7 @@ import numpy as np
 
 import antenna
 from antenna import contact, plots
+from antenna.logs import write_runs
 
 ORIENTATIONS = (90, 75, 60, 45)
 POSITIONS_CM = (95, 74, 56)
@@ -129,6 +130,8 @@ def table5(out: Path | None = None, seed: int = 0, trials: int = 10, **_: Any) -
         + ", ".join(f"{d} {ours['motor_only'][d]['false_detections']}" for d in contact.DETECTORS)
     )
     if out is not None:
+        runs = {"complete_first": complete[0].run, "motor_only_first": motor[0].run}
+        result["log"] = str(write_runs(Path(out) / "table5.mcap", runs, antenna.Config(), "Table 5: first trials"))
         paths = draw_hits(complete[0], motor[0], Path(out), thresholds)
         result["figures"] = [str(p) for p in paths]
         print(f"figures: {', '.join(result['figures'])}")
@@ -158,12 +161,16 @@ def table6(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
             true = c["true_cm"] if c["true_cm"] is not None else float("nan")
             cells += f"{PAPER6[str(o)][str(p)]:>8.1f} / {est:>5.1f} ({true:>5.1f})"
         print(f"{o:>5}d{cells}")
-    return {
+    result: dict[str, Any] = {
         "paper": paper,
         "ours": ours,
         "seed": seed,
         "thresholds": dict(zip(contact.DETECTORS, thresholds, strict=True)),
     }
+    if out is not None:
+        runs = {f"hit_{r.orientation_deg}deg_{round(100 * r.arc_m)}cm": r.run for r in hits}
+        result["log"] = str(write_runs(Path(out) / "table6.mcap", runs, antenna.Config(), "Table 6: the hits"))
+    return result
 
 
 def table9(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
@@ -185,6 +192,7 @@ def table9(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
         "thresholds": dict(zip(contact.DETECTORS, thresholds, strict=True)),
     }
     if out is not None:
+        result["log"] = str(write_runs(Path(out) / "table9.mcap", {"hit": r.run}, antenna.Config(), "Table 9"))
         path = draw_signals({"complete control": r}, Path(out) / "fig16.png", thresholds, "Simulated hit (Fig. 16)")
         result["figure"] = str(path)
         print(f"figure: {path}")

@@ -14,6 +14,7 @@ import numpy as np
 
 import antenna
 from antenna import identification, plots
+from antenna.logs import write_runs
 
 
 def paper_values() -> dict[str, Any]:
@@ -36,7 +37,10 @@ def theory_values(config: antenna.Config) -> dict[str, Any]:
 
 
 def identify(
-    config: antenna.Config | None = None, seed: int = 0, chirp: identification.Chirp | None = None
+    config: antenna.Config | None = None,
+    seed: int = 0,
+    chirp: identification.Chirp | None = None,
+    runs: dict[str, Any] | None = None,
 ) -> tuple[identification.ModalFit, np.ndarray, np.ndarray]:
     """Run the chirp on the twin and fit the modes. Returns the fit and the measured response.
 
@@ -59,12 +63,15 @@ def identify(
     omega, h = identification.frequency_response(twin.tick_s, theta1, gamma1, band)
     fit = identification.fit_modes(omega, h)
     fit.extra["max_tip_deflection_m"] = float(np.abs(run["tip_deflection_m"][:, 0]).max())
+    if runs is not None:
+        runs["chirp"] = run
     return fit, omega, h
 
 
 def reproduce(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
     config = antenna.Config()
-    fit, omega, h = identify(config, seed=seed)
+    runs: dict[str, Any] = {}
+    fit, omega, h = identify(config, seed=seed, runs=runs)
     beam = config.to_dict()["beam"]
     length, density = beam["length_m"], beam["density_kg_per_m"]
     ours = {
@@ -102,7 +109,8 @@ def reproduce(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any
     if out is not None:
         path = draw(omega, h, fit, Path(out) / "fig4.png")
         result["figure"] = str(path)
-        print(f"figure: {path}")
+        result["log"] = str(write_runs(Path(out) / "fig4.mcap", runs, config, "Fig. 4: the chirp of section 3.1.2"))
+        print(f"figure: {path}; run: {result['log']}")
     return result
 
 

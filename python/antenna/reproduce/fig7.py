@@ -18,6 +18,7 @@ import numpy as np
 
 import antenna
 from antenna import control, plots
+from antenna.logs import write_runs
 
 # Eq. (2)'s poles give the open-loop (motor only) damping; the paper gives no residual figures,
 # only the ratio "ten times lower" between the fractional and the integer-order controller.
@@ -71,6 +72,8 @@ def reproduce(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any
     p = PAPER["damping"]["motor_only"]
     print(f"{'paper':>12}: motor only (eq. 2's poles) zeta1 {p['zeta1']:.4f}, zeta2 {p['zeta2']:.4f}")
     if out is not None:
+        runs = {f"{mv}_{mode}": r.run for mv, by_mode in moves.items() for mode, r in by_mode.items()}
+        result["log"] = str(write_runs(Path(out) / "fig7.mcap", runs, config, "Fig. 7 / Table 4: the 45 degree moves"))
         path = draw(moves["azimuthal"], Path(out) / "fig7.png")
         result["figure"] = str(path)
         print(f"figure: {path}")

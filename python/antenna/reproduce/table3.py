@@ -14,6 +14,7 @@ import numpy as np
 import antenna
 from antenna import plots
 from antenna._engine import Controller, inner_loop_gains
+from antenna.logs import write_runs
 
 KEYS = ("a0", "a1", "a2", "b0", "b1", "h")
 MOTORS = ("theta1", "theta2")
@@ -25,7 +26,9 @@ PAPER = {
 }
 
 
-def step_response(axis: int, config: antenna.Config, step_rad: float = 0.008) -> tuple[np.ndarray, np.ndarray]:
+def step_response(
+    axis: int, config: antenna.Config, step_rad: float = 0.008, runs: dict[str, Any] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """The motor's response on the twin (motor-only mode, Coulomb friction on) to a reference
     step at t = 10 ms; times from the step and angles."""
     config = config.updated({"control": {"mode": "motor_only"}})
@@ -34,6 +37,8 @@ def step_response(axis: int, config: antenna.Config, step_rad: float = 0.008) ->
     reference = np.zeros((400, 2, 3))
     reference[10:, axis, 0] = step_rad
     run = twin.run_closed_loop(controller, reference)
+    if runs is not None:
+        runs[f"step_{MOTORS[axis]}"] = run
     t = run["time_s"] - 10 * twin.tick_s
     return t[10:], run["theta_rad"][10:, axis]
 
@@ -50,9 +55,10 @@ def reproduce(out: Path | None = None, **_: Any) -> dict[str, Any]:
     worst = max(abs(ours[m][k] - PAPER[m][k]) / PAPER[m][k] for m in MOTORS for k in KEYS)
     print(f"largest difference: {100 * worst:.2f} % (the paper rounds to 3-4 digits)")
     step_errors = {}
+    runs: dict[str, Any] = {}
     responses = {}
     for i, m in enumerate(MOTORS):
-        t, theta = step_response(i, config)
+        t, theta = step_response(i, config, runs=runs)
         model = 0.008 * (1.0 - (1.0 + 60.0 * t) * np.exp(-60.0 * t))
         step_errors[m] = float(np.abs(theta - model).max() / 0.008)
         responses[m] = (t, theta, model)
@@ -62,6 +68,7 @@ def reproduce(out: Path | None = None, **_: Any) -> dict[str, Any]:
         + ", ".join(f"{m} {100 * e:.2f} %" for m, e in step_errors.items())
     )
     if out is not None:
+        result["log"] = str(write_runs(Path(out) / "table3.mcap", runs, config, "Table 3: inner-loop steps"))
         fig, axes = plots.new_figure(1, 2, size=(10, 4))
         for ax, m in zip(axes[0], MOTORS, strict=True):
             t, theta, model = responses[m]

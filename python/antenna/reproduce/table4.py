@@ -19,6 +19,7 @@ import numpy as np
 
 import antenna
 from antenna import control, plots
+from antenna.logs import write_runs
 
 POINTS = {"l": 1.0, "l/2": 0.5}
 PAPER: dict[str, Any] = {
@@ -115,6 +116,8 @@ def reproduce(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any
     )
     if out is not None:
         result["figures"] = [str(p) for p in draw(traces, Path(out))]
+        runs = {f"{movement}_{point}": t[0] for (movement, point), t in traces.items()}
+        result["log"] = str(write_runs(Path(out) / "table4.mcap", runs, quiet, "Table 4: motor control only"))
         print(f"figures: {', '.join(result['figures'])}")
     return result
 

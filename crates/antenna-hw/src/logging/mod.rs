@@ -381,8 +381,7 @@ pub struct LogContents {
     pub whole_chunks: u64,
     /// The file ended before its summary: why the reading stopped.
     pub truncated: Option<String>,
-    /// Every record up to and including the last whole chunk, for `recover` (opcode-free
-    /// copies are rebuilt from the parsed fields).
+    /// Every message up to the last whole chunk, kept only for `recover`.
     raw: Vec<RawMessage>,
     schemas: BTreeMap<u16, (String, String, Vec<u8>)>,
     channel_defs: BTreeMap<u16, (u16, String, String, BTreeMap<String, String>)>,
@@ -429,15 +428,16 @@ pub fn read_log(path: impl AsRef<Path>) -> Result<LogContents, LogError> {
         path: path.to_path_buf(),
         source,
     })?;
-    read_log_bytes(path, &bytes)
+    read_log_bytes(path, &bytes, false)
 }
 
 /// [`read_log`] of a log in memory (received over a network, say).
 pub fn read_log_from_bytes(bytes: &[u8]) -> Result<LogContents, LogError> {
-    read_log_bytes(Path::new("(memory)"), bytes)
+    read_log_bytes(Path::new("(memory)"), bytes, false)
 }
 
-fn read_log_bytes(path: &Path, bytes: &[u8]) -> Result<LogContents, LogError> {
+/// `keep_messages`: also keep every message's bytes (for `recover`).
+fn read_log_bytes(path: &Path, bytes: &[u8], keep_messages: bool) -> Result<LogContents, LogError> {
     let not_ours = |detail: String| LogError::NotAntennaLog {
         path: path.to_path_buf(),
         detail,
@@ -475,7 +475,7 @@ fn read_log_bytes(path: &Path, bytes: &[u8]) -> Result<LogContents, LogError> {
                 match inner {
                     Ok(records) => {
                         for r in records {
-                            take(&mut out, r, path)?;
+                            take(&mut out, r, path, keep_messages)?;
                         }
                         out.whole_chunks += 1;
                     }
@@ -485,7 +485,7 @@ fn read_log_bytes(path: &Path, bytes: &[u8]) -> Result<LogContents, LogError> {
                     }
                 }
             }
-            other => take(&mut out, other, path)?,
+            other => take(&mut out, other, path, keep_messages)?,
         }
     }
     if !ended && out.truncated.is_none() {
@@ -494,7 +494,12 @@ fn read_log_bytes(path: &Path, bytes: &[u8]) -> Result<LogContents, LogError> {
     Ok(out)
 }
 
-fn take(out: &mut LogContents, record: Record<'_>, path: &Path) -> Result<(), LogError> {
+fn take(
+    out: &mut LogContents,
+    record: Record<'_>,
+    path: &Path,
+    keep_messages: bool,
+) -> Result<(), LogError> {
     match record {
         Record::Metadata(m) => {
             out.metadata.insert(m.name, m.metadata);
@@ -504,6 +509,21 @@ fn take(out: &mut LogContents, record: Record<'_>, path: &Path) -> Result<(), Lo
                 .insert(header.id, (header.name, header.encoding, data.into_owned()));
         }
         Record::Channel(c) => {
+            if c.topic == STATE_TOPIC {
+                let ours = ros2_message_definition();
+                let same = out
+                    .schemas
+                    .get(&c.schema_id)
+                    .is_some_and(|(_, _, data)| data.as_slice() == ours.as_bytes());
+                if !same {
+                    return Err(LogError::NotAntennaLog {
+                        path: path.to_path_buf(),
+                        detail: format!(
+                            "its states have another layout than this build's (version {STATE_VERSION})"
+                        ),
+                    });
+                }
+            }
             let (schema_name, schema_encoding) = out
                 .schemas
                 .get(&c.schema_id)
@@ -557,6 +577,9 @@ fn take(out: &mut LogContents, record: Record<'_>, path: &Path) -> Result<(), Lo
                 out.events
                     .push((header.log_time, String::from_utf8_lossy(&data).into_owned()));
             }
+            if !keep_messages {
+                return Ok(());
+            }
             out.raw.push(RawMessage {
                 channel_id: header.channel_id,
                 sequence: header.sequence,
@@ -585,7 +608,12 @@ pub fn recover(
     input: impl AsRef<Path>,
     output: impl AsRef<Path>,
 ) -> Result<RecoverReport, LogError> {
-    let contents = read_log(&input)?;
+    let input = input.as_ref();
+    let bytes = std::fs::read(input).map_err(|source| LogError::Io {
+        path: input.to_path_buf(),
+        source,
+    })?;
+    let contents = read_log_bytes(input, &bytes, true)?;
     let output = output.as_ref();
     let mcap_err = |source| LogError::Mcap {
         path: output.to_path_buf(),
@@ -653,12 +681,18 @@ pub fn recover(
 pub fn describe(contents: &LogContents) -> String {
     let mut text = String::new();
     if let Some(m) = contents.metadata.get(METADATA_NAME) {
-        text += &format!(
-            "antenna {} on {}, state version {}\n",
-            m.get("software_version").map_or("?", |s| s.as_str()),
-            m.get("backend").map_or("?", |s| s.as_str()),
-            m.get("state_version").map_or("?", |s| s.as_str()),
-        );
+        let get = |k: &str| m.get(k).map(|s| s.as_str());
+        text += &format!("antenna {}", get("software_version").unwrap_or("?"));
+        if let Some(b) = get("backend") {
+            text += &format!(" on {b}");
+        }
+        if let Some(v) = get("state_version") {
+            text += &format!(", state version {v}");
+        }
+        if let Some(d) = get("description").filter(|d| !d.is_empty()) {
+            text += &format!(": {d}");
+        }
+        text += "\n";
     }
     for c in &contents.channels {
         let span = match (c.first_log_time_ns, c.last_log_time_ns) {
