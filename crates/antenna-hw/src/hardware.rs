@@ -56,6 +56,18 @@ pub struct SensorFrame {
 }
 
 /// Motor voltages to apply until the next tick.
+impl SensorFrame {
+    /// What the engine reads of this frame.
+    pub fn engine_input(&self) -> antenna_core::engine::EngineInput {
+        antenna_core::engine::EngineInput {
+            tick: self.tick,
+            encoder_rad: self.encoder_rad,
+            torque_nm: self.wrench.torque_nm,
+            force_n: self.wrench.force_n,
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct MotorCommand {
     pub voltage_v: [f64; 2],

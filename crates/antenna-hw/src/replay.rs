@@ -17,9 +17,8 @@ use crate::runtime::{
     RunReport, RunnerConfig, SafetyMonitor, SimulatedClock, TickInfo, TickObserver, TickVerdict,
     TimingStats, run,
 };
-use crate::telemetry::command::{
-    AntennaCommand, COMMAND_VERSION, CommandReply, Decoded, Refused, decode,
-};
+use crate::telemetry::apply_command;
+use crate::telemetry::command::{AntennaCommand, COMMAND_VERSION};
 use crate::telemetry::state::{AntennaState, STATE_FIELDS, StateBuilder};
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -168,19 +167,7 @@ impl TickObserver for ReplayObserver<'_> {
         let Some(command) = self.recorded.get(i).and_then(command_of) else {
             return false;
         };
-        let mut stop = false;
-        let outcome = match decode(&command) {
-            Ok(Decoded::StopMotors) => {
-                stop = true;
-                Ok(())
-            }
-            Ok(Decoded::Engine(c)) => engine.command(c).map_err(Refused::from),
-            Err(r) => Err(r),
-        };
-        self.builder
-            .command_handled(&command, outcome.err().map_or(0, |r| r.code));
-        let _ = CommandReply::new(command.id, i as u64, outcome);
-        stop
+        apply_command(engine, &mut self.builder, &command).1
     }
     fn observe(
         &mut self,

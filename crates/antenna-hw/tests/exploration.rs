@@ -96,13 +96,7 @@ fn an_approach_that_never_touches_times_out_and_the_task_goes_on() {
 }
 
 fn input(plant: &Plant) -> EngineInput {
-    let f = plant.frame();
-    EngineInput {
-        tick: f.tick,
-        encoder_rad: f.encoder_rad,
-        torque_nm: f.wrench.torque_nm,
-        force_n: f.wrench.force_n,
-    }
+    plant.frame().engine_input()
 }
 
 #[test]

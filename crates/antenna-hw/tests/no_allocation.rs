@@ -158,7 +158,7 @@ fn an_estimation_tick_does_not_allocate() {
 #[test]
 fn an_engine_tick_with_its_exploration_task_does_not_allocate() {
     use antenna_core::config::{Config, ObjectConfig};
-    use antenna_core::engine::{Engine, EngineInput};
+    use antenna_core::engine::Engine;
     let mut config = Config::default();
     config.exploration.points = 2;
     config.exploration.hold_average_s = 0.5;
@@ -174,12 +174,7 @@ fn an_engine_tick_with_its_exploration_task_does_not_allocate() {
     let mut phases = [false; 12];
     for _ in 0..12_000 {
         let f = *t.frame();
-        let out = engine.step(&EngineInput {
-            tick: f.tick,
-            encoder_rad: f.encoder_rad,
-            torque_nm: f.wrench.torque_nm,
-            force_n: f.wrench.force_n,
-        });
+        let out = engine.step(&f.engine_input());
         phases[out.task.unwrap().phase.code() as usize] = true;
         t.step_voltage(out.voltage_v).unwrap();
     }

@@ -234,7 +234,11 @@ fn a_paced_second_keeps_its_period_on_the_monotonic_clock() {
         &mut plant,
         &mut engine,
         &mut MonotonicClock,
-        &runner(1_000),
+        // About the period grid, not this machine's load: no overrun limit.
+        &RunnerConfig {
+            max_overruns: u64::MAX,
+            ..runner(1_000)
+        },
         &SafetyMonitor::new(&config),
         &stats,
         &AtomicBool::new(false),
@@ -266,7 +270,10 @@ fn the_statistics_can_be_read_while_the_run_goes() {
                 &mut plant,
                 &mut engine,
                 &mut MonotonicClock,
-                &runner(100_000),
+                &RunnerConfig {
+                    max_overruns: u64::MAX,
+                    ..runner(100_000)
+                },
                 &monitor,
                 &stats,
                 &stop,

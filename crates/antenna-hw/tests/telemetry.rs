@@ -6,7 +6,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use antenna_core::config::Config;
-use antenna_core::engine::{CommandRefusal, Engine, EngineCommand, EngineInput};
+use antenna_core::engine::{CommandRefusal, Engine, EngineCommand};
 use antenna_hw::Plant;
 use antenna_hw::telemetry::AntennaState;
 use antenna_hw::telemetry::ipc::{EngineEndpoint, IpcError, RunMeta, StateSubscriber, node};
@@ -155,12 +155,7 @@ fn a_process_killed_while_publishing_does_not_stop_the_next_run() {
 /// One engine tick on the twin.
 fn tick(engine: &mut Engine, plant: &mut Plant) -> antenna_core::engine::EngineOutput {
     let f = *plant.frame();
-    let out = engine.step(&EngineInput {
-        tick: f.tick,
-        encoder_rad: f.encoder_rad,
-        torque_nm: f.wrench.torque_nm,
-        force_n: f.wrench.force_n,
-    });
+    let out = engine.step(&f.engine_input());
     plant.step_voltage(out.voltage_v).unwrap();
     out
 }

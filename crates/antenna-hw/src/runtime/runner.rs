@@ -13,7 +13,7 @@
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use antenna_core::engine::{Engine, EngineInput, EngineOutput};
+use antenna_core::engine::{Engine, EngineOutput};
 
 use super::clock::Clock;
 use super::safety::{Reaction, SafetyFault, SafetyMonitor};
@@ -167,12 +167,7 @@ pub fn run<H: Hardware, C: Clock>(
             }
             let mut seen = monitor.check_frame(&frame);
             let mut cut = false;
-            let out = engine.step(&EngineInput {
-                tick: frame.tick,
-                encoder_rad: frame.encoder_rad,
-                torque_nm: frame.wrench.torque_nm,
-                force_n: frame.wrench.force_n,
-            });
+            let out = engine.step(&frame.engine_input());
             if seen.is_none() {
                 seen = monitor.check_engine(&out);
             }

@@ -18,7 +18,7 @@ use antenna_core::exploration::{ContactedPoint, TaskEvent};
 use crate::hardware::SensorFrame;
 use crate::logging::LogWriter;
 use crate::runtime::{TickInfo, TickObserver, TickVerdict};
-use command::{CommandReply, Decoded, Refused, decode};
+use command::{AntennaCommand, CommandReply, Decoded, Refused, decode};
 use ipc::EngineEndpoint;
 pub use state::{AntennaState, StateBuilder};
 
@@ -31,6 +31,22 @@ pub fn monotonic_ns() -> u64 {
     // SAFETY: a valid pointer to a timespec.
     unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+/// Apply an operator's command before the engine's next tick, and note it for the next
+/// state: its outcome, and whether it stops the motors (which ends the run).
+pub fn apply_command(
+    engine: &mut Engine,
+    builder: &mut StateBuilder,
+    command: &AntennaCommand,
+) -> (Result<(), Refused>, bool) {
+    let (outcome, stop) = match decode(command) {
+        Ok(Decoded::StopMotors) => (Ok(()), true),
+        Ok(Decoded::Engine(c)) => (engine.command(c).map_err(Refused::from), false),
+        Err(r) => (Err(r), false),
+    };
+    builder.command_handled(command, outcome.err().map_or(0, |r| r.code));
+    (outcome, stop)
 }
 
 /// The runner's observer: each tick's [`AntennaState`] to the iceoryx2 endpoint (if any) and
@@ -99,15 +115,8 @@ impl TickObserver for Telemetry {
         let tick = self.builder.sequence();
         let builder = &mut self.builder;
         let served = endpoint.serve_commands(|c| {
-            let outcome = match decode(c) {
-                Ok(Decoded::StopMotors) => {
-                    stop = true;
-                    Ok(())
-                }
-                Ok(Decoded::Engine(command)) => engine.command(command).map_err(Refused::from),
-                Err(r) => Err(r),
-            };
-            builder.command_handled(c, outcome.err().map_or(0, |r| r.code));
+            let (outcome, stops) = apply_command(engine, builder, c);
+            stop |= stops;
             CommandReply::new(c.id, tick, outcome)
         });
         if let Err(e) = served {

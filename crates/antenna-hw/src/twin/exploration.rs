@@ -2,7 +2,7 @@
 //! by tick as it would drive the robot, with the twin's truth of every tap beside the
 //! engine's estimate.
 
-use antenna_core::engine::{Engine, EngineInput};
+use antenna_core::engine::Engine;
 use antenna_core::exploration::{ContactedPoint, StopReason, TaskEvent};
 
 use super::closed_loop::mode_code;
@@ -132,12 +132,7 @@ impl Plant {
         let mut result = Ok(());
         for _ in 0..max_ticks {
             let frame = *self.frame();
-            let out = engine.step(&EngineInput {
-                tick: frame.tick,
-                encoder_rad: frame.encoder_rad,
-                torque_nm: frame.wrench.torque_nm,
-                force_n: frame.wrench.force_n,
-            });
+            let out = engine.step(&frame.engine_input());
             match out.task.and_then(|t| t.event) {
                 Some(TaskEvent::Tapped(tap)) => {
                     let d = tap.detection_tick;
