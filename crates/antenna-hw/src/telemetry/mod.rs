@@ -6,7 +6,9 @@
 //! - [`ipc`]: the iceoryx2 services (state, meta, command), the engine's endpoint and a
 //!   subscriber.
 //! - [`Telemetry`]: the runner's observer that builds, publishes and (on a simulated run)
-//!   records each tick, and answers commands before the engine steps.
+//!   records each tick, and answers commands before the engine steps. It allocates nothing
+//!   itself; iceoryx2 0.10's loan allocates one small block per published sample (counted by
+//!   the no-allocation tests).
 
 pub mod command;
 pub mod ipc;
