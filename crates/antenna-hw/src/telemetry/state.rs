@@ -335,6 +335,8 @@ impl StateBuilder {
 
     /// The state of one tick. `safety_fault` is the runner's fault code (0 none); `cut` says
     /// the motors got zero volts at this tick instead of the engine's command.
+    // Filled field by field in the struct's order, several of them only when known.
+    #[allow(clippy::field_reassign_with_default)]
     pub fn build(
         &mut self,
         tick: &TickInfo,
@@ -344,23 +346,6 @@ impl StateBuilder {
         cut: bool,
         publish_time_ns: u64,
     ) -> AntennaState {
-        let mut s = AntennaState::default();
-        self.fill(&mut s, tick, frame, out, safety_fault, cut, publish_time_ns);
-        s
-    }
-
-    /// As [`Self::build`], writing into `s` (an iceoryx2 sample, say).
-    #[allow(clippy::too_many_arguments)]
-    pub fn fill(
-        &mut self,
-        s: &mut AntennaState,
-        tick: &TickInfo,
-        frame: &SensorFrame,
-        out: &EngineOutput,
-        safety_fault: u32,
-        cut: bool,
-        publish_time_ns: u64,
-    ) {
         if let Some(task) = out.task {
             match task.event {
                 Some(TaskEvent::Tapped(p)) => {
@@ -374,7 +359,7 @@ impl StateBuilder {
                 _ => {}
             }
         }
-        *s = AntennaState::default();
+        let mut s = AntennaState::default();
         s.control_mode = [control_mode_code(out.mode)];
         s.tick = [frame.tick];
         s.sequence = [self.sequence];
@@ -441,6 +426,7 @@ impl StateBuilder {
             | (u32::from(cut) << 4)];
         s.safety_fault = [safety_fault];
         self.sequence += 1;
+        s
     }
 }
 
