@@ -1,8 +1,13 @@
 //! Wall time per tick of the twin's step, for profiling:
 //! `cargo run --release --example step_timing [FiniteElement|Modal|Contact]`.
+//! Each figure is the best of five runs (this is for comparing changes on a noisy machine;
+//! `python -m antenna bench twin` is the benchmark).
 use antenna_core::config::{Config, ObjectConfig, PlantKind};
-use antenna_hw::twin::{Plant, PrescribedMotion};
+use antenna_hw::Batch;
+use antenna_hw::twin::{Plant, PrescribedMotion, Signals};
 use std::time::Instant;
+
+const ROUNDS: usize = 5;
 
 fn main() {
     let only: Option<String> = std::env::args().nth(1);
@@ -10,41 +15,92 @@ fn main() {
         if only.as_deref().is_some_and(|o| o != case) {
             continue;
         }
-        let mut c = Config::default();
+        let mut config = Config::default();
         if case == "Modal" {
-            c.simulation.plant = PlantKind::Modal;
+            config.simulation.plant = PlantKind::Modal;
         }
         let contact = case == "Contact";
         if contact {
-            c.objects.push(ObjectConfig::Plane {
+            config.objects.push(ObjectConfig::Plane {
                 point_m: [0.0, 0.05, 0.0],
                 normal: [0.0, -1.0, 0.0],
             });
-            c.contact.friction_coefficient = 0.3;
+            config.contact.friction_coefficient = 0.3;
         }
-        let mut t = Plant::new(c).unwrap();
-        let press = (0.07f64 / 0.98).asin();
-        if contact {
-            for k in 0..1500 {
-                let s = (k as f64 / 1000.0).min(1.0);
-                let m = PrescribedMotion {
-                    theta_rad: [press * s * s * (3.0 - 2.0 * s), 0.0],
-                    ..Default::default()
-                };
-                t.step_prescribed(m).unwrap();
-            }
-        }
-        let n = match case {
-            "Modal" => 400_000,
+        let ticks = match case {
+            "Modal" => 200_000,
             "Contact" => 2_000,
             _ => 20_000,
         };
+        let motion = motion(ticks, contact);
+        let sensors = Signals::only(&["encoder_rad", "force_n", "torque_nm"]).unwrap();
+        let mut best = [f64::INFINITY; 3];
         let mut touching = 0;
-        let start = Instant::now();
-        for k in 0..n {
+        for _ in 0..ROUNDS {
+            for (slot, signals) in [None, Some(Signals::all()), Some(sensors)]
+                .into_iter()
+                .enumerate()
+            {
+                let mut plant = Plant::new(config.clone()).unwrap();
+                if contact {
+                    press(&mut plant);
+                }
+                let start = Instant::now();
+                match signals {
+                    None => {
+                        for m in &motion {
+                            plant.step_prescribed(*m).unwrap();
+                        }
+                    }
+                    Some(signals) => {
+                        let rows = |f: fn(&PrescribedMotion) -> [f64; 2]| {
+                            motion.iter().map(f).collect::<Vec<_>>()
+                        };
+                        let (theta, rate, accel) = (
+                            rows(|m| m.theta_rad),
+                            rows(|m| m.rate_rad_s),
+                            rows(|m| m.accel_rad_s2),
+                        );
+                        let batch = Batch::Prescribed {
+                            theta: &theta,
+                            rate: &rate,
+                            accel: &accel,
+                        };
+                        let (rec, result) = plant.run(batch, &[], signals);
+                        result.unwrap();
+                        assert_eq!(rec.ticks, ticks);
+                        if let Some(active) = rec.bools.last().filter(|a| !a.is_empty()) {
+                            touching = active.iter().filter(|a| **a).count();
+                        }
+                    }
+                }
+                best[slot] = best[slot].min(start.elapsed().as_secs_f64() / ticks as f64);
+            }
+        }
+        println!(
+            "{case}: {:.3} us per tick stepping (rtf {:.0}); with Plant::run recording every \
+             signal {:.3} us (rtf {:.0}), the sensors only {:.3} us (rtf {:.0})",
+            best[0] * 1e6,
+            1e-3 / best[0],
+            best[1] * 1e6,
+            1e-3 / best[1],
+            best[2] * 1e6,
+            1e-3 / best[2],
+        );
+        if contact {
+            println!("  in contact {touching} of {ticks} ticks");
+        }
+    }
+}
+
+/// Rub the tip along the plane (contact), or a slow azimuth swing.
+fn motion(ticks: usize, contact: bool) -> Vec<PrescribedMotion> {
+    let press = (0.07f64 / 0.98).asin();
+    let w = std::f64::consts::PI;
+    (0..ticks)
+        .map(|k| {
             let x = k as f64 * 1e-3;
-            let w = std::f64::consts::PI;
-            let m = if contact {
+            if contact {
                 PrescribedMotion {
                     theta_rad: [press, 0.1 * (w * x).sin()],
                     rate_rad_s: [0.0, 0.1 * w * (w * x).cos()],
@@ -56,49 +112,20 @@ fn main() {
                     rate_rad_s: [0.1 * x.cos(), 0.0],
                     accel_rad_s2: [-0.1 * x.sin(), 0.0],
                 }
-            };
-            t.step_prescribed(m).unwrap();
-            touching += t.truth().contact.active as usize;
-        }
-        let per = start.elapsed().as_secs_f64() / n as f64;
-        println!(
-            "{case}: {:.2} us per tick, rtf {:.0}, in contact {} of {n} ticks",
-            per * 1e6,
-            1e-3 / per,
-            touching
-        );
-        if case != "Contact" {
-            let plant = if case == "Modal" {
-                PlantKind::Modal
-            } else {
-                PlantKind::FiniteElement
-            };
-            println!(
-                "  with Plant::run and every signal recorded: {:.2} us per tick",
-                recorded(plant, n) * 1e6
-            );
-        }
-    }
-}
-
-/// Plant::run with full recording, to see the recording's share.
-fn recorded(plant: PlantKind, n: usize) -> f64 {
-    let mut c = Config::default();
-    c.simulation.plant = plant;
-    let mut t = Plant::new(c).unwrap();
-    let motion: Vec<PrescribedMotion> = (0..n)
-        .map(|k| {
-            let x = k as f64 * 1e-3;
-            PrescribedMotion {
-                theta_rad: [0.1 * x.sin(), 0.0],
-                rate_rad_s: [0.1 * x.cos(), 0.0],
-                accel_rad_s2: [-0.1 * x.sin(), 0.0],
             }
         })
-        .collect();
-    let start = Instant::now();
-    let (rec, result) = t.run(antenna_hw::Batch::Prescribed(&motion), &[]);
-    result.unwrap();
-    assert_eq!(rec.ticks, n);
-    start.elapsed().as_secs_f64() / n as f64
+        .collect()
+}
+
+/// Turn until the rigid tip would be 2 cm into the plane.
+fn press(plant: &mut Plant) {
+    let press = (0.07f64 / 0.98).asin();
+    for k in 0..1500 {
+        let s = (k as f64 / 1000.0).min(1.0);
+        let m = PrescribedMotion {
+            theta_rad: [press * s * s * (3.0 - 2.0 * s), 0.0],
+            ..Default::default()
+        };
+        plant.step_prescribed(m).unwrap();
+    }
 }

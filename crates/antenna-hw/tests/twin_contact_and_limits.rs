@@ -220,7 +220,7 @@ fn adaptive_contact_steps_agree_with_substepping_and_resolve_the_events() {
                 accel_rad_s2: [on.accel_rad_s2[0] + off.accel_rad_s2[0], rub_accel],
             };
             t.step_prescribed(m).unwrap();
-            let tr = *t.truth();
+            let tr = t.truth();
             out.push((
                 tr.contact.active,
                 tr.contact.force_n,

@@ -92,7 +92,7 @@ fn a_voltage_driven_move_obeys_the_motor_equation_with_the_beams_coupling_torque
             0.0
         };
         t.step_voltage([v, 0.0]).unwrap();
-        let truth = *t.truth();
+        let truth = t.truth();
         max_deflection = max_deflection.max(truth.tip_deflection_m[0].abs());
         let rate = truth.theta_rate_rad_s[0];
         // Moving through the whole tick in one direction: kinetic friction is -coulomb sign(rate).
@@ -218,7 +218,7 @@ fn the_same_seed_gives_bit_identical_runs_and_another_seed_differs() {
 #[test]
 fn bad_input_is_refused_without_advancing() {
     let mut t = plant(quiet_config());
-    let before = *t.truth();
+    let before = t.truth();
     let err = t
         .write_command(&MotorCommand {
             voltage_v: [f64::NAN, 0.0],
@@ -383,7 +383,7 @@ fn a_tilted_cylinder_pushes_perpendicular_to_its_axis() {
             t.step_prescribed(quintic(0, 0.5, 2.0, k as f64 * 1e-3))
                 .unwrap();
             if t.truth().contact.active {
-                hit = Some(*t.truth());
+                hit = Some(t.truth());
                 break;
             }
         }

@@ -177,7 +177,7 @@ fn tip_pushed_on_a_plane_gives_the_cantilever_force_and_eq18_lever_arm() {
             }
         }
     }
-    let truth = *t.truth();
+    let truth = t.truth();
     assert!(truth.contact.active, "no contact");
     assert!(
         (truth.contact.arc_length_m - l).abs() < 1e-9,
@@ -235,7 +235,7 @@ fn contact_is_found_between_nodes() {
         let m = quintic(0, 0.3, 1.5, k as f64 * 1e-3);
         t.step_prescribed(m).unwrap();
         if t.truth().contact.active {
-            onset = Some(*t.truth());
+            onset = Some(t.truth());
             break;
         }
     }

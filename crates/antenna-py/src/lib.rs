@@ -7,10 +7,12 @@ mod exploration;
 mod logs;
 mod runtime;
 
+use std::borrow::Cow;
+
 use antenna_core::config::{Config as CoreConfig, ConfigError as CoreConfigError, ObjectConfig};
 use antenna_hw::twin::{
-    Batch, CONTROL_SIGNALS_F64, ClosedLoopRun, ControlRecording, Plant, PrescribedMotion,
-    Recording, SIGNALS_BOOL, SIGNALS_F64, SIGNALS_I64, TwinError,
+    Batch, CONTROL_SIGNALS_F64, ClosedLoopRun, ControlRecording, Plant, Recording, SIGNALS_BOOL,
+    SIGNALS_F64, SIGNALS_I64, Signals, TwinError,
 };
 use numpy::{AllowTypeChange, IntoPyArray, PyArrayLike1, PyArrayLike2, PyArrayMethods};
 use pyo3::create_exception;
@@ -235,14 +237,21 @@ fn signal_array<'py, T: numpy::Element>(
 fn recording_to_dict<'py>(py: Python<'py>, rec: Recording) -> PyResult<Bound<'py, PyDict>> {
     let out = PyDict::new(py);
     let t = rec.ticks;
+    let kept = |name: &str| rec.signals.keeps(name);
     for ((name, k), data) in SIGNALS_F64.iter().zip(rec.f64s) {
-        out.set_item(*name, signal_array(py, data, t, *k)?)?;
+        if kept(name) {
+            out.set_item(*name, signal_array(py, data, t, *k)?)?;
+        }
     }
     for ((name, k), data) in SIGNALS_BOOL.iter().zip(rec.bools) {
-        out.set_item(*name, signal_array(py, data, t, *k)?)?;
+        if kept(name) {
+            out.set_item(*name, signal_array(py, data, t, *k)?)?;
+        }
     }
     for ((name, _), data) in SIGNALS_I64.iter().zip(rec.i64s) {
-        out.set_item(*name, data.into_pyarray(py))?;
+        if kept(name) {
+            out.set_item(*name, data.into_pyarray(py))?;
+        }
     }
     let p = rec.point_arc_lengths_m.len();
     out.set_item(
@@ -280,11 +289,14 @@ fn dict_or_stopped<'py>(
     }
 }
 
-fn rows2(
-    a: &PyArrayLike2<'_, f64, AllowTypeChange>,
+/// The rows of a (ticks, 2) array: borrowed from numpy when the array is C-contiguous (no
+/// copy, no fresh memory: a long run would otherwise spend a tenth of its time on it), else
+/// copied.
+fn rows2<'a>(
+    a: &'a PyArrayLike2<'_, f64, AllowTypeChange>,
     name: &str,
     ticks: Option<usize>,
-) -> PyResult<Vec<[f64; 2]>> {
+) -> PyResult<Cow<'a, [[f64; 2]]>> {
     let v = a.as_array();
     if v.ncols() != 2 || ticks.is_some_and(|t| t != v.nrows()) {
         return Err(InputError::new_err(format!(
@@ -292,7 +304,18 @@ fn rows2(
             v.shape()
         )));
     }
-    Ok(v.rows().into_iter().map(|r| [r[0], r[1]]).collect())
+    Ok(match a.as_slice() {
+        Ok(flat) => Cow::Borrowed(flat.as_chunks::<2>().0),
+        Err(_) => Cow::Owned(v.rows().into_iter().map(|r| [r[0], r[1]]).collect()),
+    })
+}
+
+/// The signals a run keeps: all, or the named ones (an unknown name is an InputError).
+fn signals(names: Option<Vec<String>>) -> PyResult<Signals> {
+    match names {
+        None => Ok(Signals::all()),
+        Some(names) => Signals::only(&names).map_err(twin_err),
+    }
 }
 
 fn points(a: Option<PyArrayLike1<'_, f64, AllowTypeChange>>) -> PyResult<Vec<f64>> {
@@ -374,26 +397,30 @@ impl Twin {
         self.plant.reset();
     }
 
-    /// Run one tick per row of `voltages` (shape (ticks, 2), volts). Releases the GIL.
-    #[pyo3(signature = (voltages, points = None))]
+    /// Run one tick per row of `voltages` (shape (ticks, 2), volts). `signals` names the
+    /// signals to keep (all when omitted). Releases the GIL.
+    #[pyo3(signature = (voltages, points = None, signals = None))]
     fn run_voltages<'py>(
         &mut self,
         py: Python<'py>,
         voltages: PyArrayLike2<'py, f64, AllowTypeChange>,
         points: Option<PyArrayLike1<'py, f64, AllowTypeChange>>,
+        signals: Option<Vec<String>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let v = rows2(&voltages, "voltages", None)?;
         let p = self::points(points)?;
+        let signals = self::signals(signals)?;
         let plant = &mut self.plant;
-        let outcome = py.detach(|| plant.run(Batch::Voltages(&v), &p));
+        let outcome = py.detach(|| plant.run(Batch::Voltages(&v), &p, signals));
         finish_run(py, outcome)
     }
 
     /// Run one tick per row with the motor motion imposed: angles (ticks, 2), and optionally
     /// rates and accelerations. Omitted, the rates are central differences of the angles and
     /// the accelerations central differences of the rates (given or derived); pass analytic
-    /// derivatives when you have them. Releases the GIL.
-    #[pyo3(signature = (theta, rate = None, accel = None, points = None))]
+    /// derivatives when you have them. `signals` names the signals to keep (all when
+    /// omitted). Releases the GIL.
+    #[pyo3(signature = (theta, rate = None, accel = None, points = None, signals = None))]
     fn run_prescribed<'py>(
         &mut self,
         py: Python<'py>,
@@ -401,29 +428,33 @@ impl Twin {
         rate: Option<PyArrayLike2<'py, f64, AllowTypeChange>>,
         accel: Option<PyArrayLike2<'py, f64, AllowTypeChange>>,
         points: Option<PyArrayLike1<'py, f64, AllowTypeChange>>,
+        signals: Option<Vec<String>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let th = rows2(&theta, "theta", None)?;
         let t = th.len();
         let dt = self.plant.config().simulation.tick_s;
         let start = self.plant.truth().theta_rad;
-        let rate = match rate {
-            Some(r) => rows2(&r, "rate", Some(t))?,
-            None => differentiate(start, &th, dt),
+        let rate = match &rate {
+            Some(r) => rows2(r, "rate", Some(t))?,
+            None => Cow::Owned(differentiate(start, &th, dt)),
         };
-        let accel = match accel {
-            Some(a) => rows2(&a, "accel", Some(t))?,
-            None => differentiate(self.plant.truth().theta_rate_rad_s, &rate, dt),
+        let accel = match &accel {
+            Some(a) => rows2(a, "accel", Some(t))?,
+            None => Cow::Owned(differentiate(
+                self.plant.truth().theta_rate_rad_s,
+                &rate,
+                dt,
+            )),
         };
-        let motion: Vec<PrescribedMotion> = (0..t)
-            .map(|k| PrescribedMotion {
-                theta_rad: th[k],
-                rate_rad_s: rate[k],
-                accel_rad_s2: accel[k],
-            })
-            .collect();
         let p = self::points(points)?;
+        let signals = self::signals(signals)?;
         let plant = &mut self.plant;
-        let outcome = py.detach(|| plant.run(Batch::Prescribed(&motion), &p));
+        let batch = Batch::Prescribed {
+            theta: &th,
+            rate: &rate,
+            accel: &accel,
+        };
+        let outcome = py.detach(|| plant.run(batch, &p, signals));
         finish_run(py, outcome)
     }
 

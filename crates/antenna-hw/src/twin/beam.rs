@@ -13,6 +13,42 @@
 
 pub(crate) use antenna_core::numeric::{axpy, dot};
 
+use std::fmt::Debug;
+use std::ops::{Deref, DerefMut};
+
+/// Storage for a model's vectors: `Vec<f64>` for a mesh of any size, or [`Fixed`] when the
+/// size is a constant, so that the step's loops over it unroll and lose their bounds checks.
+pub trait Storage: Deref<Target = [f64]> + DerefMut + Clone + Debug + Default + Send {}
+
+impl Storage for Vec<f64> {}
+
+/// A vector of a size known at compile time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fixed<const N: usize>(pub [f64; N]);
+
+impl<const N: usize> Default for Fixed<N> {
+    fn default() -> Self {
+        Self([0.0; N])
+    }
+}
+
+impl<const N: usize> Deref for Fixed<N> {
+    type Target = [f64];
+    #[inline(always)]
+    fn deref(&self) -> &[f64] {
+        &self.0
+    }
+}
+
+impl<const N: usize> DerefMut for Fixed<N> {
+    #[inline(always)]
+    fn deref_mut(&mut self) -> &mut [f64] {
+        &mut self.0
+    }
+}
+
+impl<const N: usize> Storage for Fixed<N> {}
+
 /// Which coordinates carry the deflection at one arc length, and with which weights.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Interpolation {
@@ -48,6 +84,13 @@ pub enum StepSlot {
 
 /// A discretised beam in one bending plane.
 pub trait BeamModel: Send {
+    /// A vector of one plane's coordinates.
+    type Coordinates: Storage;
+    /// The unknowns of a step, both planes' motor and coordinates: 2 dofs + 2.
+    type Unknowns: Storage;
+    /// Zero vectors of each kind.
+    fn coordinates(&self) -> Self::Coordinates;
+    fn unknowns(&self) -> Self::Unknowns;
     /// Number of coordinates per plane.
     fn dofs(&self) -> usize;
     fn length(&self) -> f64;

@@ -6,7 +6,7 @@ use antenna_core::control::{ControlInput, Controller};
 use antenna_core::frames;
 use antenna_core::trajectory::ReferenceSample;
 
-use super::{Plant, Recording, TwinError};
+use super::{Plant, Recording, Signals, TwinError};
 
 /// The controller's signals, flat per signal like [`Recording`].
 pub const CONTROL_SIGNALS_F64: &[(&str, usize)] = &[
@@ -83,12 +83,12 @@ impl Plant {
                 _ => unreachable!(),
             });
             return (
-                Recording::with_capacity(0, &[]),
+                Recording::with_capacity(0, &[], Signals::all()),
                 ControlRecording::with_capacity(0),
                 Err(err),
             );
         }
-        let mut rec = Recording::with_capacity(ticks, run.point_arc_lengths_m);
+        let mut rec = Recording::with_capacity(ticks, run.point_arc_lengths_m, Signals::all());
         let mut control = ControlRecording::with_capacity(ticks);
         for (k, reference) in run.reference.iter().enumerate() {
             for &(_, mode) in run.mode_switches.iter().filter(|(t, _)| *t == k) {

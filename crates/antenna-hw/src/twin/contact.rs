@@ -259,8 +259,7 @@ impl<B: BeamModel> Twin<B> {
     }
 }
 
-/// Solve a small dense system in place by Gaussian elimination with partial pivoting.
-impl Scratch {
+impl<B: BeamModel> Scratch<B> {
     /// Keep a contact candidate, or count it as dropped when the list is full.
     fn add_candidate(
         &mut self,
@@ -287,6 +286,7 @@ impl Scratch {
     }
 }
 
+/// Solve a small dense system in place by Gaussian elimination with partial pivoting.
 pub(super) fn solve_dense(
     a: &mut [[f64; MAX_COLUMNS]; MAX_COLUMNS],
     b: &mut [f64; MAX_COLUMNS],

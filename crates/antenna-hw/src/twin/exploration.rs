@@ -6,7 +6,7 @@ use antenna_core::engine::Engine;
 use antenna_core::exploration::{ContactedPoint, StopReason, TaskEvent};
 
 use super::closed_loop::mode_code;
-use super::{Plant, Recording, TwinError};
+use super::{Plant, Recording, Signals, TwinError};
 use crate::logging::LogWriter;
 use crate::runtime::TickInfo;
 use crate::telemetry::StateBuilder;
@@ -119,7 +119,7 @@ impl Plant {
     ) {
         let mut states = StateBuilder::new();
         let capacity = if record { max_ticks.min(10_000_000) } else { 0 };
-        let mut rec = Recording::with_capacity(capacity, point_arc_lengths_m);
+        let mut rec = Recording::with_capacity(capacity, point_arc_lengths_m, Signals::all());
         let mut eng = EngineRecording::with_capacity(capacity);
         let mut found = Exploration {
             sweep_direction: engine.task().map_or(1.0, |t| t.sweep_direction()),

@@ -403,6 +403,14 @@ fn lowest_modes(
 }
 
 impl BeamModel for FiniteElementBeam {
+    type Coordinates = Vec<f64>;
+    type Unknowns = Vec<f64>;
+    fn coordinates(&self) -> Self::Coordinates {
+        vec![0.0; self.dofs()]
+    }
+    fn unknowns(&self) -> Self::Unknowns {
+        vec![0.0; 2 * self.dofs() + 2]
+    }
     fn dofs(&self) -> usize {
         2 * self.elements
     }

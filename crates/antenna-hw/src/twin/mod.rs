@@ -54,7 +54,7 @@ mod step;
 mod truth;
 
 pub use banded::{BlockFactor, BlockTridiagonal, NotPositiveDefinite};
-pub use beam::{BeamModel, Interpolation, StepSlot};
+pub use beam::{BeamModel, Fixed, Interpolation, StepSlot, Storage};
 use beam::{axpy, dot};
 pub use closed_loop::{CONTROL_SIGNALS_F64, ClosedLoopRun, ControlRecording};
 pub use exploration::{
@@ -64,7 +64,7 @@ pub use exploration::{
 pub use fem::{FemError, FiniteElementBeam};
 pub use modal::ModalBeam;
 pub use objects::{Object, SurfaceDistance};
-pub use recording::{Recording, SIGNALS_BOOL, SIGNALS_F64, SIGNALS_I64};
+pub use recording::{Recording, SIGNALS_BOOL, SIGNALS_F64, SIGNALS_I64, Signals};
 pub use sensors::SensorModel;
 
 use antenna_core::config::{Config, ConfigError, ObjectConfig, PlantKind};
@@ -188,18 +188,18 @@ pub struct GroundTruth {
 }
 
 #[derive(Debug, Clone, Default)]
-struct PlaneState {
-    q: Vec<f64>,
-    qd: Vec<f64>,
-    qdd: Vec<f64>,
+struct PlaneState<V> {
+    q: V,
+    qd: V,
+    qdd: V,
 }
 
-impl PlaneState {
-    fn zeros(n: usize) -> Self {
+impl<V: Storage> PlaneState<V> {
+    fn zeros(zero: &V) -> Self {
         Self {
-            q: vec![0.0; n],
-            qd: vec![0.0; n],
-            qdd: vec![0.0; n],
+            q: zero.clone(),
+            qd: zero.clone(),
+            qdd: zero.clone(),
         }
     }
 }
@@ -240,28 +240,28 @@ struct ContactPoint {
 
 /// A copy of the state, to take a tick back (allocated once).
 #[derive(Debug, Clone, Default)]
-struct Backup {
+struct Backup<V> {
     theta: [[f64; 2]; 3],
     stuck: [bool; 2],
-    planes: [PlaneState; 2],
+    planes: [PlaneState<V>; 2],
     points: [ContactPoint; MAX_CONTACT_POINTS],
     active_points: usize,
     contact_onset: Option<(u64, f64)>,
 }
 
-impl Backup {
-    fn new(n: usize) -> Self {
+impl<V: Storage> Backup<V> {
+    fn new(zero: &V) -> Self {
         Self {
             theta: [[0.0; 2]; 3],
             stuck: [true; 2],
-            planes: [PlaneState::zeros(n), PlaneState::zeros(n)],
+            planes: [PlaneState::zeros(zero), PlaneState::zeros(zero)],
             points: [ContactPoint::default(); MAX_CONTACT_POINTS],
             active_points: 0,
             contact_onset: None,
         }
     }
 
-    fn save<B: BeamModel>(&mut self, twin: &Twin<B>) {
+    fn save<B: BeamModel<Coordinates = V>>(&mut self, twin: &Twin<B>) {
         self.theta = [twin.theta, twin.theta_d, twin.theta_dd];
         self.stuck = twin.stuck;
         for (dst, src) in self.planes.iter_mut().zip(&twin.planes) {
@@ -277,15 +277,15 @@ impl Backup {
 
 /// Preallocated work space: a step allocates nothing.
 #[derive(Debug, Clone)]
-struct Scratch {
-    rhs: Vec<f64>,
-    sol: Vec<f64>,
-    acc: Vec<f64>,
-    internal: [Vec<f64>; 2],
-    pred_u: [Vec<f64>; 2],
-    pred_v: [Vec<f64>; 2],
-    cols: Vec<Vec<f64>>,
-    unit: Vec<f64>,
+struct Scratch<B: BeamModel> {
+    rhs: B::Unknowns,
+    sol: B::Unknowns,
+    acc: B::Unknowns,
+    internal: [B::Coordinates; 2],
+    pred_u: [B::Coordinates; 2],
+    pred_v: [B::Coordinates; 2],
+    cols: Vec<B::Unknowns>,
+    unit: B::Coordinates,
     columns: Vec<Column>,
     points: [ContactPoint; MAX_CONTACT_POINTS],
     bounds_pos: Vec<Vector3<f64>>,
@@ -308,13 +308,13 @@ pub struct Twin<B: BeamModel> {
     theta_d: [f64; 2],
     theta_dd: [f64; 2],
     stuck: [bool; 2],
-    planes: [PlaneState; 2],
+    planes: [PlaneState<B::Coordinates>; 2],
     /// sin and cos of the attitude angle they were computed for (a tick needs them three times).
     attitude_trig: (f64, f64, f64),
     /// Interpolation at the tip (constant).
     tip: Interpolation,
     /// z = S^-1 m_r per step slot, and m_r . z.
-    coupling_solved: [Vec<f64>; 2],
+    coupling_solved: [B::Coordinates; 2],
     coupling_gain: [f64; 2],
     tick: u64,
     truth: GroundTruth,
@@ -327,8 +327,8 @@ pub struct Twin<B: BeamModel> {
     fault: Option<String>,
     /// The motor voltages last commanded through `Hardware` (zero after `stop_motors`).
     commanded_v: [f64; 2],
-    backup: Backup,
-    scratch: Scratch,
+    backup: Backup<B::Coordinates>,
+    scratch: Scratch<B>,
 }
 
 /// The twin with either beam model, chosen by `simulation.plant`.
@@ -370,7 +370,7 @@ impl Plant {
     pub fn step_prescribed(&mut self, motion: PrescribedMotion) -> Result<(), TwinError> {
         dispatch!(self, t => t.step_prescribed(motion))
     }
-    pub fn truth(&self) -> &GroundTruth {
+    pub fn truth(&self) -> GroundTruth {
         dispatch!(self, t => t.truth())
     }
     pub fn frame(&self) -> &SensorFrame {
@@ -428,34 +428,58 @@ impl Plant {
 pub enum Batch<'a> {
     /// Voltages per tick, [v1, v2].
     Voltages(&'a [[f64; 2]]),
-    /// Imposed motion per tick.
-    Prescribed(&'a [PrescribedMotion]),
+    /// Imposed motion per tick: angles, rates and accelerations, as rows (numpy's (ticks, 2)
+    /// arrays without a copy).
+    Prescribed {
+        theta: &'a [[f64; 2]],
+        rate: &'a [[f64; 2]],
+        accel: &'a [[f64; 2]],
+    },
 }
 
 impl Plant {
-    /// Run a batch of ticks and record every signal, the ground truth, and the world positions of
-    /// the beam points at `point_arc_lengths_m`. Stops at the first bad input or fault with an
-    /// error naming the tick; the recording of the ticks run until then comes back with it.
+    /// Run a batch of ticks and record the `signals` kept (sensors and ground truth) and the
+    /// world positions of the beam points at `point_arc_lengths_m`. Stops at the first bad
+    /// input or fault with an error naming the tick; the recording of the ticks run until then
+    /// comes back with it.
     pub fn run(
         &mut self,
         batch: Batch<'_>,
         point_arc_lengths_m: &[f64],
+        signals: Signals,
     ) -> (Recording, Result<(), TwinError>) {
         let ticks = match batch {
             Batch::Voltages(v) => v.len(),
-            Batch::Prescribed(m) => m.len(),
+            Batch::Prescribed { theta, rate, accel } => {
+                if rate.len() != theta.len() || accel.len() != theta.len() {
+                    let err = TwinError::Input(format!(
+                        "prescribed motion needs as many rates and accelerations as angles, got {} angles, {} rates, {} accelerations",
+                        theta.len(),
+                        rate.len(),
+                        accel.len()
+                    ));
+                    return (Recording::with_capacity(0, &[], signals), Err(err));
+                }
+                theta.len()
+            }
         };
         if let Some(bad) = point_arc_lengths_m.iter().find(|s| !s.is_finite()) {
             let err = TwinError::Input(format!(
                 "recorded points need finite arc lengths, got {bad}"
             ));
-            return (Recording::with_capacity(0, &[]), Err(err));
+            return (Recording::with_capacity(0, &[], signals), Err(err));
         }
-        let mut rec = Recording::with_capacity(ticks, point_arc_lengths_m);
+        let mut rec = Recording::with_capacity(ticks, point_arc_lengths_m, signals);
         for k in 0..ticks {
             let result = match batch {
                 Batch::Voltages(v) => self.step_voltage(v[k]),
-                Batch::Prescribed(m) => self.step_prescribed(m[k]),
+                Batch::Prescribed { theta, rate, accel } => {
+                    self.step_prescribed(PrescribedMotion {
+                        theta_rad: theta[k],
+                        rate_rad_s: rate[k],
+                        accel_rad_s2: accel[k],
+                    })
+                }
             };
             if let Err(e) = result {
                 let e = match e {
@@ -471,9 +495,16 @@ impl Plant {
 
     /// Append the current tick to a recording.
     fn record(&self, rec: &mut Recording, point_arc_lengths_m: &[f64]) {
+        let world_truth;
+        let truth = if rec.signals.needs_world_tip() {
+            world_truth = self.truth();
+            &world_truth
+        } else {
+            dispatch!(self, t => t.tick_truth())
+        };
         rec.push(
             self.frame(),
-            self.truth(),
+            truth,
             point_arc_lengths_m
                 .iter()
                 .map(|&s| dispatch!(self, t => t.point_position(s))),
@@ -506,9 +537,9 @@ impl<B: BeamModel> Twin<B> {
             beam.prepare_step(slot, h, NEWMARK_BETA, NEWMARK_GAMMA)
                 .map_err(|e| TwinError::Fem(FemError(e)))?;
         }
-        let n = beam.dofs();
         let coupling_solved = [StepSlot::Tick, StepSlot::Substep].map(|slot| {
-            let mut z = beam.rigid_coupling().to_vec();
+            let mut z = beam.coordinates();
+            z.copy_from_slice(beam.rigid_coupling());
             beam.solve(slot, &mut z);
             z
         });
@@ -527,15 +558,16 @@ impl<B: BeamModel> Twin<B> {
         });
         let sensors = SensorModel::new(&config.sensors.encoder, &config.sensors.force_torque, tick);
         let bounds = beam.segment_bounds().len();
+        let (zero, zeros) = (beam.coordinates(), beam.unknowns());
         let scratch = Scratch {
-            rhs: vec![0.0; 2 * n + 2],
-            sol: vec![0.0; 2 * n + 2],
-            acc: vec![0.0; 2 * n + 2],
-            internal: [vec![0.0; n], vec![0.0; n]],
-            pred_u: [vec![0.0; n], vec![0.0; n]],
-            pred_v: [vec![0.0; n], vec![0.0; n]],
-            cols: vec![vec![0.0; 2 * n + 2]; MAX_COLUMNS],
-            unit: vec![0.0; n],
+            rhs: zeros.clone(),
+            sol: zeros.clone(),
+            acc: zeros.clone(),
+            internal: [zero.clone(), zero.clone()],
+            pred_u: [zero.clone(), zero.clone()],
+            pred_v: [zero.clone(), zero.clone()],
+            cols: vec![zeros; MAX_COLUMNS],
+            unit: zero.clone(),
             columns: vec![Column::default(); MAX_COLUMNS],
             points: [ContactPoint::default(); MAX_CONTACT_POINTS],
             bounds_pos: vec![Vector3::zeros(); bounds],
@@ -555,7 +587,7 @@ impl<B: BeamModel> Twin<B> {
             theta_d: [0.0; 2],
             theta_dd: [0.0; 2],
             stuck: [true; 2],
-            planes: [PlaneState::zeros(n), PlaneState::zeros(n)],
+            planes: [PlaneState::zeros(&zero), PlaneState::zeros(&zero)],
             tip,
             attitude_trig: (0.0, 0.0, 1.0),
             coupling_solved,
@@ -567,7 +599,7 @@ impl<B: BeamModel> Twin<B> {
             contact_onset: None,
             fault: None,
             commanded_v: [0.0; 2],
-            backup: Backup::new(n),
+            backup: Backup::new(&zero),
             scratch,
         };
         twin.reset();
@@ -580,9 +612,6 @@ impl<B: BeamModel> Twin<B> {
     pub fn beam(&self) -> &B {
         &self.beam
     }
-    pub fn truth(&self) -> &GroundTruth {
-        &self.truth
-    }
     pub fn frame(&self) -> &SensorFrame {
         &self.frame
     }
@@ -590,17 +619,19 @@ impl<B: BeamModel> Twin<B> {
     /// Back to the initial state: initial motor angles, at rest (sagging under gravity if so
     /// configured), sensors reseeded. Objects stay.
     pub fn reset(&mut self) {
-        let n = self.beam.dofs();
+        let zero = self.beam.coordinates();
         self.theta = self.config.simulation.initial_theta_rad;
         self.theta_d = [0.0; 2];
         self.theta_dd = [0.0; 2];
         self.stuck = [true; 2];
-        self.planes = [PlaneState::zeros(n), PlaneState::zeros(n)];
+        self.planes = [PlaneState::zeros(&zero), PlaneState::zeros(&zero)];
         if self.config.simulation.start_at_rest_under_gravity {
             let q = self.gravity_per_cos() * self.theta[1].cos();
-            let mut load: Vec<f64> = self.beam.unit_load().iter().map(|f| f * q).collect();
-            self.beam.solve_static(&mut load);
-            self.planes[1].q = load;
+            let load = &mut self.planes[1].q;
+            for (l, f) in load.iter_mut().zip(self.beam.unit_load()) {
+                *l = f * q;
+            }
+            self.beam.solve_static(load);
         }
         self.tick = 0;
         self.active_points = 0;

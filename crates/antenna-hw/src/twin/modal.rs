@@ -9,7 +9,7 @@
 
 use antenna_core::config::BeamConfig;
 
-use super::beam::{BeamModel, Interpolation, StepSlot};
+use super::beam::{BeamModel, Fixed, Interpolation, StepSlot};
 
 pub const MODES: usize = 3;
 const TABLE_INTERVALS: usize = 256;
@@ -23,13 +23,14 @@ pub struct ModalBeam {
     /// Mode values and slopes at TABLE_INTERVALS + 1 uniform points.
     table_value: Vec<[f64; MODES]>,
     table_slope: Vec<[f64; MODES]>,
-    rigid_coupling: Vec<f64>,
-    translation_coupling: Vec<f64>,
-    unit_load: Vec<f64>,
+    rigid_coupling: [f64; MODES],
+    translation_coupling: [f64; MODES],
+    unit_load: [f64; MODES],
     mass: f64,
     first_moment: f64,
     rigid_inertia: f64,
-    step_diagonal: [[f64; MODES]; 2],
+    /// 1 / (1 + gamma h 2 zeta w + beta h^2 w^2) per step slot: the step matrix is diagonal.
+    step_diagonal_inverse: [[f64; MODES]; 2],
     /// int phi_k' phi_l' ds.
     geometric: [[f64; MODES]; MODES],
     segment_bounds: Vec<f64>,
@@ -89,9 +90,9 @@ impl ModalBeam {
             table_value.push(v);
             table_slope.push(s);
         }
-        let participation: Vec<f64> = (0..MODES).map(|k| first[k] * scale[k]).collect();
-        let translation: Vec<f64> = (0..MODES).map(|k| zeroth[k] * scale[k]).collect();
-        let unit_load = translation.iter().map(|g| g / rho).collect();
+        let participation: [f64; MODES] = std::array::from_fn(|k| first[k] * scale[k]);
+        let translation: [f64; MODES] = std::array::from_fn(|k| zeroth[k] * scale[k]);
+        let unit_load = translation.map(|g| g / rho);
         let rigid_inertia = participation.iter().map(|p| p * p).sum();
         let first_moment = participation
             .iter()
@@ -117,7 +118,7 @@ impl ModalBeam {
             mass,
             first_moment,
             rigid_inertia,
-            step_diagonal: [[1.0; MODES]; 2],
+            step_diagonal_inverse: [[1.0; MODES]; 2],
             geometric,
             segment_bounds: (0..=SEGMENTS)
                 .map(|i| l * i as f64 / SEGMENTS as f64)
@@ -127,6 +128,15 @@ impl ModalBeam {
 }
 
 impl BeamModel for ModalBeam {
+    type Coordinates = Fixed<MODES>;
+    type Unknowns = Fixed<{ 2 * MODES + 2 }>;
+    fn coordinates(&self) -> Self::Coordinates {
+        Fixed([0.0; MODES])
+    }
+    fn unknowns(&self) -> Self::Unknowns {
+        Fixed([0.0; 2 * MODES + 2])
+    }
+    #[inline]
     fn dofs(&self) -> usize {
         MODES
     }
@@ -174,14 +184,14 @@ impl BeamModel for ModalBeam {
     ) -> Result<(), String> {
         for k in 0..MODES {
             let w = self.omega[k];
-            self.step_diagonal[slot as usize][k] =
-                1.0 + gamma * h * 2.0 * self.zeta[k] * w + beta * h * h * w * w;
+            self.step_diagonal_inverse[slot as usize][k] =
+                1.0 / (1.0 + gamma * h * 2.0 * self.zeta[k] * w + beta * h * h * w * w);
         }
         Ok(())
     }
     fn solve(&self, slot: StepSlot, rhs: &mut [f64]) {
         for k in 0..MODES {
-            rhs[k] /= self.step_diagonal[slot as usize][k];
+            rhs[k] *= self.step_diagonal_inverse[slot as usize][k];
         }
     }
     fn foreshortening(&self, qy: &[f64], qz: &[f64]) -> f64 {

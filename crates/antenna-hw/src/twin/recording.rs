@@ -1,8 +1,9 @@
-//! Every signal and the ground truth of a run, tick by tick: one flat vector per signal, row
+//! The signals and the ground truth of a run, tick by tick: one flat vector per signal, row
 //! i of a signal with k components at `[i * k .. (i + 1) * k]`, ready to become a numpy array
-//! without a copy.
+//! without a copy. A recording keeps every signal, or the ones a caller names: a sweep of
+//! thousands of runs keeps what it analyses (a full recording is 0.4 kB a tick).
 
-use super::GroundTruth;
+use super::{GroundTruth, TwinError};
 use crate::hardware::SensorFrame;
 
 /// A signal's name and its number of components per tick.
@@ -41,9 +42,102 @@ pub const SIGNALS_I64: &[(&str, usize)] = &[
     ("contact_onset_tick", 1),
 ];
 
+/// Which signals a recording keeps: one bit per entry of the three tables above.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Signals {
+    f64s: u64,
+    bools: u64,
+    i64s: u64,
+}
+
+impl Default for Signals {
+    fn default() -> Self {
+        Self::all()
+    }
+}
+
+const fn all_bits(table: &[(&str, usize)]) -> u64 {
+    (1u64 << table.len()) - 1
+}
+
+fn bit(table: &[(&str, usize)], name: &str) -> u64 {
+    table
+        .iter()
+        .position(|(n, _)| *n == name)
+        .map_or(0, |i| 1u64 << i)
+}
+
+/// The world-frame tip signals: the only ones that need the tip's world position each tick.
+const WORLD_TIP_SIGNALS: [&str; 2] = ["tip_position_m", "tip_angles_rad"];
+
+impl Signals {
+    pub const fn all() -> Self {
+        Self {
+            f64s: all_bits(SIGNALS_F64),
+            bools: all_bits(SIGNALS_BOOL),
+            i64s: all_bits(SIGNALS_I64),
+        }
+    }
+
+    /// Only the named signals; an unknown name is refused with the list of known ones.
+    pub fn only<S: AsRef<str>>(names: &[S]) -> Result<Self, TwinError> {
+        let mut out = Self {
+            f64s: 0,
+            bools: 0,
+            i64s: 0,
+        };
+        for name in names {
+            let name = name.as_ref();
+            let (f, b, i) = (
+                bit(SIGNALS_F64, name),
+                bit(SIGNALS_BOOL, name),
+                bit(SIGNALS_I64, name),
+            );
+            if f | b | i == 0 {
+                return Err(TwinError::Input(format!(
+                    "unknown signal '{name}'; the twin records: {}",
+                    Self::all().names().collect::<Vec<_>>().join(", ")
+                )));
+            }
+            out.f64s |= f;
+            out.bools |= b;
+            out.i64s |= i;
+        }
+        Ok(out)
+    }
+
+    /// The names kept, in table order (f64, then bool, then i64 signals).
+    pub fn names(&self) -> impl Iterator<Item = &'static str> + '_ {
+        let kept = |table: &'static [(&'static str, usize)], bits: u64| {
+            table
+                .iter()
+                .enumerate()
+                .filter(move |(i, _)| bits & (1 << i) != 0)
+                .map(|(_, (n, _))| *n)
+        };
+        kept(SIGNALS_F64, self.f64s)
+            .chain(kept(SIGNALS_BOOL, self.bools))
+            .chain(kept(SIGNALS_I64, self.i64s))
+    }
+
+    pub fn keeps(&self, name: &str) -> bool {
+        (bit(SIGNALS_F64, name) & self.f64s)
+            | (bit(SIGNALS_BOOL, name) & self.bools)
+            | (bit(SIGNALS_I64, name) & self.i64s)
+            != 0
+    }
+
+    /// Whether a tick's recording needs the tip's world position.
+    pub fn needs_world_tip(&self) -> bool {
+        WORLD_TIP_SIGNALS.iter().any(|n| self.keeps(n))
+    }
+}
+
 #[derive(Debug, Clone, Default)]
 pub struct Recording {
     pub ticks: usize,
+    /// The signals kept; the others' vectors stay empty.
+    pub signals: Signals,
     pub f64s: Vec<Vec<f64>>,
     pub bools: Vec<Vec<bool>>,
     pub i64s: Vec<Vec<i64>>,
@@ -52,28 +146,62 @@ pub struct Recording {
     pub point_positions_m: Vec<f64>,
 }
 
+/// One vector per table entry, with room for `ticks` rows of the kept ones.
+fn columns<T>(table: &[(&str, usize)], bits: u64, ticks: usize) -> Vec<Vec<T>> {
+    table
+        .iter()
+        .enumerate()
+        .map(|(i, (_, k))| {
+            let rows = if bits & (1 << i) != 0 { ticks } else { 0 };
+            Vec::with_capacity(rows * k)
+        })
+        .collect()
+}
+
+/// Appends a tick's rows to the kept columns, in table order. The rows are fixed-size arrays,
+/// so each append is a few inline stores rather than a call to memcpy.
+struct RowWriter<'a, T> {
+    columns: &'a mut [Vec<T>],
+    table: &'static [(&'static str, usize)],
+    bits: u64,
+    next: usize,
+}
+
+impl<T: Copy> RowWriter<'_, T> {
+    #[inline(always)]
+    fn put<const K: usize>(&mut self, row: [T; K]) {
+        debug_assert_eq!(self.table[self.next].1, K, "{}", self.table[self.next].0);
+        if self.bits & (1 << self.next) != 0 {
+            self.columns[self.next].extend_from_slice(&row);
+        }
+        self.next += 1;
+    }
+    fn finish(self) {
+        debug_assert_eq!(self.next, self.table.len());
+    }
+}
+
 impl Recording {
-    pub fn with_capacity(ticks: usize, point_arc_lengths_m: &[f64]) -> Self {
+    pub fn with_capacity(ticks: usize, point_arc_lengths_m: &[f64], signals: Signals) -> Self {
         Self {
             ticks: 0,
-            f64s: SIGNALS_F64
-                .iter()
-                .map(|(_, k)| Vec::with_capacity(ticks * k))
-                .collect(),
-            bools: SIGNALS_BOOL
-                .iter()
-                .map(|(_, k)| Vec::with_capacity(ticks * k))
-                .collect(),
-            i64s: SIGNALS_I64
-                .iter()
-                .map(|(_, k)| Vec::with_capacity(ticks * k))
-                .collect(),
+            signals,
+            f64s: columns(SIGNALS_F64, signals.f64s, ticks),
+            bools: columns(SIGNALS_BOOL, signals.bools, ticks),
+            i64s: columns(SIGNALS_I64, signals.i64s, ticks),
             point_arc_lengths_m: point_arc_lengths_m.to_vec(),
             point_positions_m: Vec::with_capacity(ticks * point_arc_lengths_m.len() * 3),
         }
     }
 
-    /// Append one tick; `points` are the world positions of `point_arc_lengths_m`.
+    /// A kept f64 signal by name (None when unknown or not kept).
+    pub fn f64_signal(&self, name: &str) -> Option<&[f64]> {
+        let i = SIGNALS_F64.iter().position(|(n, _)| *n == name)?;
+        (self.signals.f64s & (1 << i) != 0).then(|| self.f64s[i].as_slice())
+    }
+
+    /// Append one tick; `points` are the world positions of `point_arc_lengths_m`. `truth`
+    /// needs its world-frame tip only when the recording keeps a world-tip signal.
     pub fn push(
         &mut self,
         frame: &SensorFrame,
@@ -81,47 +209,121 @@ impl Recording {
         points: impl Iterator<Item = [f64; 3]>,
     ) {
         let c = &truth.contact;
-        let rows: [&[f64]; 17] = [
-            &[truth.time_s],
-            &frame.encoder_rad,
-            &frame.wrench.force_n,
-            &frame.wrench.torque_nm,
-            &truth.theta_rad,
-            &truth.theta_rate_rad_s,
-            &truth.theta_accel_rad_s2,
-            &truth.coupling_torque_nm,
-            &truth.wrench.force_n,
-            &truth.wrench.torque_nm,
-            &truth.tip_position_m,
-            &truth.tip_angles_rad,
-            &truth.tip_deflection_m,
-            &truth.voltage_v,
-            &[if c.active { c.arc_length_m } else { f64::NAN }],
-            &if c.active { c.point_m } else { [f64::NAN; 3] },
-            &c.force_n,
-        ];
-        for (dst, src) in self.f64s.iter_mut().zip(rows) {
-            dst.extend_from_slice(src);
-        }
-        let limits = frame.limit_switches.as_array();
-        let rows: [&[bool]; 5] = [
-            &limits,
-            &[frame.wrench_saturated],
-            &truth.voltage_saturated,
-            &truth.motor_stuck,
-            &[c.active],
-        ];
-        for (dst, src) in self.bools.iter_mut().zip(rows) {
-            dst.extend_from_slice(src);
-        }
+        let mut f = RowWriter {
+            columns: &mut self.f64s,
+            table: SIGNALS_F64,
+            bits: self.signals.f64s,
+            next: 0,
+        };
+        f.put([truth.time_s]);
+        f.put(frame.encoder_rad);
+        f.put(frame.wrench.force_n);
+        f.put(frame.wrench.torque_nm);
+        f.put(truth.theta_rad);
+        f.put(truth.theta_rate_rad_s);
+        f.put(truth.theta_accel_rad_s2);
+        f.put(truth.coupling_torque_nm);
+        f.put(truth.wrench.force_n);
+        f.put(truth.wrench.torque_nm);
+        f.put(truth.tip_position_m);
+        f.put(truth.tip_angles_rad);
+        f.put(truth.tip_deflection_m);
+        f.put(truth.voltage_v);
+        f.put([if c.active { c.arc_length_m } else { f64::NAN }]);
+        f.put(if c.active { c.point_m } else { [f64::NAN; 3] });
+        f.put(c.force_n);
+        f.finish();
+        let mut b = RowWriter {
+            columns: &mut self.bools,
+            table: SIGNALS_BOOL,
+            bits: self.signals.bools,
+            next: 0,
+        };
+        b.put(frame.limit_switches.as_array());
+        b.put([frame.wrench_saturated]);
+        b.put(truth.voltage_saturated);
+        b.put(truth.motor_stuck);
+        b.put([c.active]);
+        b.finish();
         let onset = c.onset_tick.map(|t| t as i64).unwrap_or(-1);
-        let rows: [i64; 4] = [truth.tick as i64, truth.substeps as i64, c.object, onset];
-        for (dst, src) in self.i64s.iter_mut().zip(rows) {
-            dst.push(src);
-        }
+        let mut i = RowWriter {
+            columns: &mut self.i64s,
+            table: SIGNALS_I64,
+            bits: self.signals.i64s,
+            next: 0,
+        };
+        i.put([truth.tick as i64]);
+        i.put([truth.substeps as i64]);
+        i.put([c.object]);
+        i.put([onset]);
+        i.finish();
         for p in points {
             self.point_positions_m.extend_from_slice(&p);
         }
         self.ticks += 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_table_fits_the_bit_sets() {
+        for table in [SIGNALS_F64, SIGNALS_BOOL, SIGNALS_I64] {
+            assert!(table.len() < 64);
+        }
+    }
+
+    #[test]
+    fn selection_keeps_exactly_the_named_signals() {
+        let s = Signals::only(&["force_n", "contact_active", "tick"]).unwrap();
+        assert_eq!(
+            s.names().collect::<Vec<_>>(),
+            ["force_n", "contact_active", "tick"]
+        );
+        assert!(s.keeps("force_n") && !s.keeps("torque_nm"));
+        assert!(!s.needs_world_tip());
+        assert!(
+            Signals::only(&["tip_angles_rad"])
+                .unwrap()
+                .needs_world_tip()
+        );
+        assert_eq!(
+            Signals::all().names().count(),
+            SIGNALS_F64.len() + SIGNALS_BOOL.len() + SIGNALS_I64.len()
+        );
+    }
+
+    #[test]
+    fn an_unknown_signal_is_refused_by_name() {
+        let err = Signals::only(&["force_n", "forse_n"])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("'forse_n'") && err.contains("torque_nm"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn unkept_signals_stay_empty() {
+        let signals = Signals::only(&["torque_nm", "tick"]).unwrap();
+        let mut rec = Recording::with_capacity(3, &[], signals);
+        for tick in 0..3 {
+            let truth = GroundTruth {
+                tick,
+                ..Default::default()
+            };
+            rec.push(&SensorFrame::default(), &truth, std::iter::empty());
+        }
+        assert_eq!(rec.f64_signal("torque_nm").unwrap().len(), 9);
+        assert!(rec.f64_signal("force_n").is_none());
+        let kept: usize = rec.f64s.iter().map(Vec::len).sum();
+        assert_eq!(kept, 9);
+        assert!(rec.bools.iter().all(Vec::is_empty));
+        let tick = SIGNALS_I64.iter().position(|(n, _)| *n == "tick").unwrap();
+        assert_eq!(rec.i64s[tick], [0, 1, 2]);
+        assert_eq!(rec.i64s.iter().map(Vec::len).sum::<usize>(), 3);
     }
 }

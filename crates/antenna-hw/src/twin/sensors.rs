@@ -16,15 +16,20 @@ pub struct SensorModel {
     rng: ChaCha8Rng,
     band: [[Biquad; 2]; 3],
     tick_s: f64,
+    /// 1 / resolution of the encoders, the forces and the torques: a tick multiplies by them
+    /// rather than divides (a division is several times a multiplication's latency).
+    encoder_counts_per_rad: f64,
+    force_counts_per_n: [f64; 3],
+    torque_counts_per_nm: [f64; 3],
 }
 
-/// Round to the nearest multiple of `step` (ties to even). Adding and removing 1.5 * 2^52
-/// rounds in the FPU's own mode without a libm call; beyond 2^51 steps (never, for a sensor)
-/// it falls back to `round`.
+/// Round to the nearest multiple of `step` (ties to even), given `per_step` = 1 / step.
+/// Adding and removing 1.5 * 2^52 rounds in the FPU's own mode without a libm call; beyond
+/// 2^51 steps (never, for a sensor) it falls back to `round`.
 #[inline]
-fn quantise(x: f64, step: f64) -> f64 {
+fn quantise(x: f64, step: f64, per_step: f64) -> f64 {
     const MAGIC: f64 = 6_755_399_441_055_744.0;
-    let q = x / step;
+    let q = x * per_step;
     let r = if q.abs() < 2_251_799_813_685_248.0 {
         (q + MAGIC) - MAGIC
     } else {
@@ -42,6 +47,9 @@ impl SensorModel {
             rng: ChaCha8Rng::seed_from_u64(ft.seed),
             band: [band; 3],
             tick_s,
+            encoder_counts_per_rad: 1.0 / encoder.resolution_rad,
+            force_counts_per_n: ft.force_resolution_n.map(|r| 1.0 / r),
+            torque_counts_per_nm: ft.torque_resolution_nm.map(|r| 1.0 / r),
         }
     }
 
@@ -51,7 +59,7 @@ impl SensorModel {
     }
 
     pub fn encoders(&self, theta: [f64; 2]) -> [f64; 2] {
-        theta.map(|t| quantise(t, self.encoder.resolution_rad))
+        theta.map(|t| quantise(t, self.encoder.resolution_rad, self.encoder_counts_per_rad))
     }
 
     /// Measure a true wrench; returns the reading and whether a channel saturated.
@@ -88,13 +96,21 @@ impl SensorModel {
                 saturated = true;
                 force[i] = force[i].clamp(-range, range);
             }
-            force[i] = quantise(force[i], ft.force_resolution_n[i]);
+            force[i] = quantise(
+                force[i],
+                ft.force_resolution_n[i],
+                self.force_counts_per_n[i],
+            );
             let range = ft.torque_range_nm[i];
             if torque[i].abs() >= range {
                 saturated = true;
                 torque[i] = torque[i].clamp(-range, range);
             }
-            torque[i] = quantise(torque[i], ft.torque_resolution_nm[i]);
+            torque[i] = quantise(
+                torque[i],
+                ft.torque_resolution_nm[i],
+                self.torque_counts_per_nm[i],
+            );
         }
         (
             Wrench {
@@ -103,5 +119,21 @@ impl SensorModel {
             },
             saturated,
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quantise_rounds_to_the_nearest_step() {
+        let step = 1.0 / 4000.0;
+        for k in [-8000_i64, -3, 0, 1, 7999] {
+            let exact = k as f64 * step;
+            for x in [exact, exact + 0.49 * step, exact - 0.49 * step] {
+                assert_eq!(quantise(x, step, 1.0 / step), exact, "{x}");
+            }
+        }
     }
 }

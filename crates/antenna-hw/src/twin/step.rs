@@ -108,7 +108,7 @@ impl<B: BeamModel> Twin<B> {
             .iter()
             .chain(&self.theta_d)
             .all(|x| x.is_finite())
-            && truth.tip_position_m.iter().all(|x| x.is_finite())
+            && truth.tip_deflection_m.iter().all(|x| x.is_finite())
             && truth.wrench.is_finite();
         let [dy, dz] = truth.tip_deflection_m;
         let deflection = (dy * dy + dz * dz).sqrt();
@@ -263,7 +263,7 @@ impl<B: BeamModel> Twin<B> {
                 .iter_mut()
                 .zip(fl)
                 .zip(mr)
-                .zip(&self.scratch.internal[p])
+                .zip(self.scratch.internal[p].iter())
             {
                 *d = load * f - m * e[p] - k;
             }
@@ -388,7 +388,11 @@ impl<B: BeamModel> Twin<B> {
                         let o = p * (n + 1);
                         col[o] = motor_accel;
                         let k = cp[p] * motor_accel;
-                        for ((c, u), zi) in col[o + 1..o + 1 + n].iter_mut().zip(&unit).zip(z) {
+                        for ((c, u), zi) in col[o + 1..o + 1 + n]
+                            .iter_mut()
+                            .zip(unit.iter())
+                            .zip(z.iter())
+                        {
                             *c = u - k * zi;
                         }
                     }
@@ -602,8 +606,8 @@ impl<B: BeamModel> Twin<B> {
                     .zip(st.qd.iter_mut())
                     .zip(st.qdd.iter_mut())
                     .zip(a)
-                    .zip(pu)
-                    .zip(pv)
+                    .zip(pu.iter())
+                    .zip(pv.iter())
             {
                 *q = u + b2 * a;
                 *qd = v + g * a;

@@ -31,6 +31,31 @@ impl<B: BeamModel> Twin<B> {
         [p.x, p.y, p.z]
     }
 
+    /// The ground truth of the last tick. The tip's world position and spherical angles cost
+    /// three transcendental calls a tick that a sweep recording only the sensors does not
+    /// need, so they are computed here, from the state, rather than in every tick.
+    pub fn truth(&self) -> GroundTruth {
+        let mut truth = self.truth;
+        let l = self.beam.length();
+        let (qy, qz) = (&self.planes[0].q, &self.planes[1].q);
+        let local = Vector3::new(
+            l - self.beam.foreshortening(qy, qz),
+            self.tip.deflection(qy),
+            self.tip.deflection(qz),
+        );
+        let tip = frames::rotated_to_world(self.theta[0], self.theta[1]) * local;
+        truth.tip_position_m = [tip.x, tip.y, tip.z];
+        let (phi1, phi2) = frames::spherical_angles(&tip);
+        truth.tip_angles_rad = [phi1, phi2];
+        truth
+    }
+
+    /// The ground truth of the last tick without the world-frame tip (NaN there): what a
+    /// recording that keeps no world-frame tip signal reads.
+    pub(super) fn tick_truth(&self) -> &GroundTruth {
+        &self.truth
+    }
+
     /// Close a tick: the sensor wrench from the balance of momentum, the sensor frame and the
     /// ground truth.
     pub(super) fn finish_tick(&mut self, applied: [f64; 2], saturated: [bool; 2], substeps: usize) {
@@ -54,7 +79,7 @@ impl<B: BeamModel> Twin<B> {
             ..Default::default()
         };
         let mut best = 0.0;
-        let r = frames::rotated_to_world_trig(self.theta[0].sin_cos(), (s2, c2));
+        let mut best_position = Vector3::zeros();
         for pt in &self.scratch.points[..self.active_points] {
             let f = pt.force * pt.normal + pt.friction_force * pt.tangent;
             f_ext += f;
@@ -63,13 +88,15 @@ impl<B: BeamModel> Twin<B> {
             torsion += pt.position.cross(&f).x;
             if pt.force > best {
                 best = pt.force;
-                let pw = r * pt.position;
+                best_position = pt.position;
                 contact.object = pt.object as i64;
                 contact.arc_length_m = pt.arc;
-                contact.point_m = [pw.x, pw.y, pw.z];
             }
         }
         if self.active_points > 0 {
+            let r = frames::rotated_to_world_trig(self.theta[0].sin_cos(), (s2, c2));
+            let pw = r * best_position;
+            contact.point_m = [pw.x, pw.y, pw.z];
             let fw = r * (f_ext - Vector3::new(-mass * grav * s2, 0.0, -mass * grav * c2));
             contact.active = true;
             contact.points = self.active_points;
@@ -95,15 +122,6 @@ impl<B: BeamModel> Twin<B> {
             torque_nm: [torsion, gamma2, -gamma1],
         };
         let tip_interp = self.tip;
-        let (qy, qz) = (&self.planes[0].q, &self.planes[1].q);
-        let tip_local = Vector3::new(
-            l - beam.foreshortening(qy, qz),
-            tip_interp.deflection(qy),
-            tip_interp.deflection(qz),
-        );
-        let tip_v = r * tip_local;
-        let tip = [tip_v.x, tip_v.y, tip_v.z];
-        let (phi1, phi2) = frames::spherical_angles(&tip_v);
         self.truth = GroundTruth {
             tick: self.tick,
             time_s: self.tick as f64 * tick_s,
@@ -112,8 +130,9 @@ impl<B: BeamModel> Twin<B> {
             theta_accel_rad_s2: self.theta_dd,
             coupling_torque_nm: [gamma1, gamma2],
             wrench,
-            tip_position_m: tip,
-            tip_angles_rad: [phi1, phi2],
+            // World-frame fields are filled on demand by `truth()`.
+            tip_position_m: [f64::NAN; 3],
+            tip_angles_rad: [f64::NAN; 2],
             tip_deflection_m: [
                 tip_interp.deflection(&self.planes[0].q),
                 tip_interp.deflection(&self.planes[1].q),
