@@ -24,6 +24,30 @@ def test_signals_come_back_as_numpy_arrays(quiet: antenna.Config) -> None:
     assert twin.tick == 50 and twin.time_s == pytest.approx(0.05)
 
 
+def test_a_run_keeps_the_signals_named_with_the_same_bits(quiet: antenna.Config) -> None:
+    twin = antenna.Twin(quiet)
+    motion = smooth_move(twin, (0.4, 0.3), 0.4, 0.6)
+    full = twin.run_prescribed(*motion, points=np.array([0.49]))
+    twin.reset()
+    names = ["force_n", "tip_angles_rad", "contact_active", "tick"]
+    # Strided (non-contiguous) inputs are copied, contiguous ones borrowed: the same run.
+    strided = tuple(np.repeat(m, 2, axis=0)[::2] for m in motion)
+    assert not strided[0].flags.c_contiguous
+    some = twin.run_prescribed(*strided, points=np.array([0.49]), signals=names)
+    assert set(some) == {*names, "point_arc_lengths_m", "point_positions_m"}
+    for name in [*names, "point_positions_m"]:
+        assert some[name].shape == full[name].shape and some[name].dtype == full[name].dtype
+        np.testing.assert_array_equal(some[name], full[name])
+    # A sweep can keep nothing and read the final state.
+    twin.reset()
+    assert twin.run_prescribed(*motion, signals=[]).keys() == {"point_arc_lengths_m", "point_positions_m"}
+    assert twin.tick == len(motion[0])
+    with pytest.raises(antenna.InputError, match="'tip_angle'.*tip_angles_rad"):
+        twin.run_voltages(np.zeros((3, 2)), signals=["tip_angle"])
+    with pytest.raises(TypeError):
+        twin.run_voltages(np.zeros((3, 2)), signals="force_n")
+
+
 def test_gravity_sag_matches_beam_theory(quiet: antenna.Config) -> None:
     twin = antenna.Twin(quiet)
     beam = quiet.to_dict()["beam"]

@@ -1,5 +1,6 @@
 """Typed interface of the compiled engine (crates/antenna-py)."""
 
+from collections.abc import Sequence
 from os import PathLike
 from typing import Any, final
 
@@ -95,13 +96,19 @@ class Twin:
     def add_object(self, object: dict[str, Any]) -> None: ...
     def clear_objects(self) -> None: ...
     def reset(self) -> None: ...
-    def run_voltages(self, voltages: npt.ArrayLike, points: npt.ArrayLike | None = None) -> _Recording: ...
+    def run_voltages(
+        self,
+        voltages: npt.ArrayLike,
+        points: npt.ArrayLike | None = None,
+        signals: Sequence[str] | None = None,
+    ) -> _Recording: ...
     def run_prescribed(
         self,
         theta: npt.ArrayLike,
         rate: npt.ArrayLike | None = None,
         accel: npt.ArrayLike | None = None,
         points: npt.ArrayLike | None = None,
+        signals: Sequence[str] | None = None,
     ) -> _Recording: ...
     def point_position(self, s: float) -> npt.NDArray[np.float64]: ...
     def beam_shape(self, n: int = 50) -> npt.NDArray[np.float64]: ...
