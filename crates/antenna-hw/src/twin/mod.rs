@@ -276,17 +276,28 @@ impl<V: Storage> Backup<V> {
 }
 
 /// Preallocated work space: a step allocates nothing.
+/// The vectors of one substep's solve: right-hand side, the arrow solve's solution, the
+/// accelerations, and the contact columns.
 #[derive(Debug, Clone)]
-struct Scratch<B: BeamModel> {
+struct StepBuffers<B: BeamModel> {
     rhs: B::Unknowns,
     sol: B::Unknowns,
     acc: B::Unknowns,
+    columns: Vec<Column>,
+}
+
+#[derive(Debug, Clone)]
+struct Scratch<B: BeamModel> {
+    /// Out (None) only while a substep runs.
+    step: Option<Box<StepBuffers<B>>>,
     internal: [B::Coordinates; 2],
     pred_u: [B::Coordinates; 2],
     pred_v: [B::Coordinates; 2],
     cols: Vec<B::Unknowns>,
     unit: B::Coordinates,
-    columns: Vec<Column>,
+    /// Per contact column: in the active set, and its force (N).
+    active: [bool; MAX_COLUMNS],
+    forces: [f64; MAX_COLUMNS],
     points: [ContactPoint; MAX_CONTACT_POINTS],
     bounds_pos: Vec<Vector3<f64>>,
     bounds_shortening: Vec<f64>,
@@ -496,7 +507,7 @@ impl Plant {
     /// Append the current tick to a recording.
     fn record(&self, rec: &mut Recording, point_arc_lengths_m: &[f64]) {
         let world_truth;
-        let truth = if rec.signals.needs_world_tip() {
+        let truth = if rec.needs_world_tip {
             world_truth = self.truth();
             &world_truth
         } else {
@@ -560,15 +571,19 @@ impl<B: BeamModel> Twin<B> {
         let bounds = beam.segment_bounds().len();
         let (zero, zeros) = (beam.coordinates(), beam.unknowns());
         let scratch = Scratch {
-            rhs: zeros.clone(),
-            sol: zeros.clone(),
-            acc: zeros.clone(),
+            step: Some(Box::new(StepBuffers {
+                rhs: zeros.clone(),
+                sol: zeros.clone(),
+                acc: zeros.clone(),
+                columns: vec![Column::default(); MAX_COLUMNS],
+            })),
             internal: [zero.clone(), zero.clone()],
             pred_u: [zero.clone(), zero.clone()],
             pred_v: [zero.clone(), zero.clone()],
             cols: vec![zeros; MAX_COLUMNS],
             unit: zero.clone(),
-            columns: vec![Column::default(); MAX_COLUMNS],
+            active: [false; MAX_COLUMNS],
+            forces: [0.0; MAX_COLUMNS],
             points: [ContactPoint::default(); MAX_CONTACT_POINTS],
             bounds_pos: vec![Vector3::zeros(); bounds],
             bounds_shortening: vec![0.0; bounds],

@@ -133,11 +133,13 @@ impl Signals {
     }
 }
 
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct Recording {
     pub ticks: usize,
     /// The signals kept; the others' vectors stay empty.
     pub signals: Signals,
+    /// Whether a tick's row needs the tip's world position (decided once, not per tick).
+    pub needs_world_tip: bool,
     pub f64s: Vec<Vec<f64>>,
     pub bools: Vec<Vec<bool>>,
     pub i64s: Vec<Vec<i64>>,
@@ -186,6 +188,7 @@ impl Recording {
         Self {
             ticks: 0,
             signals,
+            needs_world_tip: signals.needs_world_tip(),
             f64s: columns(SIGNALS_F64, signals.f64s, ticks),
             bools: columns(SIGNALS_BOOL, signals.bools, ticks),
             i64s: columns(SIGNALS_I64, signals.i64s, ticks),

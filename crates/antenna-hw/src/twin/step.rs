@@ -21,7 +21,7 @@ impl<B: BeamModel> Twin<B> {
         let near = !self.objects.is_empty() && (self.active_points > 0 || self.near_contact());
         let substeps = self.config.simulation.contact_substeps;
         let count = if !near {
-            self.run_substeps(drive, StepSlot::Tick, 1, &applied, false);
+            self.run_substeps::<false>(drive, StepSlot::Tick, 1, &applied);
             1
         } else if self.active_points > 0
             && substeps > 1
@@ -34,16 +34,16 @@ impl<B: BeamModel> Twin<B> {
             backup.save(self);
             self.backup = backup;
             let before = self.contact_set();
-            self.run_substeps(drive, StepSlot::Tick, 1, &applied, true);
+            self.run_substeps::<true>(drive, StepSlot::Tick, 1, &applied);
             if self.contact_set_matches(&before) {
                 1
             } else {
                 self.restore_backup();
-                self.run_substeps(drive, StepSlot::Substep, substeps, &applied, true);
+                self.run_substeps::<true>(drive, StepSlot::Substep, substeps, &applied);
                 substeps
             }
         } else {
-            self.run_substeps(drive, StepSlot::Substep, substeps, &applied, true);
+            self.run_substeps::<true>(drive, StepSlot::Substep, substeps, &applied);
             substeps
         };
         if let Drive::Prescribed { end, .. } = drive {
@@ -57,14 +57,14 @@ impl<B: BeamModel> Twin<B> {
         self.check_state()
     }
 
-    /// Advance one tick in `count` equal steps.
-    pub(super) fn run_substeps(
+    /// Advance one tick in `count` equal steps, with or without looking for contacts (a
+    /// compile-time choice: without, the contact solver is compiled out of the step).
+    pub(super) fn run_substeps<const CONTACT: bool>(
         &mut self,
         drive: Drive,
         slot: StepSlot,
         count: usize,
         applied: &[f64; 2],
-        contact: bool,
     ) {
         let tick_s = self.config.simulation.tick_s;
         let h = tick_s / count as f64;
@@ -79,7 +79,7 @@ impl<B: BeamModel> Twin<B> {
                 )),
             };
             let time = self.tick as f64 * tick_s + (sub + 1) as f64 * h;
-            self.substep(slot, h, applied, motion.as_ref(), contact, time);
+            self.substep::<CONTACT>(slot, h, applied, motion.as_ref(), time);
         }
     }
 
@@ -103,33 +103,33 @@ impl<B: BeamModel> Twin<B> {
     /// what the linear model can represent.
     pub(super) fn check_state(&mut self) -> Result<(), TwinError> {
         let truth = &self.truth;
-        let finite = self
-            .theta
-            .iter()
-            .chain(&self.theta_d)
-            .all(|x| x.is_finite())
-            && truth.tip_deflection_m.iter().all(|x| x.is_finite())
-            && truth.wrench.is_finite();
         let [dy, dz] = truth.tip_deflection_m;
-        let deflection = (dy * dy + dz * dz).sqrt();
         let limit = MAX_DEFLECTION_FRACTION * self.beam.length();
-        let reason = if !finite {
-            Some(format!("non-finite state at tick {}", truth.tick))
-        } else if deflection > limit {
-            Some(format!(
-                "tip deflection {deflection:.3} m at tick {} exceeds {limit:.3} m, beyond the linear beam model",
-                truth.tick
-            ))
-        } else {
-            None
-        };
-        match reason {
-            Some(r) => {
-                self.fault = Some(r.clone());
-                Err(TwinError::Diverged(r))
-            }
-            None => Ok(()),
+        // A sum is finite only if every term is (inf - inf is NaN): one test a tick instead of
+        // one per value. The deflection's q covers every coordinate through the wrench's qdd.
+        let sum = self.theta.iter().chain(&self.theta_d).sum::<f64>()
+            + dy
+            + dz
+            + truth
+                .wrench
+                .force_n
+                .iter()
+                .chain(&truth.wrench.torque_nm)
+                .sum::<f64>();
+        if sum.is_finite() && dy * dy + dz * dz <= limit * limit {
+            return Ok(());
         }
+        let reason = if !sum.is_finite() {
+            format!("non-finite state at tick {}", truth.tick)
+        } else {
+            format!(
+                "tip deflection {:.3} m at tick {} exceeds {limit:.3} m, beyond the linear beam model",
+                (dy * dy + dz * dz).sqrt(),
+                truth.tick
+            )
+        };
+        self.fault = Some(reason.clone());
+        Err(TwinError::Diverged(reason))
     }
 
     /// sin and cos of the current attitude angle, computed once per value.
@@ -185,13 +185,12 @@ impl<B: BeamModel> Twin<B> {
         }
     }
 
-    pub(super) fn substep(
+    pub(super) fn substep<const CONTACT: bool>(
         &mut self,
         slot: StepSlot,
         h: f64,
         applied: &[f64; 2],
         prescribed: Option<&PrescribedMotion>,
-        contact: bool,
         time: f64,
     ) {
         let (b2, g) = (NEWMARK_BETA * h * h, NEWMARK_GAMMA * h);
@@ -246,7 +245,19 @@ impl<B: BeamModel> Twin<B> {
         let q_gravity = self.gravity_per_cos() * c2;
         let l = self.beam.length();
         let ext_theta = [0.0, q_gravity * l * l / 2.0];
-        let mut base_rhs = std::mem::take(&mut self.scratch.rhs);
+        // The step's own vectors leave the scratch for the substep (the solves below borrow the
+        // twin whole): one pointer moved, where taking fixed-size vectors out copied them.
+        let mut buffers = self
+            .scratch
+            .step
+            .take()
+            .expect("the step buffers are put back at the end of every substep");
+        let StepBuffers {
+            rhs: base_rhs,
+            sol: y0,
+            acc,
+            columns,
+        } = &mut *buffers;
         {
             let [i0, i1] = &mut self.scratch.internal;
             let (u, v) = (&self.scratch.pred_u, &self.scratch.pred_v);
@@ -278,7 +289,7 @@ impl<B: BeamModel> Twin<B> {
                 + ext_theta[p]
         };
         // Contact candidates at the predicted configuration.
-        let points = if contact {
+        let points = if CONTACT {
             self.find_contacts(theta_end)
         } else {
             0
@@ -288,11 +299,9 @@ impl<B: BeamModel> Twin<B> {
         let mu = self.config.contact.friction_coefficient;
         let v_reg = self.config.contact.friction_regularisation_m_s;
 
-        let mut y0 = std::mem::take(&mut self.scratch.sol);
-        let mut acc = std::mem::take(&mut self.scratch.acc);
-        let mut columns = std::mem::take(&mut self.scratch.columns);
-        let mut active = [false; MAX_COLUMNS];
-        let mut forces = [0.0; MAX_COLUMNS];
+        // The active set and the forces of the contact columns live in the scratch: zeroing
+        // them every substep was a tenth of a contact-free modal step. Entries below `m` are
+        // written before they are read.
         let mut m = 0;
         let mut stopping = [false; 2];
         // Each motor changes mode at most twice (held -> breaking away, moving -> stopping); the
@@ -302,7 +311,7 @@ impl<B: BeamModel> Twin<B> {
         for pass in 0..PASSES {
             let free = modes.map(|md| matches!(md, MotorMode::Free(_)));
             // y0 = A0^-1 R.
-            y0.copy_from_slice(&base_rhs);
+            y0.copy_from_slice(base_rhs);
             let mr = self.beam.rigid_coupling();
             for p in 0..2 {
                 let o = self.block(p);
@@ -314,7 +323,7 @@ impl<B: BeamModel> Twin<B> {
                     MotorMode::Free(friction) => y0[o] = motor_rhs(self, p) + friction,
                 }
             }
-            self.solve_arrow(slot, &mut y0, free, cp, h);
+            self.solve_arrow(slot, y0, free, cp, h);
             // Contact columns (rebuilt each pass: their motor entries depend on `free`).
             m = 0;
             for pi in 0..points {
@@ -360,7 +369,7 @@ impl<B: BeamModel> Twin<B> {
             }
             if m == 0 {
                 // No contact: the arrow solve is the whole solution.
-                acc.copy_from_slice(&y0);
+                acc.copy_from_slice(y0);
             } else {
                 // A0^-1 b for every column. A point's columns share its shape functions, so one
                 // solve per point, S^-1 N, gives them all: cols[point] holds that point's response
@@ -399,7 +408,7 @@ impl<B: BeamModel> Twin<B> {
                     self.scratch.unit = unit;
                 }
                 for j in 0..m {
-                    active[j] = true;
+                    self.scratch.active[j] = true;
                 }
                 // Woodbury on the active columns, with an active set on the unilateral ones:
                 // (A0 + B D B^T) a = R + B f0  =>  a = y - Y mu, (I + D B^T Y) mu = D B^T y,
@@ -411,7 +420,7 @@ impl<B: BeamModel> Twin<B> {
                     let it = self.beam.interpolate(self.scratch.points[pi].arc);
                     let arc = self.scratch.points[pi].arc;
                     for p in 0..2 {
-                        plane_y0[p][pi] = self.plane_dot(&it, arc, p, &y0, free[p], cp[p]);
+                        plane_y0[p][pi] = self.plane_dot(&it, arc, p, y0, free[p], cp[p]);
                         for pj in 0..points {
                             plane_gram[p][pi][pj] =
                                 self.plane_dot(&it, arc, p, &self.scratch.cols[pj], free[p], cp[p]);
@@ -435,13 +444,13 @@ impl<B: BeamModel> Twin<B> {
                     for i in 0..m {
                         t[i] = t0[i]
                             + (0..m)
-                                .filter(|&j| active[j])
+                                .filter(|&j| self.scratch.active[j])
                                 .map(|j| gram[i][j] * columns[j].force0)
                                 .sum::<f64>();
                     }
                     let mut idx = [0; MAX_COLUMNS];
                     let mut k_active = 0;
-                    for j in (0..m).filter(|&j| active[j]) {
+                    for j in (0..m).filter(|&j| self.scratch.active[j]) {
                         idx[k_active] = j;
                         k_active += 1;
                     }
@@ -463,7 +472,7 @@ impl<B: BeamModel> Twin<B> {
                     let mut changed = false;
                     for j in 0..m {
                         let b_dot_a = t[j] - (0..m).map(|k| gram[j][k] * mu_active[k]).sum::<f64>();
-                        forces[j] = if active[j] {
+                        self.scratch.forces[j] = if self.scratch.active[j] {
                             columns[j].force0 - columns[j].weight * b_dot_a
                         } else {
                             0.0
@@ -473,14 +482,14 @@ impl<B: BeamModel> Twin<B> {
                     // mu N / max(|slip|, v_reg), is iterated with the solution's own normal force and
                     // slip, so that |friction| <= mu N holds for the step actually taken.
                     for j in 0..m {
-                        if !active[j] || columns[j].unilateral {
+                        if !self.scratch.active[j] || columns[j].unilateral {
                             continue;
                         }
                         let normal = (0..m)
                             .find(|&k| {
                                 columns[k].unilateral && columns[k].point == columns[j].point
                             })
-                            .map_or(0.0, |k| forces[k].max(0.0));
+                            .map_or(0.0, |k| self.scratch.forces[k].max(0.0));
                         let b_dot_a = t[j] - (0..m).map(|k| gram[j][k] * mu_active[k]).sum::<f64>();
                         let slip_end = columns[j].slip + g * b_dot_a;
                         let damping = mu * normal / slip_end.abs().max(v_reg);
@@ -492,12 +501,15 @@ impl<B: BeamModel> Twin<B> {
                         }
                     }
                     for j in 0..m {
-                        if active[j] && columns[j].unilateral && forces[j] < 0.0 {
+                        if self.scratch.active[j]
+                            && columns[j].unilateral
+                            && self.scratch.forces[j] < 0.0
+                        {
                             // Separating: release the point and its friction.
                             for k in 0..m {
                                 if columns[k].point == columns[j].point {
-                                    active[k] = false;
-                                    forces[k] = 0.0;
+                                    self.scratch.active[k] = false;
+                                    self.scratch.forces[k] = 0.0;
                                 }
                             }
                             changed = true;
@@ -508,10 +520,10 @@ impl<B: BeamModel> Twin<B> {
                     }
                 }
                 // a = y0 + Y (f0 - mu) on the active columns, one pass per point.
-                acc.copy_from_slice(&y0);
+                acc.copy_from_slice(y0);
                 for pi in 0..points {
                     let (mut cy, mut cz) = (0.0, 0.0);
-                    for j in (0..m).filter(|&j| active[j] && columns[j].point == pi) {
+                    for j in (0..m).filter(|&j| self.scratch.active[j] && columns[j].point == pi) {
                         let c = columns[j].force0 - mu_active[j];
                         cy += c * columns[j].dy;
                         cz += c * columns[j].dz;
@@ -535,7 +547,8 @@ impl<B: BeamModel> Twin<B> {
                             let mut contact_torque = 0.0;
                             for j in 0..m {
                                 let d = if p == 0 { columns[j].dy } else { columns[j].dz };
-                                contact_torque += cp[p] * columns[j].arc * d * forces[j];
+                                contact_torque +=
+                                    cp[p] * columns[j].arc * d * self.scratch.forces[j];
                             }
                             let needed = cp[p] * dot(mr, &acc[o + 1..o + 1 + n])
                                 - motor_rhs(self, p)
@@ -623,9 +636,9 @@ impl<B: BeamModel> Twin<B> {
         for j in 0..m {
             let pt = &mut self.scratch.points[columns[j].point];
             if columns[j].unilateral {
-                pt.force = forces[j].max(0.0);
+                pt.force = self.scratch.forces[j].max(0.0);
             } else {
-                pt.friction_force = forces[j];
+                pt.friction_force = self.scratch.forces[j];
             }
         }
         for pi in 0..points {
@@ -638,10 +651,7 @@ impl<B: BeamModel> Twin<B> {
             self.contact_onset = Some((self.tick + 1, time));
         }
         self.active_points = touching;
-        self.scratch.rhs = base_rhs;
-        self.scratch.sol = y0;
-        self.scratch.acc = acc;
-        self.scratch.columns = columns;
+        self.scratch.step = Some(buffers);
     }
 }
 
