@@ -165,7 +165,7 @@ impl Plant {
                 break;
             }
             found.ticks += 1;
-            let c = &self.truth().contact;
+            let c = self.contact_truth();
             if c.active && c.onset_tick != last_onset_tick {
                 last_onset_tick = c.onset_tick;
                 if let Some(t) = c.onset_tick {

@@ -384,6 +384,9 @@ impl Plant {
     pub fn truth(&self) -> GroundTruth {
         dispatch!(self, t => t.truth())
     }
+    pub fn contact_truth(&self) -> &ContactTruth {
+        dispatch!(self, t => t.contact_truth())
+    }
     pub fn frame(&self) -> &SensorFrame {
         dispatch!(self, t => t.frame())
     }

@@ -50,6 +50,11 @@ impl<B: BeamModel> Twin<B> {
         truth
     }
 
+    /// The truth of the last tick's contact (cheap: no world-frame tip).
+    pub fn contact_truth(&self) -> &ContactTruth {
+        &self.truth.contact
+    }
+
     /// The ground truth of the last tick without the world-frame tip (NaN there): what a
     /// recording that keeps no world-frame tip signal reads.
     pub(super) fn tick_truth(&self) -> &GroundTruth {
