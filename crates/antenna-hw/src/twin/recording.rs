@@ -169,7 +169,15 @@ struct RowWriter<'a, T> {
     next: usize,
 }
 
-impl<T: Copy> RowWriter<'_, T> {
+impl<'a, T: Copy> RowWriter<'a, T> {
+    fn new(columns: &'a mut [Vec<T>], table: &'static [(&'static str, usize)], bits: u64) -> Self {
+        Self {
+            columns,
+            table,
+            bits,
+            next: 0,
+        }
+    }
     #[inline(always)]
     fn put<const K: usize>(&mut self, row: [T; K]) {
         debug_assert_eq!(self.table[self.next].1, K, "{}", self.table[self.next].0);
@@ -212,12 +220,7 @@ impl Recording {
         points: impl Iterator<Item = [f64; 3]>,
     ) {
         let c = &truth.contact;
-        let mut f = RowWriter {
-            columns: &mut self.f64s,
-            table: SIGNALS_F64,
-            bits: self.signals.f64s,
-            next: 0,
-        };
+        let mut f = RowWriter::new(&mut self.f64s, SIGNALS_F64, self.signals.f64s);
         f.put([truth.time_s]);
         f.put(frame.encoder_rad);
         f.put(frame.wrench.force_n);
@@ -236,12 +239,7 @@ impl Recording {
         f.put(if c.active { c.point_m } else { [f64::NAN; 3] });
         f.put(c.force_n);
         f.finish();
-        let mut b = RowWriter {
-            columns: &mut self.bools,
-            table: SIGNALS_BOOL,
-            bits: self.signals.bools,
-            next: 0,
-        };
+        let mut b = RowWriter::new(&mut self.bools, SIGNALS_BOOL, self.signals.bools);
         b.put(frame.limit_switches.as_array());
         b.put([frame.wrench_saturated]);
         b.put(truth.voltage_saturated);
@@ -249,12 +247,7 @@ impl Recording {
         b.put([c.active]);
         b.finish();
         let onset = c.onset_tick.map(|t| t as i64).unwrap_or(-1);
-        let mut i = RowWriter {
-            columns: &mut self.i64s,
-            table: SIGNALS_I64,
-            bits: self.signals.i64s,
-            next: 0,
-        };
+        let mut i = RowWriter::new(&mut self.i64s, SIGNALS_I64, self.signals.i64s);
         i.put([truth.tick as i64]);
         i.put([truth.substeps as i64]);
         i.put([c.object]);
