@@ -305,7 +305,7 @@ fn rows2<'a>(
         )));
     }
     Ok(match a.as_slice() {
-        Ok(flat) => Cow::Borrowed(flat.as_chunks::<2>().0),
+        Ok(flat) => Cow::Borrowed(bytemuck::cast_slice::<f64, [f64; 2]>(flat)),
         Err(_) => Cow::Owned(v.rows().into_iter().map(|r| [r[0], r[1]]).collect()),
     })
 }
