@@ -275,7 +275,6 @@ impl<V: Storage> Backup<V> {
     }
 }
 
-/// Preallocated work space: a step allocates nothing.
 /// The vectors of one substep's solve: right-hand side, the arrow solve's solution, the
 /// accelerations, and the contact columns.
 #[derive(Debug, Clone)]
@@ -286,6 +285,7 @@ struct StepBuffers<B: BeamModel> {
     columns: Vec<Column>,
 }
 
+/// Preallocated work space: a step allocates nothing.
 #[derive(Debug, Clone)]
 struct Scratch<B: BeamModel> {
     /// Out (None) only while a substep runs.
