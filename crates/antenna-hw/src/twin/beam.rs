@@ -143,4 +143,9 @@ pub trait BeamModel: Send {
     }
     /// Natural frequencies of the first modes of the clamped beam (rad/s), as many as known.
     fn natural_frequencies(&self) -> &[f64];
+    /// The model as the modal beam, whose contact-free ticks the twin takes in closed form
+    /// (`modal_step.rs`); None for every other model.
+    fn as_modal(&self) -> Option<&super::modal::ModalBeam> {
+        None
+    }
 }

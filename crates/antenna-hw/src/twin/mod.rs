@@ -47,6 +47,7 @@ mod contact;
 mod exploration;
 mod fem;
 mod modal;
+mod modal_step;
 mod objects;
 mod recording;
 mod sensors;

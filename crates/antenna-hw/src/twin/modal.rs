@@ -237,4 +237,7 @@ impl BeamModel for ModalBeam {
     fn natural_frequencies(&self) -> &[f64] {
         &self.omega
     }
+    fn as_modal(&self) -> Option<&ModalBeam> {
+        Some(self)
+    }
 }

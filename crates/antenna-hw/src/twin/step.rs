@@ -6,6 +6,16 @@ use super::*;
 
 impl<B: BeamModel> Twin<B> {
     pub(super) fn advance(&mut self, drive: Drive) -> Result<(), TwinError> {
+        self.advance_with(drive, true)
+    }
+
+    /// One tick; `closed_form` lets the modal beam take its contact-free ticks in closed form
+    /// (`modal_step.rs`), and is false only where tests compare that with this general step.
+    pub(super) fn advance_with(
+        &mut self,
+        drive: Drive,
+        closed_form: bool,
+    ) -> Result<(), TwinError> {
         if let Some(reason) = &self.fault {
             return Err(TwinError::Diverged(reason.clone()));
         }
@@ -21,7 +31,9 @@ impl<B: BeamModel> Twin<B> {
         let near = !self.objects.is_empty() && (self.active_points > 0 || self.near_contact());
         let substeps = self.config.simulation.contact_substeps;
         let count = if !near {
-            self.run_substeps::<false>(drive, StepSlot::Tick, 1, &applied);
+            if !(closed_form && self.modal_free_tick(drive, &applied)) {
+                self.run_substeps::<false>(drive, StepSlot::Tick, 1, &applied);
+            }
             1
         } else if self.active_points > 0
             && substeps > 1
