@@ -302,6 +302,157 @@ mod tests {
         );
     }
 
+    /// A tick whose every field holds its own value, so that a row taken from the wrong field
+    /// shows.
+    fn distinct_tick() -> (SensorFrame, GroundTruth) {
+        use crate::hardware::{LimitSwitches, Wrench};
+        let mut next = 0.0;
+        let mut v = |n: usize| -> Vec<f64> {
+            (0..n)
+                .map(|_| {
+                    next += 1.0;
+                    next
+                })
+                .collect()
+        };
+        let a2 = |x: Vec<f64>| [x[0], x[1]];
+        let a3 = |x: Vec<f64>| [x[0], x[1], x[2]];
+        let frame = SensorFrame {
+            tick: 7,
+            time_s: v(1)[0],
+            encoder_rad: a2(v(2)),
+            wrench: Wrench {
+                force_n: a3(v(3)),
+                torque_nm: a3(v(3)),
+            },
+            limit_switches: LimitSwitches {
+                azimuth_min: true,
+                azimuth_max: false,
+                attitude_min: false,
+                attitude_max: true,
+            },
+            wrench_saturated: true,
+        };
+        let truth = GroundTruth {
+            tick: 7,
+            time_s: v(1)[0],
+            theta_rad: a2(v(2)),
+            theta_rate_rad_s: a2(v(2)),
+            theta_accel_rad_s2: a2(v(2)),
+            coupling_torque_nm: a2(v(2)),
+            wrench: Wrench {
+                force_n: a3(v(3)),
+                torque_nm: a3(v(3)),
+            },
+            tip_position_m: a3(v(3)),
+            tip_angles_rad: a2(v(2)),
+            tip_deflection_m: a2(v(2)),
+            voltage_v: a2(v(2)),
+            voltage_saturated: [false, true],
+            motor_stuck: [true, false],
+            substeps: 4,
+            contact: super::super::ContactTruth {
+                active: true,
+                object: 2,
+                points: 1,
+                points_dropped: 0,
+                arc_length_m: v(1)[0],
+                point_m: a3(v(3)),
+                force_n: a3(v(3)),
+                onset_tick: Some(5),
+                onset_time_s: Some(0.005),
+            },
+        };
+        (frame, truth)
+    }
+
+    #[test]
+    fn each_signal_records_its_own_field() {
+        let (frame, truth) = distinct_tick();
+        let mut rec = Recording::with_capacity(2, &[], Signals::all());
+        rec.push(&frame, &truth, std::iter::empty());
+        rec.push(&frame, &truth, std::iter::empty());
+        let c = &truth.contact;
+        let f64s: [(&str, Vec<f64>); 17] = [
+            ("time_s", vec![truth.time_s]),
+            ("encoder_rad", frame.encoder_rad.to_vec()),
+            ("force_n", frame.wrench.force_n.to_vec()),
+            ("torque_nm", frame.wrench.torque_nm.to_vec()),
+            ("theta_rad", truth.theta_rad.to_vec()),
+            ("theta_rate_rad_s", truth.theta_rate_rad_s.to_vec()),
+            ("theta_accel_rad_s2", truth.theta_accel_rad_s2.to_vec()),
+            ("coupling_torque_nm", truth.coupling_torque_nm.to_vec()),
+            ("true_force_n", truth.wrench.force_n.to_vec()),
+            ("true_torque_nm", truth.wrench.torque_nm.to_vec()),
+            ("tip_position_m", truth.tip_position_m.to_vec()),
+            ("tip_angles_rad", truth.tip_angles_rad.to_vec()),
+            ("tip_deflection_m", truth.tip_deflection_m.to_vec()),
+            ("voltage_v", truth.voltage_v.to_vec()),
+            ("contact_arc_length_m", vec![c.arc_length_m]),
+            ("contact_point_m", c.point_m.to_vec()),
+            ("contact_force_n", c.force_n.to_vec()),
+        ];
+        assert_eq!(f64s.len(), SIGNALS_F64.len());
+        for (name, row) in f64s {
+            assert_eq!(
+                rec.f64_signal(name).unwrap(),
+                [row.clone(), row].concat(),
+                "{name}"
+            );
+        }
+        let column = |table: &[(&str, usize)], name: &str| {
+            table.iter().position(|(n, _)| *n == name).unwrap()
+        };
+        let bools: [(&str, Vec<bool>); 5] = [
+            ("limit_switches", frame.limit_switches.as_array().to_vec()),
+            ("wrench_saturated", vec![frame.wrench_saturated]),
+            ("voltage_saturated", truth.voltage_saturated.to_vec()),
+            ("motor_stuck", truth.motor_stuck.to_vec()),
+            ("contact_active", vec![c.active]),
+        ];
+        assert_eq!(bools.len(), SIGNALS_BOOL.len());
+        for (name, row) in bools {
+            let kept = &rec.bools[column(SIGNALS_BOOL, name)];
+            assert_eq!(*kept, [row.clone(), row].concat(), "{name}");
+        }
+        let i64s: [(&str, i64); 4] = [
+            ("tick", 7),
+            ("substeps", 4),
+            ("contact_object", 2),
+            ("contact_onset_tick", 5),
+        ];
+        assert_eq!(i64s.len(), SIGNALS_I64.len());
+        for (name, value) in i64s {
+            assert_eq!(rec.i64s[column(SIGNALS_I64, name)], [value; 2], "{name}");
+        }
+    }
+
+    #[test]
+    fn an_inactive_contact_records_nan_and_no_onset() {
+        let (frame, mut truth) = distinct_tick();
+        truth.contact.active = false;
+        truth.contact.onset_tick = None;
+        let names = [
+            "contact_arc_length_m",
+            "contact_point_m",
+            "contact_onset_tick",
+        ];
+        let mut rec = Recording::with_capacity(1, &[], Signals::only(&names).unwrap());
+        rec.push(&frame, &truth, std::iter::empty());
+        assert!(rec.f64_signal("contact_arc_length_m").unwrap()[0].is_nan());
+        assert!(
+            rec.f64_signal("contact_point_m")
+                .unwrap()
+                .iter()
+                .all(|x| x.is_nan())
+        );
+        let onset = SIGNALS_I64
+            .iter()
+            .position(|(n, _)| *n == "contact_onset_tick")
+            .unwrap();
+        assert_eq!(rec.i64s[onset], [-1]);
+    }
+
     #[test]
     fn unkept_signals_stay_empty() {
         let signals = Signals::only(&["torque_nm", "tick"]).unwrap();
