@@ -62,7 +62,9 @@ impl SensorModel {
         theta.map(|t| quantise(t, self.encoder.resolution_rad, self.encoder_counts_per_rad))
     }
 
-    /// Measure a true wrench; returns the reading and whether a channel saturated.
+    /// Measure a true wrench; returns the reading and whether a channel saturated. Inlined
+    /// into the close of the tick, of which it is the larger part.
+    #[inline(always)]
     pub fn measure(&mut self, truth: &Wrench) -> (Wrench, bool) {
         let ft = &self.ft;
         let mut force = truth.force_n;

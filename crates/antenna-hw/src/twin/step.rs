@@ -112,7 +112,8 @@ impl<B: BeamModel> Twin<B> {
     }
 
     /// Stop (and stay stopped) when the state is not finite or the beam is deflected beyond
-    /// what the linear model can represent.
+    /// what the linear model can represent. Inlined: it runs every tick.
+    #[inline(always)]
     pub(super) fn check_state(&mut self) -> Result<(), TwinError> {
         let truth = &self.truth;
         let [dy, dz] = truth.tip_deflection_m;

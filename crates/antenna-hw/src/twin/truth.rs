@@ -62,7 +62,10 @@ impl<B: BeamModel> Twin<B> {
     }
 
     /// Close a tick: the sensor wrench from the balance of momentum, the sensor frame and the
-    /// ground truth.
+    /// ground truth. Inlined into the step (with the sensor model), and the truth written in
+    /// place: for the modal plant this is half of a tick, and the calls and the copies of the
+    /// truth were a fifth of that.
+    #[inline(always)]
     pub(super) fn finish_tick(&mut self, applied: [f64; 2], saturated: [bool; 2], substeps: usize) {
         let tick_s = self.config.simulation.tick_s;
         let (s2, c2) = self.attitude_sin_cos();
@@ -79,26 +82,23 @@ impl<B: BeamModel> Twin<B> {
         let mut f_ext = Vector3::new(-mass * grav * s2, 0.0, -mass * grav * c2);
         let mut moment = [0.0, -mass * grav * c2 * l / 2.0];
         let mut torsion = 0.0;
-        let mut contact = ContactTruth {
-            object: -1,
-            ..Default::default()
-        };
-        let mut best = 0.0;
-        let mut best_position = Vector3::zeros();
-        for pt in &self.scratch.points[..self.active_points] {
-            let f = pt.force * pt.normal + pt.friction_force * pt.tangent;
-            f_ext += f;
-            moment[0] += pt.arc * f.y;
-            moment[1] += pt.arc * f.z;
-            torsion += pt.position.cross(&f).x;
-            if pt.force > best {
-                best = pt.force;
-                best_position = pt.position;
-                contact.object = pt.object as i64;
-                contact.arc_length_m = pt.arc;
+        let contact = if self.active_points > 0 {
+            let mut contact = NO_CONTACT;
+            let mut best = 0.0;
+            let mut best_position = Vector3::zeros();
+            for pt in &self.scratch.points[..self.active_points] {
+                let f = pt.force * pt.normal + pt.friction_force * pt.tangent;
+                f_ext += f;
+                moment[0] += pt.arc * f.y;
+                moment[1] += pt.arc * f.z;
+                torsion += pt.position.cross(&f).x;
+                if pt.force > best {
+                    best = pt.force;
+                    best_position = pt.position;
+                    contact.object = pt.object as i64;
+                    contact.arc_length_m = pt.arc;
+                }
             }
-        }
-        if self.active_points > 0 {
             let r = frames::rotated_to_world_trig(self.theta[0].sin_cos(), (s2, c2));
             let pw = r * best_position;
             contact.point_m = [pw.x, pw.y, pw.z];
@@ -109,9 +109,11 @@ impl<B: BeamModel> Twin<B> {
             contact.force_n = [fw.x, fw.y, fw.z];
             contact.onset_tick = self.contact_onset.map(|o| o.0);
             contact.onset_time_s = self.contact_onset.map(|o| o.1);
+            Some(contact)
         } else {
             self.contact_onset = None;
-        }
+            None
+        };
         let (mr, mt) = (beam.rigid_coupling(), beam.translation_coupling());
         let (jb, s1) = (beam.rigid_inertia(), beam.first_moment());
         let (ay, az) = (&self.planes[0].qdd, &self.planes[1].qdd);
@@ -126,28 +128,33 @@ impl<B: BeamModel> Twin<B> {
             force_n: [-force_x, -force_y, -force_z],
             torque_nm: [torsion, gamma2, -gamma1],
         };
-        let tip_interp = self.tip;
-        self.truth = GroundTruth {
-            tick: self.tick,
-            time_s: self.tick as f64 * tick_s,
-            theta_rad: self.theta,
-            theta_rate_rad_s: self.theta_d,
-            theta_accel_rad_s2: self.theta_dd,
-            coupling_torque_nm: [gamma1, gamma2],
-            wrench,
-            // World-frame fields are filled on demand by `truth()`.
-            tip_position_m: [f64::NAN; 3],
-            tip_angles_rad: [f64::NAN; 2],
-            tip_deflection_m: [
-                tip_interp.deflection(&self.planes[0].q),
-                tip_interp.deflection(&self.planes[1].q),
-            ],
-            voltage_v: applied,
-            voltage_saturated: saturated,
-            motor_stuck: self.stuck,
-            substeps,
-            contact,
-        };
+        let truth = &mut self.truth;
+        truth.tick = self.tick;
+        truth.time_s = self.tick as f64 * tick_s;
+        truth.theta_rad = self.theta;
+        truth.theta_rate_rad_s = self.theta_d;
+        truth.theta_accel_rad_s2 = self.theta_dd;
+        truth.coupling_torque_nm = [gamma1, gamma2];
+        truth.wrench = wrench;
+        // World-frame fields are filled on demand by `truth()`.
+        truth.tip_position_m = [f64::NAN; 3];
+        truth.tip_angles_rad = [f64::NAN; 2];
+        truth.tip_deflection_m = [
+            self.tip.deflection(&self.planes[0].q),
+            self.tip.deflection(&self.planes[1].q),
+        ];
+        truth.voltage_v = applied;
+        truth.voltage_saturated = saturated;
+        truth.motor_stuck = self.stuck;
+        truth.substeps = substeps;
+        match contact {
+            Some(contact) => truth.contact = contact,
+            // Written only when it changes: most ticks have no contact.
+            None if truth.contact.active || truth.contact.object != NO_CONTACT.object => {
+                truth.contact = NO_CONTACT;
+            }
+            None => {}
+        }
         let (measured, wrench_saturated) = self.sensors.measure(&wrench);
         let limits = |i: usize| {
             (
@@ -172,3 +179,16 @@ impl<B: BeamModel> Twin<B> {
         };
     }
 }
+
+/// The contact truth of a tick without contact.
+const NO_CONTACT: ContactTruth = ContactTruth {
+    active: false,
+    object: -1,
+    points: 0,
+    points_dropped: 0,
+    arc_length_m: 0.0,
+    point_m: [0.0; 3],
+    force_n: [0.0; 3],
+    onset_tick: None,
+    onset_time_s: None,
+};
