@@ -104,7 +104,7 @@ impl Plant {
             if let Err(e) = self.step_voltage(out.voltage_v) {
                 return (rec, control, Err(e));
             }
-            self.record(&mut rec, run.point_arc_lengths_m);
+            self.record(&mut rec);
             let rows: [&[f64]; 3] = [
                 &out.motor_reference_rad,
                 &out.torque_error_nm,

@@ -177,7 +177,7 @@ impl Plant {
                 }
             }
             if record {
-                self.record(&mut rec, point_arc_lengths_m);
+                self.record(&mut rec);
                 let tip = out.tip.map(|t| t.position_m).unwrap_or([f64::NAN; 3]);
                 let rows: [&[f64]; 5] = [
                     &[out.reference[0].position, out.reference[1].position],

@@ -485,6 +485,25 @@ impl Plant {
             return (Recording::with_capacity(0, &[], signals), Err(err));
         }
         let mut rec = Recording::with_capacity(ticks, point_arc_lengths_m, signals);
+        let result = dispatch!(self, t => t.run_batch(batch, ticks, &mut rec));
+        (rec, result)
+    }
+
+    /// Append the current tick to a recording (its points are those it was made for).
+    pub(super) fn record(&self, rec: &mut Recording) {
+        dispatch!(self, t => t.record(rec))
+    }
+}
+
+impl<B: BeamModel> Twin<B> {
+    /// The loop of [`Plant::run`], one per beam model: the plant is dispatched once a batch,
+    /// not twice a tick.
+    fn run_batch(
+        &mut self,
+        batch: Batch<'_>,
+        ticks: usize,
+        rec: &mut Recording,
+    ) -> Result<(), TwinError> {
         for k in 0..ticks {
             let result = match batch {
                 Batch::Voltages(v) => self.step_voltage(v[k]),
@@ -497,33 +516,32 @@ impl Plant {
                 }
             };
             if let Err(e) = result {
-                let e = match e {
+                return Err(match e {
                     TwinError::Input(m) => TwinError::Input(format!("tick {k} of the batch: {m}")),
                     other => other,
-                };
-                return (rec, Err(e));
+                });
             }
-            self.record(&mut rec, point_arc_lengths_m);
+            self.record(rec);
         }
-        (rec, Ok(()))
+        Ok(())
     }
 
     /// Append the current tick to a recording.
-    fn record(&self, rec: &mut Recording, point_arc_lengths_m: &[f64]) {
+    fn record(&self, rec: &mut Recording) {
         let world_truth;
         let truth = if rec.needs_world_tip {
             world_truth = self.truth();
             &world_truth
         } else {
-            dispatch!(self, t => t.tick_truth())
+            self.tick_truth()
         };
+        let points = std::mem::take(&mut rec.point_arc_lengths_m);
         rec.push(
-            self.frame(),
+            &self.frame,
             truth,
-            point_arc_lengths_m
-                .iter()
-                .map(|&s| dispatch!(self, t => t.point_position(s))),
+            points.iter().map(|&s| self.point_position(s)),
         );
+        rec.point_arc_lengths_m = points;
     }
 }
 

@@ -178,13 +178,25 @@ impl<'a, T: Copy> RowWriter<'a, T> {
             next: 0,
         }
     }
+    /// The next signal's row, read only if that signal is kept.
     #[inline(always)]
-    fn put<const K: usize>(&mut self, row: [T; K]) {
+    fn put<const K: usize>(&mut self, row: impl FnOnce() -> [T; K]) {
         debug_assert_eq!(self.table[self.next].1, K, "{}", self.table[self.next].0);
         if self.bits & (1 << self.next) != 0 {
-            self.columns[self.next].extend_from_slice(&row);
+            self.columns[self.next].extend_from_slice(&row());
         }
         self.next += 1;
+    }
+    /// The puts of `rest`, for the rest of the table, run only if one of those signals is
+    /// kept: a sweep keeps the sensors, and testing the truth's 22 signals one by one every
+    /// tick cost more than writing the sensors.
+    #[inline(always)]
+    fn rest(&mut self, rest: impl FnOnce(&mut Self)) {
+        if self.bits >> self.next != 0 {
+            rest(self);
+        } else {
+            self.next = self.table.len();
+        }
     }
     fn finish(self) {
         debug_assert_eq!(self.next, self.table.len());
@@ -221,37 +233,42 @@ impl Recording {
     ) {
         let c = &truth.contact;
         let mut f = RowWriter::new(&mut self.f64s, SIGNALS_F64, self.signals.f64s);
-        f.put([truth.time_s]);
-        f.put(frame.encoder_rad);
-        f.put(frame.wrench.force_n);
-        f.put(frame.wrench.torque_nm);
-        f.put(truth.theta_rad);
-        f.put(truth.theta_rate_rad_s);
-        f.put(truth.theta_accel_rad_s2);
-        f.put(truth.coupling_torque_nm);
-        f.put(truth.wrench.force_n);
-        f.put(truth.wrench.torque_nm);
-        f.put(truth.tip_position_m);
-        f.put(truth.tip_angles_rad);
-        f.put(truth.tip_deflection_m);
-        f.put(truth.voltage_v);
-        f.put([if c.active { c.arc_length_m } else { f64::NAN }]);
-        f.put(if c.active { c.point_m } else { [f64::NAN; 3] });
-        f.put(c.force_n);
+        f.put(|| [truth.time_s]);
+        f.put(|| frame.encoder_rad);
+        f.put(|| frame.wrench.force_n);
+        f.put(|| frame.wrench.torque_nm);
+        f.rest(|f| {
+            f.put(|| truth.theta_rad);
+            f.put(|| truth.theta_rate_rad_s);
+            f.put(|| truth.theta_accel_rad_s2);
+            f.put(|| truth.coupling_torque_nm);
+            f.put(|| truth.wrench.force_n);
+            f.put(|| truth.wrench.torque_nm);
+            f.put(|| truth.tip_position_m);
+            f.put(|| truth.tip_angles_rad);
+            f.put(|| truth.tip_deflection_m);
+            f.put(|| truth.voltage_v);
+            f.put(|| [if c.active { c.arc_length_m } else { f64::NAN }]);
+            f.put(|| if c.active { c.point_m } else { [f64::NAN; 3] });
+            f.put(|| c.force_n);
+        });
         f.finish();
         let mut b = RowWriter::new(&mut self.bools, SIGNALS_BOOL, self.signals.bools);
-        b.put(frame.limit_switches.as_array());
-        b.put([frame.wrench_saturated]);
-        b.put(truth.voltage_saturated);
-        b.put(truth.motor_stuck);
-        b.put([c.active]);
+        b.rest(|b| {
+            b.put(|| frame.limit_switches.as_array());
+            b.put(|| [frame.wrench_saturated]);
+            b.put(|| truth.voltage_saturated);
+            b.put(|| truth.motor_stuck);
+            b.put(|| [c.active]);
+        });
         b.finish();
-        let onset = c.onset_tick.map(|t| t as i64).unwrap_or(-1);
         let mut i = RowWriter::new(&mut self.i64s, SIGNALS_I64, self.signals.i64s);
-        i.put([truth.tick as i64]);
-        i.put([truth.substeps as i64]);
-        i.put([c.object]);
-        i.put([onset]);
+        i.rest(|i| {
+            i.put(|| [truth.tick as i64]);
+            i.put(|| [truth.substeps as i64]);
+            i.put(|| [c.object]);
+            i.put(|| [c.onset_tick.map_or(-1, |t| t as i64)]);
+        });
         i.finish();
         for p in points {
             self.point_positions_m.extend_from_slice(&p);
