@@ -535,13 +535,7 @@ impl<B: BeamModel> Twin<B> {
         } else {
             self.tick_truth()
         };
-        let points = std::mem::take(&mut rec.point_arc_lengths_m);
-        rec.push(
-            &self.frame,
-            truth,
-            points.iter().map(|&s| self.point_position(s)),
-        );
-        rec.point_arc_lengths_m = points;
+        rec.push(&self.frame, truth, |s| self.point_position(s));
     }
 }
 
@@ -810,12 +804,9 @@ impl<B: BeamModel> Twin<B> {
 
     /// Advance one tick with the motor motion imposed (identification experiments).
     pub fn step_prescribed(&mut self, motion: PrescribedMotion) -> Result<(), TwinError> {
-        let all = motion
-            .theta_rad
-            .iter()
-            .chain(&motion.rate_rad_s)
-            .chain(&motion.accel_rad_s2);
-        if !all.clone().all(|x| x.is_finite()) {
+        let ([t1, t2], [r1, r2], [a1, a2]) =
+            (motion.theta_rad, motion.rate_rad_s, motion.accel_rad_s2);
+        if ![t1, t2, r1, r2, a1, a2].iter().all(|x| x.is_finite()) {
             return Err(TwinError::Input("prescribed motion must be finite".into()));
         }
         let start = PrescribedMotion {

@@ -20,6 +20,10 @@ pub struct ModalBeam {
     length: f64,
     omega: [f64; MODES],
     zeta: [f64; MODES],
+    /// The diagonal stiffness and damping, omega^2 and 2 zeta omega, computed once (as the
+    /// step would compute them, so the products are the same bits).
+    stiffness: [f64; MODES],
+    damping: [f64; MODES],
     /// Mode values and slopes at TABLE_INTERVALS + 1 uniform points.
     table_value: Vec<[f64; MODES]>,
     table_slope: Vec<[f64; MODES]>,
@@ -110,6 +114,8 @@ impl ModalBeam {
             length: l,
             omega,
             zeta,
+            stiffness: std::array::from_fn(|k| omega[k] * omega[k]),
+            damping: std::array::from_fn(|k| 2.0 * zeta[k] * omega[k]),
             table_value,
             table_slope,
             rigid_coupling: participation,
@@ -163,8 +169,7 @@ impl BeamModel for ModalBeam {
     }
     fn internal_force(&self, u: &[f64], v: &[f64], out: &mut [f64]) {
         for k in 0..MODES {
-            let w = self.omega[k];
-            out[k] = w * w * u[k] + 2.0 * self.zeta[k] * w * v[k];
+            out[k] = self.stiffness[k] * u[k] + self.damping[k] * v[k];
         }
     }
     fn mul_mass(&self, x: &[f64], out: &mut [f64]) {
@@ -172,7 +177,7 @@ impl BeamModel for ModalBeam {
     }
     fn mul_stiffness(&self, x: &[f64], out: &mut [f64]) {
         for k in 0..MODES {
-            out[k] = self.omega[k] * self.omega[k] * x[k];
+            out[k] = self.stiffness[k] * x[k];
         }
     }
     fn prepare_step(

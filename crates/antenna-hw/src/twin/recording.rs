@@ -223,13 +223,14 @@ impl Recording {
         (self.signals.f64s & (1 << i) != 0).then(|| self.f64s[i].as_slice())
     }
 
-    /// Append one tick; `points` are the world positions of `point_arc_lengths_m`. `truth`
-    /// needs its world-frame tip only when the recording keeps a world-tip signal.
+    /// Append one tick; `position` gives the world position of a point at an arc length,
+    /// for `point_arc_lengths_m`. `truth` needs its world-frame tip only when the recording
+    /// keeps a world-tip signal.
     pub fn push(
         &mut self,
         frame: &SensorFrame,
         truth: &GroundTruth,
-        points: impl Iterator<Item = [f64; 3]>,
+        position: impl Fn(f64) -> [f64; 3],
     ) {
         let c = &truth.contact;
         let mut f = RowWriter::new(&mut self.f64s, SIGNALS_F64, self.signals.f64s);
@@ -270,8 +271,8 @@ impl Recording {
             i.put(|| [c.onset_tick.map_or(-1, |t| t as i64)]);
         });
         i.finish();
-        for p in points {
-            self.point_positions_m.extend_from_slice(&p);
+        for &s in &self.point_arc_lengths_m {
+            self.point_positions_m.extend_from_slice(&position(s));
         }
         self.ticks += 1;
     }
@@ -387,8 +388,8 @@ mod tests {
     fn each_signal_records_its_own_field() {
         let (frame, truth) = distinct_tick();
         let mut rec = Recording::with_capacity(2, &[], Signals::all());
-        rec.push(&frame, &truth, std::iter::empty());
-        rec.push(&frame, &truth, std::iter::empty());
+        rec.push(&frame, &truth, |_| [f64::NAN; 3]);
+        rec.push(&frame, &truth, |_| [f64::NAN; 3]);
         let c = &truth.contact;
         let f64s: [(&str, Vec<f64>); 17] = [
             ("time_s", vec![truth.time_s]),
@@ -455,7 +456,7 @@ mod tests {
             "contact_onset_tick",
         ];
         let mut rec = Recording::with_capacity(1, &[], Signals::only(&names).unwrap());
-        rec.push(&frame, &truth, std::iter::empty());
+        rec.push(&frame, &truth, |_| [f64::NAN; 3]);
         assert!(rec.f64_signal("contact_arc_length_m").unwrap()[0].is_nan());
         assert!(
             rec.f64_signal("contact_point_m")
@@ -479,7 +480,7 @@ mod tests {
                 tick,
                 ..Default::default()
             };
-            rec.push(&SensorFrame::default(), &truth, std::iter::empty());
+            rec.push(&SensorFrame::default(), &truth, |_| [f64::NAN; 3]);
         }
         assert_eq!(rec.f64_signal("torque_nm").unwrap().len(), 9);
         assert!(rec.f64_signal("force_n").is_none());
