@@ -33,6 +33,13 @@ fn main() {
             _ => 20_000,
         };
         let motion = motion(ticks, contact);
+        // The batch's rows, built once outside the timing (they are the caller's memory).
+        let rows = |f: fn(&PrescribedMotion) -> [f64; 2]| motion.iter().map(f).collect::<Vec<_>>();
+        let (theta, rate, accel) = (
+            rows(|m| m.theta_rad),
+            rows(|m| m.rate_rad_s),
+            rows(|m| m.accel_rad_s2),
+        );
         let sensors = Signals::only(&["encoder_rad", "force_n", "torque_nm"]).unwrap();
         let mut best = [f64::INFINITY; 3];
         let mut touching = 0;
@@ -53,14 +60,6 @@ fn main() {
                         }
                     }
                     Some(signals) => {
-                        let rows = |f: fn(&PrescribedMotion) -> [f64; 2]| {
-                            motion.iter().map(f).collect::<Vec<_>>()
-                        };
-                        let (theta, rate, accel) = (
-                            rows(|m| m.theta_rad),
-                            rows(|m| m.rate_rad_s),
-                            rows(|m| m.accel_rad_s2),
-                        );
                         let batch = Batch::Prescribed {
                             theta: &theta,
                             rate: &rate,

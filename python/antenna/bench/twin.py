@@ -23,6 +23,9 @@ MOVE_RAD = np.pi / 4
 # What a sweep of modal runs keeps: the sensors (a full recording is 0.4 kB a tick, and at
 # first touch each byte costs the kernel about as much as a modal step's arithmetic).
 SWEEP_SIGNALS = ("encoder_rad", "force_n", "torque_nm")
+# A modal run of 100 simulated seconds takes about 10 ms: three a round, so that its median
+# rests on more samples for little more time.
+MODAL_RUNS_PER_ROUND = 3
 
 
 def _move(twin: antenna.Twin, seconds: float, duration: float = 1.2) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -95,8 +98,9 @@ def rtf_scipy(config: antenna.Config, seconds: float) -> float:
 
 
 def bench(quick: bool = False, rounds: int = 5) -> dict[str, Any]:
-    """Each figure is the median of `rounds` rounds; a round runs every measurement once, so the
-    engine and its baseline see the same machine load (this matters on a shared machine)."""
+    """Each figure is the median of its samples over `rounds` rounds; a round runs every
+    measurement once (the short modal runs three times), so the engine and its baseline see the
+    same machine load (this matters on a shared machine)."""
     with threadpool_limits(limits=1):
         return _bench(quick, rounds)
 
@@ -113,8 +117,9 @@ def _bench(quick: bool, rounds: int) -> dict[str, Any]:
         samples["contact"].append(contact)
         samples["fraction"].append(fraction)
         samples["scipy"].append(rtf_scipy(config, 0.5 if quick else 1.0))
-        samples["modal"].append(rtf_engine(modal_config, 10 * seconds, SWEEP_SIGNALS))
-        samples["modal_all"].append(rtf_engine(modal_config, 10 * seconds))
+        for _ in range(MODAL_RUNS_PER_ROUND):
+            samples["modal"].append(rtf_engine(modal_config, 10 * seconds, SWEEP_SIGNALS))
+            samples["modal_all"].append(rtf_engine(modal_config, 10 * seconds))
     rtf, contact, scipy_rtf, modal, modal_all = (
         statistics.median(samples[k]) for k in ("fem", "contact", "scipy", "modal", "modal_all")
     )

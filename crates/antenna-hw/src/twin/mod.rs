@@ -119,13 +119,12 @@ pub struct PrescribedMotion {
     pub accel_rad_s2: [f64; 2],
 }
 
+/// What drives a tick: motor voltages, or the motor motion at the tick's end (its start is
+/// the twin's state).
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Drive {
     Voltage([f64; 2]),
-    Prescribed {
-        start: PrescribedMotion,
-        end: PrescribedMotion,
-    },
+    Prescribed(PrescribedMotion),
 }
 
 /// Beam-side parameters of one motor.
@@ -809,12 +808,7 @@ impl<B: BeamModel> Twin<B> {
         if ![t1, t2, r1, r2, a1, a2].iter().all(|x| x.is_finite()) {
             return Err(TwinError::Input("prescribed motion must be finite".into()));
         }
-        let start = PrescribedMotion {
-            theta_rad: self.theta,
-            rate_rad_s: self.theta_d,
-            accel_rad_s2: self.theta_dd,
-        };
-        self.advance(Drive::Prescribed { start, end: motion })
+        self.advance(Drive::Prescribed(motion))
     }
 }
 

@@ -59,7 +59,7 @@ impl<B: BeamModel> Twin<B> {
             q_gravity,
             ext_theta: [0.0, q_gravity * l * l / 2.0],
             prescribed: match drive {
-                Drive::Prescribed { end, .. } => Some(end),
+                Drive::Prescribed(end) => Some(end),
                 Drive::Voltage(_) => None,
             },
             applied,
@@ -209,20 +209,9 @@ mod tests {
         let mut general = closed.clone();
         let (mut taken, mut handed_back) = (0, 0);
         for (tick, drive) in drives.enumerate() {
-            let drive = match drive {
-                Drive::Prescribed { end, .. } => Drive::Prescribed {
-                    start: PrescribedMotion {
-                        theta_rad: closed.theta,
-                        rate_rad_s: closed.theta_d,
-                        accel_rad_s2: closed.theta_dd,
-                    },
-                    end,
-                },
-                voltage => voltage,
-            };
             let applied = match drive {
                 Drive::Voltage(v) => v,
-                Drive::Prescribed { .. } => [0.0; 2],
+                Drive::Prescribed(_) => [0.0; 2],
             };
             if closed.clone().modal_free_tick(drive, &applied) {
                 taken += 1;
@@ -266,14 +255,11 @@ mod tests {
             } else {
                 (0.6, 0.0, 0.0)
             };
-            Drive::Prescribed {
-                start: PrescribedMotion::default(),
-                end: PrescribedMotion {
-                    theta_rad: [0.05 * (w * t).sin(), a * s * s * (3.0 - 2.0 * s)],
-                    rate_rad_s: [0.05 * w * (w * t).cos(), a * ds],
-                    accel_rad_s2: [-0.05 * w * w * (w * t).sin(), a * dds],
-                },
-            }
+            Drive::Prescribed(PrescribedMotion {
+                theta_rad: [0.05 * (w * t).sin(), a * s * s * (3.0 - 2.0 * s)],
+                rate_rad_s: [0.05 * w * (w * t).cos(), a * ds],
+                accel_rad_s2: [-0.05 * w * w * (w * t).sin(), a * dds],
+            })
         };
         let (taken, handed_back) = compare((0..3000).map(motion));
         assert_eq!((taken, handed_back), (3000, 0));

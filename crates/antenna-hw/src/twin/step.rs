@@ -58,7 +58,7 @@ impl<B: BeamModel> Twin<B> {
             self.run_substeps::<true>(drive, StepSlot::Substep, substeps, &applied);
             substeps
         };
-        if let Drive::Prescribed { end, .. } = drive {
+        if let Drive::Prescribed(end) = drive {
             // Land exactly on the imposed angles and rates.
             self.theta = end.theta_rad;
             self.theta_d = end.rate_rad_s;
@@ -80,10 +80,16 @@ impl<B: BeamModel> Twin<B> {
     ) {
         let tick_s = self.config.simulation.tick_s;
         let h = tick_s / count as f64;
+        // Prescribed motion is interpolated from the state at the tick's start.
+        let start = PrescribedMotion {
+            theta_rad: self.theta,
+            rate_rad_s: self.theta_d,
+            accel_rad_s2: self.theta_dd,
+        };
         for sub in 0..count {
             let motion = match drive {
                 Drive::Voltage(_) => None,
-                Drive::Prescribed { start, end } => Some(interpolate_motion(
+                Drive::Prescribed(end) => Some(interpolate_motion(
                     &start,
                     &end,
                     (sub + 1) as f64 / count as f64,
