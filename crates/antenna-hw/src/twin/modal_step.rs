@@ -130,6 +130,8 @@ impl<B: BeamModel> Twin<B> {
                 ([m.theta_rad[p], rate, a], rate == 0.0)
             }
             (None, true) => {
+                // Held: an imposed zero acceleration, and no contact torque, written as the
+                // general step computes them (adding a signed zero keeps its bits).
                 axpy(-cp[p] * 0.0, mr, &mut y);
                 beam.solve(StepSlot::Tick, &mut y);
                 let contact_torque = 0.0;
