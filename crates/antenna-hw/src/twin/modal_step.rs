@@ -39,9 +39,7 @@ impl<B: BeamModel> Twin<B> {
     /// Take one contact-free tick of the modal beam; false, with nothing changed, for any
     /// other beam or when a motor changes friction mode within the tick.
     pub(super) fn modal_free_tick(&mut self, drive: Drive, applied: &[f64; 2]) -> bool {
-        if self.beam.as_modal().is_none() {
-            return false;
-        }
+        // Cached: the general step, if it takes the tick, reads the same values.
         let (s2, c2) = self.attitude_sin_cos();
         let Some(beam) = self.beam.as_modal() else {
             return false;
