@@ -4,18 +4,29 @@
 //! this same value.
 
 use crate::config::{Config, ControlMode};
-use crate::control::{ControlInput, ControlOutput, Controller};
+use crate::control::{ControlError, ControlInput, ControlOutput, Controller};
 use crate::estimation::contact::{
-    ContactDetector, DetectorInput, DetectorOutput, DetectorSettings,
+    ContactDetector, DetectorError, DetectorInput, DetectorOutput, DetectorSettings,
 };
-use crate::estimation::position::{BeamEstimate, BeamPositionEstimator};
-use crate::exploration::{DeflectionBound, ExplorationTask, TaskInput, TaskOutput};
+use crate::estimation::position::{BeamEstimate, BeamPositionEstimator, EstimatorError};
+use crate::exploration::{
+    DeflectionBound, ExplorationError, ExplorationTask, TaskInput, TaskOutput,
+};
 use crate::frames;
 use crate::trajectory::{JointMove, ReferenceSample};
 
+/// Why an engine could not be built: the part that refused, with its own error.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("engine: {0}")]
-pub struct EngineError(pub String);
+pub enum EngineError {
+    #[error("engine: {0}")]
+    Controller(#[from] ControlError),
+    #[error("engine: {0}")]
+    Detector(#[from] DetectorError),
+    #[error("engine: {0}")]
+    Estimator(#[from] EstimatorError),
+    #[error("engine: {0}")]
+    Task(#[from] ExplorationError),
+}
 
 /// The sensors at one tick.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -115,18 +126,15 @@ impl Engine {
     /// The engine with the exploration task of `config.exploration`.
     pub fn new(config: &Config) -> Result<Self, EngineError> {
         let mut e = Self::holding(config)?;
-        e.task = Some(ExplorationTask::new(config).map_err(|e| EngineError(e.to_string()))?);
+        e.task = Some(ExplorationTask::new(config)?);
         Ok(e)
     }
 
     /// The engine without a task: it holds the tip still.
     pub fn holding(config: &Config) -> Result<Self, EngineError> {
-        let err = EngineError;
-        let controller = Controller::new(config).map_err(|e| err(e.to_string()))?;
-        let detector = ContactDetector::new(DetectorSettings::from_config(config))
-            .map_err(|e| err(e.to_string()))?;
-        let estimator =
-            BeamPositionEstimator::from_config(config).map_err(|e| err(e.to_string()))?;
+        let controller = Controller::new(config)?;
+        let detector = ContactDetector::new(DetectorSettings::from_config(config))?;
+        let estimator = BeamPositionEstimator::from_config(config)?;
         Ok(Self {
             controller,
             detector,

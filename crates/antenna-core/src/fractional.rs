@@ -22,18 +22,49 @@ use nalgebra::Complex;
 use crate::lti::{LtiError, SecondOrderSections};
 use crate::numeric::dot;
 
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("fractional-order operator: {0}")]
-pub struct FractionalError(pub String);
-
-impl From<LtiError> for FractionalError {
-    fn from(e: LtiError) -> Self {
-        Self(e.to_string())
-    }
-}
-
-fn err<T>(message: impl Into<String>) -> Result<T, FractionalError> {
-    Err(FractionalError(message.into()))
+/// Why an operator or its discretisation was refused, with the values that were.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum FractionalError {
+    #[error("fractional-order operator: gain must be positive, got {gain}")]
+    Gain { gain: f64 },
+    #[error("fractional-order operator: order must be in (0, 2], got {order}")]
+    Order { order: f64 },
+    #[error(
+        "fractional-order operator: pole time constant must be positive, got \
+         {pole_time_constant_s}"
+    )]
+    PoleTimeConstant { pole_time_constant_s: f64 },
+    #[error(
+        "fractional-order operator: zero time constant must be in [0, {pole_time_constant_s}] \
+         (a lag, f >= 1), got {zero_time_constant_s}"
+    )]
+    ZeroTimeConstant {
+        zero_time_constant_s: f64,
+        pole_time_constant_s: f64,
+    },
+    #[error("fractional-order operator: f must be >= 1, got {f}")]
+    LagRatio { f: f64 },
+    #[error("fractional-order operator: Kc must be positive, got {kc}")]
+    Kc { kc: f64 },
+    #[error("fractional-order operator: eta and omega_c must be positive, got {eta} and {omega_c}")]
+    Eq7 { eta: f64, omega_c: f64 },
+    #[error("fractional-order operator: sample time must be positive, got {sample_time_s}")]
+    SampleTime { sample_time_s: f64 },
+    #[error("fractional-order operator: memory must be 2..=100000 samples, got {memory}")]
+    Memory { memory: usize },
+    #[error(
+        "fractional-order operator: Oustaloup band must satisfy 0 < low < high, got \
+         [{band_low_rad_s}, {band_high_rad_s}]"
+    )]
+    OustaloupBand {
+        band_low_rad_s: f64,
+        band_high_rad_s: f64,
+    },
+    #[error("fractional-order operator: Oustaloup order must be 1..=20, got {order}")]
+    OustaloupOrder { order: usize },
+    /// The sections of a discretisation could not be built.
+    #[error("fractional-order operator: {0}")]
+    Lti(#[from] LtiError),
 }
 
 /// `gain ((1 + zero_time_constant_s s) / (1 + pole_time_constant_s s))^order`.
@@ -53,22 +84,23 @@ impl FractionalLag {
         order: f64,
     ) -> Result<Self, FractionalError> {
         if !(gain.is_finite() && gain > 0.0) {
-            return err(format!("gain must be positive, got {gain}"));
+            return Err(FractionalError::Gain { gain });
         }
         if !(order.is_finite() && order > 0.0 && order <= 2.0) {
-            return err(format!("order must be in (0, 2], got {order}"));
+            return Err(FractionalError::Order { order });
         }
         if !(pole_time_constant_s.is_finite() && pole_time_constant_s > 0.0) {
-            return err(format!(
-                "pole time constant must be positive, got {pole_time_constant_s}"
-            ));
+            return Err(FractionalError::PoleTimeConstant {
+                pole_time_constant_s,
+            });
         }
         if !(zero_time_constant_s.is_finite()
             && (0.0..=pole_time_constant_s).contains(&zero_time_constant_s))
         {
-            return err(format!(
-                "zero time constant must be in [0, {pole_time_constant_s}] (a lag, f >= 1), got {zero_time_constant_s}"
-            ));
+            return Err(FractionalError::ZeroTimeConstant {
+                zero_time_constant_s,
+                pole_time_constant_s,
+            });
         }
         Ok(Self {
             gain,
@@ -81,10 +113,10 @@ impl FractionalLag {
     /// Eq. (6): (Kc (1 + T s) / (1 + T f s))^alpha.
     pub fn from_eq6(kc: f64, t: f64, f: f64, alpha: f64) -> Result<Self, FractionalError> {
         if !(f.is_finite() && f >= 1.0) {
-            return err(format!("f must be >= 1, got {f}"));
+            return Err(FractionalError::LagRatio { f });
         }
         if !(kc.is_finite() && kc > 0.0) {
-            return err(format!("Kc must be positive, got {kc}"));
+            return Err(FractionalError::Kc { kc });
         }
         Self::new(kc.powf(alpha), t, t * f, alpha)
     }
@@ -92,9 +124,7 @@ impl FractionalLag {
     /// Eq. (7): rho (sqrt(1 + eta^2) / (1 + eta s / omega_c))^alpha.
     pub fn from_eq7(rho: f64, eta: f64, omega_c: f64, alpha: f64) -> Result<Self, FractionalError> {
         if !(eta.is_finite() && eta > 0.0 && omega_c.is_finite() && omega_c > 0.0) {
-            return err(format!(
-                "eta and omega_c must be positive, got {eta} and {omega_c}"
-            ));
+            return Err(FractionalError::Eq7 { eta, omega_c });
         }
         Self::new(
             rho * (1.0 + eta * eta).powf(alpha / 2.0),
@@ -141,12 +171,12 @@ impl FractionalLag {
         sample_time_s: f64,
     ) -> Result<FractionalFilter, FractionalError> {
         if !(sample_time_s.is_finite() && sample_time_s > 0.0) {
-            return err(format!("sample time must be positive, got {sample_time_s}"));
+            return Err(FractionalError::SampleTime { sample_time_s });
         }
         let form = match method {
             Discretisation::GrunwaldLetnikov { memory, generating } => {
                 if !(2..=100_000).contains(&memory) {
-                    return err(format!("memory must be 2..=100000 samples, got {memory}"));
+                    return Err(FractionalError::Memory { memory });
                 }
                 Form::Fir(Fir::new(self.binomial_series(
                     memory,
@@ -163,12 +193,13 @@ impl FractionalLag {
                     && band_high_rad_s > band_low_rad_s
                     && band_high_rad_s.is_finite())
                 {
-                    return err(format!(
-                        "Oustaloup band must satisfy 0 < low < high, got [{band_low_rad_s}, {band_high_rad_s}]"
-                    ));
+                    return Err(FractionalError::OustaloupBand {
+                        band_low_rad_s,
+                        band_high_rad_s,
+                    });
                 }
                 if !(1..=20).contains(&order) {
-                    return err(format!("Oustaloup order must be 1..=20, got {order}"));
+                    return Err(FractionalError::OustaloupOrder { order });
                 }
                 Form::Sections(self.oustaloup(
                     band_low_rad_s,
@@ -636,32 +667,54 @@ mod tests {
 
     #[test]
     fn bad_parameters_are_refused() {
-        assert!(FractionalLag::new(-1.0, 0.0, 0.1, 0.5).is_err());
-        assert!(FractionalLag::new(1.0, 0.0, 0.1, 2.5).is_err());
-        assert!(FractionalLag::new(1.0, 0.2, 0.1, 0.5).is_err());
-        assert!(FractionalLag::new(1.0, 0.0, f64::NAN, 0.5).is_err());
+        assert_eq!(
+            FractionalLag::new(-1.0, 0.0, 0.1, 0.5),
+            Err(FractionalError::Gain { gain: -1.0 })
+        );
+        assert_eq!(
+            FractionalLag::new(1.0, 0.0, 0.1, 2.5),
+            Err(FractionalError::Order { order: 2.5 })
+        );
+        assert_eq!(
+            FractionalLag::new(1.0, 0.2, 0.1, 0.5),
+            Err(FractionalError::ZeroTimeConstant {
+                zero_time_constant_s: 0.2,
+                pole_time_constant_s: 0.1
+            })
+        );
+        assert!(matches!(
+            FractionalLag::new(1.0, 0.0, f64::NAN, 0.5),
+            Err(FractionalError::PoleTimeConstant { .. })
+        ));
         let r = FractionalLag::paper_eq8();
-        assert!(r.discretise(Discretisation::OUSTALOUP, 0.0).is_err());
-        assert!(
+        assert!(matches!(
+            r.discretise(Discretisation::OUSTALOUP, 0.0),
+            Err(FractionalError::SampleTime { .. })
+        ));
+        assert!(matches!(
             r.discretise(
                 Discretisation::GrunwaldLetnikov {
                     memory: 1,
                     generating: Generating::Tustin
                 },
                 TS
-            )
-            .is_err()
-        );
-        assert!(
-            r.discretise(
+            ),
+            Err(FractionalError::Memory { memory: 1 })
+        ));
+        let e = r
+            .discretise(
                 Discretisation::Oustaloup {
                     band_low_rad_s: 10.0,
                     band_high_rad_s: 1.0,
-                    order: 2
+                    order: 2,
                 },
-                TS
+                TS,
             )
-            .is_err()
+            .unwrap_err();
+        assert!(matches!(e, FractionalError::OustaloupBand { .. }), "{e}");
+        assert!(
+            e.to_string().starts_with("fractional-order operator: "),
+            "{e}"
         );
     }
 }

@@ -20,12 +20,73 @@ pub type Complex64 = Complex<f64>;
 
 use crate::filters::Biquad;
 
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("LTI model: {0}")]
-pub struct LtiError(pub String);
-
-fn err<T>(message: impl Into<String>) -> Result<T, LtiError> {
-    Err(LtiError(message.into()))
+/// Why a model could not be built or transformed, with the values that were refused.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum LtiError {
+    #[error("LTI model: coefficients must be finite")]
+    NonFiniteCoefficients,
+    #[error("LTI model: the denominator is zero")]
+    ZeroDenominator,
+    #[error(
+        "LTI model: improper: numerator degree {numerator_degree} exceeds denominator degree \
+         {denominator_degree}"
+    )]
+    Improper {
+        numerator_degree: usize,
+        denominator_degree: usize,
+    },
+    #[error("LTI model: sample time must be positive, got {sample_time_s}")]
+    SampleTime { sample_time_s: f64 },
+    #[error(
+        "LTI model: series connection of models with different sample times, {left:?} and \
+         {right:?}"
+    )]
+    SampleTimeMismatch {
+        left: Option<f64>,
+        right: Option<f64>,
+    },
+    /// `operation` names the discretisation that was asked of a discrete model.
+    #[error("LTI model: {operation}: the model is already discrete")]
+    AlreadyDiscrete { operation: &'static str },
+    /// `operation` names what needs a discrete model.
+    #[error("LTI model: {operation} needs a discrete model")]
+    NotDiscrete { operation: &'static str },
+    #[error(
+        "LTI model: prewarp frequency {prewarp_rad_s} is outside (0, pi/Ts), Ts = {sample_time_s}"
+    )]
+    PrewarpFrequency {
+        prewarp_rad_s: f64,
+        sample_time_s: f64,
+    },
+    #[error(
+        "LTI model: inconsistent sizes: A {}x{}, B {}x{}, C {}x{}, D {}x{}",
+        .a[0], .a[1], .b[0], .b[1], .c[0], .c[1], .d[0], .d[1]
+    )]
+    InconsistentSizes {
+        a: [usize; 2],
+        b: [usize; 2],
+        c: [usize; 2],
+        d: [usize; 2],
+    },
+    #[error("LTI model: matrices must be finite")]
+    NonFiniteMatrices,
+    #[error(
+        "LTI model: tustin: I - A Ts/2 is singular (a pole at 2/Ts = {})",
+        2.0 / .sample_time_s
+    )]
+    SingularTustin { sample_time_s: f64 },
+    #[error(
+        "LTI model: to_transfer_function needs a single-input single-output model, got \
+         {inputs} inputs and {outputs} outputs"
+    )]
+    NotSiso { inputs: usize, outputs: usize },
+    #[error(
+        "LTI model: from_first_order needs as many zeros as poles, got {zeros} zeros and \
+         {poles} poles"
+    )]
+    FactorCounts { zeros: usize, poles: usize },
+    #[error("LTI model: zeros, poles and gain must be finite")]
+    NonFiniteFactors,
 }
 
 /// Polynomial helpers (coefficients from the highest power down).
@@ -129,23 +190,22 @@ pub struct TransferFunction {
 impl TransferFunction {
     pub fn new(num: &[f64], den: &[f64], sample_time_s: Option<f64>) -> Result<Self, LtiError> {
         if num.iter().chain(den).any(|c| !c.is_finite()) {
-            return err("coefficients must be finite");
+            return Err(LtiError::NonFiniteCoefficients);
         }
         let (num, den) = (poly::trim(num), poly::trim(den));
         if den.iter().all(|&c| c == 0.0) {
-            return err("the denominator is zero");
+            return Err(LtiError::ZeroDenominator);
         }
         if num.len() > den.len() {
-            return err(format!(
-                "improper: numerator degree {} exceeds denominator degree {}",
-                num.len() - 1,
-                den.len() - 1
-            ));
+            return Err(LtiError::Improper {
+                numerator_degree: num.len() - 1,
+                denominator_degree: den.len() - 1,
+            });
         }
         if let Some(ts) = sample_time_s
             && !(ts.is_finite() && ts > 0.0)
         {
-            return err(format!("sample time must be positive, got {ts}"));
+            return Err(LtiError::SampleTime { sample_time_s: ts });
         }
         // Normalise to a monic denominator.
         let lead = den[0];
@@ -194,7 +254,10 @@ impl TransferFunction {
     /// Series connection self * other.
     pub fn series(&self, other: &Self) -> Result<Self, LtiError> {
         if self.sample_time_s != other.sample_time_s {
-            return err("series connection of models with different sample times");
+            return Err(LtiError::SampleTimeMismatch {
+                left: self.sample_time_s,
+                right: other.sample_time_s,
+            });
         }
         Self::new(
             &poly::mul(&self.num, &other.num),
@@ -207,15 +270,22 @@ impl TransferFunction {
     /// response at that frequency is kept exact.
     pub fn tustin(&self, ts: f64, prewarp_rad_s: Option<f64>) -> Result<Self, LtiError> {
         if self.is_discrete() {
-            return err("tustin: the model is already discrete");
+            return Err(LtiError::AlreadyDiscrete {
+                operation: "tustin",
+            });
         }
         if !(ts.is_finite() && ts > 0.0) {
-            return err(format!("sample time must be positive, got {ts}"));
+            return Err(LtiError::SampleTime { sample_time_s: ts });
         }
         let k = match prewarp_rad_s {
             None => 2.0 / ts,
             Some(w) if w > 0.0 && w * ts < std::f64::consts::PI => w / (w * ts / 2.0).tan(),
-            Some(w) => return err(format!("prewarp frequency {w} is outside (0, pi/Ts)")),
+            Some(w) => {
+                return Err(LtiError::PrewarpFrequency {
+                    prewarp_rad_s: w,
+                    sample_time_s: ts,
+                });
+            }
         };
         // Substitute s = k (z - 1)/(z + 1) and multiply through by (z + 1)^n.
         let n = self.den.len() - 1;
@@ -303,17 +373,12 @@ impl StateSpace {
             || d.nrows() != c.nrows()
             || d.ncols() != b.ncols()
         {
-            return err(format!(
-                "inconsistent sizes: A {}x{}, B {}x{}, C {}x{}, D {}x{}",
-                a.nrows(),
-                a.ncols(),
-                b.nrows(),
-                b.ncols(),
-                c.nrows(),
-                c.ncols(),
-                d.nrows(),
-                d.ncols()
-            ));
+            return Err(LtiError::InconsistentSizes {
+                a: [a.nrows(), a.ncols()],
+                b: [b.nrows(), b.ncols()],
+                c: [c.nrows(), c.ncols()],
+                d: [d.nrows(), d.ncols()],
+            });
         }
         if a.iter()
             .chain(&b)
@@ -321,7 +386,7 @@ impl StateSpace {
             .chain(&d)
             .any(|x| !x.is_finite())
         {
-            return err("matrices must be finite");
+            return Err(LtiError::NonFiniteMatrices);
         }
         Ok(Self {
             a,
@@ -361,10 +426,10 @@ impl StateSpace {
     /// Zero-order-hold discretisation: exp([[A, B], [0, 0]] Ts).
     pub fn zoh(&self, ts: f64) -> Result<Self, LtiError> {
         if self.sample_time_s.is_some() {
-            return err("zoh: the model is already discrete");
+            return Err(LtiError::AlreadyDiscrete { operation: "zoh" });
         }
         if !(ts.is_finite() && ts > 0.0) {
-            return err(format!("sample time must be positive, got {ts}"));
+            return Err(LtiError::SampleTime { sample_time_s: ts });
         }
         let (n, m) = (self.states(), self.b.ncols());
         let mut big = DMatrix::zeros(n + m, n + m);
@@ -385,15 +450,14 @@ impl StateSpace {
     /// Bd = (I - A T/2)^-1 B T, Cd = C (I - A T/2)^-1, Dd = D + C (I - A T/2)^-1 B T/2.
     pub fn tustin(&self, ts: f64) -> Result<Self, LtiError> {
         if self.sample_time_s.is_some() {
-            return err("tustin: the model is already discrete");
+            return Err(LtiError::AlreadyDiscrete {
+                operation: "tustin",
+            });
         }
         let n = self.states();
         let eye = DMatrix::<f64>::identity(n, n);
         let Some(inv) = (&eye - &self.a * (ts / 2.0)).try_inverse() else {
-            return err(format!(
-                "tustin: I - A Ts/2 is singular (a pole at 2/Ts = {})",
-                2.0 / ts
-            ));
+            return Err(LtiError::SingularTustin { sample_time_s: ts });
         };
         let ad = &inv * (&eye + &self.a * (ts / 2.0));
         let bd = &inv * &self.b * ts;
@@ -421,7 +485,10 @@ impl StateSpace {
     /// adjugate together, exact for the small models used here).
     pub fn to_transfer_function(&self) -> Result<TransferFunction, LtiError> {
         if self.b.ncols() != 1 || self.c.nrows() != 1 {
-            return err("to_transfer_function needs a single-input single-output model");
+            return Err(LtiError::NotSiso {
+                inputs: self.b.ncols(),
+                outputs: self.c.nrows(),
+            });
         }
         let n = self.states();
         let mut den = vec![1.0];
@@ -445,7 +512,9 @@ impl StateSpace {
     /// Simulate a discrete model from rest for a sequence of (single) inputs.
     pub fn simulate(&self, inputs: &[DVector<f64>]) -> Result<Vec<DVector<f64>>, LtiError> {
         if self.sample_time_s.is_none() {
-            return err("simulate needs a discrete model");
+            return Err(LtiError::NotDiscrete {
+                operation: "simulate",
+            });
         }
         let mut x = DVector::zeros(self.states());
         Ok(inputs
@@ -474,7 +543,9 @@ impl SecondOrderSections {
     /// should build their sections from factors ([`Self::from_first_order`]).
     pub fn from_transfer_function(tf: &TransferFunction) -> Result<Self, LtiError> {
         let Some(ts) = tf.sample_time_s else {
-            return err("second-order sections need a discrete model");
+            return Err(LtiError::NotDiscrete {
+                operation: "the second-order-section form",
+            });
         };
         let zeros = tf.zeros();
         let poles = tf.poles();
@@ -525,10 +596,13 @@ impl SecondOrderSections {
         sample_time_s: f64,
     ) -> Result<Self, LtiError> {
         if zeros.len() != poles.len() {
-            return err("from_first_order needs as many zeros as poles");
+            return Err(LtiError::FactorCounts {
+                zeros: zeros.len(),
+                poles: poles.len(),
+            });
         }
         if zeros.iter().chain(poles).any(|x| !x.is_finite()) || !gain.is_finite() {
-            return err("zeros, poles and gain must be finite");
+            return Err(LtiError::NonFiniteFactors);
         }
         let sections = zeros
             .chunks(2)

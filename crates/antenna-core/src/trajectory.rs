@@ -23,19 +23,24 @@ pub struct ReferenceSample {
     pub snap: f64,
 }
 
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("point-to-point move: {0}")]
-pub struct TrajectoryError(String);
+/// Why a move was refused, with the values that were.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum TrajectoryError {
+    #[error("point-to-point move: start and end must be finite, got {start} and {end}")]
+    NonFiniteEnds { start: f64, end: f64 },
+    #[error("point-to-point move: duration must be positive, got {duration}")]
+    Duration { duration: f64 },
+    #[error("point-to-point move: start time must be finite, got {start_time_s}")]
+    StartTime { start_time_s: f64 },
+}
 
 impl PointToPoint {
     pub fn new(start: f64, end: f64, duration: f64) -> Result<Self, TrajectoryError> {
         if !(start.is_finite() && end.is_finite()) {
-            return Err(TrajectoryError("start and end must be finite".into()));
+            return Err(TrajectoryError::NonFiniteEnds { start, end });
         }
         if !(duration.is_finite() && duration > 0.0) {
-            return Err(TrajectoryError(format!(
-                "duration must be positive, got {duration}"
-            )));
+            return Err(TrajectoryError::Duration { duration });
         }
         Ok(Self {
             start,
@@ -97,7 +102,7 @@ impl JointMove {
         start_time_s: f64,
     ) -> Result<Self, TrajectoryError> {
         if !start_time_s.is_finite() {
-            return Err(TrajectoryError("start time must be finite".into()));
+            return Err(TrajectoryError::StartTime { start_time_s });
         }
         Ok(Self {
             axes: [
@@ -147,6 +152,9 @@ mod tests {
             (m.sample(0.6).position - 0.5).abs() < 1e-12,
             "symmetric about the middle"
         );
-        assert!(PointToPoint::new(0.0, 1.0, 0.0).is_err());
+        assert_eq!(
+            PointToPoint::new(0.0, 1.0, 0.0),
+            Err(TrajectoryError::Duration { duration: 0.0 })
+        );
     }
 }

@@ -19,13 +19,38 @@ use std::f64::consts::PI;
 use nalgebra::Complex;
 
 use crate::config::Config;
-use crate::fractional::FractionalLag;
+use crate::fractional::{FractionalError, FractionalLag};
 use crate::lti::{LtiError, TransferFunction, poly};
 use crate::paper::{EQ2_DENOMINATORS, EQ2_MODES, IdentifiedMode};
 
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("outer-loop design: {0}")]
-pub struct DesignError(pub String);
+/// Why no controller was designed, with the values that were asked for.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum DesignError {
+    #[error("outer-loop design: order must be in (0, 2], got {order}")]
+    Order { order: f64 },
+    #[error("outer-loop design: phase margin must be in (0, 180) degrees, got {phase_margin_deg}")]
+    PhaseMargin { phase_margin_deg: f64 },
+    #[error("outer-loop design: crossover must be positive, got {crossover_rad_s}")]
+    Crossover { crossover_rad_s: f64 },
+    /// The lag the margin needs at the crossover is outside what an operator of this order
+    /// gives, (0, order 90) degrees.
+    #[error(
+        "outer-loop design: no eq. (7) controller of order {order} reaches a \
+         {phase_margin_deg} degree margin at {crossover_rad_s} rad/s: the plant's phase there \
+         is {plant_phase_deg:.1} degrees and the controller can only lag by 0 to {:.0}",
+        .order * 90.0
+    )]
+    Unreachable {
+        order: f64,
+        phase_margin_deg: f64,
+        crossover_rad_s: f64,
+        plant_phase_deg: f64,
+    },
+    #[error("outer-loop design: the loop has no gain crossover")]
+    NoCrossover,
+    #[error("outer-loop design: {0}")]
+    Fractional(#[from] FractionalError),
+}
 
 /// The coupling-torque model `G(s) = sum_k r_k s^2 / (s^2 + 2 sigma_k s + sigma_k^2 + wd_k^2)`
 /// and the inner loops' pole, which together are the plant the outer loop sees.
@@ -366,17 +391,13 @@ pub fn design_eq7(
     crossover_rad_s: f64,
 ) -> Result<FractionalLag, DesignError> {
     if !(order.is_finite() && order > 0.0 && order <= 2.0) {
-        return Err(DesignError(format!("order must be in (0, 2], got {order}")));
+        return Err(DesignError::Order { order });
     }
     if !(phase_margin_deg.is_finite() && phase_margin_deg > 0.0 && phase_margin_deg < 180.0) {
-        return Err(DesignError(format!(
-            "phase margin must be in (0, 180) degrees, got {phase_margin_deg}"
-        )));
+        return Err(DesignError::PhaseMargin { phase_margin_deg });
     }
     if !(crossover_rad_s.is_finite() && crossover_rad_s > 0.0) {
-        return Err(DesignError(format!(
-            "crossover must be positive, got {crossover_rad_s}"
-        )));
+        return Err(DesignError::Crossover { crossover_rad_s });
     }
     let gm = plant.evaluate(Complex::new(0.0, crossover_rad_s));
     let plant_phase = gm.arg().to_degrees();
@@ -393,14 +414,16 @@ pub fn design_eq7(
             |best: f64, x| if best.is_nan() || x < best { x } else { best },
         );
     if lag.is_nan() {
-        return Err(DesignError(format!(
-            "no eq. (7) controller of order {order} reaches a {phase_margin_deg} degree margin at {crossover_rad_s} rad/s: the plant's phase there is {plant_phase:.1} degrees and the controller can only lag by 0 to {max_lag:.0}"
-        )));
+        return Err(DesignError::Unreachable {
+            order,
+            phase_margin_deg,
+            crossover_rad_s,
+            plant_phase_deg: plant_phase,
+        });
     }
     let eta = (lag.to_radians() / order).tan();
     let rho = 1.0 / gm.norm();
-    FractionalLag::from_eq7(rho, eta, crossover_rad_s, order)
-        .map_err(|e| DesignError(e.to_string()))
+    Ok(FractionalLag::from_eq7(rho, eta, crossover_rad_s, order)?)
 }
 
 /// The alpha = 1 controller with the same phase margin and crossover of the first mode as
@@ -412,10 +435,7 @@ pub fn integer_equivalent(
     controller: &FractionalLag,
 ) -> Result<FractionalLag, DesignError> {
     let report = analyse(plant, controller);
-    let first = report
-        .crossovers
-        .first()
-        .ok_or_else(|| DesignError("the loop has no gain crossover".into()))?;
+    let first = report.crossovers.first().ok_or(DesignError::NoCrossover)?;
     design_eq7(plant, 1.0, first.phase_margin_deg, first.omega_rad_s)
 }
 
@@ -506,9 +526,21 @@ mod tests {
     fn unreachable_designs_are_refused_with_a_reason() {
         let plant = OuterLoopPlant::paper();
         let e = design_eq7(&plant, 0.05, 10.0, 13.35).unwrap_err();
-        assert!(e.0.contains("can only lag"), "{e}");
-        assert!(design_eq7(&plant, 0.55, 200.0, 13.35).is_err());
-        assert!(design_eq7(&plant, 0.55, 60.0, f64::NAN).is_err());
+        assert!(
+            matches!(e, DesignError::Unreachable { order: 0.05, .. }),
+            "{e:?}"
+        );
+        assert!(e.to_string().contains("can only lag by 0 to"), "{e}");
+        assert_eq!(
+            design_eq7(&plant, 0.55, 200.0, 13.35),
+            Err(DesignError::PhaseMargin {
+                phase_margin_deg: 200.0
+            })
+        );
+        assert!(matches!(
+            design_eq7(&plant, 0.55, 60.0, f64::NAN),
+            Err(DesignError::Crossover { .. })
+        ));
     }
 
     #[test]

@@ -30,6 +30,44 @@ use nalgebra::{Matrix4, Vector4};
 use crate::config::{InnerDiscretisation, MotorConfig};
 use crate::lti::{LtiError, TransferFunction};
 
+/// Why an inner loop could not be designed or built, with the values that were refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum InnerDesignError {
+    #[error("inner loop: motor model k = {plant_gain}, c = {plant_pole} is not physical")]
+    MotorModel { plant_gain: f64, plant_pole: f64 },
+    #[error("inner loop: the pole magnitude must be positive, got {pole_rad_s}")]
+    Pole { pole_rad_s: f64 },
+    /// h = 4 p - c, the pole C1 and C2 share, must be positive.
+    #[error(
+        "inner loop: 4 p = {} does not exceed the motor pole c = {plant_pole}: h would be {}",
+        4.0 * .pole_rad_s,
+        4.0 * .pole_rad_s - .plant_pole
+    )]
+    PoleBelowMotor { pole_rad_s: f64, plant_pole: f64 },
+    #[error("inner loop: unexpected motor model numerator {numerator:?}")]
+    MotorNumerator { numerator: Vec<f64> },
+    #[error(
+        "inner loop: the discrete pole placement is singular for this motor and sample time \
+         {sample_time_s} s"
+    )]
+    SingularPlacement { sample_time_s: f64 },
+    #[error(
+        "inner loop: the controllers must have the poles 1 and eta (0 < |eta| != 1): \
+         C1 = {c1}, C2 = {c2}"
+    )]
+    ControllerPoles {
+        // Boxed: two models inline would make every error here (and up to EngineError) large.
+        c1: Box<TransferFunction>,
+        c2: Box<TransferFunction>,
+    },
+    #[error("inner loop: C2 must be first order: {c2}")]
+    C2Order { c2: TransferFunction },
+    #[error("inner loop: the loop does not track a ramp (residual {residual})")]
+    RampTracking { residual: f64 },
+    #[error("inner loop: {0}")]
+    Lti(#[from] LtiError),
+}
+
 /// The six parameters of eq. (4) (Table 3).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InnerLoopGains {
@@ -50,22 +88,25 @@ pub struct InnerLoopGains {
 impl InnerLoopGains {
     /// The algebraic pole placement of [21]: four closed-loop poles and C1's two zeros at
     /// -`pole_rad_s`.
-    pub fn place(motor: &MotorConfig, pole_rad_s: f64) -> Result<Self, String> {
+    pub fn place(motor: &MotorConfig, pole_rad_s: f64) -> Result<Self, InnerDesignError> {
         let k = motor.gain_nm_per_v / (motor.gear_ratio * motor.rotor_inertia_kg_m2);
         let c = motor.viscous_friction_nm_s_per_rad / motor.rotor_inertia_kg_m2;
         let p = pole_rad_s;
         if !(k.is_finite() && k > 0.0 && c.is_finite() && c >= 0.0) {
-            return Err(format!("motor model k = {k}, c = {c} is not physical"));
+            return Err(InnerDesignError::MotorModel {
+                plant_gain: k,
+                plant_pole: c,
+            });
         }
         if !(p.is_finite() && p > 0.0) {
-            return Err(format!("the pole magnitude must be positive, got {p}"));
+            return Err(InnerDesignError::Pole { pole_rad_s: p });
         }
         let h = 4.0 * p - c;
         if h <= 0.0 {
-            return Err(format!(
-                "4 p = {} does not exceed the motor pole c = {c}: h would be {h}",
-                4.0 * p
-            ));
+            return Err(InnerDesignError::PoleBelowMotor {
+                pole_rad_s: p,
+                plant_pole: c,
+            });
         }
         let a2 = p * p / k;
         let a1 = 2.0 * p * a2;
@@ -135,7 +176,7 @@ impl DiscreteInnerDesign {
         gains: &InnerLoopGains,
         method: InnerDiscretisation,
         ts: f64,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, InnerDesignError> {
         match method {
             InnerDiscretisation::Tustin => Self::tustin(gains, ts),
             InnerDiscretisation::PolePlacement => Self::pole_placement(gains, ts),
@@ -143,24 +184,26 @@ impl DiscreteInnerDesign {
     }
 
     /// Eq. (4) discretised by Tustin.
-    pub fn tustin(gains: &InnerLoopGains, ts: f64) -> Result<Self, String> {
-        let e = |e: LtiError| e.to_string();
+    pub fn tustin(gains: &InnerLoopGains, ts: f64) -> Result<Self, InnerDesignError> {
         Ok(Self {
-            c1: gains.c1().and_then(|c| c.tustin(ts, None)).map_err(e)?,
-            c2: gains.c2().and_then(|c| c.tustin(ts, None)).map_err(e)?,
+            c1: gains.c1()?.tustin(ts, None)?,
+            c2: gains.c2()?.tustin(ts, None)?,
             sample_time_s: ts,
         })
     }
 
     /// The pole placement done in z on the zero-order-hold motor (see the module docs).
-    pub fn pole_placement(gains: &InnerLoopGains, ts: f64) -> Result<Self, String> {
-        let e = |e: LtiError| e.to_string();
-        let plant = gains.plant().and_then(|p| p.zoh(ts)).map_err(e)?;
+    pub fn pole_placement(gains: &InnerLoopGains, ts: f64) -> Result<Self, InnerDesignError> {
+        let plant = gains.plant()?.zoh(ts)?;
         // P(z) = (n1 z + n0) / ((z - 1)(z - a)), monic denominator.
         let (n1, n0) = match plant.num.as_slice() {
             [n1, n0] => (*n1, *n0),
             [n1, n0, _] if n1.abs() < 1e-15 => (*n0, 0.0),
-            other => return Err(format!("unexpected motor model numerator {other:?}")),
+            other => {
+                return Err(InnerDesignError::MotorNumerator {
+                    numerator: other.to_vec(),
+                });
+            }
         };
         let d0 = crate::lti::poly::mul(&plant.den, &[1.0, -1.0]); // (z-1)^2 (z-a), cubic
         let zp = (-gains.pole_rad_s * ts).exp();
@@ -191,7 +234,7 @@ impl DiscreteInnerDesign {
         let x = m
             .lu()
             .solve(&rhs)
-            .ok_or("the discrete pole placement is singular for this motor and sample time")?;
+            .ok_or(InnerDesignError::SingularPlacement { sample_time_s: ts })?;
         let (eta, big_a2, big_a1, big_a0) = (x[0], x[1], x[2], x[3]);
         let alpha2 = (big_a2 + big_a1 + big_a0) / (1.0 - zp).powi(2);
         let (alpha1, alpha0) = (-2.0 * zp * alpha2, zp * zp * alpha2);
@@ -201,9 +244,8 @@ impl DiscreteInnerDesign {
             &[alpha2, alpha1, alpha0],
             &crate::lti::poly::mul(&[1.0, -1.0], &[1.0, -eta]),
             Some(ts),
-        )
-        .map_err(e)?;
-        let c2 = TransferFunction::new(&[beta1, beta0], &[1.0, -eta], Some(ts)).map_err(e)?;
+        )?;
+        let c2 = TransferFunction::new(&[beta1, beta0], &[1.0, -eta], Some(ts))?;
         Ok(Self {
             c1,
             c2,
@@ -281,15 +323,16 @@ impl InnerLoop {
         gains: InnerLoopGains,
         design: DiscreteInnerDesign,
         motor: &MotorConfig,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, InnerDesignError> {
         // C1 in z^-1: N(x) / ((1 - x)(1 - eta x)), N(x) = n2 + n1 x + n0 x^2.
         let c1 = &design.c1;
         let c2 = &design.c2;
         let eta = -(c2.den.get(1).copied().unwrap_or(0.0));
         if c1.den.len() != 3 || c2.den.len() != 2 || eta.abs() < 1e-9 || (1.0 - eta).abs() < 1e-9 {
-            return Err(format!(
-                "inner-loop controllers must have the poles 1 and eta (0 < |eta| != 1): C1 = {c1}, C2 = {c2}"
-            ));
+            return Err(InnerDesignError::ControllerPoles {
+                c1: Box::new(c1.clone()),
+                c2: Box::new(c2.clone()),
+            });
         }
         let mut n = [0.0; 3];
         let off = 3 - c1.num.len();
@@ -301,7 +344,7 @@ impl InnerLoop {
         let (m1, m0) = match c2.num.as_slice() {
             [m1, m0] => (*m1, *m0),
             [m0] => (0.0, *m0),
-            _ => return Err(format!("C2 must be first order: {c2}")),
+            _ => return Err(InnerDesignError::C2Order { c2: c2.clone() }),
         };
         Ok(Self {
             gains,
@@ -327,7 +370,7 @@ impl InnerLoop {
 
     /// Track a 1 rad/s ramp with the zero-order-hold motor and no friction; what the excess
     /// reads at the end is the residual per rad/s.
-    fn measure_ramp_residual(&self) -> Result<f64, String> {
+    fn measure_ramp_residual(&self) -> Result<f64, InnerDesignError> {
         use nalgebra::DMatrix;
         let (k, c) = (self.gains.plant_gain, self.gains.plant_pole);
         let ts = self.design.sample_time_s;
@@ -335,8 +378,7 @@ impl InnerLoop {
         let b = DMatrix::from_row_slice(2, 1, &[0.0, k]);
         let motor =
             crate::lti::StateSpace::new(a, b, DMatrix::identity(2, 2), DMatrix::zeros(2, 1), None)
-                .and_then(|m| m.zoh(ts))
-                .map_err(|e| e.to_string())?;
+                .and_then(|m| m.zoh(ts))?;
         let mut lp = self.clone();
         lp.saturation_v = f64::INFINITY;
         lp.start_at(0.0);
@@ -351,7 +393,7 @@ impl InnerLoop {
         if residual.is_finite() {
             Ok(residual)
         } else {
-            Err("the inner loop does not track a ramp".into())
+            Err(InnerDesignError::RampTracking { residual })
         }
     }
 
@@ -709,10 +751,22 @@ mod tests {
     #[test]
     fn place_refuses_a_non_physical_request() {
         let motor = MotorsConfig::default().azimuth;
-        assert!(InnerLoopGains::place(&motor, -60.0).is_err());
-        assert!(InnerLoopGains::place(&motor, 1.0).is_err()); // 4 p < c
+        assert_eq!(
+            InnerLoopGains::place(&motor, -60.0),
+            Err(InnerDesignError::Pole { pole_rad_s: -60.0 })
+        );
+        assert!(matches!(
+            InnerLoopGains::place(&motor, 1.0), // 4 p < c
+            Err(InnerDesignError::PoleBelowMotor {
+                pole_rad_s: 1.0,
+                ..
+            })
+        ));
         let mut bad = motor.clone();
         bad.rotor_inertia_kg_m2 = 0.0;
-        assert!(InnerLoopGains::place(&bad, 60.0).is_err());
+        assert!(matches!(
+            InnerLoopGains::place(&bad, 60.0),
+            Err(InnerDesignError::MotorModel { .. })
+        ));
     }
 }

@@ -20,11 +20,13 @@ pub mod outer;
 use nalgebra::{DMatrix, Matrix2, Vector2};
 
 use crate::config::{Config, ControlMode, FractionalMethod};
-use crate::fractional::{Discretisation, FractionalLag, Generating};
-use crate::lti::StateSpace;
+use crate::fractional::{Discretisation, FractionalError, FractionalLag, Generating};
+use crate::lti::{LtiError, StateSpace};
 use crate::trajectory::ReferenceSample;
-use design::OuterLoopPlant;
-use inner::{DiscreteInnerDesign, FrictionCompensator, InnerLoop, InnerLoopGains};
+use design::{DesignError, OuterLoopPlant};
+use inner::{
+    DiscreteInnerDesign, FrictionCompensator, InnerDesignError, InnerLoop, InnerLoopGains,
+};
 use outer::{OuterLoop, OuterLoopOutput};
 
 /// The smallest cos(theta2) the azimuthal gain scheduling divides by (about 78 degrees of
@@ -35,8 +37,17 @@ pub const MIN_ATTITUDE_COSINE: f64 = 0.2;
 pub enum ControlError {
     #[error(transparent)]
     Config(#[from] crate::config::ConfigError),
+    /// The configured outer-loop operator or its discretisation was refused.
     #[error("control design: {0}")]
-    Design(String),
+    Fractional(#[from] FractionalError),
+    /// The outer loop's or the reference model's filters could not be built.
+    #[error("control design: {0}")]
+    Lti(#[from] LtiError),
+    /// The integer-order equivalent of the outer loop could not be designed.
+    #[error("control design: {0}")]
+    OuterDesign(#[from] DesignError),
+    #[error("control design: {0}")]
+    InnerDesign(#[from] InnerDesignError),
 }
 
 /// Why a controller stopped driving the motors. Latched until [`Controller::start_at`].
@@ -94,8 +105,7 @@ impl ReferenceModel {
         let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -pole * pole, -2.0 * pole]);
         let b = DMatrix::from_row_slice(2, 1, &[0.0, pole * pole]);
         let ss = StateSpace::new(a, b, DMatrix::identity(2, 2), DMatrix::zeros(2, 1), None)
-            .and_then(|s| s.zoh(ts))
-            .map_err(|e| ControlError::Design(e.to_string()))?;
+            .and_then(|s| s.zoh(ts))?;
         Ok(Self {
             a: Matrix2::from_iterator(ss.a.iter().copied()),
             b: Vector2::new(ss.b[(0, 0)], ss.b[(1, 0)]),
@@ -180,24 +190,19 @@ impl Controller {
         config.validate()?;
         let c = &config.control;
         let ts = config.simulation.tick_s;
-        let design = |e: String| ControlError::Design(e);
         let fractional = FractionalLag::new(
             c.outer_gain_rad_per_nm,
             c.outer_zero_time_constant_s,
             c.outer_pole_time_constant_s,
             c.outer_order,
-        )
-        .map_err(|e| design(e.to_string()))?;
+        )?;
         let integer = match (c.integer_gain_rad_per_nm, c.integer_time_constant_s) {
-            (Some(k), Some(t)) => {
-                FractionalLag::new(k, 0.0, t, 1.0).map_err(|e| design(e.to_string()))?
-            }
+            (Some(k), Some(t)) => FractionalLag::new(k, 0.0, t, 1.0)?,
             _ => {
                 // Designed on eq. (2) with this configuration's inner pole, as in the paper.
                 let mut plant = OuterLoopPlant::paper();
                 plant.inner_pole_rad_s = c.inner_pole_rad_s;
-                design::integer_equivalent(&plant, &fractional)
-                    .map_err(|e| design(e.to_string()))?
+                design::integer_equivalent(&plant, &fractional)?
             }
         };
         let method = match c.fractional_method {
@@ -214,7 +219,7 @@ impl Controller {
         type Axis = (InnerLoop, OuterLoop, ReferenceModel, FrictionCompensator);
         let make_axis = |i: usize| -> Result<Axis, ControlError> {
             let motor = config.motors.get(i);
-            let gains = InnerLoopGains::place(motor, c.inner_pole_rad_s).map_err(design)?;
+            let gains = InnerLoopGains::place(motor, c.inner_pole_rad_s)?;
             let coulomb = if c.coulomb_compensation {
                 motor.coulomb_friction_v
             } else {
@@ -231,12 +236,9 @@ impl Controller {
                 c.friction_learning_rate_per_s,
                 ts,
             );
-            let discrete =
-                DiscreteInnerDesign::new(&gains, c.inner_discretisation, ts).map_err(design)?;
-            let inner = InnerLoop::new(gains, discrete, motor).map_err(design)?;
-            let filter = fractional
-                .discretise(method, ts)
-                .map_err(|e| design(e.to_string()))?;
+            let discrete = DiscreteInnerDesign::new(&gains, c.inner_discretisation, ts)?;
+            let inner = InnerLoop::new(gains, discrete, motor)?;
+            let filter = fractional.discretise(method, ts)?;
             let outer = OuterLoop::new(
                 w1,
                 feedforward_torque,
@@ -244,8 +246,7 @@ impl Controller {
                 filter,
                 integer.gain,
                 integer.pole_time_constant_s,
-            )
-            .map_err(|e| design(e.to_string()))?;
+            )?;
             Ok((
                 inner,
                 outer,

@@ -24,14 +24,21 @@ use crate::config::Config;
 use crate::lti::{LtiError, SecondOrderSections, TransferFunction};
 use crate::paper::EQ2_MODES;
 
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("contact detector: {0}")]
-pub struct DetectorError(pub String);
-
-impl From<LtiError> for DetectorError {
-    fn from(e: LtiError) -> Self {
-        Self(e.to_string())
-    }
+/// Why the detectors could not be built, with the settings that were refused.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum DetectorError {
+    #[error("contact detector: sample time must be positive, got {sample_time_s}")]
+    SampleTime { sample_time_s: f64 },
+    #[error("contact detector: thresholds must be positive, got {thresholds:?}")]
+    Thresholds { thresholds: [f64; 4] },
+    #[error(
+        "contact detector: the filter time constant must be positive, got \
+         {filter_time_constant_s}"
+    )]
+    FilterTimeConstant { filter_time_constant_s: f64 },
+    /// The observer's or the filters' sections could not be built.
+    #[error("contact detector: {0}")]
+    Lti(#[from] LtiError),
 }
 
 /// The four detectors, in the order of every array here.
@@ -161,20 +168,17 @@ impl ContactDetector {
         let s = &settings;
         let ts = s.sample_time_s;
         if !(ts.is_finite() && ts > 0.0) {
-            return Err(DetectorError(format!(
-                "sample time must be positive, got {ts}"
-            )));
+            return Err(DetectorError::SampleTime { sample_time_s: ts });
         }
         if s.thresholds.iter().any(|t| !(t.is_finite() && *t > 0.0)) {
-            return Err(DetectorError(format!(
-                "thresholds must be positive, got {:?}",
-                s.thresholds
-            )));
+            return Err(DetectorError::Thresholds {
+                thresholds: s.thresholds,
+            });
         }
         if !(s.filter_time_constant_s.is_finite() && s.filter_time_constant_s > 0.0) {
-            return Err(DetectorError(
-                "the filter time constant must be positive".into(),
-            ));
+            return Err(DetectorError::FilterTimeConstant {
+                filter_time_constant_s: s.filter_time_constant_s,
+            });
         }
         let tau = s.filter_time_constant_s;
         let f = TransferFunction::continuous(&[1.0], &[tau * tau, 2.0 * tau, 1.0])?

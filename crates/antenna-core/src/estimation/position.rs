@@ -25,9 +25,36 @@ use crate::beam_theory::UniformBeam;
 use crate::config::BeamConfig;
 use crate::frames;
 
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("beam position estimator: {0}")]
-pub struct EstimatorError(pub String);
+/// Why an estimator or a fit was refused, with the values that were.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum EstimatorError {
+    #[error(
+        "beam position estimator: the gravity coefficient mu must be finite, got \
+         {gravity_coefficient}"
+    )]
+    GravityCoefficient { gravity_coefficient: f64 },
+    #[error(
+        "beam position estimator: the beam must have positive EI and length, got EI = \
+         {flexural_rigidity_nm2} N m^2 and length {length_m} m"
+    )]
+    Beam {
+        flexural_rigidity_nm2: f64,
+        length_m: f64,
+    },
+    #[error(
+        "beam position estimator: the fit needs as many attitudes, torques and deflections, \
+         at least one, got {attitudes}, {torques} and {deflections}"
+    )]
+    FitLengths {
+        attitudes: usize,
+        torques: usize,
+        deflections: usize,
+    },
+    #[error("beam position estimator: sample {index} is not finite")]
+    NonFiniteSample { index: usize },
+    #[error("beam position estimator: the attitudes give no information on mu")]
+    NoInformation,
+}
 
 /// The model behind the deflection coefficient.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -85,15 +112,16 @@ impl BeamPositionEstimator {
         gravity_coefficient: f64,
     ) -> Result<Self, EstimatorError> {
         if !gravity_coefficient.is_finite() {
-            return Err(EstimatorError(format!(
-                "the gravity coefficient mu must be finite, got {gravity_coefficient}"
-            )));
+            return Err(EstimatorError::GravityCoefficient {
+                gravity_coefficient,
+            });
         }
         let uniform = beam.uniform();
         if !(uniform.flexural_rigidity > 0.0 && uniform.length > 0.0) {
-            return Err(EstimatorError(
-                "the beam must have positive EI and length".into(),
-            ));
+            return Err(EstimatorError::Beam {
+                flexural_rigidity_nm2: uniform.flexural_rigidity,
+                length_m: uniform.length,
+            });
         }
         let mut out = Self {
             beam: uniform,
@@ -294,9 +322,11 @@ pub fn fit_gravity_coefficient(
 ) -> Result<f64, EstimatorError> {
     let n = attitude_rad.len();
     if n == 0 || coupling_torque_nm.len() != n || tip_deflection_m.len() != n {
-        return Err(EstimatorError(
-            "the fit needs as many attitudes, torques and deflections, at least one".into(),
-        ));
+        return Err(EstimatorError::FitLengths {
+            attitudes: n,
+            torques: coupling_torque_nm.len(),
+            deflections: tip_deflection_m.len(),
+        });
     }
     let base = BeamPositionEstimator::first_mode(beam, 0.0)?;
     let l = beam.length_m;
@@ -304,16 +334,14 @@ pub fn fit_gravity_coefficient(
     for i in 0..n {
         let (t, g, w) = (attitude_rad[i], coupling_torque_nm[i], tip_deflection_m[i]);
         if !(t.is_finite() && g.is_finite() && w.is_finite()) {
-            return Err(EstimatorError(format!("sample {i} is not finite")));
+            return Err(EstimatorError::NonFiniteSample { index: i });
         }
         let a = l * t.cos();
         num += a * (w + base.tip_coefficient * g);
         den += a * a;
     }
     if den <= 0.0 {
-        return Err(EstimatorError(
-            "the attitudes give no information on mu".into(),
-        ));
+        return Err(EstimatorError::NoInformation);
     }
     Ok(num / den)
 }
@@ -413,7 +441,17 @@ mod tests {
         assert!(e.estimate(0.98, [0.0, 0.0], [0.0, f64::INFINITY]).is_none());
         assert!(e.estimate(-0.1, [0.0, 0.0], [0.0, 0.0]).is_none());
         assert!(e.estimate(5.0, [0.0, 0.0], [0.0, 0.0]).is_none());
-        assert!(BeamPositionEstimator::first_mode(&beam, f64::NAN).is_err());
-        assert!(fit_gravity_coefficient(&beam, &[], &[], &[]).is_err());
+        assert!(matches!(
+            BeamPositionEstimator::first_mode(&beam, f64::NAN),
+            Err(EstimatorError::GravityCoefficient { .. })
+        ));
+        assert_eq!(
+            fit_gravity_coefficient(&beam, &[], &[], &[]),
+            Err(EstimatorError::FitLengths {
+                attitudes: 0,
+                torques: 0,
+                deflections: 0
+            })
+        );
     }
 }

@@ -53,14 +53,20 @@
 
 pub mod profile;
 
+use crate::config::ConfigError;
 use crate::config::{Config, ControlMode, ExplorationConfig};
 use crate::estimation::contact::{ContactPoint, DetectorOutput, contact_point};
-use crate::estimation::position::BeamPositionEstimator;
+use crate::estimation::position::{BeamPositionEstimator, EstimatorError};
 use crate::trajectory::{JointMove, ReferenceSample};
 
+/// Why the exploration task could not be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("exploration task: {0}")]
-pub struct ExplorationError(pub String);
+pub enum ExplorationError {
+    #[error("exploration task: {0}")]
+    Config(#[from] ConfigError),
+    #[error("exploration task: {0}")]
+    Estimator(#[from] EstimatorError),
+}
 
 /// Time constant of each of the two lags that smooth the deflection bound (s). The bound's
 /// coefficient holds for static loads and the first mode; an impact rings the higher modes,
@@ -406,11 +412,8 @@ pub struct ExplorationTask {
 impl ExplorationTask {
     /// The task of `config.exploration`, moving under `config.control.mode`.
     pub fn new(config: &Config) -> Result<Self, ExplorationError> {
-        config
-            .validate()
-            .map_err(|e| ExplorationError(e.to_string()))?;
-        let estimator = BeamPositionEstimator::from_config(config)
-            .map_err(|e| ExplorationError(e.to_string()))?;
+        config.validate()?;
+        let estimator = BeamPositionEstimator::from_config(config)?;
         let b = &config.beam;
         let (l, ei, g) = (
             b.length_m,

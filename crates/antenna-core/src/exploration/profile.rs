@@ -9,7 +9,16 @@
 //! `min_depth_m` lies in a groove, and consecutive such points (by height) are one groove,
 //! bracketed by the surface points below and above it.
 
-use super::ExplorationError;
+/// Why a profile was refused, with the value that was.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum ProfileError {
+    #[error("exploration profile: profile point {index} is not finite: {point:?}")]
+    NonFinitePoint { index: usize, point: [f64; 3] },
+    #[error("exploration profile: the sweep direction must be +1 or -1, got {sweep_direction}")]
+    SweepDirection { sweep_direction: f64 },
+    #[error("exploration profile: the groove depth must be positive, got {min_depth_m}")]
+    GrooveDepth { min_depth_m: f64 },
+}
 
 /// One contacted point in the profile.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -67,25 +76,21 @@ impl Profile {
         points_m: &[[f64; 3]],
         sweep_direction: f64,
         min_depth_m: f64,
-    ) -> Result<Self, ExplorationError> {
+    ) -> Result<Self, ProfileError> {
         if let Some(i) = points_m
             .iter()
             .position(|p| !p.iter().all(|x| x.is_finite()))
         {
-            return Err(ExplorationError(format!(
-                "profile point {i} is not finite: {:?}",
-                points_m[i]
-            )));
+            return Err(ProfileError::NonFinitePoint {
+                index: i,
+                point: points_m[i],
+            });
         }
         if !(sweep_direction == 1.0 || sweep_direction == -1.0) {
-            return Err(ExplorationError(format!(
-                "the sweep direction must be +1 or -1, got {sweep_direction}"
-            )));
+            return Err(ProfileError::SweepDirection { sweep_direction });
         }
         if !(min_depth_m.is_finite() && min_depth_m > 0.0) {
-            return Err(ExplorationError(format!(
-                "the groove depth must be positive, got {min_depth_m}"
-            )));
+            return Err(ProfileError::GrooveDepth { min_depth_m });
         }
         let (sx, sy) = points_m
             .iter()
@@ -249,9 +254,20 @@ mod tests {
 
     #[test]
     fn bad_points_and_parameters_are_refused() {
-        assert!(Profile::from_points(&[[0.7, 0.0, f64::NAN]], 1.0, 0.004).is_err());
-        assert!(Profile::from_points(&[[0.7, 0.0, 0.0]], 0.5, 0.004).is_err());
-        assert!(Profile::from_points(&[[0.7, 0.0, 0.0]], 1.0, 0.0).is_err());
+        assert!(matches!(
+            Profile::from_points(&[[0.7, 0.0, f64::NAN]], 1.0, 0.004),
+            Err(ProfileError::NonFinitePoint { index: 0, .. })
+        ));
+        assert_eq!(
+            Profile::from_points(&[[0.7, 0.0, 0.0]], 0.5, 0.004),
+            Err(ProfileError::SweepDirection {
+                sweep_direction: 0.5
+            })
+        );
+        assert_eq!(
+            Profile::from_points(&[[0.7, 0.0, 0.0]], 1.0, 0.0),
+            Err(ProfileError::GrooveDepth { min_depth_m: 0.0 })
+        );
         let empty = Profile::from_points(&[], 1.0, 0.004).unwrap();
         assert!(empty.points.is_empty() && empty.grooves.is_empty());
     }
