@@ -711,9 +711,31 @@ impl Config {
         serde_json::to_string(self).expect("a Config always serialises")
     }
 
-    /// Reject non-physical values, naming the key.
+    /// Reject non-physical values, naming the key. Each section checks its own keys, in the
+    /// document's order; a rule across sections sits with the section whose key it names.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let b = &self.beam;
+        self.beam.validate()?;
+        self.motors.validate()?;
+        self.sensors.validate()?;
+        self.control.validate(&self.motors)?;
+        self.estimation.validate()?;
+        self.detection.validate()?;
+        self.exploration.validate(self.beam.length_m)?;
+        self.runtime.validate()?;
+        self.hardware.validate(&self.runtime)?;
+        self.simulation.validate(&self.sensors.force_torque)?;
+        self.contact.validate()?;
+        for (i, o) in self.objects.iter().enumerate() {
+            o.validate(&format!("objects[{i}]"))?;
+        }
+        Ok(())
+    }
+}
+
+impl BeamConfig {
+    /// The beam's keys: positive dimensions and material, damping ratios in [0, 1).
+    fn validate(&self) -> Result<(), ConfigError> {
+        let b = self;
         positive("beam.length_m", b.length_m)?;
         positive("beam.radius_m", b.radius_m)?;
         positive("beam.density_kg_per_m", b.density_kg_per_m)?;
@@ -726,10 +748,14 @@ impl Config {
                 return Err(ConfigError::at(key, format!("must be in [0, 1), got {z}")));
             }
         }
-        for (name, m) in [
-            ("azimuth", &self.motors.azimuth),
-            ("attitude", &self.motors.attitude),
-        ] {
+        Ok(())
+    }
+}
+
+impl MotorsConfig {
+    /// Each motor's keys, and an attitude travel that stays off the vertical.
+    fn validate(&self) -> Result<(), ConfigError> {
+        for (name, m) in [("azimuth", &self.azimuth), ("attitude", &self.attitude)] {
             let k = |f: &str| format!("motors.{name}.{f}");
             positive(&k("gain_nm_per_v"), m.gain_nm_per_v)?;
             positive(&k("rotor_inertia_kg_m2"), m.rotor_inertia_kg_m2)?;
@@ -749,17 +775,24 @@ impl Config {
                 ));
             }
         }
-        if attitude_travel_reaches_the_vertical(&self.motors.attitude) {
+        if attitude_travel_reaches_the_vertical(&self.attitude) {
             return Err(ConfigError::at(
                 "motors.attitude.limit_max_rad",
                 "attitude travel must stay within (-pi/2, pi/2): the azimuthal plane degenerates at the vertical",
             ));
         }
+        Ok(())
+    }
+}
+
+impl SensorsConfig {
+    /// Resolutions and ranges positive, noise non-negative, biases finite.
+    fn validate(&self) -> Result<(), ConfigError> {
         positive(
             "sensors.encoder.resolution_rad",
-            self.sensors.encoder.resolution_rad,
+            self.encoder.resolution_rad,
         )?;
-        let ft = &self.sensors.force_torque;
+        let ft = &self.force_torque;
         for i in 0..3 {
             positive(
                 &format!("sensors.force_torque.force_resolution_n[{i}]"),
@@ -798,10 +831,17 @@ impl Config {
             "sensors.force_torque.band_noise_std_nm",
             ft.band_noise_std_nm,
         )?;
-        let c = &self.control;
+        Ok(())
+    }
+}
+
+impl ControlConfig {
+    /// The controllers' keys; the inner pole must beat each motor's own (`motors`).
+    fn validate(&self, motors: &MotorsConfig) -> Result<(), ConfigError> {
+        let c = self;
         positive("control.inner_pole_rad_s", c.inner_pole_rad_s)?;
         for (i, name) in ["azimuth", "attitude"].iter().enumerate() {
-            let m = self.motors.get(i);
+            let m = motors.get(i);
             if 4.0 * c.inner_pole_rad_s <= m.viscous_friction_nm_s_per_rad / m.rotor_inertia_kg_m2 {
                 return Err(ConfigError::at(
                     "control.inner_pole_rad_s",
@@ -857,10 +897,24 @@ impl Config {
         }
         positive("control.max_saturation_s", c.max_saturation_s)?;
         positive("control.switch_time_constant_s", c.switch_time_constant_s)?;
-        if let Some(mu) = self.estimation.gravity_coefficient {
+        Ok(())
+    }
+}
+
+impl EstimationConfig {
+    /// A given gravity coefficient must be finite.
+    fn validate(&self) -> Result<(), ConfigError> {
+        if let Some(mu) = self.gravity_coefficient {
             finite("estimation.gravity_coefficient", mu)?;
         }
-        let d = &self.detection;
+        Ok(())
+    }
+}
+
+impl DetectionConfig {
+    /// Thresholds and the filter positive, the re-arming fraction in (0, 1).
+    fn validate(&self) -> Result<(), ConfigError> {
+        let d = self;
         for (i, t) in d.thresholds.iter().enumerate() {
             positive(&format!("detection.thresholds[{i}]"), *t)?;
         }
@@ -872,16 +926,29 @@ impl Config {
             ));
         }
         non_negative("detection.rearm_s", d.rearm_s)?;
-        self.exploration.validate(self.beam.length_m)?;
-        let r = &self.runtime;
+        Ok(())
+    }
+}
+
+impl RuntimeConfig {
+    /// A real-time priority the scheduler knows.
+    fn validate(&self) -> Result<(), ConfigError> {
+        let r = self;
         if !(0..=99).contains(&r.realtime_priority) {
             return Err(ConfigError::at(
                 "runtime.realtime_priority",
                 format!("must be 0 (none) or 1-99, got {}", r.realtime_priority),
             ));
         }
-        let h = &self.hardware;
-        if h.backend != HardwareBackend::Twin && !r.paced {
+        Ok(())
+    }
+}
+
+impl HardwareConfig {
+    /// The backend's keys; real hardware runs paced (`runtime.paced`).
+    fn validate(&self, runtime: &RuntimeConfig) -> Result<(), ConfigError> {
+        let h = self;
+        if h.backend != HardwareBackend::Twin && !runtime.paced {
             return Err(ConfigError::at(
                 "runtime.paced",
                 "real hardware runs paced in real time (only the twin may run free)",
@@ -919,7 +986,14 @@ impl Config {
                 finite(&format!("hardware.ft_calibration[{i}][{j}]"), *v)?;
             }
         }
-        let s = &self.simulation;
+        Ok(())
+    }
+}
+
+impl SimulationConfig {
+    /// The twin's keys, and the sensor's noise band below this tick's Nyquist frequency.
+    fn validate(&self, ft: &ForceTorqueConfig) -> Result<(), ConfigError> {
+        let s = self;
         positive("simulation.tick_s", s.tick_s)?;
         let nyquist = 0.5 / s.tick_s;
         let [lo, hi] = ft.band_noise_hz;
@@ -951,7 +1025,14 @@ impl Config {
                 s.initial_theta_rad[i],
             )?;
         }
-        let c = &self.contact;
+        Ok(())
+    }
+}
+
+impl ContactConfig {
+    /// Penalty stiffness positive, damping and friction non-negative.
+    fn validate(&self) -> Result<(), ConfigError> {
+        let c = self;
         positive("contact.stiffness_n_per_m", c.stiffness_n_per_m)?;
         non_negative("contact.damping_n_s_per_m", c.damping_n_s_per_m)?;
         non_negative("contact.friction_coefficient", c.friction_coefficient)?;
@@ -959,9 +1040,6 @@ impl Config {
             "contact.friction_regularisation_m_s",
             c.friction_regularisation_m_s,
         )?;
-        for (i, o) in self.objects.iter().enumerate() {
-            o.validate(&format!("objects[{i}]"))?;
-        }
         Ok(())
     }
 }
