@@ -2,6 +2,11 @@
 //! sensors, the exploration task turns them into a reference and a control mode, and the
 //! controller turns those into motor voltages. The robot's runner and the twin's runs step
 //! this same value.
+//!
+//! The tick's reference comes from one of four places ([`ReferenceSource`]): the exploration
+//! task while it runs; otherwise a reference followed tick by tick ([`Engine::follow`], the
+//! closed-loop experiments' moves); otherwise an operator's target move
+//! ([`EngineCommand::SetTarget`]); otherwise the engine holds where the last one left it.
 
 use crate::config::{Config, ControlMode};
 use crate::control::{ControlError, ControlInput, ControlOutput, Controller};
@@ -39,6 +44,32 @@ pub struct EngineInput {
     pub force_n: [f64; 3],
 }
 
+/// Where a tick's reference came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ReferenceSource {
+    /// Holding still where the motors started or the last reference ended.
+    #[default]
+    Hold,
+    /// An operator's target move ([`EngineCommand::SetTarget`]).
+    Target,
+    /// The exploration task.
+    Task,
+    /// A reference handed to [`Engine::follow`] for this tick.
+    Followed,
+}
+
+impl ReferenceSource {
+    /// A stable small integer for logs and arrays.
+    pub fn code(self) -> u32 {
+        match self {
+            ReferenceSource::Hold => 0,
+            ReferenceSource::Target => 1,
+            ReferenceSource::Task => 2,
+            ReferenceSource::Followed => 3,
+        }
+    }
+}
+
 /// Everything the engine computed at one tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EngineOutput {
@@ -47,9 +78,10 @@ pub struct EngineOutput {
     pub detection: DetectorOutput,
     /// The estimated tip (None for a sample that is not finite).
     pub tip: Option<BeamEstimate>,
-    /// The tip reference and the mode the controller got.
+    /// The tip reference and the mode the controller got, and where the reference came from.
     pub reference: [ReferenceSample; 2],
     pub mode: ControlMode,
+    pub reference_source: ReferenceSource,
     /// The conservative deflection bound of `exploration` (m).
     pub deflection_bound_m: f64,
     /// The exploration task's output (None for a holding engine).
@@ -111,6 +143,8 @@ pub struct Engine {
     hold: [f64; 2],
     /// A commanded move of the holding engine, and the tick it started at.
     target_move: Option<(JointMove, u64)>,
+    /// The reference handed to [`Engine::follow`] for the next tick.
+    followed: Option<[ReferenceSample; 2]>,
     mode: ControlMode,
     length_m: f64,
     tick_s: f64,
@@ -143,6 +177,7 @@ impl Engine {
             bound: DeflectionBound::new(config),
             hold: config.simulation.initial_theta_rad,
             target_move: None,
+            followed: None,
             mode: config.control.mode,
             length_m: config.beam.length_m,
             tick_s: config.simulation.tick_s,
@@ -225,6 +260,7 @@ impl Engine {
                 let m = JointMove::new(start, target_rad, duration_s, 0.0)
                     .map_err(|_| CommandRefusal::NonFiniteTarget)?;
                 self.target_move = Some((m, self.last_tick + 1));
+                self.followed = None;
                 self.hold = target_rad;
                 Ok(())
             }
@@ -234,10 +270,31 @@ impl Engine {
                 let task =
                     ExplorationTask::new(&config).map_err(|_| CommandRefusal::TaskUnavailable)?;
                 self.target_move = None;
+                self.followed = None;
                 self.task = Some(task);
                 Ok(())
             }
         }
+    }
+
+    /// Follow `reference` (tip angles phi* and their derivatives, per axis) at the next tick,
+    /// under the engine's mode; after the last followed tick the engine holds where the
+    /// reference ended. The controller reads the position, the velocity and the acceleration
+    /// (its feedforward); jerk and snap are set to zero, so that the state a tick publishes
+    /// carries everything a replay needs. A reference that is not finite faults the
+    /// controller, as any input that is not. Refused while a task runs; allocation free.
+    pub fn follow(&mut self, reference: [ReferenceSample; 2]) -> Result<(), CommandRefusal> {
+        if self.task_running() {
+            return Err(CommandRefusal::TaskRunning);
+        }
+        self.drop_finished_task();
+        self.target_move = None;
+        self.followed = Some(reference.map(|r| ReferenceSample {
+            jerk: 0.0,
+            snap: 0.0,
+            ..r
+        }));
+        Ok(())
     }
 
     pub fn task(&self) -> Option<&ExplorationTask> {
@@ -272,7 +329,7 @@ impl Engine {
             .estimator
             .estimate(self.length_m, input.encoder_rad, coupling);
         let deflection_bound_m = self.bound.update(input.encoder_rad[1], coupling);
-        let (reference, mode, task) = match self.task.as_mut() {
+        let (reference, source, mode, task) = match self.task.as_mut() {
             Some(task) => {
                 if self.controller.fault().is_some() {
                     task.controller_fault(input.tick);
@@ -289,24 +346,31 @@ impl Engine {
                 if out.resync_detector {
                     self.detector.start_at(&detector_input);
                 }
-                (out.reference, out.mode, Some(out))
+                (out.reference, ReferenceSource::Task, out.mode, Some(out))
             }
             None => {
                 let still = |p: f64| ReferenceSample {
                     position: p,
                     ..Default::default()
                 };
-                let reference = match self.target_move {
-                    Some((m, start)) => {
+                let (reference, source) = match (self.followed.take(), self.target_move) {
+                    (Some(r), _) => {
+                        self.hold = [r[0].position, r[1].position];
+                        (r, ReferenceSource::Followed)
+                    }
+                    (None, Some((m, start))) => {
                         let t = input.tick.saturating_sub(start) as f64 * self.tick_s;
                         if t >= m.end_time_s() {
                             self.target_move = None;
                         }
-                        m.sample(t)
+                        (m.sample(t), ReferenceSource::Target)
                     }
-                    None => [still(self.hold[0]), still(self.hold[1])],
+                    (None, None) => (
+                        [still(self.hold[0]), still(self.hold[1])],
+                        ReferenceSource::Hold,
+                    ),
                 };
-                (reference, self.mode, None)
+                (reference, source, self.mode, None)
             }
         };
         self.last_tick = input.tick;
@@ -324,6 +388,7 @@ impl Engine {
             tip,
             reference,
             mode,
+            reference_source: source,
             deflection_bound_m,
             task,
         }

@@ -13,6 +13,8 @@
 //! - [`control`], [`estimation`]: the controllers and the estimators of sections 3-4.
 //! - [`exploration`]: the tapping task of section 6.4 and the profile it maps.
 //! - [`engine`]: all of them stepped together, one tick at a time.
+//! - [`hardware`]: the [`hardware::Hardware`] trait between the engine's runner and what it
+//!   drives (the robot's drivers, the digital twin, a replayed log), and its data types.
 
 // Numerical code indexes several arrays by one counter; iterator chains would hide that.
 #![allow(clippy::needless_range_loop)]
@@ -26,6 +28,7 @@ pub mod exploration;
 pub mod filters;
 pub mod fractional;
 pub mod frames;
+pub mod hardware;
 pub mod lti;
 pub mod numeric;
 pub mod paper;
