@@ -186,7 +186,7 @@ impl BeamModel for ModalBeam {
         h: f64,
         beta: f64,
         gamma: f64,
-    ) -> Result<(), String> {
+    ) -> Result<(), crate::FemError> {
         for k in 0..MODES {
             let w = self.omega[k];
             self.step_diagonal_inverse[slot as usize][k] =
@@ -220,7 +220,7 @@ impl BeamModel for ModalBeam {
         let h = self.length / TABLE_INTERVALS as f64;
         let i = ((s.max(0.0) / h) as usize).min(TABLE_INTERVALS - 1);
         let xi = ((s - i as f64 * h) / h).clamp(0.0, 1.0);
-        let (nv, ns) = super::fem::hermite(xi, h);
+        let (nv, ns) = crate::shape::hermite(xi, h);
         let (a, b) = (&self.table_value, &self.table_slope);
         let mut out = Interpolation {
             dofs: [0, 1, 2, 0],
@@ -241,8 +241,5 @@ impl BeamModel for ModalBeam {
     }
     fn natural_frequencies(&self) -> &[f64] {
         &self.omega
-    }
-    fn as_modal(&self) -> Option<&ModalBeam> {
-        Some(self)
     }
 }

@@ -16,8 +16,8 @@ impl<B: BeamModel> Twin<B> {
         drive: Drive,
         closed_form: bool,
     ) -> Result<(), TwinError> {
-        if let Some(reason) = &self.fault {
-            return Err(TwinError::Diverged(reason.clone()));
+        if let Some((tick, cause)) = self.fault {
+            return Err(TwinError::Diverged { tick, cause });
         }
         let mut applied = [0.0; 2];
         let mut saturated = [false; 2];
@@ -138,17 +138,17 @@ impl<B: BeamModel> Twin<B> {
         if sum.is_finite() && dy * dy + dz * dz <= limit * limit {
             return Ok(());
         }
-        let reason = if !sum.is_finite() {
-            format!("non-finite state at tick {}", truth.tick)
+        let cause = if !sum.is_finite() {
+            Divergence::NonFinite
         } else {
-            format!(
-                "tip deflection {:.3} m at tick {} exceeds {limit:.3} m, beyond the linear beam model",
-                (dy * dy + dz * dz).sqrt(),
-                truth.tick
-            )
+            Divergence::Deflection {
+                deflection_m: (dy * dy + dz * dz).sqrt(),
+                limit_m: limit,
+            }
         };
-        self.fault = Some(reason.clone());
-        Err(TwinError::Diverged(reason))
+        let tick = truth.tick;
+        self.fault = Some((tick, cause));
+        Err(TwinError::Diverged { tick, cause })
     }
 
     /// sin and cos of the current attitude angle, computed once per value.

@@ -4,7 +4,7 @@
 //! thousands of runs keeps what it analyses (a full recording is 0.4 kB a tick).
 
 use super::{GroundTruth, TwinError};
-use crate::hardware::SensorFrame;
+use antenna_core::hardware::SensorFrame;
 
 /// A signal's name and its number of components per tick.
 pub const SIGNALS_F64: &[(&str, usize)] = &[
@@ -67,6 +67,15 @@ fn bit(table: &[(&str, usize)], name: &str) -> u64 {
         .map_or(0, |i| 1u64 << i)
 }
 
+/// The signals a sensor reads: an engine's run has them in its states already.
+pub const SENSOR_SIGNALS: [&str; 5] = [
+    "encoder_rad",
+    "force_n",
+    "torque_nm",
+    "limit_switches",
+    "wrench_saturated",
+];
+
 /// The world-frame tip signals: the only ones that need the tip's world position each tick.
 const WORLD_TIP_SIGNALS: [&str; 2] = ["tip_position_m", "tip_angles_rad"];
 
@@ -77,6 +86,17 @@ impl Signals {
             bools: all_bits(SIGNALS_BOOL),
             i64s: all_bits(SIGNALS_I64),
         }
+    }
+
+    /// Every signal but the sensors' ([`SENSOR_SIGNALS`]): what no sensor sees.
+    pub fn truth() -> Self {
+        let mut s = Self::all();
+        for name in SENSOR_SIGNALS {
+            s.f64s &= !bit(SIGNALS_F64, name);
+            s.bools &= !bit(SIGNALS_BOOL, name);
+            s.i64s &= !bit(SIGNALS_I64, name);
+        }
+        s
     }
 
     /// Only the named signals; an unknown name is refused with the list of known ones.
@@ -94,10 +114,10 @@ impl Signals {
                 bit(SIGNALS_I64, name),
             );
             if f | b | i == 0 {
-                return Err(TwinError::Input(format!(
-                    "unknown signal '{name}'; the twin records: {}",
-                    Self::all().names().collect::<Vec<_>>().join(", ")
-                )));
+                return Err(TwinError::UnknownSignal {
+                    name: name.into(),
+                    known: Self::all().names().collect::<Vec<_>>().join(", "),
+                });
             }
             out.f64s |= f;
             out.bools |= b;
@@ -118,6 +138,21 @@ impl Signals {
         kept(SIGNALS_F64, self.f64s)
             .chain(kept(SIGNALS_BOOL, self.bools))
             .chain(kept(SIGNALS_I64, self.i64s))
+    }
+
+    /// Bytes a recorded tick takes (the kept signals' rows).
+    pub fn bytes_per_tick(&self) -> usize {
+        let kept = |table: &[(&str, usize)], bits: u64, size: usize| -> usize {
+            table
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| bits & (1 << i) != 0)
+                .map(|(_, (_, k))| k * size)
+                .sum()
+        };
+        kept(SIGNALS_F64, self.f64s, 8)
+            + kept(SIGNALS_BOOL, self.bools, 1)
+            + kept(SIGNALS_I64, self.i64s, 8)
     }
 
     pub fn keeps(&self, name: &str) -> bool {
@@ -323,7 +358,7 @@ mod tests {
     /// A tick whose every field holds its own value, so that a row taken from the wrong field
     /// shows.
     fn distinct_tick() -> (SensorFrame, GroundTruth) {
-        use crate::hardware::{LimitSwitches, Wrench};
+        use antenna_core::hardware::{LimitSwitches, Wrench};
         let mut next = 0.0;
         let mut v = |n: usize| -> Vec<f64> {
             (0..n)

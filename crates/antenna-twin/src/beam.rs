@@ -83,7 +83,7 @@ pub enum StepSlot {
 }
 
 /// A discretised beam in one bending plane.
-pub trait BeamModel: Send {
+pub trait BeamModel: Send + 'static {
     /// A vector of one plane's coordinates.
     type Coordinates: Storage;
     /// The unknowns of a step, both planes' motor and coordinates: 2 dofs + 2.
@@ -117,8 +117,13 @@ pub trait BeamModel: Send {
     fn mul_mass(&self, x: &[f64], out: &mut [f64]);
     fn mul_stiffness(&self, x: &[f64], out: &mut [f64]);
     /// Prepare the Newmark iteration matrix M + gamma h C + beta h^2 K for a slot.
-    fn prepare_step(&mut self, slot: StepSlot, h: f64, beta: f64, gamma: f64)
-    -> Result<(), String>;
+    fn prepare_step(
+        &mut self,
+        slot: StepSlot,
+        h: f64,
+        beta: f64,
+        gamma: f64,
+    ) -> Result<(), crate::FemError>;
     /// Solve with the matrix prepared for `slot`, in place. Allocation free.
     fn solve(&self, slot: StepSlot, rhs: &mut [f64]);
     /// Solve for two right-hand sides at once (the two bending planes).
@@ -143,9 +148,4 @@ pub trait BeamModel: Send {
     }
     /// Natural frequencies of the first modes of the clamped beam (rad/s), as many as known.
     fn natural_frequencies(&self) -> &[f64];
-    /// The model as the modal beam, whose contact-free ticks the twin takes in closed form
-    /// (`modal_step.rs`); None for every other model.
-    fn as_modal(&self) -> Option<&super::modal::ModalBeam> {
-        None
-    }
 }

@@ -7,7 +7,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_core::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::hardware::Wrench;
+use antenna_core::hardware::Wrench;
 
 #[derive(Debug, Clone)]
 pub struct SensorModel {

@@ -27,52 +27,63 @@
 //!   (d/dt of the momentum and angular momentum minus the applied loads), so it holds for any
 //!   damping model and any load.
 //!
+//! The twin is a [`Hardware`] backend like the robot's drivers, and nothing more: what drives
+//! it is the runner of `antenna-hw`, which it does not know (this crate depends on the core,
+//! nalgebra and rand, not on iceoryx2 or mcap). Its truth comes out beside an engine's run
+//! through [`TruthRecorder`], a wrapper of the backend.
+//!
 //! # Where things are
 //! - `beam.rs`: what a beam model provides; `fem.rs` finite elements, `modal.rs` the three-mode
-//!   model, `banded.rs` their block-tridiagonal algebra.
-//! - `step.rs`: the Newmark step of beam and motors, substeps, motor friction, the validity stop.
+//!   model, `shape.rs` their shape functions, `banded.rs` the block-tridiagonal algebra.
+//! - `step.rs`: the Newmark step of beam and motors, substeps, motor friction, the validity stop;
+//!   `modal_step.rs` the modal beam's contact-free tick in closed form.
 //! - `contact.rs`: finding contact points and the contact update's small algebra;
 //!   `objects.rs` the objects' signed distances.
 //! - `truth.rs`: closing a tick (sensor wrench, sensor frame, ground truth); `sensors.rs` the
 //!   sensors' resolution, range, noise and bias.
-//! - `recording.rs`: a run's signals, ready for numpy.
-//! - `closed_loop.rs`: a controller driving the twin; `exploration.rs`: the whole engine with
-//!   its exploration task, and the truth of every tap.
+//! - `recording.rs`: a run's signals, ready for numpy (an open-loop batch's, or the truth
+//!   beside an engine's run); `truth_recorder.rs` the wrapper that records it tick by tick.
+//! - `error.rs`: the twin's typed errors; `calibration.rs`: mu of eq. (13) fitted on the twin.
+
+// Numerical code indexes several arrays by one counter; iterator chains would hide that.
+#![allow(clippy::needless_range_loop)]
 
 mod banded;
 mod beam;
 pub mod calibration;
-mod closed_loop;
+
 mod contact;
-mod exploration;
+mod error;
+
 mod fem;
 mod modal;
 mod modal_step;
 mod objects;
 mod recording;
 mod sensors;
+mod shape;
 mod step;
 mod truth;
+mod truth_recorder;
 
 pub use banded::{BlockFactor, BlockTridiagonal, NotPositiveDefinite};
 pub use beam::{BeamModel, Fixed, Interpolation, StepSlot, Storage};
 use beam::{axpy, dot};
-pub use closed_loop::{CONTROL_SIGNALS_F64, ClosedLoopRun, ControlRecording};
-pub use exploration::{
-    ENGINE_SIGNALS_BOOL, ENGINE_SIGNALS_F64, ENGINE_SIGNALS_I64, EngineRecording, Exploration,
-    ExploredPoint, TRUTH_WINDOW_TICKS, TrueContact,
-};
-pub use fem::{FemError, FiniteElementBeam};
+pub use error::{FemError, FemMatrix, TickInputError, TwinError};
+pub use fem::FiniteElementBeam;
 pub use modal::ModalBeam;
 pub use objects::{Object, SurfaceDistance};
-pub use recording::{Recording, SIGNALS_BOOL, SIGNALS_F64, SIGNALS_I64, Signals};
+pub use recording::{Recording, SENSOR_SIGNALS, SIGNALS_BOOL, SIGNALS_F64, SIGNALS_I64, Signals};
 pub use sensors::SensorModel;
+pub use truth_recorder::{TRUTH_WINDOW_TICKS, TrueContact, TruthRecorder, TruthRun};
 
-use antenna_core::config::{Config, ConfigError, ObjectConfig, PlantKind};
+use antenna_core::config::{Config, ObjectConfig, PlantKind};
 use antenna_core::frames;
 use nalgebra::Vector3;
 
-use crate::hardware::{Hardware, HardwareError, LimitSwitches, MotorCommand, SensorFrame, Wrench};
+use antenna_core::hardware::{
+    Divergence, Hardware, HardwareError, LimitSwitches, MotorCommand, SensorFrame, Wrench,
+};
 
 const NEWMARK_BETA: f64 = 0.25;
 const NEWMARK_GAMMA: f64 = 0.5;
@@ -83,20 +94,6 @@ const MAX_COLUMNS: usize = 2 * MAX_CONTACT_POINTS;
 const CANDIDATE_MARGIN_M: f64 = 2e-3;
 /// Segments grouped under one bounding sphere in the broad phase.
 const GROUP: usize = 8;
-
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum TwinError {
-    #[error(transparent)]
-    Config(#[from] ConfigError),
-    #[error(transparent)]
-    Fem(#[from] FemError),
-    #[error("{0}")]
-    Input(String),
-    /// The state left the range the model holds in (or stopped being finite); the twin
-    /// refuses to go on until it is reset.
-    #[error("twin stopped: {0}; reset it to go on")]
-    Diverged(String),
-}
 
 /// Tip deflection, as a fraction of the length, beyond which the linear beam model is
 /// meaningless and the twin stops (the paper keeps deflections under 10 %).
@@ -334,8 +331,8 @@ pub struct Twin<B: BeamModel> {
     active_points: usize,
     /// Tick and time at which the current contact began.
     contact_onset: Option<(u64, f64)>,
-    /// Why the twin stopped, if it did.
-    fault: Option<String>,
+    /// Why the twin stopped, and at which tick, if it did.
+    fault: Option<(u64, Divergence)>,
     /// The motor voltages last commanded through `Hardware` (zero after `stop_motors`).
     commanded_v: [f64; 2],
     backup: Backup<B::Coordinates>,
@@ -406,9 +403,7 @@ impl Plant {
     }
     pub fn point_position(&self, arc_length_m: f64) -> Result<[f64; 3], TwinError> {
         if !arc_length_m.is_finite() {
-            return Err(TwinError::Input(format!(
-                "arc length must be finite, got {arc_length_m}"
-            )));
+            return Err(TwinError::NonFiniteArcLength(arc_length_m));
         }
         Ok(dispatch!(self, t => t.point_position(arc_length_m)))
     }
@@ -466,21 +461,18 @@ impl Plant {
             Batch::Voltages(v) => v.len(),
             Batch::Prescribed { theta, rate, accel } => {
                 if rate.len() != theta.len() || accel.len() != theta.len() {
-                    let err = TwinError::Input(format!(
-                        "prescribed motion needs as many rates and accelerations as angles, got {} angles, {} rates, {} accelerations",
-                        theta.len(),
-                        rate.len(),
-                        accel.len()
-                    ));
+                    let err = TwinError::UnequalLengths {
+                        angles: theta.len(),
+                        rates: rate.len(),
+                        accelerations: accel.len(),
+                    };
                     return (Recording::with_capacity(0, &[], signals), Err(err));
                 }
                 theta.len()
             }
         };
-        if let Some(bad) = point_arc_lengths_m.iter().find(|s| !s.is_finite()) {
-            let err = TwinError::Input(format!(
-                "recorded points need finite arc lengths, got {bad}"
-            ));
+        if let Some(&bad) = point_arc_lengths_m.iter().find(|s| !s.is_finite()) {
+            let err = TwinError::NonFiniteArcLength(bad);
             return (Recording::with_capacity(0, &[], signals), Err(err));
         }
         let mut rec = Recording::with_capacity(ticks, point_arc_lengths_m, signals);
@@ -489,7 +481,7 @@ impl Plant {
     }
 
     /// Append the current tick to a recording (its points are those it was made for).
-    pub(super) fn record(&self, rec: &mut Recording) {
+    pub(crate) fn record(&self, rec: &mut Recording) {
         dispatch!(self, t => t.record(rec))
     }
 }
@@ -516,7 +508,7 @@ impl<B: BeamModel> Twin<B> {
             };
             if let Err(e) = result {
                 return Err(match e {
-                    TwinError::Input(m) => TwinError::Input(format!("tick {k} of the batch: {m}")),
+                    TwinError::Tick(cause) => TwinError::BatchRow { row: k, cause },
                     other => other,
                 });
             }
@@ -560,8 +552,7 @@ impl<B: BeamModel> Twin<B> {
         let tick = config.simulation.tick_s;
         let substep_h = tick / config.simulation.contact_substeps as f64;
         for (slot, h) in [(StepSlot::Tick, tick), (StepSlot::Substep, substep_h)] {
-            beam.prepare_step(slot, h, NEWMARK_BETA, NEWMARK_GAMMA)
-                .map_err(|e| TwinError::Fem(FemError(e)))?;
+            beam.prepare_step(slot, h, NEWMARK_BETA, NEWMARK_GAMMA)?;
         }
         let coupling_solved = [StepSlot::Tick, StepSlot::Substep].map(|slot| {
             let mut z = beam.coordinates();
@@ -695,13 +686,18 @@ impl<B: BeamModel> Twin<B> {
     /// that start from a deflected beam (released with the motors at rest).
     pub fn set_deflection(&mut self, plane: usize, q: &[f64], qd: &[f64]) -> Result<(), TwinError> {
         let n = self.beam.dofs();
-        if plane > 1 || q.len() != n || qd.len() != n {
-            return Err(TwinError::Input(format!(
-                "a deflection needs plane 0 or 1 and {n} coordinates"
-            )));
+        if plane > 1 {
+            return Err(TwinError::NoSuchPlane(plane));
+        }
+        if q.len() != n || qd.len() != n {
+            return Err(TwinError::DeflectionSize {
+                expected: n,
+                q: q.len(),
+                qd: qd.len(),
+            });
         }
         if !q.iter().chain(qd).all(|x| x.is_finite()) {
-            return Err(TwinError::Input("deflection must be finite".into()));
+            return Err(TwinError::NonFiniteDeflection);
         }
         self.planes[plane].q.copy_from_slice(q);
         self.planes[plane].qd.copy_from_slice(qd);
@@ -738,10 +734,17 @@ impl<B: BeamModel> Twin<B> {
         impulse_n_s: f64,
     ) -> Result<(), TwinError> {
         let l = self.beam.length();
-        if plane > 1 || !impulse_n_s.is_finite() || !(0.0..=l).contains(&arc_length_m) {
-            return Err(TwinError::Input(format!(
-                "an impulse needs plane 0 or 1, an arc length in [0, {l}] m and a finite impulse, got plane {plane}, {arc_length_m} m, {impulse_n_s} N s"
-            )));
+        if plane > 1 {
+            return Err(TwinError::NoSuchPlane(plane));
+        }
+        if !(0.0..=l).contains(&arc_length_m) {
+            return Err(TwinError::ArcLengthOffTheBeam {
+                arc_length_m,
+                length_m: l,
+            });
+        }
+        if !impulse_n_s.is_finite() {
+            return Err(TwinError::NonFiniteImpulse(impulse_n_s));
         }
         let interp = self.beam.interpolate(arc_length_m);
         let mut dv = vec![0.0; self.beam.dofs()];
@@ -762,10 +765,11 @@ impl<B: BeamModel> Twin<B> {
     /// Static deflection coordinates under a transverse tip force (for experiments).
     pub fn tip_load_deflection(&self, plane: usize, force_n: f64) -> Result<Vec<f64>, TwinError> {
         // Both planes share one beam model: the plane only has to be a valid one.
-        if plane > 1 || !force_n.is_finite() {
-            return Err(TwinError::Input(format!(
-                "a tip load needs plane 0 or 1 and a finite force, got plane {plane}, {force_n} N"
-            )));
+        if plane > 1 {
+            return Err(TwinError::NoSuchPlane(plane));
+        }
+        if !force_n.is_finite() {
+            return Err(TwinError::NonFiniteForce(force_n));
         }
         let n = self.beam.dofs();
         let interp = self.beam.interpolate(self.beam.length());
@@ -793,9 +797,9 @@ impl<B: BeamModel> Twin<B> {
 
     /// Advance one tick with the given motor voltages (zero-order hold).
     pub fn step_voltage(&mut self, voltage: [f64; 2]) -> Result<(), TwinError> {
-        for (i, v) in voltage.iter().enumerate() {
-            if !v.is_finite() {
-                return Err(TwinError::Input(format!("voltage {i} is not finite ({v})")));
+        for (index, &value) in voltage.iter().enumerate() {
+            if !value.is_finite() {
+                return Err(TickInputError::NonFiniteVoltage { index, value }.into());
             }
         }
         self.advance(Drive::Voltage(voltage))
@@ -806,7 +810,7 @@ impl<B: BeamModel> Twin<B> {
         let ([t1, t2], [r1, r2], [a1, a2]) =
             (motion.theta_rad, motion.rate_rad_s, motion.accel_rad_s2);
         if ![t1, t2, r1, r2, a1, a2].iter().all(|x| x.is_finite()) {
-            return Err(TwinError::Input("prescribed motion must be finite".into()));
+            return Err(TickInputError::NonFiniteMotion(motion).into());
         }
         self.advance(Drive::Prescribed(motion))
     }
@@ -826,8 +830,9 @@ impl<B: BeamModel> Hardware for Twin<B> {
         self.commanded_v = command.voltage_v;
         self.advance(Drive::Voltage(command.voltage_v))
             .map_err(|e| match e {
-                TwinError::Diverged(reason) => HardwareError::Fault(reason),
-                other => HardwareError::Device(other.to_string()),
+                TwinError::Diverged { tick, cause } => HardwareError::Diverged { tick, cause },
+                // The command was checked above: a stopped twin is the only way to fail.
+                _ => unreachable!("a finite voltage is always a valid tick input: {e}"),
             })
     }
 

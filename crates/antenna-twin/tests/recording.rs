@@ -1,8 +1,8 @@
 //! Recording a batch: selected signals, the ground truth computed on demand, and bad batches.
 
 use antenna_core::config::{Config, ObjectConfig, PlantKind};
-use antenna_hw::twin::{Plant, SIGNALS_F64, Signals, TwinError};
-use antenna_hw::{Batch, Recording};
+use antenna_twin::{Batch, Recording};
+use antenna_twin::{Plant, SIGNALS_F64, Signals, TwinError};
 
 /// A swing of both motors, with a plane in the way of the azimuth motor, so that the
 /// recording has contacts, a moving tip and changing attitude.
@@ -127,7 +127,14 @@ fn bad_batches_and_unknown_signals_are_refused() {
         accel: &rows,
     };
     let (rec, result) = twin.run(batch, &[], Signals::all());
-    assert!(matches!(result, Err(TwinError::Input(m)) if m.contains("2 rates")));
+    assert_eq!(
+        result,
+        Err(TwinError::UnequalLengths {
+            angles: 3,
+            rates: 2,
+            accelerations: 3
+        })
+    );
     assert_eq!(rec.ticks, 0);
     assert_eq!(twin.truth().tick, 0);
     let err = Signals::only(&["torque"]).unwrap_err().to_string();

@@ -3,8 +3,8 @@
 //! Each figure is the best of five runs (this is for comparing changes on a noisy machine;
 //! `python -m antenna bench twin` is the benchmark).
 use antenna_core::config::{Config, ObjectConfig, PlantKind};
-use antenna_hw::Batch;
-use antenna_hw::twin::{Plant, PrescribedMotion, Signals};
+use antenna_twin::Batch;
+use antenna_twin::{Plant, PrescribedMotion, Signals};
 use std::time::Instant;
 
 const ROUNDS: usize = 5;

@@ -28,6 +28,10 @@ pub fn gravity_coefficient(config: &Config) -> Result<f64, TwinError> {
         torques.push(antenna_core::frames::coupling_torques(&frame.wrench.torque_nm)[1]);
         deflections.push(plant.truth().tip_deflection_m[1]);
     }
-    fit_gravity_coefficient(&config.beam, &attitudes, &torques, &deflections)
-        .map_err(|e| TwinError::Input(e.to_string()))
+    Ok(fit_gravity_coefficient(
+        &config.beam,
+        &attitudes,
+        &torques,
+        &deflections,
+    )?)
 }

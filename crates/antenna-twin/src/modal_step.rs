@@ -41,7 +41,8 @@ impl<B: BeamModel> Twin<B> {
     pub(super) fn modal_free_tick(&mut self, drive: Drive, applied: &[f64; 2]) -> bool {
         // Cached: the general step, if it takes the tick, reads the same values.
         let (s2, c2) = self.attitude_sin_cos();
-        let Some(beam) = self.beam.as_modal() else {
+        // Only the modal beam has a closed form; the test is on types, folded at compile time.
+        let Some(beam) = (&self.beam as &dyn std::any::Any).downcast_ref::<ModalBeam>() else {
             return false;
         };
         let q_gravity = self.gravity_per_cos() * c2;

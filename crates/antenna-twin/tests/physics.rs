@@ -3,7 +3,7 @@
 mod common;
 
 use antenna_core::beam_theory::clamped_free_beta_l;
-use antenna_hw::twin::PrescribedMotion;
+use antenna_twin::PrescribedMotion;
 use common::*;
 
 #[test]

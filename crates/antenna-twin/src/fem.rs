@@ -6,6 +6,8 @@ use nalgebra::DMatrix;
 
 use super::banded::{BlockFactor, BlockTridiagonal};
 use super::beam::{BeamModel, Interpolation, StepSlot, dot};
+use crate::shape::hermite;
+use crate::{FemError, FemMatrix};
 
 /// Number of clamped-beam modes computed at construction (the damped ones and a margin).
 const MODES_COMPUTED: usize = 6;
@@ -54,15 +56,10 @@ struct StepMatrix {
     modal: bool,
 }
 
-/// The beam could not be discretised.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("finite-element beam: {0}")]
-pub struct FemError(pub String);
-
 impl FiniteElementBeam {
     pub fn new(beam: &BeamConfig, elements: usize) -> Result<Self, FemError> {
         if elements == 0 {
-            return Err(FemError("at least one element is needed".into()));
+            return Err(FemError::NoElements);
         }
         let n = 2 * elements;
         let le = beam.length_m / elements as f64;
@@ -108,8 +105,14 @@ impl FiniteElementBeam {
         }
         let stiffness_factor = stiffness
             .factor()
-            .map_err(|e| FemError(format!("stiffness: {e}")))?;
-        let mass_factor = mass.factor().map_err(|e| FemError(format!("mass: {e}")))?;
+            .map_err(|e| FemError::NotPositiveDefinite {
+                matrix: FemMatrix::Stiffness,
+                pivot: e.row,
+            })?;
+        let mass_factor = mass.factor().map_err(|e| FemError::NotPositiveDefinite {
+            matrix: FemMatrix::Mass,
+            pivot: e.row,
+        })?;
         let (frequencies, modes) =
             lowest_modes(&mass, &stiffness, &stiffness_factor, MODES_COMPUTED.min(n))?;
         let mut model = Self {
@@ -290,25 +293,6 @@ fn element_mass(rho: f64, l: f64) -> [[f64; 4]; 4] {
     ]
 }
 
-/// Hermite cubic shape functions on an element of length `l` at xi in [0, 1]: values and
-/// derivatives with respect to arc length.
-pub(crate) fn hermite(xi: f64, l: f64) -> ([f64; 4], [f64; 4]) {
-    let (x2, x3) = (xi * xi, xi * xi * xi);
-    let value = [
-        1.0 - 3.0 * x2 + 2.0 * x3,
-        l * (xi - 2.0 * x2 + x3),
-        3.0 * x2 - 2.0 * x3,
-        l * (x3 - x2),
-    ];
-    let slope = [
-        (-6.0 * xi + 6.0 * x2) / l,
-        1.0 - 4.0 * xi + 3.0 * x2,
-        (6.0 * xi - 6.0 * x2) / l,
-        3.0 * x2 - 2.0 * xi,
-    ];
-    (value, slope)
-}
-
 /// Lowest `count` eigenpairs of K phi = w^2 M phi by subspace iteration with the banded
 /// factor of K; modes are mass-normalised. O(n) per iteration, so fine meshes stay cheap.
 fn lowest_modes(
@@ -362,14 +346,9 @@ fn lowest_modes(
         let l = mr
             .clone()
             .cholesky()
-            .ok_or_else(|| {
-                FemError("modal analysis: the Ritz mass matrix is not positive definite".into())
-            })?
+            .ok_or(FemError::RitzMassNotPositiveDefinite)?
             .l();
-        let l_inv = l
-            .clone()
-            .try_inverse()
-            .ok_or_else(|| FemError("modal analysis: singular Ritz basis".into()))?;
+        let l_inv = l.clone().try_inverse().ok_or(FemError::SingularRitzBasis)?;
         let a = &l_inv * kr * l_inv.transpose();
         let eig = nalgebra::SymmetricEigen::new((&a + a.transpose()) * 0.5);
         let mut order: Vec<usize> = (0..q).collect();
@@ -479,15 +458,16 @@ impl BeamModel for FiniteElementBeam {
         h: f64,
         beta: f64,
         gamma: f64,
-    ) -> Result<(), String> {
+    ) -> Result<(), FemError> {
         let band = self.mass.combine(
             1.0,
             &self.stiffness,
             gamma * h * self.stiffness_damping + beta * h * h,
         );
-        let banded = band
-            .factor()
-            .map_err(|e| format!("Newmark matrix M + gamma h C + beta h^2 K: {e}"))?;
+        let banded = band.factor().map_err(|e| FemError::NotPositiveDefinite {
+            matrix: FemMatrix::Newmark,
+            pivot: e.row,
+        })?;
         let z: Vec<Vec<f64>> = self
             .modal_u
             .iter()
@@ -510,10 +490,7 @@ impl BeamModel for FiniteElementBeam {
             }
         }
         let cap = DMatrix::<f64>::identity(m, m) + &e * utz;
-        let w = cap
-            .try_inverse()
-            .ok_or("the modal damping's capacitance matrix is singular")?
-            * e;
+        let w = cap.try_inverse().ok_or(FemError::SingularModalDamping)? * e;
         let n = self.dofs();
         let z_rows = (0..n)
             .map(|i| std::array::from_fn(|k| z.get(k).map_or(0.0, |zk| zk[i])))

@@ -3,8 +3,8 @@
 mod common;
 
 use antenna_core::config::Config;
-use antenna_hw::twin::{Plant, PrescribedMotion, TwinError};
-use antenna_hw::{Hardware, HardwareError, MotorCommand};
+use antenna_core::hardware::{Hardware, HardwareError, MotorCommand};
+use antenna_twin::{Plant, PrescribedMotion, TickInputError, TwinError};
 use common::*;
 
 #[test]
@@ -228,10 +228,13 @@ fn bad_input_is_refused_without_advancing() {
         err,
         HardwareError::NonFiniteCommand { index: 0, .. }
     ));
-    assert!(matches!(
+    assert_eq!(
         t.step_voltage([0.0, f64::INFINITY]),
-        Err(TwinError::Input(_))
-    ));
+        Err(TwinError::Tick(TickInputError::NonFiniteVoltage {
+            index: 1,
+            value: f64::INFINITY
+        }))
+    );
     assert_eq!(t.truth().tick, before.tick);
     let mut c = quiet_config();
     c.beam.length_m = -1.0;

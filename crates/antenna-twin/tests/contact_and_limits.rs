@@ -3,7 +3,8 @@
 mod common;
 
 use antenna_core::config::ObjectConfig;
-use antenna_hw::twin::{PrescribedMotion, TwinError};
+use antenna_core::hardware::Divergence;
+use antenna_twin::{PrescribedMotion, TwinError};
 use common::*;
 
 /// Press the tip on the plane y = 0.05 (normal -Y), then drag it up and down with the attitude
@@ -165,15 +166,20 @@ fn a_beam_pushed_beyond_the_linear_model_stops_the_twin_cleanly() {
     let zeros = vec![0.0; q.len()];
     // A 0.7 N tip load bends this beam about 1.7 m: meaningless for a linear model.
     let err = t.set_deflection(0, &q, &zeros).unwrap_err();
-    assert!(
-        err.to_string().contains("beyond the linear beam model"),
-        "{err}"
-    );
+    let TwinError::Diverged {
+        tick: 0,
+        cause: Divergence::Deflection {
+            deflection_m,
+            limit_m,
+        },
+    } = err
+    else {
+        panic!("not a stop beyond the linear model: {err}");
+    };
+    assert!(deflection_m > 1.5 && limit_m == 0.49, "{err}");
+    assert!(err.to_string().contains("beyond the linear beam model"));
     let again = t.step_voltage([0.0, 0.0]).unwrap_err();
-    assert!(
-        matches!(again, TwinError::Diverged(_)),
-        "stays stopped: {again}"
-    );
+    assert_eq!(again, err, "stays stopped, with the same cause");
     t.reset();
     t.step_voltage([0.0, 0.0]).unwrap();
 }
