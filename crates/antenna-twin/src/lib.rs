@@ -35,7 +35,8 @@
 //! # Where things are
 //! - `beam.rs`: what a beam model provides; `fem.rs` finite elements, `modal.rs` the three-mode
 //!   model, `shape.rs` their shape functions, `banded.rs` the block-tridiagonal algebra.
-//! - `step.rs`: the Newmark step of beam and motors, substeps, motor friction, the validity stop;
+//! - `step.rs`: a tick: substeps, contact-lasting whole ticks, the validity stop; `substep.rs`
+//!   one Newmark substep of beam and motors (predictors, friction modes, the contact solve);
 //!   `modal_step.rs` the modal beam's contact-free tick in closed form.
 //! - `contact.rs`: finding contact points and the contact update's small algebra;
 //!   `objects.rs` the objects' signed distances.
@@ -63,6 +64,7 @@ mod recording;
 mod sensors;
 mod shape;
 mod step;
+mod substep;
 mod truth;
 mod truth_recorder;
 
