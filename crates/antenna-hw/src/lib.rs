@@ -1,20 +1,36 @@
-//! The sensing antenna's hardware layer: the [`Hardware`] trait and its backends.
+//! The sensing antenna's world side: the robot's drivers, the 1 kHz runner, the live state in
+//! shared memory, logs, replay, and the session that assembles a run.
 //!
-//! The first backend is the digital twin ([`twin`]): a finite-element (or modal) beam driven
-//! by two DC motors, with encoders, a 6-axis force/torque sensor, limit switches and rigid
-//! objects to touch. The engine cannot tell it from the robot.
+//! - [`runtime`]: the one tick loop every run goes through, robot or twin, live or replayed:
+//!   its clock is injected (monotonic on the robot, simulated for the twin), what drives the
+//!   engine is a [`runtime::Source`] it takes, and what a tick produced goes to
+//!   [`runtime::TickObserver`]s.
+//! - [`protocol`]: what crosses the process boundary: [`protocol::state::AntennaState`] (the
+//!   record of one tick), operator commands, the run's metadata.
+//! - [`telemetry`]: the iceoryx2 services (state, meta, command).
+//! - [`logging`]: MCAP logs.
+//! - [`replay`]: a log's sensor readings played back through a new engine.
+//! - [`session`]: a run assembled once (hardware, clock, sources, publisher, recorder, log),
+//!   for the binary, the Python bindings and replay alike.
+//! - [`backend`]: the hardware a configuration names (the twin, the robot, comedi), as one type.
+//! - [`drivers`], [`robot`]: the serial board, the Net F/T, comedi.
+//!
+//! The digital twin is a backend like the robot; it lives in `antenna-twin` (which knows
+//! nothing of iceoryx2 or MCAP).
 
 // Numerical code indexes several arrays by one counter; iterator chains would hide that.
 #![allow(clippy::needless_range_loop)]
 
+pub mod backend;
 pub mod drivers;
-pub mod hardware;
 pub mod logging;
+pub mod protocol;
 pub mod replay;
 pub mod robot;
 pub mod runtime;
+pub mod session;
 pub mod telemetry;
-pub mod twin;
 
-pub use hardware::{Hardware, HardwareError, LimitSwitches, MotorCommand, SensorFrame, Wrench};
-pub use twin::{Batch, GroundTruth, Plant, PrescribedMotion, Recording, Twin, TwinError};
+pub use antenna_core::hardware::{
+    Hardware, HardwareError, LimitSwitches, MotorCommand, SensorFrame, Wrench,
+};

@@ -2,26 +2,27 @@
 //! replay of a whole run through a new engine, compared with what was recorded.
 //!
 //! The engine is deterministic, so a run recorded from its first tick and replayed with the
-//! same configuration and the same operator commands (each state carries the command it
-//! followed) reproduces every recorded estimate bit for bit; a changed algorithm shows up as
-//! the fields that differ, from the first tick they differ at.
+//! same configuration and the same drive (each state carries the operator's command it
+//! followed and, when the tick followed a reference, that reference) reproduces every
+//! recorded estimate bit for bit; a changed algorithm shows up as the fields that differ,
+//! from the first tick they differ at. The replay goes through the session and the runner as
+//! the recorded run did, on the simulated clock.
 
 use std::sync::atomic::AtomicBool;
 
-use antenna_core::config::Config;
-use antenna_core::engine::{Engine, EngineOutput};
-
-use crate::hardware::{Hardware, HardwareError, LimitSwitches, MotorCommand, SensorFrame, Wrench};
-use crate::logging::LogContents;
-use crate::runtime::{
-    RunReport, RunnerConfig, SafetyMonitor, SimulatedClock, TickInfo, TickObserver, TickVerdict,
-    TimingStats, run,
+use antenna_core::config::{Config, ConfigError};
+use antenna_core::engine::{Engine, EngineError};
+use antenna_core::hardware::{
+    Hardware, HardwareError, LimitSwitches, MotorCommand, SensorFrame, Wrench,
 };
-use crate::telemetry::apply_command;
-use crate::telemetry::command::{AntennaCommand, COMMAND_VERSION};
-use crate::telemetry::state::{AntennaState, STATE_FIELDS, StateBuilder};
 
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+use crate::logging::LogContents;
+use crate::protocol::command::kind;
+use crate::protocol::state::{AntennaState, STATE_FIELDS};
+use crate::runtime::RunReport;
+use crate::session::{self, Drive, SessionError, Settings};
+
+#[derive(Debug, thiserror::Error)]
 pub enum ReplayError {
     #[error("the log has no states")]
     Empty,
@@ -31,10 +32,14 @@ pub enum ReplayError {
     NotFromTheStart(u64),
     #[error("{0} samples are missing from the log: a replay needs every tick")]
     Gaps(u64),
-    #[error("the log has no configuration to rebuild the engine from: {0}")]
-    NoConfig(String),
-    #[error("engine: {0}")]
-    Engine(String),
+    #[error("the log has no `antenna` metadata to rebuild the engine from")]
+    NoConfig,
+    #[error("the log's configuration: {0}")]
+    Config(#[from] ConfigError),
+    #[error(transparent)]
+    Engine(#[from] EngineError),
+    #[error(transparent)]
+    Session(#[from] SessionError),
 }
 
 /// The sensor frame a state was computed from.
@@ -60,22 +65,21 @@ pub fn frame_of(s: &AntennaState) -> SensorFrame {
 
 /// Plays recorded states back as sensor frames, one per read; keeps the commands written.
 #[derive(Debug, Clone)]
-pub struct ReplayHardware {
-    states: Vec<AntennaState>,
+pub struct ReplayHardware<'a> {
+    states: &'a [AntennaState],
     next: usize,
     tick_s: f64,
     /// The voltages the replayed engine commanded, one per tick.
     pub commands_v: Vec<[f64; 2]>,
 }
 
-impl ReplayHardware {
-    pub fn new(states: Vec<AntennaState>, tick_s: f64) -> Self {
-        let n = states.len();
+impl<'a> ReplayHardware<'a> {
+    pub fn new(states: &'a [AntennaState], tick_s: f64) -> Self {
         Self {
             states,
             next: 0,
             tick_s,
-            commands_v: Vec::with_capacity(n),
+            commands_v: Vec::with_capacity(states.len()),
         }
     }
     pub fn remaining(&self) -> usize {
@@ -83,12 +87,11 @@ impl ReplayHardware {
     }
 }
 
-impl Hardware for ReplayHardware {
+impl Hardware for ReplayHardware<'_> {
     fn read_sensors(&mut self) -> Result<SensorFrame, HardwareError> {
-        let s = self
-            .states
-            .get(self.next)
-            .ok_or_else(|| HardwareError::Fault("the log has ended".into()))?;
+        let s = self.states.get(self.next).ok_or(HardwareError::EndOfLog {
+            ticks: self.states.len() as u64,
+        })?;
         self.next += 1;
         Ok(frame_of(s))
     }
@@ -104,19 +107,6 @@ impl Hardware for ReplayHardware {
     fn tick_s(&self) -> f64 {
         self.tick_s
     }
-}
-
-/// The recorded command a state says came before its tick.
-pub fn command_of(s: &AntennaState) -> Option<AntennaCommand> {
-    (s.command_kind[0] != 0).then(|| AntennaCommand {
-        version: COMMAND_VERSION,
-        kind: s.command_kind[0],
-        id: s.command_id[0],
-        mode: s.command_mode[0],
-        reserved: 0,
-        target_rad: s.command_target_rad,
-        duration_s: s.command_duration_s[0],
-    })
 }
 
 /// The fields a replay does not reproduce: when the tick ran, not what it computed.
@@ -155,33 +145,15 @@ pub struct ReplayReport {
     pub run: RunReport,
 }
 
-struct ReplayObserver<'a> {
-    recorded: &'a [AntennaState],
-    builder: StateBuilder,
-    replayed: Vec<AntennaState>,
-}
-
-impl TickObserver for ReplayObserver<'_> {
-    fn before_step(&mut self, engine: &mut Engine) -> bool {
-        let i = self.replayed.len();
-        let Some(command) = self.recorded.get(i).and_then(command_of) else {
-            return false;
-        };
-        apply_command(engine, &mut self.builder, &command).1
-    }
-    fn observe(
-        &mut self,
-        tick: &TickInfo,
-        frame: &SensorFrame,
-        out: &EngineOutput,
-        v: TickVerdict,
-    ) {
-        let s = self
-            .builder
-            .build(tick, frame, out, v.safety_fault, v.cut, 0);
-        if self.replayed.len() < self.replayed.capacity() {
-            self.replayed.push(s);
-        }
+/// The engine a recorded run began with: one built with its exploration task when the first
+/// state runs a task that no command started, else a holding engine (a drive's or an
+/// operator's commands, replayed, start what they started).
+fn engine_for(first: &AntennaState, config: &Config) -> Result<Engine, EngineError> {
+    let started_by_command = first.command_kind[0] == kind::START_TASK;
+    if first.task_phase[0] != 0 && !started_by_command {
+        Engine::new(config)
+    } else {
+        Engine::holding(config)
     }
 }
 
@@ -204,46 +176,28 @@ pub fn replay(
     let config = match config {
         Some(c) => c,
         None => {
-            own = contents
-                .config()
-                .ok_or_else(|| ReplayError::NoConfig("no `antenna` metadata".into()))?
-                .map_err(ReplayError::NoConfig)?;
+            own = contents.config().ok_or(ReplayError::NoConfig)??;
             &own
         }
     };
-    // The recorded engine ran the exploration task from its first tick, or held still.
-    let mut engine = if first.task_phase[0] != 0 {
-        Engine::new(config)
-    } else {
-        Engine::holding(config)
-    }
-    .map_err(|e| ReplayError::Engine(e.to_string()))?;
-    let mut hardware = ReplayHardware::new(recorded.clone(), config.simulation.tick_s);
-    let mut observer = ReplayObserver {
-        recorded,
-        builder: StateBuilder::new(),
-        replayed: Vec::with_capacity(recorded.len()),
+    let mut engine = engine_for(first, config)?;
+    let mut hardware = ReplayHardware::new(recorded, config.simulation.tick_s);
+    let settings = Settings {
+        backend: "replay",
+        ..Settings::simulated(config)
     };
-    let runner = RunnerConfig {
-        period_ns: (config.simulation.tick_s * 1e9).round() as u64,
-        max_ticks: Some(recorded.len() as u64),
-        max_overruns: u64::MAX,
-        end_with_task: false,
-    };
-    let stop = AtomicBool::new(false);
-    let report = run(
+    let outcome = session::run(
         &mut hardware,
         &mut engine,
-        &mut SimulatedClock::new(),
-        &runner,
-        &SafetyMonitor::new(config),
-        &TimingStats::new(),
-        &stop,
-        &mut observer,
-    );
+        Drive::Replay(recorded),
+        &settings,
+        &AtomicBool::new(false),
+        (),
+    )?;
+    let replayed = outcome.states;
     let mut mismatched_ticks = 0;
     let mut first_mismatch = None;
-    for (a, b) in recorded.iter().zip(&observer.replayed) {
+    for (a, b) in recorded.iter().zip(&replayed) {
         let d = differing_fields(a, b);
         if !d.is_empty() {
             mismatched_ticks += 1;
@@ -251,16 +205,16 @@ pub fn replay(
         }
     }
     // A replay that stopped early differs at the first tick it did not reproduce.
-    if observer.replayed.len() < recorded.len() && first_mismatch.is_none() {
-        let t = recorded[observer.replayed.len()].tick[0];
+    if replayed.len() < recorded.len() && first_mismatch.is_none() {
+        let t = recorded[replayed.len()].tick[0];
         first_mismatch = Some((t, vec!["(not replayed)"]));
-        mismatched_ticks += (recorded.len() - observer.replayed.len()) as u64;
+        mismatched_ticks += (recorded.len() - replayed.len()) as u64;
     }
     Ok(ReplayReport {
-        ticks: observer.replayed.len() as u64,
+        ticks: replayed.len() as u64,
         mismatched_ticks,
         first_mismatch,
-        states: observer.replayed,
-        run: report,
+        states: replayed,
+        run: outcome.report,
     })
 }

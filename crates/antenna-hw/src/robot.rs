@@ -11,9 +11,52 @@ use std::time::Instant;
 
 use antenna_core::config::Config;
 
-use crate::drivers::netft::{NetFt, NetFtConfig, NetFtCounts};
-use crate::drivers::serial_board::{SerialBoard, SerialCounts};
-use crate::hardware::{Hardware, HardwareError, MotorCommand, SensorFrame, Wrench};
+use antenna_core::hardware::{Device, Hardware, HardwareError, MotorCommand, SensorFrame, Wrench};
+
+use crate::drivers::netft::{NetFt, NetFtConfig, NetFtCounts, NetFtError, NetFtFault};
+use crate::drivers::serial_board::{SerialBoard, SerialCounts, SerialError};
+
+/// The robot could not be opened or probed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RobotError {
+    #[error(transparent)]
+    Serial(#[from] SerialError),
+    #[error(transparent)]
+    NetFt(#[from] NetFtError),
+    #[error("the Net F/T address {0:?} is not an IP address with a port")]
+    BadAddress(String),
+    #[error(
+        "no data within {timeout_s} s: the board {}, the Net F/T {}",
+        if *.board_answered { "answered" } else { "was silent" },
+        if *.netft_answered { "answered" } else { "was silent" }
+    )]
+    Silent {
+        timeout_s: f64,
+        board_answered: bool,
+        netft_answered: bool,
+    },
+}
+
+/// The board's error on the tick path: its OS error, nothing allocated.
+fn board_error(e: SerialError) -> HardwareError {
+    match e {
+        SerialError::NonFiniteCommand { index, value } => {
+            HardwareError::NonFiniteCommand { index, value }
+        }
+        SerialError::Io {
+            operation,
+            kind,
+            errno,
+        } => HardwareError::Io {
+            device: Device::MotorBoard,
+            operation,
+            kind,
+            errno,
+        },
+        // Only `open` fails so.
+        SerialError::Open { .. } => unreachable!("an open board does not fail to open"),
+    }
+}
 
 /// The serial board and the Net F/T.
 #[derive(Debug)]
@@ -32,19 +75,18 @@ pub struct SerialNetFtHardware {
 
 impl SerialNetFtHardware {
     /// Open both devices (the configuration was validated).
-    pub fn open(config: &Config) -> Result<Self, HardwareError> {
+    pub fn open(config: &Config) -> Result<Self, RobotError> {
         let h = &config.hardware;
-        let board = SerialBoard::open(&h.serial_port, h.serial_baud)
-            .map_err(|e| HardwareError::Device(e.to_string()))?;
-        let address: SocketAddr = h.netft_address.parse().map_err(|_| {
-            HardwareError::Device(format!("bad Net F/T address {}", h.netft_address))
-        })?;
+        let board = SerialBoard::open(&h.serial_port, h.serial_baud)?;
+        let address: SocketAddr = h
+            .netft_address
+            .parse()
+            .map_err(|_| RobotError::BadAddress(h.netft_address.clone()))?;
         let mut ft_config = NetFtConfig::new(address);
         ft_config.counts_per_force = h.netft_counts_per_force;
         ft_config.counts_per_torque = h.netft_counts_per_torque;
         ft_config.silent_after_s = h.stale_after_s;
-        let ft =
-            NetFt::connect(ft_config, 0.0).map_err(|e| HardwareError::Device(e.to_string()))?;
+        let ft = NetFt::connect(ft_config, 0.0)?;
         Ok(Self {
             board,
             ft,
@@ -67,13 +109,11 @@ impl SerialNetFtHardware {
     }
 
     /// Wait up to `timeout_s` for data from both devices, moving nothing (for `antenna check`).
-    pub fn probe(&mut self, timeout_s: f64) -> Result<String, HardwareError> {
+    pub fn probe(&mut self, timeout_s: f64) -> Result<String, RobotError> {
         let start = Instant::now();
         let mut wrench = None;
         while start.elapsed().as_secs_f64() < timeout_s {
-            self.board
-                .poll()
-                .map_err(|e| HardwareError::Device(e.to_string()))?;
+            self.board.poll()?;
             if let Ok(Some(w)) = self.ft.poll(start.elapsed().as_secs_f64()) {
                 wrench = Some(w);
             }
@@ -89,44 +129,45 @@ impl SerialNetFtHardware {
             }
             std::thread::sleep(std::time::Duration::from_millis(1));
         }
-        Err(HardwareError::Device(format!(
-            "no data within {timeout_s} s: board {}, Net F/T {}",
-            if self.board.latest().is_some() {
-                "answered"
-            } else {
-                "silent"
-            },
-            if wrench.is_some() {
-                "answered"
-            } else {
-                "silent"
-            }
-        )))
+        Err(RobotError::Silent {
+            timeout_s,
+            board_answered: self.board.latest().is_some(),
+            netft_answered: wrench.is_some(),
+        })
     }
 }
 
 impl Hardware for SerialNetFtHardware {
     fn read_sensors(&mut self) -> Result<SensorFrame, HardwareError> {
         let now = self.start.elapsed().as_secs_f64();
-        let fresh = self
-            .board
-            .poll()
-            .map_err(|e| HardwareError::Device(e.to_string()))?;
+        let fresh = self.board.poll().map_err(board_error)?;
         if fresh > 0 {
             self.last_state_s = now;
         }
+        let age_s = now - self.last_state_s;
         let state = self
             .board
             .latest()
-            .filter(|_| now - self.last_state_s <= self.stale_after_s)
-            .ok_or_else(|| HardwareError::Device("the board's state is stale".into()))?;
+            .filter(|_| age_s <= self.stale_after_s)
+            .ok_or(HardwareError::Stale {
+                device: Device::MotorBoard,
+                age_s,
+                limit_s: self.stale_after_s,
+            })?;
         if state.watchdog_tripped {
-            return Err(HardwareError::Fault("the board's watchdog tripped".into()));
+            return Err(HardwareError::WatchdogTripped);
         }
         match self.ft.poll(now) {
             Ok(Some(w)) => self.wrench = w,
             Ok(None) => {}
-            Err(f) => return Err(HardwareError::Device(format!("Net F/T: {f:?}"))),
+            Err(NetFtFault::Status(status)) => return Err(HardwareError::SensorStatus { status }),
+            Err(NetFtFault::Silent(age_s)) => {
+                return Err(HardwareError::Stale {
+                    device: Device::ForceTorque,
+                    age_s,
+                    limit_s: self.stale_after_s,
+                });
+            }
         }
         let zero = *self.zero_counts.get_or_insert(state.encoder_counts);
         self.tick += 1;
@@ -144,12 +185,12 @@ impl Hardware for SerialNetFtHardware {
     fn write_command(&mut self, command: &MotorCommand) -> Result<(), HardwareError> {
         self.board
             .send(command.voltage_v, true)
-            .map_err(|e| HardwareError::Device(e.to_string()))
+            .map_err(board_error)
     }
     fn stop_motors(&mut self) -> Result<(), HardwareError> {
         let board = self.board.send([0.0; 2], false);
         let _ = self.ft.stop();
-        board.map_err(|e| HardwareError::Device(e.to_string()))
+        board.map_err(board_error)
     }
     fn tick_s(&self) -> f64 {
         self.tick_s

@@ -1,12 +1,15 @@
-//! The control system of section 3.2 in closed loop with the 100-element twin: the inner
-//! loops' step response, the paper's 45 degree moves, and robustness to a wrong model.
+//! The control system of section 3.2 in closed loop with the 100-element twin, the engine
+//! following each reference through the session and the runner: the inner loops' step
+//! response, the paper's 45 degree moves, and robustness to a wrong model.
 
-mod common;
+use std::sync::atomic::AtomicBool;
 
 use antenna_core::config::{Config, ControlMode};
-use antenna_core::control::Controller;
+use antenna_core::engine::Engine;
 use antenna_core::trajectory::{JointMove, ReferenceSample};
-use antenna_hw::twin::{ClosedLoopRun, ControlRecording, Plant, Recording, SIGNALS_F64};
+use antenna_hw::protocol::state::AntennaState;
+use antenna_hw::session::{self, Drive, Settings};
+use antenna_twin::{Plant, Recording, SIGNALS_F64, Signals, TruthRecorder};
 
 const TS: f64 = 1e-3;
 const DEG45: f64 = std::f64::consts::FRAC_PI_4;
@@ -19,30 +22,39 @@ fn signal<'a>(rec: &'a Recording, name: &str) -> &'a [f64] {
     &rec.f64s[i]
 }
 
-fn run(
-    plant_config: &Config,
-    controller_config: &Config,
+/// The engine follows `reference` on `plant` with `switches` (the engine's configuration may
+/// differ from the twin's: a wrong model); the states and the twin's truth (row k: tick k).
+fn follow(
+    plant: &mut Plant,
+    engine: &mut Engine,
+    engine_config: &Config,
     reference: &[[ReferenceSample; 2]],
-    impulse: Option<(usize, f64)>,
-) -> (Recording, ControlRecording, [f64; 2]) {
-    let mut plant = Plant::new(plant_config.clone()).unwrap();
-    let mut controller = Controller::new(controller_config).unwrap();
-    let rest_deflection = plant.truth().tip_deflection_m;
-    if let Some((plane, impulse_n_s)) = impulse {
-        plant
-            .apply_impulse(plane, plant_config.beam.length_m, impulse_n_s)
-            .unwrap();
-    }
-    let (rec, ctl, result) = plant.run_closed_loop(
-        &mut controller,
-        ClosedLoopRun {
-            reference,
-            mode_switches: &[],
-            point_arc_lengths_m: &[],
-        },
-    );
-    result.unwrap();
-    (rec, ctl, rest_deflection)
+    switches: &[(u64, ControlMode)],
+) -> (Vec<AntennaState>, Recording) {
+    let mut twin = TruthRecorder::new(plant, &[], Signals::all(), reference.len()).unwrap();
+    let drive = Drive::Follow {
+        reference,
+        mode_switches: switches,
+    };
+    let settings = Settings::simulated(engine_config);
+    let outcome = session::run(
+        &mut twin,
+        engine,
+        drive,
+        &settings,
+        &AtomicBool::new(false),
+        (),
+    )
+    .unwrap();
+    assert!(outcome.report.fault.is_none(), "{:?}", outcome.report);
+    assert_eq!(outcome.states.len(), reference.len());
+    (outcome.states, twin.finish().recording)
+}
+
+fn run(config: &Config, reference: &[[ReferenceSample; 2]]) -> (Vec<AntennaState>, Recording) {
+    let mut plant = Plant::new(config.clone()).unwrap();
+    let mut engine = Engine::holding(config).unwrap();
+    follow(&mut plant, &mut engine, config, reference, &[])
 }
 
 fn with_mode(mode: ControlMode) -> Config {
@@ -54,8 +66,8 @@ fn with_mode(mode: ControlMode) -> Config {
 /// Largest peak-to-peak excursion of any tip coordinate over [from, to] s (mm).
 fn tip_peak_to_peak_mm(rec: &Recording, from_s: f64, to_s: f64) -> f64 {
     let tip = signal(rec, "tip_position_m");
-    // Row k is the state at t = (k + 1) Ts.
-    let (a, b) = ((from_s / TS) as usize - 1, (to_s / TS) as usize - 1);
+    // Row k is the twin at t = k Ts, when the engine read its sensors at tick k.
+    let (a, b) = ((from_s / TS) as usize, (to_s / TS) as usize);
     (0..3)
         .map(|d| {
             let xs = (a..b).map(|k| tip[3 * k + d]);
@@ -73,8 +85,11 @@ fn residual_mm(end: [f64; 2], mode: ControlMode) -> f64 {
     let mv = JointMove::new([0.0, 0.0], end, MOVE_S, MOVE_START_S).unwrap();
     let done = mv.end_time_s();
     let reference = mv.references(((done + 2.1) / TS) as usize, TS);
-    let (rec, ctl, _) = run(&config, &config, &reference, None);
-    assert!(ctl.fault.iter().all(|f| *f == 0), "{mode:?} faulted");
+    let (states, rec) = run(&config, &reference);
+    assert!(
+        states.iter().all(|s| s.controller_fault[0] == 0),
+        "{mode:?} faulted"
+    );
     tip_peak_to_peak_mm(&rec, done + 0.3, done + 2.0)
 }
 
@@ -91,12 +106,17 @@ fn the_inner_loop_step_response_is_m_of_s_with_coulomb_friction_on() {
         for r in &mut reference[start..] {
             r[axis].position = step;
         }
-        let (rec, ctl, _) = run(&config, &config, &reference, None);
-        assert!(!ctl.saturated.iter().any(|s| *s), "the step saturated");
+        let (states, rec) = run(&config, &reference);
+        // Bits 1-2 of the fault flags: an actuator saturated.
+        assert!(
+            states.iter().all(|s| s.fault_flags[0] & 0b110 == 0),
+            "the step saturated"
+        );
         let theta = signal(&rec, "theta_rad");
         let mut worst: f64 = 0.0;
-        for k in start..ticks {
-            let t = (k + 1 - start) as f64 * TS;
+        // The step is the reference of tick `start`: the motor answers from the tick after.
+        for k in start + 1..ticks {
+            let t = (k - start) as f64 * TS;
             let m = step * (1.0 - (1.0 + 60.0 * t) * (-60.0 * t).exp());
             worst = worst.max((theta[2 * k + axis] - m).abs());
         }
@@ -133,33 +153,20 @@ fn envelope_after_a_blow(
     axis: usize,
 ) -> Vec<f64> {
     let mut plant = Plant::new(plant_config.clone()).unwrap();
-    let mut controller = Controller::new(controller_config).unwrap();
+    let mut engine = Engine::holding(controller_config).unwrap();
     let mut end = [0.0; 2];
     end[axis] = DEG45;
     let mv = JointMove::new([0.0, 0.0], end, MOVE_S, MOVE_START_S).unwrap();
     let blow_tick = 2500;
     let reference = mv.references(blow_tick, TS);
-    let run =
-        |plant: &mut Plant, controller: &mut Controller, reference: &[[ReferenceSample; 2]]| {
-            let (rec, ctl, result) = plant.run_closed_loop(
-                controller,
-                ClosedLoopRun {
-                    reference,
-                    mode_switches: &[],
-                    point_arc_lengths_m: &[],
-                },
-            );
-            result.unwrap();
-            assert!(ctl.fault.iter().all(|f| *f == 0));
-            rec
-        };
-    run(&mut plant, &mut controller, &reference);
+    follow(&mut plant, &mut engine, controller_config, &reference, &[]);
     let rest = plant.truth().tip_deflection_m[axis];
     plant
         .apply_impulse(axis, plant_config.beam.length_m, 4e-4)
         .unwrap();
+    // The same engine holds on, through the blow and the decay.
     let hold = vec![mv.sample(10.0); 4000];
-    let rec = run(&mut plant, &mut controller, &hold);
+    let (_, rec) = follow(&mut plant, &mut engine, controller_config, &hold, &[]);
     let d = signal(&rec, "tip_deflection_m");
     (0..8)
         .map(|w| {
@@ -172,7 +179,10 @@ fn envelope_after_a_blow(
 
 #[test]
 fn the_loop_stays_stable_with_a_wrong_beam_and_wrong_friction() {
-    let nominal = with_mode(ControlMode::Complete);
+    let mut nominal = with_mode(ControlMode::Complete);
+    // The blow rings the higher modes, whose base torque the runtime's conservative deflection
+    // bound reads as up to 10 cm on a softer beam: its cut is not what this test is about.
+    nominal.exploration.max_deflection = 0.5;
     let mut cases: Vec<(&str, Config)> = Vec::new();
     for (name, factor) in [("E -20 %", 0.8), ("E +20 %", 1.2)] {
         let mut c = nominal.clone();
@@ -215,23 +225,15 @@ fn a_mode_switch_in_the_middle_of_a_move_is_bumpless() {
     let mv = JointMove::new([0.0, 0.0], [DEG45, 0.0], MOVE_S, MOVE_START_S).unwrap();
     let reference = mv.references(2500, TS);
     let mut plant = Plant::new(config.clone()).unwrap();
-    let mut controller = Controller::new(&config).unwrap();
+    let mut engine = Engine::holding(&config).unwrap();
     let switches = [(700, ControlMode::Complete), (1400, ControlMode::Integer)];
-    let (rec, ctl, result) = plant.run_closed_loop(
-        &mut controller,
-        ClosedLoopRun {
-            reference: &reference,
-            mode_switches: &switches,
-            point_arc_lengths_m: &[],
-        },
-    );
-    result.unwrap();
-    assert_eq!(ctl.mode[699], 0);
-    assert_eq!(ctl.mode[700], 1);
-    assert_eq!(ctl.mode[1400], 2);
+    let (states, rec) = follow(&mut plant, &mut engine, &config, &reference, &switches);
+    assert_eq!(states[699].control_mode[0], 0);
+    assert_eq!(states[700].control_mode[0], 1);
+    assert_eq!(states[1400].control_mode[0], 2);
     // The motor reference moves as smoothly across the switches as elsewhere in the move.
-    let theta_ref = &ctl.f64s[0];
-    let step = |k: usize| (theta_ref[2 * k] - theta_ref[2 * (k - 1)]).abs();
+    let step =
+        |k: usize| (states[k].motor_reference_rad[0] - states[k - 1].motor_reference_rad[0]).abs();
     let typical = (600..700).map(step).fold(0.0, f64::max);
     for s in [700, 1400] {
         let jump = (s..s + 5).map(step).fold(0.0, f64::max);
@@ -240,9 +242,10 @@ fn a_mode_switch_in_the_middle_of_a_move_is_bumpless() {
             "switch at {s}: {jump} vs {typical}"
         );
     }
-    let volts = &ctl.f64s[2];
     assert!(
-        volts.iter().all(|v| v.abs() < 1.2),
+        states
+            .iter()
+            .all(|s| s.voltage_v.iter().all(|v| v.abs() < 1.2)),
         "a switch saturated a motor"
     );
     assert!(signal(&rec, "theta_rad").iter().all(|x| x.is_finite()));

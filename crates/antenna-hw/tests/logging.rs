@@ -1,15 +1,15 @@
-//! MCAP logs: a ten-minute run at 1 kHz has every tick, a log cut anywhere is read up to its
-//! last whole chunk (each chunk at most a second), `recover` makes a whole file of it, and a
-//! replay through the estimators reproduces the recording bit for bit (and sees a change).
-
-use std::process::Command;
+//! MCAP logs: a log cut anywhere is read up to its last whole chunk (each chunk at most a
+//! second), `recover` makes a whole file of it, and a replay through the estimators reproduces
+//! the recording bit for bit (and sees a change). (A ten-minute run through the binary is in
+//! `antenna-cli`'s tests.)
 
 use antenna_core::config::{Config, ObjectConfig};
 use antenna_core::engine::Engine;
-use antenna_hw::Plant;
-use antenna_hw::logging::{self, LogWriter, STATE_TOPIC};
+use antenna_hw::logging::{self, LogStates, LogWriter};
+use antenna_hw::protocol::meta::RunMeta;
 use antenna_hw::replay::replay;
-use antenna_hw::telemetry::ipc::RunMeta;
+use antenna_hw::session::{self, Drive, LogOutcome, Settings};
+use antenna_twin::Plant;
 
 fn temp(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("antenna-logging-{}", std::process::id()));
@@ -33,19 +33,29 @@ fn explored() -> Config {
     c
 }
 
-/// An exploration of the twin, logged; the log's path and the taps made.
+/// An exploration of the twin through the session, logged as the robot's recorder logs; the
+/// log's path and the taps made.
 fn logged_exploration(config: &Config, name: &str, seconds: f64) -> (std::path::PathBuf, usize) {
     let path = temp(name);
-    let mut writer = LogWriter::create(&path, &RunMeta::new(config, "twin")).unwrap();
-    let mut engine = Engine::new(config).unwrap();
+    let mut engine = Engine::holding(config).unwrap();
     let mut plant = Plant::new(config.clone()).unwrap();
-    let ticks = (seconds / config.simulation.tick_s) as usize;
-    let (_, _, found, result) =
-        plant.run_exploration_logged(&mut engine, ticks, &[], false, Some(&mut writer));
-    result.unwrap();
-    assert!(found.log_error.is_none());
-    writer.finish().unwrap();
-    (path, found.points.len())
+    let settings = Settings {
+        max_ticks: Some((seconds / config.simulation.tick_s).round() as u64),
+        log: Some(path.clone()),
+        keep_states: false,
+        ..Settings::simulated(config)
+    };
+    let outcome = session::run(
+        &mut plant,
+        &mut engine,
+        Drive::Explore,
+        &settings,
+        &std::sync::atomic::AtomicBool::new(false),
+        (),
+    )
+    .unwrap();
+    assert!(matches!(outcome.log, Some(Ok(LogOutcome::Written(_)))));
+    (path, outcome.taps.len())
 }
 
 /// A log cut at `bytes`: one that lost even its header reads as empty.
@@ -165,61 +175,14 @@ fn a_log_cut_anywhere_reads_up_to_its_last_whole_chunk_and_recovers() {
 }
 
 #[test]
-fn a_ten_minute_run_at_1khz_records_every_tick() {
-    let config = temp("sim.toml");
-    std::fs::write(&config, "[runtime]\npaced = false\n").unwrap();
-    let log = temp("ten-minutes.mcap");
-    let out = Command::new(env!("CARGO_BIN_EXE_antenna"))
-        .args(["run", "--duration", "600", "--no-publish", "--record"])
-        .arg(&log)
-        .arg("--config")
-        .arg(&config)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let contents = logging::read_log(&log).unwrap();
-    assert!(contents.truncated.is_none());
-    assert_eq!(contents.states.len(), 600_000);
-    assert!(contents.state_gaps().is_empty());
-    for (k, s) in contents.states.iter().enumerate() {
-        assert_eq!(s.tick[0], k as u64);
-        assert_eq!(s.sequence[0], k as u64);
-    }
-    let state = contents
-        .channels
-        .iter()
-        .find(|c| c.topic == STATE_TOPIC)
-        .unwrap();
-    assert_eq!(state.messages, 600_000);
-    assert_eq!(state.schema_encoding, "ros2msg");
-    // At least one chunk per second, so a crash would have lost at most one.
-    assert!(contents.whole_chunks >= 599, "{}", contents.whole_chunks);
-    let info = Command::new(env!("CARGO_BIN_EXE_antenna"))
-        .arg("info")
-        .arg(&log)
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&info.stdout);
-    assert!(
-        text.contains("600000 messages") && text.contains("gaps: 0"),
-        "{text}"
-    );
-}
-
-#[test]
 fn the_tick_that_cuts_the_motors_is_logged_with_its_fault() {
+    use antenna_hw::protocol::state::fault_bits;
     use antenna_hw::runtime::inject::{FaultInjector, Injection};
     use antenna_hw::runtime::{RunnerConfig, SafetyMonitor, SimulatedClock, TimingStats, run};
-    use antenna_hw::telemetry::Telemetry;
-    use antenna_hw::telemetry::state::fault_bits;
     let config = Config::default();
     let path = temp("cut-by-a-fault.mcap");
     let writer = LogWriter::create(&path, &RunMeta::new(&config, "twin")).unwrap();
-    let mut telemetry = Telemetry::new(None, Some(writer), 4);
+    let mut log = LogStates::new(writer);
     let plant = Plant::new(config.clone()).unwrap();
     let mut hw = FaultInjector::new(plant, Injection::NonFinite, 300, None);
     let mut engine = Engine::holding(&config).unwrap();
@@ -231,15 +194,15 @@ fn the_tick_that_cuts_the_motors_is_logged_with_its_fault() {
             period_ns: 1_000_000,
             max_ticks: Some(1_000),
             max_overruns: 100,
-            end_with_task: false,
         },
         &SafetyMonitor::new(&config),
         &TimingStats::new(),
         &std::sync::atomic::AtomicBool::new(false),
-        &mut telemetry,
+        (),
+        &mut log,
     );
     assert_eq!(report.fault_tick, Some(300));
-    telemetry.finish().unwrap();
+    log.finish().unwrap();
     let log = logging::read_log(&path).unwrap();
     assert_eq!(log.states.len(), 301, "ticks 0-299 and the tick that cut");
     let last = log.states.last().unwrap();

@@ -1,4 +1,5 @@
-//! A step of the twin allocates nothing, in free motion and in contact.
+//! The runner's tick loop allocates nothing, with the session's sources and observers; iceoryx2
+//! allocates one small block per published sample.
 
 mod common;
 
@@ -31,167 +32,13 @@ unsafe impl GlobalAlloc for Counting {
 static GLOBAL: Counting = Counting;
 
 #[test]
-fn steps_do_not_allocate() {
-    let mut c = quiet_config();
-    c.contact.friction_coefficient = 0.3;
-    c.sensors.force_torque.noise_enabled = true;
-    c.sensors.force_torque.band_noise_std_nm = 0.001;
-    c.objects
-        .push(antenna_core::config::ObjectConfig::Cylinder {
-            base_m: [0.6, 0.1, -0.3],
-            axis: [0.0, 0.0, 1.0],
-            radius_m: 0.02,
-            length_m: 0.6,
-        });
-    for mut t in [plant(c.clone()), modal(c)] {
-        let before = allocations();
-        let mut touched = false;
-        for k in 0..1500 {
-            t.step_voltage([if k < 400 { 0.9 } else { 0.0 }, 0.0])
-                .unwrap();
-            touched |= t.truth().contact.active;
-        }
-        // Imposed motion into a lasting contact: whole-tick steps, backups and restores.
-        let start = t.truth().theta_rad;
-        for k in 1..=1500 {
-            let s = (k as f64 / 1000.0).min(1.0);
-            // From wherever the voltages left it to 0.16 rad: about 2 cm into the cylinder's side.
-            let theta = start[0] + (0.16 - start[0]) * s * s * (3.0 - 2.0 * s);
-            t.step_prescribed(antenna_hw::PrescribedMotion {
-                theta_rad: [theta, 0.0],
-                ..Default::default()
-            })
-            .unwrap();
-            touched |= t.truth().contact.active;
-        }
-        let after = allocations();
-        assert!(touched, "the run must include contact");
-        assert_eq!(after - before, 0, "allocations during steps");
-    }
-}
-
-#[test]
-fn a_control_tick_does_not_allocate() {
-    use antenna_core::config::{Config, ControlMode, FractionalMethod};
-    use antenna_core::control::{ControlInput, Controller};
-    use antenna_core::trajectory::JointMove;
-    for method in [
-        FractionalMethod::Oustaloup,
-        FractionalMethod::GrunwaldLetnikov,
-    ] {
-        let mut config = Config::default();
-        config.control.fractional_method = method;
-        let mut controller = Controller::new(&config).unwrap();
-        let mut t = plant(config);
-        let mv = JointMove::new([0.0, 0.0], [0.5, 0.3], 1.2, 0.1).unwrap();
-        let before = allocations();
-        for k in 0..1500 {
-            if k == 700 {
-                controller.set_mode(ControlMode::Integer);
-            }
-            let frame = t.frame();
-            let input = ControlInput {
-                reference: mv.sample(k as f64 * 1e-3),
-                encoder_rad: frame.encoder_rad,
-                coupling_torque_nm: antenna_core::frames::coupling_torques(&frame.wrench.torque_nm),
-            };
-            let out = controller.step(&input);
-            t.step_voltage(out.voltage_v).unwrap();
-        }
-        let after = allocations();
-        assert_eq!(
-            after - before,
-            0,
-            "allocations during control ticks ({method:?})"
-        );
-    }
-}
-
-#[test]
-fn an_estimation_tick_does_not_allocate() {
-    use antenna_core::config::Config;
-    use antenna_core::estimation::contact::{ContactDetector, DetectorInput, DetectorSettings};
-    use antenna_core::estimation::position::BeamPositionEstimator;
-    let config = Config::default();
-    let estimator = BeamPositionEstimator::first_mode(&config.beam, 0.008).unwrap();
-    let mut detector = ContactDetector::new(DetectorSettings::paper(
-        config.beam.mass_kg(),
-        config.beam.length_m,
-        9.81,
-        1e-3,
-    ))
-    .unwrap();
-    let mut t = plant(config);
-    let frame = *t.frame();
-    let input = |f: &antenna_hw::SensorFrame| DetectorInput {
-        tick: f.tick,
-        encoder_rad: f.encoder_rad,
-        torque_nm: f.wrench.torque_nm,
-        force_n: f.wrench.force_n,
-    };
-    detector.start_at(&input(&frame));
-    let before = allocations();
-    let mut fired = 0;
-    for k in 0..1000 {
-        t.step_voltage([if k < 300 { 0.8 } else { 0.0 }, 0.0])
-            .unwrap();
-        let f = *t.frame();
-        let gamma = antenna_core::frames::coupling_torques(&f.wrench.torque_nm);
-        let tip = estimator.estimate(0.98, f.encoder_rad, gamma).unwrap();
-        assert!(tip.position_m.iter().all(|x| x.is_finite()));
-        fired += detector
-            .step(&input(&f))
-            .fired
-            .iter()
-            .filter(|x| **x)
-            .count();
-    }
-    assert_eq!(
-        allocations() - before,
-        0,
-        "allocations during estimation ticks"
-    );
-    // The voltage step is a violent free movement: the detectors see it (there is no object).
-    assert!(fired > 0);
-}
-
-#[test]
-fn an_engine_tick_with_its_exploration_task_does_not_allocate() {
-    use antenna_core::config::{Config, ObjectConfig};
-    use antenna_core::engine::Engine;
-    let mut config = Config::default();
-    config.exploration.points = 2;
-    config.exploration.hold_average_s = 0.5;
-    config.objects.push(ObjectConfig::Cylinder {
-        base_m: [0.67, 0.32, -0.2],
-        axis: [0.0, 0.0, 1.0],
-        radius_m: 0.03,
-        length_m: 0.4,
-    });
-    let mut engine = Engine::new(&config).unwrap();
-    let mut t = plant(config);
-    let before = allocations();
-    let mut phases = [false; 12];
-    for _ in 0..12_000 {
-        let f = *t.frame();
-        let out = engine.step(&f.engine_input());
-        phases[out.task.unwrap().phase.code() as usize] = true;
-        t.step_voltage(out.voltage_v).unwrap();
-    }
-    let after = allocations();
-    assert_eq!(after - before, 0, "allocations during engine ticks");
-    // The ticks went through every phase of a tap, so each was counted.
-    let seen = phases.iter().filter(|&&p| p).count();
-    assert!(seen >= 9, "phases seen: {phases:?}");
-}
-
-#[test]
 fn the_runners_tick_loop_does_not_allocate() {
     use antenna_core::config::Config;
     use antenna_core::engine::Engine;
     use antenna_hw::runtime::{
         RunnerConfig, SafetyMonitor, SimulatedClock, TimingStats, observe_fn, run,
     };
+    use antenna_hw::session::TapLog;
     let config = Config::default();
     let mut engine = Engine::new(&config).unwrap();
     let mut t = plant(config.clone());
@@ -202,10 +49,10 @@ fn the_runners_tick_loop_does_not_allocate() {
         period_ns: 1_000_000,
         max_ticks: Some(5_000),
         max_overruns: 100,
-        end_with_task: false,
     };
     let mut clock = SimulatedClock::new();
     let mut last: f64 = 0.0;
+    let mut taps = TapLog::with_room(16);
     let before = allocations();
     let report = run(
         &mut t,
@@ -215,7 +62,11 @@ fn the_runners_tick_loop_does_not_allocate() {
         &monitor,
         &stats,
         &stop,
-        observe_fn(|_, f, _| last = f64::max(last, f.encoder_rad[0])),
+        (),
+        (
+            &mut taps,
+            observe_fn(|tick| last = f64::max(last, tick.state.encoder_rad[0])),
+        ),
     );
     let after = allocations();
     assert!(report.fault.is_none());
@@ -224,69 +75,70 @@ fn the_runners_tick_loop_does_not_allocate() {
     assert_eq!(after - before, 0, "allocations in the runner's loop");
 }
 
-/// The telemetry observer (state building, command polling) allocates nothing; iceoryx2
-/// 0.10's loan allocates one small reference-counted block per published sample (its
-/// `ChunkMutSharedState`), exactly one, served by the allocator's thread cache, and a new
-/// subscriber's connection allocates once.
+/// Publishing every tick's state and polling for commands, through the runner as the robot
+/// does: iceoryx2 0.10's loan allocates one small reference-counted block per published sample
+/// (its `ChunkMutSharedState`), exactly one, served by the allocator's thread cache, and a new
+/// subscriber's connection allocates once; nothing else allocates.
 #[test]
 fn telemetry_allocates_only_iceoryx2s_one_block_per_published_sample() {
     use antenna_core::config::Config;
     use antenna_core::engine::Engine;
+    use antenna_hw::protocol::meta::RunMeta;
     use antenna_hw::runtime::{RunnerConfig, SafetyMonitor, SimulatedClock, TimingStats, run};
-    use antenna_hw::telemetry::ipc::{EngineEndpoint, RunMeta, StateSubscriber};
-    use antenna_hw::telemetry::{AntennaState, Telemetry};
+    use antenna_hw::telemetry::ipc::{EngineEndpoint, META_CONNECT_TICKS, StateSubscriber};
+    use antenna_hw::telemetry::{Commands, Publish};
     let config = Config::default();
-    let runner = RunnerConfig {
-        period_ns: 1_000_000,
-        max_ticks: Some(3_000),
-        max_overruns: 100,
-        end_with_task: false,
-    };
     let (monitor, stats) = (SafetyMonitor::new(&config), TimingStats::new());
     let stop = std::sync::atomic::AtomicBool::new(false);
-    // The observer without an endpoint: nothing at all.
-    let mut telemetry = Telemetry::new(None, None, 16);
+    let prefix = format!("noalloc-{}", std::process::id());
+    let endpoint = EngineEndpoint::create(&prefix, &RunMeta::new(&config, "test")).unwrap();
+    let subscriber = StateSubscriber::open(&prefix, 4096).unwrap().unwrap();
     let mut engine = Engine::new(&config).unwrap();
     let mut t = plant(config.clone());
     let mut clock = SimulatedClock::new();
+    let mut publish = Publish::new(&endpoint);
+    let mut commands = Commands::new(&endpoint);
+    // Connecting a new subscriber allocates (once per subscriber, in iceoryx2): the state's at
+    // the first sample, the meta's within META_CONNECT_TICKS.
+    let warm_up = 2 * META_CONNECT_TICKS as u64;
+    let runner = |ticks| RunnerConfig {
+        period_ns: 1_000_000,
+        max_ticks: Some(ticks),
+        max_overruns: 100,
+    };
+    run(
+        &mut t,
+        &mut engine,
+        &mut clock,
+        &runner(warm_up),
+        &monitor,
+        &stats,
+        &stop,
+        &mut commands,
+        &mut publish,
+    );
     let before = allocations();
     let report = run(
         &mut t,
         &mut engine,
         &mut clock,
-        &runner,
+        &runner(2_000),
         &monitor,
         &stats,
         &stop,
-        &mut telemetry,
+        &mut commands,
+        &mut publish,
     );
-    assert_eq!(allocations() - before, 0, "allocations in the observer");
-    assert!(report.fault.is_none() && telemetry.samples() == 3_000);
-    // Publishing and polling for commands, with a subscriber connected.
-    let prefix = format!("noalloc-{}", std::process::id());
-    let endpoint = EngineEndpoint::create(&prefix, &RunMeta::new(&config, "test")).unwrap();
-    let subscriber = StateSubscriber::open(&prefix, 4096).unwrap().unwrap();
-    let state = AntennaState::default();
-    // Connecting a new subscriber allocates (once per subscriber, in iceoryx2): the state's
-    // at the first sample, the meta's within META_CONNECT_TICKS.
-    for _ in 0..2 * antenna_hw::telemetry::ipc::META_CONNECT_TICKS {
-        endpoint.publish(&state).unwrap();
-    }
-    let before = allocations();
-    for _ in 0..2_000 {
-        endpoint.publish(&state).unwrap();
-        endpoint
-            .serve_commands(|_| unreachable!("no command"))
-            .unwrap();
-    }
     assert_eq!(
         allocations() - before,
         2_000,
         "one block per sample, none else"
     );
+    assert!(report.fault.is_none() && publish.failures == 0);
+    assert!(commands.first_error.is_none());
     let mut received = 0;
     while subscriber.receive().unwrap().is_some() {
         received += 1;
     }
-    assert_eq!(received, 2_032);
+    assert_eq!(received, 2_000 + warm_up);
 }

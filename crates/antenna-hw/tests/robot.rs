@@ -14,12 +14,13 @@ use std::time::Duration;
 
 use antenna_core::config::{Config, HardwareBackend};
 use antenna_core::engine::Engine;
+use antenna_core::hardware::{Device, HardwareError};
 use antenna_hw::drivers::framing::{FrameDecoder, MAX_FRAME, encode_frame};
 use antenna_hw::drivers::netft::RdtRecord;
 use antenna_hw::drivers::serial_board::{BoardCommand, BoardState};
 use antenna_hw::robot::SerialNetFtHardware;
 use antenna_hw::runtime::{
-    MonotonicClock, RunnerConfig, SafetyMonitor, TimingStats, observe_fn, run,
+    MonotonicClock, RunnerConfig, SafetyFault, SafetyMonitor, TimingStats, observe_fn, run,
 };
 use pty::pty;
 
@@ -100,14 +101,14 @@ fn the_engine_runs_on_the_board_and_the_sensor_and_cuts_when_the_board_falls_sil
             period_ns: 1_000_000,
             max_ticks: Some(2_000),
             max_overruns: 10_000,
-            end_with_task: false,
         },
         &SafetyMonitor::new(&config),
         &stats,
         &AtomicBool::new(false),
-        observe_fn(|t, f, _| {
-            frames.push(*f);
-            if t.index == 400 {
+        (),
+        observe_fn(|t| {
+            frames.push(*t.frame);
+            if t.info.index == 400 {
                 // The board falls silent.
                 silence.store(false, Ordering::Relaxed);
             }
@@ -115,7 +116,17 @@ fn the_engine_runs_on_the_board_and_the_sensor_and_cuts_when_the_board_falls_sil
     );
     let fault = report.fault.clone().expect("the silent board is a fault");
     assert_eq!(fault.name(), "hardware");
-    assert!(fault.to_string().contains("stale"), "{fault}");
+    assert!(
+        matches!(
+            fault,
+            SafetyFault::Hardware(HardwareError::Stale {
+                device: Device::MotorBoard,
+                ..
+            })
+        ),
+        "{fault}"
+    );
+    assert!(fault.to_string().contains("nothing new"), "{fault}");
     assert!(report.motors_stopped);
     // What the engine read: the board's (relative) encoders and the sensor's wrench.
     let last = frames.last().unwrap();

@@ -10,9 +10,9 @@ use antenna_hw::Hardware;
 use antenna_hw::runtime::inject::{FaultInjector, Injection};
 use antenna_hw::runtime::{
     MonotonicClock, Reaction, RunReport, RunnerConfig, SafetyFault, SafetyMonitor, SimulatedClock,
-    TickInfo, TimingStats, observe_fn, run,
+    Source, Step, TickInfo, TimingStats, observe_fn, run,
 };
-use antenna_hw::twin::Plant;
+use antenna_twin::Plant;
 
 const PERIOD: u64 = 1_000_000;
 
@@ -21,12 +21,21 @@ fn runner(ticks: u64) -> RunnerConfig {
         period_ns: PERIOD,
         max_ticks: Some(ticks),
         max_overruns: 100,
-        end_with_task: false,
     }
 }
 
-/// Run `engine` on the (possibly faulty) twin with a simulated clock; the report, the ticks'
-/// timing and the twin's commanded voltage after.
+/// Ends the run when the engine's task has ended (the engine is built with its task).
+struct UntilTheTaskEnds;
+
+impl Source for UntilTheTaskEnds {
+    fn before_step(&mut self, _: &mut Step<'_>) {}
+    fn done(&self, engine: &Engine) -> bool {
+        engine.task().is_some_and(|t| t.is_finished())
+    }
+}
+
+/// Run `engine` on the (possibly faulty) twin with a simulated clock; the report, the timing
+/// of the ticks that wrote their command, and the twin's commanded voltage after.
 fn simulate(
     config: &Config,
     engine: &mut Engine,
@@ -50,7 +59,12 @@ fn simulate(
         &SafetyMonitor::new(config),
         &stats,
         &stop,
-        observe_fn(|t, _, _| ticks.push(*t)),
+        UntilTheTaskEnds,
+        observe_fn(|t| {
+            if !t.verdict.cut {
+                ticks.push(t.info)
+            }
+        }),
     );
     let commanded = hw.inner.commanded_voltage_v();
     (report, ticks, commanded)
@@ -175,8 +189,7 @@ fn a_wrench_at_the_end_of_its_range_retracts_the_exploration() {
     let mut config = Config::default();
     config.simulation.plant = PlantKind::Modal;
     let mut engine = Engine::new(&config).unwrap();
-    let mut r = runner(20_000);
-    r.end_with_task = true;
+    let r = runner(20_000);
     let (report, ticks, commanded) = simulate(
         &config,
         &mut engine,
@@ -211,8 +224,7 @@ fn an_over_deflected_beam_retracts_the_exploration() {
             length_m: 0.4,
         });
     let mut engine = Engine::new(&config).unwrap();
-    let mut r = runner(30_000);
-    r.end_with_task = true;
+    let r = runner(30_000);
     let (report, _, commanded) = simulate(&config, &mut engine, None, r);
     assert_eq!(report.fault.as_ref().map(|f| f.name()), Some("deflection"));
     assert_eq!(
@@ -242,7 +254,8 @@ fn a_paced_second_keeps_its_period_on_the_monotonic_clock() {
         &SafetyMonitor::new(&config),
         &stats,
         &AtomicBool::new(false),
-        observe_fn(|t, _, _| deadlines.push((t.deadline_ns, t.wake_ns))),
+        (),
+        observe_fn(|t| deadlines.push((t.info.deadline_ns, t.info.wake_ns))),
     );
     let t = report.timing;
     // Whatever the machine's load, deadlines stay on the period grid: every tick ran or was
@@ -277,7 +290,8 @@ fn the_statistics_can_be_read_while_the_run_goes() {
                 &monitor,
                 &stats,
                 &stop,
-                observe_fn(|_, _, _| {}),
+                (),
+                (),
             )
         });
         let mut seen = Vec::new();

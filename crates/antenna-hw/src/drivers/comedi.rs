@@ -12,7 +12,9 @@ use std::ffi::{CStr, CString, c_char, c_int, c_uint, c_void};
 
 use antenna_core::config::Config;
 
-use crate::hardware::{Hardware, HardwareError, LimitSwitches, MotorCommand, SensorFrame, Wrench};
+use antenna_core::hardware::{
+    Device, Hardware, HardwareError, LimitSwitches, MotorCommand, SensorFrame, Wrench,
+};
 
 type Lsampl = c_uint;
 
@@ -63,10 +65,35 @@ pub const DIO: c_uint = 2;
 pub const COUNTERS: [c_uint; 2] = [11, 12];
 const AREF_GROUND: c_uint = 0;
 
-fn last_error(call: &str) -> HardwareError {
-    // SAFETY: comedi_strerror returns a static string for any errno.
-    let msg = unsafe { CStr::from_ptr(comedi_strerror(comedi_errno())) };
-    HardwareError::Device(format!("comedi {call}: {}", msg.to_string_lossy()))
+/// A card that could not be opened.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ComediError {
+    #[error("comedi: the device path {0:?} holds a NUL byte")]
+    NulInPath(String),
+    #[error("comedi: cannot open {path}: {reason} (error {code})")]
+    Open {
+        path: String,
+        reason: String,
+        code: i32,
+    },
+}
+
+/// The last comedi call's failure, on the tick path: its code, nothing allocated.
+fn last_error(operation: &'static str) -> HardwareError {
+    // SAFETY: comedi_errno reads the library's thread-local error number.
+    let code = unsafe { comedi_errno() };
+    HardwareError::Driver {
+        device: Device::Daq,
+        operation,
+        code,
+    }
+}
+
+/// The words for a comedi error code.
+fn describe(code: c_int) -> String {
+    // SAFETY: comedi_strerror returns a static string for any code.
+    let msg = unsafe { CStr::from_ptr(comedi_strerror(code)) };
+    msg.to_string_lossy().into_owned()
 }
 
 /// The F/T transducer's wrench from its six gauge voltages.
@@ -81,24 +108,26 @@ pub fn apply_calibration(matrix: &[[f64; 6]; 6], volts: &[f64; 6]) -> Wrench {
     }
 }
 
-/// One opened comedi device.
+/// One opened comedi card.
 #[derive(Debug)]
-struct Device {
+struct Card {
     handle: *mut c_void,
     path: String,
 }
 
-impl Device {
-    fn open(path: &str) -> Result<Self, HardwareError> {
-        let c =
-            CString::new(path).map_err(|_| HardwareError::Device("NUL in a device path".into()))?;
+impl Card {
+    fn open(path: &str) -> Result<Self, ComediError> {
+        let c = CString::new(path).map_err(|_| ComediError::NulInPath(path.into()))?;
         // SAFETY: c is a valid NUL-terminated path.
         let handle = unsafe { comedi_open(c.as_ptr()) };
         if handle.is_null() {
-            let HardwareError::Device(m) = last_error("open") else {
-                unreachable!()
-            };
-            return Err(HardwareError::Device(format!("{path}: {m}")));
+            // SAFETY: comedi_errno reads the library's thread-local error number.
+            let code = unsafe { comedi_errno() };
+            return Err(ComediError::Open {
+                path: path.into(),
+                reason: describe(code),
+                code,
+            });
         }
         Ok(Self {
             handle,
@@ -152,7 +181,7 @@ impl Device {
     }
 }
 
-impl Drop for Device {
+impl Drop for Card {
     fn drop(&mut self) {
         // SAFETY: the handle is open and closed once.
         unsafe { comedi_close(self.handle) };
@@ -160,13 +189,13 @@ impl Drop for Device {
 }
 
 // SAFETY: a comedi handle is used from one thread at a time (the runner's).
-unsafe impl Send for Device {}
+unsafe impl Send for Card {}
 
 /// The two cards as a `Hardware` backend.
 #[derive(Debug)]
 pub struct ComediHardware {
-    motion: Device,
-    ft: Device,
+    motion: Card,
+    ft: Card,
     calibration: [[f64; 6]; 6],
     counts_per_rad: [f64; 2],
     output_scale: [f64; 2],
@@ -175,11 +204,11 @@ pub struct ComediHardware {
 }
 
 impl ComediHardware {
-    pub fn open(config: &Config) -> Result<Self, HardwareError> {
+    pub fn open(config: &Config) -> Result<Self, ComediError> {
         let h = &config.hardware;
         Ok(Self {
-            motion: Device::open(&h.comedi_motion_device)?,
-            ft: Device::open(&h.comedi_ft_device)?,
+            motion: Card::open(&h.comedi_motion_device)?,
+            ft: Card::open(&h.comedi_ft_device)?,
             calibration: h.ft_calibration,
             counts_per_rad: h.encoder_counts_per_rad,
             output_scale: h.motor_output_scale,

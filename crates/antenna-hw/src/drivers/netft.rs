@@ -19,7 +19,7 @@
 
 use std::net::{SocketAddr, UdpSocket};
 
-use crate::hardware::Wrench;
+use antenna_core::hardware::Wrench;
 
 pub const RDT_PORT: u16 = 49152;
 pub const RDT_HEADER: u16 = 0x1234;
@@ -53,10 +53,17 @@ impl NetFtConfig {
 pub enum NetFtError {
     #[error("Net F/T at {address}: {reason}")]
     Connect { address: SocketAddr, reason: String },
-    #[error("Net F/T configuration: {0}")]
-    Config(String),
-    #[error("Net F/T I/O: {0}")]
-    Io(String),
+    #[error(
+        "Net F/T configuration: counts per force and per torque must be positive, got {force} and {torque}"
+    )]
+    Counts { force: f64, torque: f64 },
+    #[error("Net F/T configuration: silent_after_s must be positive, got {0}")]
+    Silence(f64),
+    #[error("Net F/T I/O: {kind} (os error {errno})")]
+    Io {
+        kind: std::io::ErrorKind,
+        errno: i32,
+    },
 }
 
 /// A fault of the sensor, latched.
@@ -151,15 +158,13 @@ impl NetFt {
             && config.counts_per_force.is_finite()
             && config.counts_per_torque.is_finite())
         {
-            return Err(NetFtError::Config(
-                "counts per force and per torque must be positive".into(),
-            ));
+            return Err(NetFtError::Counts {
+                force: config.counts_per_force,
+                torque: config.counts_per_torque,
+            });
         }
         if !(config.silent_after_s.is_finite() && config.silent_after_s > 0.0) {
-            return Err(NetFtError::Config(format!(
-                "silent_after_s must be positive, got {}",
-                config.silent_after_s
-            )));
+            return Err(NetFtError::Silence(config.silent_after_s));
         }
         let err = |e: std::io::Error| NetFtError::Connect {
             address: config.address,
@@ -192,7 +197,10 @@ impl NetFt {
         self.socket
             .send(&request(command, samples))
             .map(|_| ())
-            .map_err(|e| NetFtError::Io(e.to_string()))
+            .map_err(|e| NetFtError::Io {
+                kind: e.kind(),
+                errno: e.raw_os_error().unwrap_or(0),
+            })
     }
 
     /// Stop the stream (every exit path should).

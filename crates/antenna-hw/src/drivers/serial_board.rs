@@ -18,7 +18,7 @@ use std::ffi::CString;
 use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
 
 use super::framing::{FrameDecoder, MAX_FRAME, encode_frame};
-use crate::hardware::LimitSwitches;
+use antenna_core::hardware::LimitSwitches;
 
 pub const COMMAND: u8 = 0x01;
 pub const STATE: u8 = 0x81;
@@ -29,10 +29,24 @@ pub const STATE_LEN: usize = 12;
 pub enum SerialError {
     #[error("serial port {path}: {reason}")]
     Open { path: String, reason: String },
-    #[error("serial I/O: {0}")]
-    Io(String),
+    #[error("serial {operation}: {kind} (os error {errno})")]
+    Io {
+        operation: &'static str,
+        kind: std::io::ErrorKind,
+        errno: i32,
+    },
     #[error("motor command {index} is not finite ({value})")]
     NonFiniteCommand { index: usize, value: f64 },
+}
+
+impl SerialError {
+    fn io(operation: &'static str, e: &std::io::Error) -> Self {
+        SerialError::Io {
+            operation,
+            kind: e.kind(),
+            errno: e.raw_os_error().unwrap_or(0),
+        }
+    }
 }
 
 /// What the board last reported.
@@ -233,7 +247,7 @@ impl SerialBoard {
                 if e.kind() == std::io::ErrorKind::WouldBlock {
                     break;
                 }
-                return Err(SerialError::Io(e.to_string()));
+                return Err(SerialError::io("read", &e));
             }
             if n == 0 {
                 break;
@@ -289,7 +303,7 @@ impl SerialBoard {
                 self.counts.commands_dropped += 1;
                 return Ok(());
             }
-            return Err(SerialError::Io(e.to_string()));
+            return Err(SerialError::io("write", &e));
         }
         if (written as usize) < n {
             // A partial frame: the board drops it at the next delimiter.

@@ -22,8 +22,8 @@ use std::path::{Path, PathBuf};
 use mcap::records::{MessageHeader, Metadata, Record};
 use mcap::{Compression, WriteOptions, Writer};
 
-use crate::telemetry::ipc::RunMeta;
-use crate::telemetry::state::{
+use crate::protocol::meta::RunMeta;
+use crate::protocol::state::{
     AntennaState, STATE_SCHEMA_NAME, STATE_TYPE_NAME, STATE_VERSION, ros2_message_definition,
 };
 
@@ -63,6 +63,9 @@ pub enum LogError {
     },
     #[error("{path}: not an antenna log: {detail}")]
     NotAntennaLog { path: PathBuf, detail: String },
+    /// Writing failed at a tick (a full disk, say): the log ends there, the run went on.
+    #[error("the log stopped at tick {tick}: {source}")]
+    StoppedAt { tick: u64, source: Box<LogError> },
 }
 
 /// What a finished log holds.
@@ -248,6 +251,47 @@ impl LogWriter {
     }
 }
 
+/// The runner's observer that writes every tick's state to a log in the tick thread: for a
+/// simulated run, which has no deadline to keep (a paced run records from a subscriber thread,
+/// `recorder`). A failure to write ends the log, never the run: the antenna must not stop
+/// because a disk is full.
+pub struct LogStates {
+    writer: Option<LogWriter>,
+    error: Option<LogError>,
+}
+
+impl LogStates {
+    pub fn new(writer: LogWriter) -> Self {
+        Self {
+            writer: Some(writer),
+            error: None,
+        }
+    }
+
+    /// Close the log: its summary, or the error that stopped it.
+    pub fn finish(self) -> Result<LogSummary, LogError> {
+        match (self.error, self.writer) {
+            (Some(e), _) => Err(e),
+            (None, Some(w)) => w.finish(),
+            (None, None) => unreachable!("a log stops only with an error"),
+        }
+    }
+}
+
+impl crate::runtime::TickObserver for LogStates {
+    fn observe(&mut self, tick: &crate::runtime::Tick<'_>) {
+        if let Some(writer) = self.writer.as_mut()
+            && let Err(e) = writer.write_state(tick.state)
+        {
+            self.error = Some(LogError::StoppedAt {
+                tick: tick.frame.tick,
+                source: Box::new(e),
+            });
+            self.writer = None;
+        }
+    }
+}
+
 fn phase_name(code: u32) -> &'static str {
     use antenna_core::exploration::Phase;
     match code {
@@ -343,7 +387,7 @@ fn events_between(
             json!({"code": s.safety_fault[0]}),
         ));
     }
-    let cut = crate::telemetry::state::fault_bits::CUT;
+    let cut = crate::protocol::state::fault_bits::CUT;
     if s.fault_flags[0] & cut != 0 && p.fault_flags[0] & cut == 0 {
         events.push(("cut", "motors cut".into(), json!({})));
     }
@@ -398,9 +442,11 @@ struct RawMessage {
 
 impl LogContents {
     /// The run's configuration from the metadata.
-    pub fn config(&self) -> Option<Result<antenna_core::config::Config, String>> {
+    pub fn config(
+        &self,
+    ) -> Option<Result<antenna_core::config::Config, antenna_core::config::ConfigError>> {
         let toml = self.metadata.get(METADATA_NAME)?.get("config_toml")?;
-        Some(antenna_core::config::Config::from_toml_str(toml).map_err(|e| e.to_string()))
+        Some(antenna_core::config::Config::from_toml_str(toml))
     }
     /// Samples missing from the state sequence, as (after this sequence, how many).
     pub fn state_gaps(&self) -> Vec<(u64, u64)> {

@@ -6,7 +6,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use super::{LogError, LogSummary, LogWriter};
-use crate::telemetry::ipc::{IpcError, MAX_SUBSCRIBER_BUFFER, RunMeta, StateSubscriber};
+use crate::protocol::meta::RunMeta;
+use crate::telemetry::ipc::{IpcError, MAX_SUBSCRIBER_BUFFER, StateSubscriber};
 
 /// How often the recorder drains its buffer when it is empty.
 pub const POLL: Duration = Duration::from_millis(10);

@@ -9,7 +9,8 @@ pub trait Clock {
     fn sleep_until(&mut self, deadline_ns: u64);
 }
 
-fn monotonic_ns() -> u64 {
+/// CLOCK_MONOTONIC in ns (the clock subscribers in other processes read too).
+pub fn monotonic_ns() -> u64 {
     let mut ts = libc::timespec {
         tv_sec: 0,
         tv_nsec: 0,

@@ -3,7 +3,7 @@
 //! (`antenna run --inject KIND@TICK`).
 
 use super::clock::SimulatedClock;
-use crate::hardware::{Hardware, HardwareError, MotorCommand, SensorFrame};
+use antenna_core::hardware::{Hardware, HardwareError, MotorCommand, SensorFrame};
 
 /// What to inject.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -76,7 +76,7 @@ impl<H: Hardware> Hardware for FaultInjector<H> {
         match self.injection {
             Injection::NonFinite => frame.encoder_rad[0] = f64::NAN,
             Injection::Stale => {
-                return Err(HardwareError::Device(format!("no fresh data at read {k}")));
+                return Err(HardwareError::Injected { read: k });
             }
             Injection::LimitSwitch => frame.limit_switches.azimuth_max = true,
             Injection::WrenchRange => frame.wrench_saturated = true,

@@ -1,8 +1,9 @@
 //! The robot's runtime: the 1 kHz runner with its clock, timing statistics, real-time setup,
 //! signal handling and the safety monitor.
 //!
-//! - [`runner`]: the loop: absolute deadlines, the overrun policy, safety every tick, zero volts
-//!   on every way out (a fault, the end, SIGINT/SIGTERM, a panic).
+//! - [`runner`]: the loop every run goes through: absolute deadlines, the overrun policy, the
+//!   [`Source`] that drives the engine, safety every tick, the tick's record to the
+//!   [`TickObserver`]s, zero volts on every way out (a fault, the end, SIGINT/SIGTERM, a panic).
 //! - [`clock`]: the monotonic clock (`clock_nanosleep` with `TIMER_ABSTIME`), a simulated one,
 //!   and the naive relative sleep the benchmark compares against.
 //! - [`stats`]: jitter and work histograms, lock-free, readable while the run goes.
@@ -21,7 +22,8 @@ pub mod stats;
 
 pub use clock::{Clock, MonotonicClock, RelativeSleepClock, SimulatedClock};
 pub use runner::{
-    ObserveFn, RunReport, RunnerConfig, TickInfo, TickObserver, TickVerdict, observe_fn, run,
+    ObserveFn, RunEnd, RunReport, RunnerConfig, Source, Step, Tick, TickInfo, TickObserver,
+    TickVerdict, observe_fn, run,
 };
 pub use safety::{Reaction, SafetyFault, SafetyMonitor};
 pub use stats::{TimingSnapshot, TimingStats};

@@ -17,8 +17,9 @@
 
 use antenna_core::config::Config;
 use antenna_core::engine::EngineOutput;
+use antenna_core::hardware::HardwareError;
 
-use crate::hardware::SensorFrame;
+use antenna_core::hardware::SensorFrame;
 
 /// What went wrong.
 #[derive(Debug, Clone, PartialEq)]
@@ -28,7 +29,7 @@ pub enum SafetyFault {
     Deflection { bound_m: f64 },
     WrenchRange,
     NonFiniteSensor,
-    Hardware(String),
+    Hardware(HardwareError),
     Overruns(u64),
     Panic(String),
 }

@@ -11,7 +11,7 @@ extern "C" fn on_signal(_: libc::c_int) {
 }
 
 /// Install the handlers (idempotent).
-pub fn install() -> Result<(), String> {
+pub fn install() -> std::io::Result<()> {
     for sig in [libc::SIGINT, libc::SIGTERM] {
         // SAFETY: sigaction with a handler that only touches an atomic.
         let r = unsafe {
@@ -21,7 +21,7 @@ pub fn install() -> Result<(), String> {
             libc::sigaction(sig, &action, std::ptr::null_mut())
         };
         if r != 0 {
-            return Err(format!("sigaction: {}", std::io::Error::last_os_error()));
+            return Err(std::io::Error::last_os_error());
         }
     }
     Ok(())

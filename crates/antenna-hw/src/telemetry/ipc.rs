@@ -17,8 +17,9 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 
-use super::command::{AntennaCommand, CommandReply};
-use super::state::AntennaState;
+use crate::protocol::command::{AntennaCommand, CommandReply};
+use crate::protocol::meta::RunMeta;
+use crate::protocol::state::AntennaState;
 
 /// The largest subscriber buffer a subscriber may ask for (4 s at 1 kHz).
 pub const MAX_SUBSCRIBER_BUFFER: usize = 4096;
@@ -46,38 +47,6 @@ pub enum IpcError {
     Receive { service: String, detail: String },
     #[error("the meta service's payload is not the JSON of a run: {0}")]
     BadMeta(String),
-}
-
-/// What a late subscriber (the recorder, say) needs to know about the run.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct RunMeta {
-    /// The antenna software's version.
-    pub software_version: String,
-    /// The run's configuration, as TOML.
-    pub config_toml: String,
-    pub state_type_name: String,
-    pub state_version: u32,
-    pub state_size: usize,
-    /// What runs: "twin", "serial_netft", "comedi".
-    pub backend: String,
-    /// Wall-clock start (ns since the Unix epoch).
-    pub started_unix_ns: u64,
-}
-
-impl RunMeta {
-    pub fn new(config: &antenna_core::config::Config, backend: &str) -> Self {
-        Self {
-            software_version: env!("CARGO_PKG_VERSION").into(),
-            config_toml: config.to_toml_string(),
-            state_type_name: super::state::STATE_TYPE_NAME.into(),
-            state_version: super::state::STATE_VERSION,
-            state_size: AntennaState::SIZE,
-            backend: backend.into(),
-            started_unix_ns: std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map_or(0, |d| d.as_nanos() as u64),
-        }
-    }
 }
 
 /// The service names under `prefix`.
@@ -221,7 +190,7 @@ impl EngineEndpoint {
         let sample = self.state.loan_uninit().map_err(|e| err(&e))?;
         let mut sample = sample.write_payload(*state);
         // Stamped as it is handed over, so that subscribers measure the transport.
-        sample.payload_mut().publish_time_ns = [super::monotonic_ns()];
+        sample.payload_mut().publish_time_ns = [crate::runtime::clock::monotonic_ns()];
         sample.send().map_err(|e| err(&e))?;
         // The meta is sent once; a subscriber that came later gets it from the history when
         // the publisher connects to it, which it does here (cheap when nothing changed).

@@ -69,6 +69,8 @@ pub mod refusal {
     pub const MOVE_TOO_FAST: u32 = 14;
     pub const CONTROLLER_FAULTED: u32 = 15;
     pub const TASK_UNAVAILABLE: u32 = 16;
+    /// The tick took another command already (one a tick): try again.
+    pub const BUSY: u32 = 17;
 }
 
 /// A command as the engine understands it.

@@ -14,16 +14,16 @@ use antenna_core::config::ControlMode;
 use antenna_core::engine::EngineOutput;
 use antenna_core::exploration::{Phase, StopReason, TaskEvent};
 use antenna_core::frames;
+use antenna_core::hardware::SensorFrame;
 use iceoryx2::prelude::ZeroCopySend;
 use nalgebra::Vector3;
 
-use crate::hardware::SensorFrame;
-use crate::runtime::TickInfo;
+use super::command::AntennaCommand;
 
 /// The iceoryx2 type name of [`AntennaState`] (Python's ctypes structure says the same).
 pub const STATE_TYPE_NAME: &str = "antenna::AntennaState";
 /// Bumped with every change of [`AntennaState`]'s fields.
-pub const STATE_VERSION: u32 = 1;
+pub const STATE_VERSION: u32 = 2;
 /// The ROS 2 message name of the recorded schema.
 pub const STATE_SCHEMA_NAME: &str = "antenna_msgs/msg/AntennaState";
 /// "No tick" in the tick fields.
@@ -116,11 +116,18 @@ state_payload! {
         version: u32[1],
         /// 0 motor only, 1 complete, 2 integer.
         control_mode: u32[1],
+        /// Where the reference came from: 0 holding, 1 an operator's target move, 2 the
+        /// exploration task, 3 a reference followed tick by tick.
+        reference_source: u32[1],
+        /// The controller's fault: 0 none, 1 a non-finite input, 2 + axis an actuator
+        /// saturated too long (see `ControlFault::code`).
+        controller_fault: u32[1],
         /// The engine's tick index.
         tick: u64[1],
         /// Samples published before this one by this publisher: a gap is a lost sample.
         sequence: u64[1],
-        /// CLOCK_MONOTONIC when the sample was written (ns; 0 in a simulated run).
+        /// CLOCK_MONOTONIC when the sample was handed to iceoryx2 (ns): 0 in a state that was
+        /// not published (the runner's record, a simulated run's log).
         publish_time_ns: u64[1],
         /// The tick's deadline and wake-up on the runner's clock (ns).
         deadline_ns: u64[1],
@@ -136,9 +143,10 @@ state_payload! {
         limit_switches: u32[1],
         /// Bit 0: the F/T sensor saturated; bit 1: the detectors refused the sample.
         sensor_flags: u32[1],
-        /// The tip reference phi* and its rate.
+        /// The tip reference phi*, its rate and its acceleration (what the controller reads).
         reference_rad: f64[2],
         reference_rate_rad_s: f64[2],
+        reference_accel_rad_s2: f64[2],
         /// theta*, the motor references of the inner loops.
         motor_reference_rad: f64[2],
         /// The command (zero on the tick the motors were cut).
@@ -301,6 +309,14 @@ pub fn stop_reason_code(reason: StopReason) -> u32 {
     }
 }
 
+/// When a tick ran: its index in the run, its deadline and its wake-up on the runner's clock.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TickInfo {
+    pub index: u64,
+    pub deadline_ns: u64,
+    pub wake_ns: u64,
+}
+
 /// Builds each tick's [`AntennaState`], keeping what outlives a tick (the sequence, the last
 /// tap, the stop reason). Allocation free.
 #[derive(Debug, Clone, Default)]
@@ -313,7 +329,7 @@ pub struct StateBuilder {
     contact_tick: u64,
     seen_tap: bool,
     commands: u32,
-    pending_command: Option<(super::command::AntennaCommand, u32)>,
+    pending_command: Option<(AntennaCommand, u32)>,
 }
 
 impl StateBuilder {
@@ -323,7 +339,7 @@ impl StateBuilder {
 
     /// The command handled before the next tick, and its outcome (0 accepted, else the
     /// refusal code): the next state carries it.
-    pub fn command_handled(&mut self, command: &super::command::AntennaCommand, refusal: u32) {
+    pub fn command_handled(&mut self, command: &AntennaCommand, refusal: u32) {
         self.commands += 1;
         self.pending_command = Some((*command, refusal));
     }
@@ -361,6 +377,8 @@ impl StateBuilder {
         }
         let mut s = AntennaState::default();
         s.control_mode = [control_mode_code(out.mode)];
+        s.reference_source = [out.reference_source.code()];
+        s.controller_fault = [out.control.fault.map_or(0, |f| f.code() as u32)];
         s.tick = [frame.tick];
         s.sequence = [self.sequence];
         s.sequence_check = [self.sequence];
@@ -376,6 +394,7 @@ impl StateBuilder {
             [u32::from(frame.wrench_saturated) | (u32::from(out.detection.fault) << 1)];
         s.reference_rad = [out.reference[0].position, out.reference[1].position];
         s.reference_rate_rad_s = [out.reference[0].velocity, out.reference[1].velocity];
+        s.reference_accel_rad_s2 = [out.reference[0].acceleration, out.reference[1].acceleration];
         s.motor_reference_rad = out.control.motor_reference_rad;
         s.voltage_v = if cut { [0.0; 2] } else { out.voltage_v };
         s.torque_error_nm = out.control.torque_error_nm;
