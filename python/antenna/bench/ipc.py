@@ -1,9 +1,9 @@
 """``bench ipc``: the engine's state from one process to another through iceoryx2 shared memory,
 against UDP on loopback, and what recording it costs.
 
-It builds the ``antenna`` and ``antenna-ipc-bench`` binaries (``cargo build --release``) and runs:
+It builds the ``antenna`` binary and the ``ipc_bench`` example (``cargo build --release``) and runs:
 
-- ``antenna-ipc-bench iceoryx2-pub`` and ``iceoryx2-sub``, two processes: the publisher sends an
+- ``ipc_bench iceoryx2-pub`` and ``iceoryx2-sub``, two processes: the publisher sends an
   ``AntennaState`` (480 bytes) at 1 kHz on absolute deadlines through the engine's iceoryx2
   state service (``EngineEndpoint::publish``: loan a sample in shared memory, copy the state in,
   stamp it with CLOCK_MONOTONIC, hand it over with ``send``); the subscriber busy-polls it and
@@ -41,10 +41,11 @@ SLACK_S = 30.0
 
 
 def _binaries() -> tuple[Path, Path]:
-    command = ["cargo", "build", "--release", "--quiet", "--bin", "antenna", "--bin", "antenna-ipc-bench"]
+    subprocess.run(["cargo", "build", "--release", "--quiet", "--bin", "antenna"], cwd=ROOT, check=True)
+    command = ["cargo", "build", "--release", "--quiet", "-p", "antenna-hw", "--example", "ipc_bench"]
     subprocess.run(command, cwd=ROOT, check=True)
     release = ROOT / "target" / "release"
-    return release / "antenna", release / "antenna-ipc-bench"
+    return release / "antenna", release / "examples" / "ipc_bench"
 
 
 def _finish(process: subprocess.Popen[str], name: str, timeout: float) -> str:

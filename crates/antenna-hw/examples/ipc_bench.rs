@@ -1,11 +1,11 @@
-//! `antenna-ipc-bench`: the publish-to-receive latency of the engine's state between two
+//! `ipc_bench` (an example of antenna-hw: `cargo run --release --example ipc_bench`): the publish-to-receive latency of the engine's state between two
 //! processes, through iceoryx2 shared memory and, as the baseline, through UDP on loopback.
 //!
 //! ```text
-//! antenna-ipc-bench iceoryx2-pub PREFIX SECONDS
-//! antenna-ipc-bench iceoryx2-sub PREFIX SECONDS OUT.json
-//! antenna-ipc-bench udp-pub PORT SECONDS
-//! antenna-ipc-bench udp-sub PORT SECONDS OUT.json
+//! ipc_bench iceoryx2-pub PREFIX SECONDS
+//! ipc_bench iceoryx2-sub PREFIX SECONDS OUT.json
+//! ipc_bench udp-pub PORT SECONDS
+//! ipc_bench udp-sub PORT SECONDS OUT.json
 //! ```
 //!
 //! One process publishes an [`AntennaState`] (480 bytes) at 1 kHz, sleeping to absolute
@@ -35,9 +35,11 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use antenna_core::config::Config;
+use antenna_hw::protocol::meta::RunMeta;
+use antenna_hw::protocol::state::AntennaState;
+use antenna_hw::runtime::clock::monotonic_ns;
 use antenna_hw::runtime::{Clock, MonotonicClock};
-use antenna_hw::telemetry::ipc::{EngineEndpoint, IpcError, RunMeta, StateSubscriber};
-use antenna_hw::telemetry::{AntennaState, monotonic_ns};
+use antenna_hw::telemetry::ipc::{EngineEndpoint, IpcError, StateSubscriber};
 
 /// The publishing period (1 kHz).
 const PERIOD_NS: u64 = 1_000_000;
