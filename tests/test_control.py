@@ -114,27 +114,40 @@ def test_a_controller_faults_on_nan_and_commands_zero_volts() -> None:
 
 
 def test_bad_closed_loop_requests_are_refused() -> None:
-    twin, c = antenna.Twin(), antenna.Controller()
-    with pytest.raises(antenna.InputError):
-        twin.run_closed_loop(c, np.zeros((10, 3, 3)))
-    with pytest.raises(antenna.InputError):
-        twin.run_closed_loop(c, np.zeros((10, 2, 3)), mode_switches=[(3, "turbo")])
+    twin = antenna.Twin()
+    with pytest.raises(antenna.InputError, match="shape"):
+        twin.run(reference=np.zeros((10, 3, 3)))
+    with pytest.raises(antenna.InputError, match="mode"):
+        twin.run(reference=np.zeros((10, 2, 3)), mode_switches=[(3, "turbo")])
     with pytest.raises(antenna.InputError):
         twin.apply_impulse(0, 5.0, 1e-3)
-    with pytest.raises(antenna.InputError, match="beyond the run"):
-        twin.run_closed_loop(c, np.zeros((10, 2, 3)), mode_switches=[(10, "integer")])
+    with pytest.raises(antenna.InputError, match="beyond the reference"):
+        twin.run(reference=np.zeros((10, 2, 3)), mode_switches=[(10, "integer")])
+    with pytest.raises(antenna.InputError, match="two mode switches"):
+        twin.run(reference=np.zeros((10, 2, 3)), mode_switches=[(3, "integer"), (3, "complete")])
+    with pytest.raises(antenna.InputError, match="not both"):
+        twin.run(reference=np.zeros((10, 2, 3)), explore=True)
+    with pytest.raises(antenna.InputError, match="needs `seconds`"):
+        twin.run()
+    assert twin.tick == 0  # nothing ran
 
 
 def test_modes_switch_at_run_time_without_a_bump() -> None:
-    twin, c = antenna.Twin(), antenna.Controller(antenna.Config().updated({"control": {"mode": "motor_only"}}))
-    reference = antenna.joint_move([0.0, 0.0], [np.pi / 4, 0.0], 1.2, 2500, 0.2)
-    run = twin.run_closed_loop(c, reference, mode_switches=[(800, "complete"), (1600, "integer")])
-    mode = run["control"]["mode"]
+    config = antenna.Config().updated({"control": {"mode": "motor_only"}})
+    twin = antenna.Twin(config)
+    reference = antenna.joint_move([0.0, 0.0], [np.pi / 4, 0.0], 1.2, 2500, 0.2, config.tick_s)
+    run = twin.run(reference=reference, mode_switches=[(800, "complete"), (1600, "integer")])
+    states = run.states
+    mode = states["control_mode"]
     assert mode[799] == 0 and mode[800] == 1 and mode[1600] == 2
-    theta_ref = run["control"]["motor_reference_rad"][:, 0]
+    # Each switch is the command its tick's state carries (a replay applies it again).
+    assert states["command_kind"][[800, 1600]].tolist() == [1, 1]
+    assert states["command_mode"][[800, 1600]].tolist() == [1, 2]
+    assert np.count_nonzero(states["command_kind"]) == 2
+    theta_ref = states["motor_reference_rad"][:, 0]
     steps = np.abs(np.diff(theta_ref))
     assert steps[799:805].max() < 2 * steps[700:799].max() + 2e-4
-    assert np.all(np.abs(run["control"]["commanded_voltage_v"]) < 1.2)
+    assert np.all(np.abs(states["voltage_v"]) < 1.2)
 
 
 def test_fig7_complete_control_damps_the_first_mode_and_the_fractional_one_the_second() -> None:

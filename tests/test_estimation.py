@@ -29,11 +29,15 @@ def test_the_tip_estimate_follows_the_twin_in_an_azimuthal_move_and_beats_the_lu
         {"sensors": {"force_torque": {"noise_enabled": False}}, "control": {"mode": "motor_only"}}
     )
     run = control.move("azimuthal", "motor_only", config).run
-    torque = run["torque_nm"]
-    gamma = np.column_stack([-torque[:, 2], torque[:, 1]])
-    truth = run["tip_deflection_m"][:, 0]
-    first = antenna.BeamPositionEstimator(config).estimate(0.98, run["encoder_rad"], gamma)
-    lumped = antenna.BeamPositionEstimator(config, "lumped").estimate(0.98, run["encoder_rad"], gamma)
+    states = run.states
+    gamma = states["coupling_torque_nm"]
+    truth = run.truth["tip_deflection_m"][:, 0]
+    first = antenna.BeamPositionEstimator(config).estimate(0.98, states["encoder_rad"], gamma)
+    lumped = antenna.BeamPositionEstimator(config, "lumped").estimate(0.98, states["encoder_rad"], gamma)
+    # The engine's own estimate in each state is eq. (19) on what it read at that tick (in the
+    # azimuthal plane: the attitude plane's gravity term takes the configuration's mu, not the
+    # one calibrated here).
+    assert np.array_equal(states["tip_deflection_m"][:, 0], first["deflection_m"][:, 0])
     e19 = np.abs(first["deflection_m"][:, 0] - truth)
     e20 = np.abs(lumped["deflection_m"][:, 0] - truth)
     assert np.abs(truth).max() > 0.02  # the beam really swings

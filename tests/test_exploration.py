@@ -11,7 +11,12 @@ from antenna._engine import InputError, profile
 
 SEEDS = range(10)
 LENGTH_M = antenna.Config().to_dict()["beam"]["length_m"]
-PHASES = antenna.Twin(antenna.Config()).explore(max_seconds=0.01)["phase_names"]
+PHASES = antenna.Twin(antenna.Config()).run(0.01, explore=True).report["phase_names"]
+
+
+def _phases(run: antenna.Run) -> np.ndarray:
+    """Each tick's task phase as an index of PHASES (the state's code is that plus one)."""
+    return run.states["task_phase"].astype(np.int64) - 1
 
 
 @pytest.fixture(scope="module")
@@ -55,9 +60,10 @@ def test_motor_control_only_degrades_the_same_exploration(trials, step) -> None:
     assert m["slot_found_trials"] < 10
 
 
-def _contact_deflection(rec: dict) -> np.ndarray:
+def _contact_deflection(run: antenna.Run) -> np.ndarray:
     """The true tip deflection beyond gravity's sag at rest (m)."""
-    return np.linalg.norm(rec["tip_deflection_m"] - rec["tip_deflection_m"][0], axis=1)
+    tip = run.truth["tip_deflection_m"]
+    return np.linalg.norm(tip - tip[0], axis=1)
 
 
 def _ticks_beyond_before(deflection: np.ndarray, stop: int, limit: float) -> int:
@@ -71,15 +77,16 @@ def _ticks_beyond_before(deflection: np.ndarray, stop: int, limit: float) -> int
 
 @pytest.mark.parametrize("mode", exploration.MODES)
 def test_an_exploration_keeps_the_beam_within_its_linear_range(mode) -> None:
-    t = exploration.explore("10mm", mode, seed=3, keep_recording=True)
-    d = _contact_deflection(t.recording)
+    t = exploration.explore("10mm", mode, seed=3, keep_run=True)
+    assert t.run is not None
+    d = _contact_deflection(t.run)
     assert _ticks_beyond_before(d, len(d), 0.1 * LENGTH_M) == 0
     # The task's bound is above the truth wherever the beam is loaded quasi-statically: in the
     # holds, once the press's transient has faded (hold_settle_s).
-    phases = t.recording["engine"]["phase"]
+    phases = _phases(t.run)
     hold = phases == PHASES.index("hold")
     settled = hold & (np.convolve(hold, np.ones(1000), "full")[: len(hold)] >= 1000)
-    bound = t.recording["engine"]["deflection_bound_m"]
+    bound = t.run.states["deflection_bound_m"]
     assert settled.sum() > 10_000
     assert (bound[settled] >= d[settled]).all()
 
@@ -88,30 +95,34 @@ def test_an_overpress_is_stopped_at_the_deflection_limit_within_a_tick() -> None
     # A press that would never stop by itself: only the 10 % limit ends it.
     overpress = {"press_torque_nm": 1.0, "press_max_deflection": 0.5, "max_press_rad": 0.5}
     base = antenna.Config().updated({"exploration": overpress})
-    t = exploration.explore("10mm", "complete", seed=1, config=base, keep_recording=True)
+    t = exploration.explore("10mm", "complete", seed=1, config=base, keep_run=True)
     assert t.stop_reason == "deflection_limit"
-    rec = t.recording
+    assert t.run is not None
+    run = t.run
     names = PHASES
-    phases = rec["engine"]["phase"]
+    phases = _phases(run)
     pressing = np.flatnonzero(phases == names.index("press"))
     stop = int(pressing[-1]) + 1
     assert names[phases[stop]] == "release"
-    d = _contact_deflection(rec)
+    d = _contact_deflection(run)
     assert _ticks_beyond_before(d, stop, 0.1 * LENGTH_M) <= 1
     # It did push far: within 2 cm of the limit.
     assert d[:stop].max() > 0.1 * LENGTH_M - 0.02
     # And it backed away: the beam unloads and the task ends stopped at the start azimuth.
     assert d[-1] < 0.01
     assert names[phases[-1]] == "stopped"
-    assert abs(rec["encoder_rad"][-1, 0]) < 5e-3
+    assert abs(run.states["encoder_rad"][-1, 0]) < 5e-3
+    # The runner's safety monitor saw the same limit and let the task back away.
+    assert run.report["fault"]["name"] == "deflection" and run.report["end"] == "source_done"
 
 
 def test_an_approach_that_never_touches_ends_in_a_clean_time_out() -> None:
     config = exploration.config_for("20mm", "complete", 0)
-    out = antenna.Twin(config).explore()
-    assert out["finished"] and out["stop_reason"] is None
-    assert out["points"] == [] and out["missed"] == list(range(5))
-    assert abs(out["recording"]["encoder_rad"][-1, 0]) < 5e-3
+    run = antenna.Twin(config).run(explore=True)
+    report = run.report
+    assert report["task_finished"] and report["stop_reason"] is None and report["fault"] is None
+    assert run.taps == [] and report["missed"] == list(range(5))
+    assert abs(run.states["encoder_rad"][-1, 0]) < 5e-3
 
 
 def test_the_same_seed_reproduces_the_same_points_exactly() -> None:

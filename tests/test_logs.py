@@ -19,9 +19,10 @@ from antenna.logs import EVENTS_TOPIC, STATE_TOPIC, read_log, state_message_defi
 @pytest.fixture(scope="module")
 def ten_minutes(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("logs") / "ten-minutes.mcap"
-    run = antenna._engine.run_engine(seconds=600.0, log=path)
-    assert run["ticks"] == 600_000 and run["fault"] is None
-    assert run["log"]["states"] == 600_000 and run["log"]["lost_samples"] == 0
+    # The robot's runner on the twin, simulated clock; nothing kept in memory but the log.
+    run = antenna.Twin().run(600.0, truth=[], log=path)
+    assert run.report["ticks"] == 600_000 and run.report["fault"] is None
+    assert run.log is not None and run.log["states"] == 600_000 and run.log["lost_samples"] == 0
     return path
 
 
@@ -43,7 +44,7 @@ def test_a_ten_minute_run_has_every_tick_in_the_official_reader(ten_minutes: Pat
         metadata = {m.name: m.metadata for m in reader.iter_metadata()}
     assert count == 600_000
     assert sequences == list(range(600_000))
-    assert metadata["antenna"]["state_version"] == "1"
+    assert metadata["antenna"]["state_version"] == str(antenna.ipc.STATE_VERSION)
     assert antenna.Config.from_toml(metadata["antenna"]["config_toml"]).to_dict() == antenna.Config().to_dict()
     # The ROS 2 decoding of the schema agrees with the numpy reading of the same bytes.
     log = read_log(ten_minutes)
@@ -92,7 +93,7 @@ def test_a_log_cut_anywhere_is_read_to_its_last_whole_chunk_and_recovered(tmp_pa
         assert len(read_log_bytes(data[:middle], tmp_path).states) == at_ends[k - 1]
     assert max(counts) <= n
     (tmp_path / "junk.mcap").write_bytes(b"not an mcap file at all")
-    with pytest.raises(ValueError):
+    with pytest.raises(antenna.LogError):
         read_log(tmp_path / "junk.mcap")
 
 
@@ -153,22 +154,32 @@ def test_a_log_of_another_state_layout_is_refused(tmp_path: Path) -> None:
         w.finish()
     with pytest.raises(antenna.ipc.LayoutMismatch, match="layout"):
         read_log(path)
-    assert state_message_definition().startswith("uint32 version\nuint32 control_mode\n")
+    assert state_message_definition().startswith("uint32 version\nuint32 control_mode\nuint32 reference_source\n")
 
 
-def test_twin_runs_are_logged_and_read_back_as_the_same_arrays(tmp_path: Path) -> None:
+def test_runs_are_logged_and_read_back_as_the_same_arrays(tmp_path: Path) -> None:
     from antenna import control
     from antenna.logs import write_runs
 
     run = control.move("azimuthal", "complete").run
-    path = write_runs(tmp_path / "runs" / "move.mcap", {"azimuthal complete": run}, antenna.Config(), "a move")
+    twin = antenna.Twin()
+    chirp = twin.run_voltages(np.full((50, 2), 0.3))
+    runs = {"azimuthal complete": run, "open loop": chirp}
+    path = write_runs(tmp_path / "runs" / "move.mcap", runs, antenna.Config(), "a move")
     log = read_log(path)
-    back = log["/twin/azimuthal complete"]
-    for key in ("time_s", "encoder_rad", "tip_position_m", "tick", "contact_active"):
-        assert np.array_equal(back[key], run[key]) and back[key].dtype == run[key].dtype, key
-    assert np.array_equal(back["control_saturated"], run["control"]["saturated"])
+    # The engine's states, with the robot's schema, and the twin's truth beside them.
+    states = log["/azimuthal complete/state"]
+    for key in ("time_s", "encoder_rad", "voltage_v", "tick", "detector_fired"):
+        assert np.array_equal(states[key], run.states[key]) and states[key].dtype == run.states[key].dtype, key
+    truth = log["/azimuthal complete/truth"]
+    for key in ("time_s", "tip_position_m", "tick", "contact_active"):
+        assert np.array_equal(truth[key], run.truth[key]) and truth[key].dtype == run.truth[key].dtype, key
+    back = log["/twin/open loop"]
+    for key in ("time_s", "encoder_rad", "tick"):
+        assert np.array_equal(back[key], chirp[key]), key
     assert log.truncated is None and log.metadata["antenna"]["description"] == "a move"
     with path.open("rb") as f:  # Foxglove's decoder reads the same values
-        for _, _, _, m in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
-            assert list(m.encoder_rad) == list(run["encoder_rad"][0]) and m.tick == run["tick"][0]
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, _, _, m in reader.iter_decoded_messages(topics=["/azimuthal complete/state"]):
+            assert list(m.encoder_rad) == list(run.states["encoder_rad"][0]) and m.tick == run.states["tick"][0]
             break

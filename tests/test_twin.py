@@ -63,7 +63,7 @@ def test_bad_input_is_refused(quiet: antenna.Config) -> None:
         twin.run_voltages(np.zeros((10, 3)))
     bad = np.zeros((10, 2))
     bad[4, 1] = np.nan
-    with pytest.raises(antenna.InputError, match="tick 4") as failed:
+    with pytest.raises(antenna.InputError, match="row 4 of the batch: voltage 1 is not finite") as failed:
         twin.run_voltages(bad)
     # Nothing run before the bad tick is lost.
     assert failed.value.recording["tick"].tolist() == [1, 2, 3, 4]
@@ -73,7 +73,7 @@ def test_bad_input_is_refused(quiet: antenna.Config) -> None:
         twin.add_object(objects.plane([0, 0, 0], [0, 0, 0]))
     with pytest.raises(antenna.ConfigError):
         twin.add_object({"kind": "cylinder", "radius_m": 1.0})
-    with pytest.raises(antenna.InputError, match="plane 0 or 1"):
+    with pytest.raises(antenna.InputError, match="plane must be 0 .azimuth. or 1 .attitude., got 7"):
         twin.tip_load_deflection(7, 0.01)
     with pytest.raises(antenna.InputError, match="finite"):
         twin.point_position(float("nan"))

@@ -10,12 +10,16 @@ from typing_extensions import Self
 
 __all__ = [
     "layouts",
-    "run_engine",
+    "state_dtype",
     "describe_log",
     "recover_log",
     "replay_log",
     "Config",
     "Twin",
+    "Engine",
+    "Run",
+    "coupling_torques",
+    "world_to_rotated",
     "Controller",
     "paper_eq2_modes",
     "point_to_point",
@@ -34,19 +38,44 @@ __all__ = [
     "BeamPositionEstimator",
     "ContactDetector",
     "calibrate_gravity_coefficient",
+    "AntennaError",
     "ConfigError",
     "InputError",
     "TwinStopped",
+    "LogError",
+    "StorageError",
+    "IpcError",
     "__version__",
 ]
 
 __version__: str
 
-class ConfigError(ValueError): ...
-class InputError(ValueError): ...
+class AntennaError(Exception):
+    """The base of every error the antenna's engine raises."""
 
-class TwinStopped(RuntimeError):
-    recording: dict[str, npt.NDArray[Any]]
+class ConfigError(AntennaError, ValueError):
+    """A configuration that cannot be read or is not physical; ``key`` is its dotted key."""
+
+    key: str
+
+class InputError(AntennaError, ValueError):
+    """An argument the engine refuses (NaN, a wrong shape, out of range, too large)."""
+
+class TwinStopped(AntennaError, RuntimeError):
+    """The twin's state left the range its model holds in: ``run`` (an engine's run) or
+    ``recording`` (an open-loop run) holds what ran before."""
+
+    run: Run | None
+    recording: dict[str, npt.NDArray[Any]] | None
+
+class LogError(AntennaError, ValueError):
+    """A log that cannot be read as an antenna log, or cannot be replayed."""
+
+class StorageError(AntennaError, OSError):
+    """A file that cannot be read or written."""
+
+class IpcError(AntennaError, RuntimeError):
+    """The engine's iceoryx2 services (a prefix another engine holds, say)."""
 
 def paper_eq2_modes() -> list[tuple[float, float, float]]:
     """(natural frequency rad/s, damping ratio, residue N m/rad) of each mode of eq. (2)."""
@@ -70,6 +99,8 @@ class Config:
     def load(path: str | PathLike[str]) -> Config: ...
     @staticmethod
     def from_dict(data: dict[str, Any]) -> Config: ...
+    @property
+    def tick_s(self) -> float: ...
     def to_toml(self) -> str: ...
     def to_dict(self) -> dict[str, Any]: ...
     def updated(self, overrides: dict[str, Any]) -> Config: ...
@@ -117,26 +148,69 @@ class Twin:
     def deflection_energy(self) -> float: ...
     def frame(self) -> dict[str, Any]: ...
     def apply_impulse(self, plane: int, arc_length_m: float, impulse_n_s: float) -> None: ...
-    def run_closed_loop(
+    def run(
         self,
-        controller: Controller,
-        reference: npt.ArrayLike,
-        mode_switches: list[tuple[int, str]] | None = None,
+        seconds: float | None = None,
+        *,
+        engine: Engine | None = None,
+        reference: npt.ArrayLike | None = None,
+        mode_switches: Sequence[tuple[int, str]] | None = None,
+        explore: bool = False,
         points: npt.ArrayLike | None = None,
-    ) -> dict[str, Any]:
-        """Recording plus a "control" dict; reference has shape (ticks, 2, 3..5)."""
-    def explore(
-        self,
-        config: Config | None = None,
-        max_seconds: float = 600.0,
-        points: npt.ArrayLike | None = None,
-        record: bool = True,
+        truth: Sequence[str] | None = None,
         log: str | PathLike[str] | None = None,
-    ) -> dict[str, Any]:
-        """The exploration task on the twin: "points" (taps with their truth), "missed",
-        "stop_reason", "finished", "ticks", "sweep_direction", "phase_names", with
-        ``record`` "recording" (with an "engine" dict), and with ``log`` the MCAP log's
-        summary under "log"."""
+        prefix: str | None = None,
+    ) -> Run:
+        """The engine on the twin through the robot's runner (simulated clock): follow
+        ``reference`` (shape (ticks, 2, 3..5)) with ``mode_switches``, or run the exploration
+        task (``explore``), or hold still for ``seconds``."""
+
+@final
+class Engine:
+    """Detectors, position estimator, exploration task and controller, stepped together; one
+    engine carried through several runs keeps its state."""
+
+    def __new__(cls, config: Config | None = None) -> Self: ...
+    @property
+    def config(self) -> Config: ...
+    @property
+    def mode(self) -> str: ...
+    @property
+    def controller_fault(self) -> str | None: ...
+    @property
+    def task_phase(self) -> str | None: ...
+    @property
+    def task_running(self) -> bool: ...
+
+@final
+class Run:
+    """A run of the engine on the twin: every tick's state, the twin's truth beside it, the
+    taps and how it ended."""
+
+    @property
+    def states(self) -> npt.NDArray[Any]:
+        """Every tick's ``AntennaState``, a structured array (``antenna.logs.state_dtype()``)."""
+    @property
+    def truth(self) -> dict[str, npt.NDArray[Any]]:
+        """The twin's truth at each state's tick, and the world positions of the points."""
+    @property
+    def taps(self) -> list[dict[str, Any]]: ...
+    @property
+    def report(self) -> dict[str, Any]:
+        """ "ticks", "states", "end", "fault", "fault_tick", "operator_stop", "motors_stopped",
+        "task_finished", "missed", "stop_reason", "sweep_direction", "phase_names"."""
+    @property
+    def log(self) -> dict[str, Any] | None: ...
+    def __len__(self) -> int: ...
+
+def state_dtype() -> np.dtype[Any]:
+    """The numpy dtype of one ``AntennaState`` as the engine lays it out."""
+
+def coupling_torques(torque_nm: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    """Gamma_1, Gamma_2 of sensor torques about X', Y', Z' (shape (n, 3) or (3,))."""
+
+def world_to_rotated(theta_rad: npt.ArrayLike, world: npt.ArrayLike) -> npt.NDArray[np.float64]:
+    """World vectors (n, 3) in the rotated frame X', Y', Z' of the motor angles (n, 2)."""
 
 _Lag = dict[str, float]
 
@@ -208,7 +282,7 @@ def joint_move(
     duration: float,
     ticks: int,
     start_time_s: float = 0.0,
-    tick_s: float = 1e-3,
+    tick_s: float | None = None,
 ) -> npt.NDArray[np.float64]:
     """Shape (ticks, 2, 5): per axis position, velocity, acceleration, jerk, snap."""
 
@@ -270,13 +344,3 @@ def recover_log(path: str | PathLike[str], out: str | PathLike[str]) -> dict[str
 
 def replay_log(path: str | PathLike[str], config: Config | None = None) -> dict[str, Any]:
     """Replay a log through a new engine; "mismatched_ticks" and the first differing tick."""
-
-def run_engine(
-    config: Config | None = None,
-    seconds: float = 10.0,
-    explore: bool = False,
-    log: str | PathLike[str] | None = None,
-    prefix: str | None = None,
-) -> dict[str, Any]:
-    """The robot's runner on the twin (simulated clock): "ticks", "fault", "task_finished",
-    "motors_stopped", "taps" and the MCAP log's summary under "log"."""

@@ -1,7 +1,8 @@
 """Closed-loop experiments with the engine's controller on the twin (section 3.2).
 
-The controller and the twin both run in Rust (``Twin.run_closed_loop``); this module sets up
-the paper's experiments and measures them:
+The engine drives the twin through the robot's runner (``Twin.run`` with a reference to
+follow); this module sets up the paper's experiments and measures them from the run's record
+(the engine's states and the twin's truth beside them):
 
 - :func:`move`: a 45 degree tip move in 1.2 s (azimuthal, attitude or combined) under one
   control mode, with the residual vibration of the tip after it (Fig. 7's experiment);
@@ -12,14 +13,13 @@ the paper's experiments and measures them:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 import antenna
 from antenna import identification
-from antenna._engine import Controller, joint_move
+from antenna._engine import joint_move
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -35,29 +35,29 @@ MOVE_DURATION_S = 1.2
 
 @dataclass
 class MoveResult:
-    """One controlled move: its recording and its residual vibration."""
+    """One controlled move: its run and its residual vibration."""
 
     movement: str
     mode: str
-    run: dict[str, Any]
+    run: antenna.Run
     end_s: float
     residual_pp_mm: float
     settling_s: float | None
 
 
-def tip_peak_to_peak_mm(run: dict[str, Any], start_s: float, stop_s: float) -> float:
-    """Largest peak-to-peak excursion of any world coordinate of the tip in [start, stop] s."""
-    t = run["time_s"]
+def tip_peak_to_peak_mm(run: antenna.Run, start_s: float, stop_s: float) -> float:
+    """Largest peak-to-peak excursion of any world coordinate of the true tip in [start, stop] s."""
+    t = run.truth["time_s"]
     window = (t >= start_s) & (t <= stop_s)
-    tip = run["tip_position_m"][window]
+    tip = run.truth["tip_position_m"][window]
     return float(1e3 * (tip.max(axis=0) - tip.min(axis=0)).max())
 
 
-def settling_time_s(run: dict[str, Any], end_s: float, band_mm: float = 1.0) -> float | None:
-    """Time after ``end_s`` from which the tip stays within ``band_mm`` of where it ends (the
+def settling_time_s(run: antenna.Run, end_s: float, band_mm: float = 1.0) -> float | None:
+    """Time after ``end_s`` from which the true tip stays within ``band_mm`` of where it ends (the
     mean of the last 0.2 s); None when it is still outside in that last 0.2 s."""
-    t = run["time_s"]
-    tip = run["tip_position_m"]
+    t = run.truth["time_s"]
+    tip = run.truth["tip_position_m"]
     final = tip[-200:].mean(axis=0)
     distance = 1e3 * np.linalg.norm(tip - final, axis=1)
     outside = np.nonzero((distance > band_mm) & (t >= end_s))[0]
@@ -76,16 +76,15 @@ def move(
 ) -> MoveResult:
     """The paper's 45 degree move in 1.2 s under ``mode`` (complete, motor_only, integer)."""
     if movement not in MOVEMENTS:
-        raise ValueError(f"movement must be one of {sorted(MOVEMENTS)}, got {movement!r}")
+        raise antenna.InputError(f"movement must be one of {sorted(MOVEMENTS)}, got {movement!r}")
     if mode not in MODES:
-        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        raise antenna.InputError(f"mode must be one of {MODES}, got {mode!r}")
     config = (config or antenna.Config()).updated({"control": {"mode": mode}})
     twin = antenna.Twin(config)
-    controller = Controller(config)
     end_s = MOVE_START_S + MOVE_DURATION_S
     ticks = int(round((end_s + hold_s) / twin.tick_s))
     reference = joint_move([0.0, 0.0], MOVEMENTS[movement], MOVE_DURATION_S, ticks, MOVE_START_S, twin.tick_s)
-    run = twin.run_closed_loop(controller, reference)
+    run = twin.run(reference=reference)
     return MoveResult(
         movement=movement,
         mode=mode,
@@ -99,15 +98,16 @@ def move(
 def free_decay(
     mode: str, plane: int = 0, config: antenna.Config | None = None, impulse_n_s: float = 4e-4, seconds: float = 4.0
 ) -> tuple[FloatArray, float]:
-    """The tip deflection in ``plane`` (m, from rest) after a blow at the tip, the controller
-    holding the antenna still in ``mode``; and the tick."""
+    """The tip deflection in ``plane`` (m, from rest) after a blow at the tip, the engine
+    holding the antenna still in ``mode`` (one engine through the rest, the blow and the decay);
+    and the tick."""
     config = (config or antenna.Config()).updated({"control": {"mode": mode}})
     twin = antenna.Twin(config)
-    controller = Controller(config)
-    rest = twin.run_closed_loop(controller, np.zeros((200, 2, 3)))["tip_deflection_m"][-1, plane]
+    engine = antenna.Engine(config)
+    rest = twin.run(0.2, engine=engine).truth["tip_deflection_m"][-1, plane]
     twin.apply_impulse(plane, config.to_dict()["beam"]["length_m"], impulse_n_s)
-    run = twin.run_closed_loop(controller, np.zeros((int(round(seconds / twin.tick_s)), 2, 3)))
-    return run["tip_deflection_m"][:, plane] - rest, twin.tick_s
+    run = twin.run(seconds, engine=engine)
+    return run.truth["tip_deflection_m"][:, plane] - rest, twin.tick_s
 
 
 def free_decay_damping(mode: str, plane: int = 0, config: antenna.Config | None = None) -> dict[str, float]:

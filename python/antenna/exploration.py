@@ -1,9 +1,10 @@
 """Exploring the slotted cylinder of the paper's Fig. 10b by tapping it (section 6.4).
 
-The engine's exploration task (``antenna_core::exploration``) runs inside the twin's 1 kHz
-loop: it sweeps the beam horizontally toward the object, stops at the contact detection, presses
-a little, reads eq. (18) from the averaged wrench, backs away, steps up by a height step and
-taps again. Everything here sets up the experiment and reads what the task found.
+The engine's exploration task (``antenna_core::exploration``) runs on the twin in the robot's
+1 kHz loop (``Twin.run(explore=True)``): it sweeps the beam horizontally toward the object,
+stops at the contact detection, presses a little, reads eq. (18) from the averaged wrench,
+backs away, steps up by a height step and taps again. Everything here sets up the experiment
+and reads what the task found.
 
 The setup (the paper gives no distances): the cylinder (radius 30 mm, the 10 mm deep slot
 57-67 mm above its ground) stands so that the beam touches it 0.74 m from the base (Table 6's
@@ -100,8 +101,8 @@ class Trial:
     #: Tip trajectory (every TRAJECTORY_EVERY ticks, n x 3, m) and the object's ground (m).
     tip_m: FloatArray
     ground_m: float
-    #: The run's whole recording, when asked for.
-    recording: dict[str, Any] | None = field(default=None, repr=False)
+    #: The whole run (the engine's states and the twin's truth), when asked for.
+    run: antenna.Run | None = field(default=None, repr=False)
 
     @property
     def step_differences_mm(self) -> FloatArray:
@@ -135,20 +136,20 @@ def explore(
     mode: str = "complete",
     seed: int = 0,
     config: antenna.Config | None = None,
-    keep_recording: bool = False,
+    keep_run: bool = False,
     log: str | Path | None = None,
 ) -> Trial:
     """One exploration of the slotted cylinder (see the module's docs); with ``log``, every
     tick's state is written to that MCAP file (read it with :func:`antenna.read_log`)."""
     if step not in STEPS_MM:
-        raise ValueError(f"step must be one of {sorted(STEPS_MM)}, got {step!r}")
+        raise antenna.InputError(f"step must be one of {sorted(STEPS_MM)}, got {step!r}")
     cfg = config_for(step, mode, seed, config)
     ground = ground_height_m(cfg)
     twin = antenna.Twin(cfg)
     twin.add_object(slotted_cylinder(ground, trial_shift_m(seed)))
-    out = twin.explore(max_seconds=MAX_SECONDS, log=log)
-    rec = out["recording"]
-    taps = out["points"]
+    run = twin.run(MAX_SECONDS, explore=True, log=log)
+    report = run.report
+    taps = run.taps
     nan3 = [np.nan] * 3
     points = np.array([p["position_m"] for p in taps], dtype=float).reshape(-1, 3)
     truth = np.array([p["truth"]["point_m"] if p["truth"] else nan3 for p in taps], dtype=float).reshape(-1, 3)
@@ -156,7 +157,7 @@ def explore(
     true_arc = np.array([p["truth"]["arc_length_m"] if p["truth"] else np.nan for p in taps], dtype=float)
     usable = np.array([p["outcome"] == "touched" and p["confident"] for p in taps], dtype=bool)
     usable &= np.isfinite(points).all(axis=1)
-    prof = profile(points[usable], out["sweep_direction"], cfg.to_dict()["exploration"]["slot_min_depth_m"])
+    prof = profile(points[usable], report["sweep_direction"], cfg.to_dict()["exploration"]["slot_min_depth_m"])
     grooves = [(1e3 * (g["bottom_m"] - ground), 1e3 * (g["top_m"] - ground)) for g in prof["grooves"]]
     return Trial(
         step=step,
@@ -168,15 +169,15 @@ def explore(
         true_arc_m=true_arc,
         points_m=points,
         true_points_m=truth,
-        missed=list(out["missed"]),
-        stop_reason=out["stop_reason"],
-        finished=bool(out["finished"]),
-        simulated_s=out["ticks"] * twin.tick_s,
+        missed=list(report["missed"]),
+        stop_reason=report["stop_reason"],
+        finished=bool(report["task_finished"]),
+        simulated_s=report["ticks"] * twin.tick_s,
         grooves_mm=grooves,
         slot_found=slot_found(grooves),
-        tip_m=np.asarray(rec["tip_position_m"][::TRAJECTORY_EVERY], dtype=float),
+        tip_m=np.asarray(run.truth["tip_position_m"][::TRAJECTORY_EVERY], dtype=float),
         ground_m=ground,
-        recording=rec if keep_recording else None,
+        run=run if keep_run else None,
     )
 
 
@@ -185,7 +186,7 @@ def summarise(trials: list[Trial]) -> dict[str, Any]:
     and over all trials the step differences' mean and standard deviation (about the nominal
     step, as the paper), |z - z^e|'s mean and standard deviation, and the slot's count."""
     if not trials:
-        raise ValueError("no trials to summarise")
+        raise antenna.InputError("no trials to summarise")
     step = STEPS_MM[trials[0].step]
     diffs = np.concatenate([t.step_differences_mm for t in trials])
     errs = np.concatenate([t.abs_errors_mm for t in trials])

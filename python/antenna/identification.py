@@ -19,6 +19,8 @@ import numpy as np
 import numpy.typing as npt
 from scipy import optimize, signal
 
+from antenna._engine import InputError
+
 FloatArray = npt.NDArray[np.float64]
 ComplexArray = npt.NDArray[np.complex128]
 
@@ -128,7 +130,7 @@ def fit_modes(omega: FloatArray, h: ComplexArray, modes: int = 3) -> ModalFit:
     log_mag = np.log(np.convolve(magnitude, np.ones(5) / 5, mode="same") + 1e-300)
     peaks, props = signal.find_peaks(log_mag, prominence=0.5)
     if len(peaks) < modes:
-        raise ValueError(f"found {len(peaks)} resonances in the response, need {modes}")
+        raise InputError(f"found {len(peaks)} resonances in the response, need {modes}")
     strongest = np.sort(peaks[np.argsort(props["prominences"])[-modes:]])
     w0 = omega[strongest]
     # Relative error, and equal weight per decade of frequency (bins are uniform in frequency,
@@ -190,7 +192,7 @@ def damped_mode(
     dt = tick_s * step
     n = len(y)
     if n < 12:
-        raise ValueError("the window holds too few samples for a matrix pencil")
+        raise InputError("the window holds too few samples for a matrix pencil")
     rows = n // 3
     hankel = np.lib.stride_tricks.sliding_window_view(y, n - rows)[: rows + 1].T
     _, _, vt = np.linalg.svd(hankel, full_matrices=False)

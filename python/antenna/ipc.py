@@ -29,6 +29,7 @@ __all__ = [
     "CommandClient",
     "CommandError",
     "CommandReply",
+    "EngineNotFound",
     "LayoutMismatch",
     "StateSubscriber",
     "check_layouts",
@@ -36,18 +37,20 @@ __all__ = [
     "COMMAND_VERSION",
 ]
 
-STATE_VERSION = 1
+STATE_VERSION = 2
 COMMAND_VERSION = 1
 
 _C = {"f64": ctypes.c_double, "u64": ctypes.c_uint64, "u32": ctypes.c_uint32, "u8": ctypes.c_uint8}
 
 
 class AntennaState(ctypes.Structure):
-    """One tick of the engine (crates/antenna-hw/src/telemetry/state.rs documents each field)."""
+    """One tick of the engine (crates/antenna-hw/src/protocol/state.rs documents each field)."""
 
     _fields_: ClassVar[list[tuple[str, Any]]] = [
         ("version", ctypes.c_uint32),
         ("control_mode", ctypes.c_uint32),
+        ("reference_source", ctypes.c_uint32),
+        ("controller_fault", ctypes.c_uint32),
         ("tick", ctypes.c_uint64),
         ("sequence", ctypes.c_uint64),
         ("publish_time_ns", ctypes.c_uint64),
@@ -61,6 +64,7 @@ class AntennaState(ctypes.Structure):
         ("sensor_flags", ctypes.c_uint32),
         ("reference_rad", ctypes.c_double * 2),
         ("reference_rate_rad_s", ctypes.c_double * 2),
+        ("reference_accel_rad_s2", ctypes.c_double * 2),
         ("motor_reference_rad", ctypes.c_double * 2),
         ("voltage_v", ctypes.c_double * 2),
         ("torque_error_nm", ctypes.c_double * 2),
@@ -108,7 +112,7 @@ class AntennaState(ctypes.Structure):
 
 
 class AntennaCommand(ctypes.Structure):
-    """An operator's command (crates/antenna-hw/src/telemetry/command.rs)."""
+    """An operator's command (crates/antenna-hw/src/protocol/command.rs)."""
 
     _fields_: ClassVar[list[tuple[str, Any]]] = [
         ("version", ctypes.c_uint32),
@@ -153,11 +157,15 @@ class CommandReply(ctypes.Structure):
         return raw.split(b"\0", 1)[0].decode("utf-8", "replace")
 
 
-class LayoutMismatch(RuntimeError):
+class LayoutMismatch(_engine.AntennaError, RuntimeError):
     """A ctypes structure does not match the Rust layout (or a sample's version differs)."""
 
 
-class CommandError(RuntimeError):
+class EngineNotFound(_engine.IpcError, TimeoutError):
+    """No engine publishes (or takes commands) under the prefix within the wait."""
+
+
+class CommandError(_engine.AntennaError, RuntimeError):
     """A command was refused (``code``, ``reason``) or not answered."""
 
     def __init__(self, message: str, code: int = 0, reason: str = "") -> None:
@@ -279,7 +287,7 @@ class StateSubscriber:
                         f"of {ctypes.sizeof(AntennaState)} bytes: {text}"
                     ) from e
                 if time.monotonic() >= deadline:
-                    raise TimeoutError(f"no engine publishes under {prefix!r} ({text})") from e
+                    raise EngineNotFound(f"no engine publishes under {prefix!r} ({text})") from e
                 time.sleep(0.02)
         subscriber = state_service.subscriber_builder().buffer_size(max(1, min(buffer, 4096))).create()
         meta = meta_service.subscriber_builder().history_request(1).create()
@@ -372,7 +380,7 @@ class CommandClient:
                 break
             except iox2.RequestResponseOpenError as e:
                 if time.monotonic() >= deadline:
-                    raise TimeoutError(f"no engine takes commands under {prefix!r} ({e})") from e
+                    raise EngineNotFound(f"no engine takes commands under {prefix!r} ({e})") from e
                 time.sleep(0.02)
         return cls(node, service, service.client_builder().create())
 
@@ -418,7 +426,7 @@ class CommandClient:
     def set_mode(self, mode: str, timeout_s: float = 1.0) -> CommandReply:
         codes = {"motor_only": 0, "complete": 1, "integer": 2}
         if mode not in codes:
-            raise ValueError(f"mode must be one of {sorted(codes)}, got {mode!r}")
+            raise _engine.InputError(f"mode must be one of {sorted(codes)}, got {mode!r}")
         c = AntennaCommand(kind=AntennaCommand.SET_MODE, mode=codes[mode])
         return self._do(c, timeout_s)
 

@@ -1,9 +1,9 @@
 """Reading the antenna's MCAP logs with the official ``mcap`` reader.
 
-A log (written by ``antenna run --record``, ``antenna record``, ``Twin.explore(log=...)`` or
-:func:`antenna.run_engine`) holds the channel ``/antenna/state`` (one :class:`AntennaState`
-per tick, CDR with a ``ros2msg`` schema), ``/antenna/events`` (JSON with a JSON Schema) and
-the metadata ``antenna`` (software version, configuration TOML, backend, start time).
+A log (written by ``antenna run --record``, ``antenna record`` or ``Twin.run(log=...)``) holds
+the channel ``/antenna/state`` (one :class:`AntennaState` per tick, CDR with a ``ros2msg``
+schema), ``/antenna/events`` (JSON with a JSON Schema) and the metadata ``antenna`` (software
+version, configuration TOML, backend, start time).
 
 :func:`read_log` reads a log linearly, so a file cut short (a crash, a full disk) is read up
 to its last whole chunk; chunks are closed every second, so at most the last second is lost.
@@ -155,7 +155,7 @@ def read_log(path: str | PathLike[str]) -> Log:
     """Read an antenna log (whole, or up to the last whole chunk of a truncated one).
 
     Raises LayoutMismatch if its states are of another version than this package's, and
-    ValueError if the file is not MCAP at all."""
+    LogError if the file is not MCAP at all."""
     path = str(path)
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
@@ -182,7 +182,7 @@ def read_log(path: str | PathLike[str]) -> Log:
                     _take(record, schemas, channels, metadata, payloads, times)
         except McapError as e:
             if not whole_chunks and not metadata:
-                raise ValueError(f"{path}: not a readable MCAP file: {e}") from e
+                raise _engine.LogError(f"{path}: not a readable MCAP file: {e}") from e
             truncated = f"{type(e).__name__}: {e}"
         except (EOFError, ValueError, OSError, struct.error) as e:
             # The reader meets the cut inside a record.
@@ -279,17 +279,57 @@ def _columns(run: Mapping[str, Any], prefix: str = "") -> dict[str, npt.NDArray[
     return flat
 
 
+def _write_columns(
+    writer: Any, topic: str, message: str, columns: dict[str, npt.NDArray[Any]], times_s: npt.NDArray[Any]
+) -> None:
+    """One message per row of ``columns`` on ``topic``, CDR with a ROS 2 schema made from them."""
+    n = len(times_s)
+    columns = {k: v for k, v in columns.items() if len(v) == n and (v.ndim == 1 or v.shape[1] > 0)}
+    # 8-byte fields first, then the bytes: no padding, so the rows are their CDR bodies.
+    order = sorted(columns, key=lambda k: -columns[k].dtype.itemsize)
+    fields, lines = [], []
+    for k in order:
+        v = columns[k]
+        ros = _NUMPY_ROS2[v.dtype.kind]
+        base = _ROS2_NUMPY[ros]
+        shape = (v.shape[1],) if v.ndim == 2 else ()
+        fields.append((k, base, shape))
+        lines.append(f"{ros}[{shape[0]}] {k}" if shape else f"{ros} {k}")
+    dtype = np.dtype(fields)
+    rows = np.zeros(n, dtype)
+    for k in order:
+        rows[k] = columns[k]
+    definition = ("\n".join(lines) + "\n").encode()
+    schema = writer.register_schema(f"antenna_msgs/msg/{message}", "ros2msg", definition)
+    channel = writer.register_channel(topic, "cdr", schema)
+    _write_rows(writer, channel, rows.tobytes(), dtype.itemsize, times_s)
+
+
+def _write_rows(writer: Any, channel: int, raw: bytes, size: int, times_s: npt.NDArray[Any]) -> None:
+    for i in range(len(times_s)):
+        t = int(round(float(times_s[i]) * 1e9))
+        writer.add_message(channel, log_time=t, data=CDR_HEADER + raw[i * size : (i + 1) * size], publish_time=t)
+
+
+def _message_name(name: str) -> str:
+    # ROS 2 message names are CamelCase letters and digits.
+    return "".join(part.capitalize() for part in re.split(r"[^A-Za-z0-9]+", name) if part)
+
+
 def write_runs(
     path: str | PathLike[str],
-    runs: Mapping[str, Mapping[str, Any]],
+    runs: Mapping[str, _engine.Run | Mapping[str, Any]],
     config: Config | None = None,
     description: str = "",
-    tick_s: float = 1e-3,
 ) -> Path:
-    """Write twin recordings (the dicts ``Twin.run_*`` return) to an MCAP log, one topic
-    ``/twin/NAME`` per run, one message per tick (CDR with a ROS 2 schema made from the run's
-    signals: Foxglove plots them), with the configuration as metadata. :func:`read_log` reads
-    them back as the same arrays. Returns the path."""
+    """Write runs to one MCAP log, one message per tick, with the configuration as metadata.
+
+    An engine's run (a :class:`antenna.Run`) goes on ``/NAME/state`` (its ``AntennaState``
+    sequence, with the schema the robot's logs carry) and ``/NAME/truth`` (the twin's truth
+    beside it); a twin's open-loop recording (the dict ``Twin.run_voltages`` and
+    ``Twin.run_prescribed`` return, which has ``time_s``) on ``/twin/NAME``. Both are CDR with a
+    ROS 2 schema (Foxglove plots them); :func:`read_log` reads them back as the same arrays.
+    Returns the path."""
     from mcap.writer import CompressionType, Writer
 
     Path(path).parent.mkdir(parents=True, exist_ok=True)
@@ -300,37 +340,23 @@ def write_runs(
         if config is not None:
             meta["config_toml"] = config.to_toml()
         writer.add_metadata("antenna", meta)
+        definition = state_message_definition().encode()
+        state_schema = None
         for name, run in runs.items():
+            if isinstance(run, _engine.Run):
+                states = run.states
+                if state_schema is None:
+                    state_schema = writer.register_schema(STATE_SCHEMA_NAME, "ros2msg", definition)
+                channel = writer.register_channel(f"/{name}/state", "cdr", state_schema)
+                _write_rows(writer, channel, states.tobytes(), states.dtype.itemsize, states["time_s"])
+                if run.truth is not None and "time_s" in run.truth:
+                    truth = _columns(run.truth)
+                    _write_columns(writer, f"/{name}/truth", "Truth" + _message_name(name), truth, run.truth["time_s"])
+                continue
             columns = _columns(run)
-            n = len(columns.get("tick", columns.get("time_s", np.zeros(0))))
-            columns = {k: v for k, v in columns.items() if len(v) == n and (v.ndim == 1 or v.shape[1] > 0)}
-            # 8-byte fields first, then the bytes: no padding, so the rows are their CDR bodies.
-            order = sorted(columns, key=lambda k: -columns[k].dtype.itemsize)
-            fields, lines = [], []
-            for k in order:
-                v = columns[k]
-                ros = _NUMPY_ROS2[v.dtype.kind]
-                base = _ROS2_NUMPY[ros]
-                shape = (v.shape[1],) if v.ndim == 2 else ()
-                fields.append((k, base, shape))
-                lines.append(f"{ros}[{shape[0]}] {k}" if shape else f"{ros} {k}")
-            dtype = np.dtype(fields)
-            rows = np.zeros(n, dtype)
-            for k in order:
-                rows[k] = columns[k]
-            # ROS 2 message names are CamelCase letters and digits.
-            message = "Twin" + "".join(part.capitalize() for part in re.split(r"[^A-Za-z0-9]+", name) if part)
-            definition = ("\n".join(lines) + "\n").encode()
-            schema = writer.register_schema(f"antenna_msgs/msg/{message}", "ros2msg", definition)
-            channel = writer.register_channel(f"/twin/{name}", "cdr", schema)
-            times = columns["time_s"] if "time_s" in columns else np.arange(n) * tick_s
-            raw = rows.tobytes()
-            size = dtype.itemsize
-            for i in range(n):
-                t = int(round(float(times[i]) * 1e9))
-                writer.add_message(
-                    channel, log_time=t, data=CDR_HEADER + raw[i * size : (i + 1) * size], publish_time=t
-                )
+            if "time_s" not in columns:
+                raise _engine.InputError(f"the recording {name!r} has no time_s to stamp its messages with")
+            _write_columns(writer, f"/twin/{name}", "Twin" + _message_name(name), columns, columns["time_s"])
         writer.finish()  # type: ignore[no-untyped-call]
     return Path(path)
 

@@ -25,9 +25,9 @@ RUN_S = 3.5
 MODES = ("motor_only", "complete")
 
 
-def run(plant: str = "finite_element") -> tuple[dict[str, Any], dict[str, dict[str, Any]]]:
+def run(plant: str = "finite_element") -> tuple[dict[str, Any], dict[str, antenna.Run]]:
     config = antenna.Config().updated({"simulation": {"plant": plant}})
-    runs: dict[str, dict[str, Any]] = {}
+    runs: dict[str, antenna.Run] = {}
     wall = 0.0
     end_s = START_S + MOVE_S
     summary: dict[str, Any] = {"plant": plant, "move_deg": MOVE_DEG, "move_s": MOVE_S, "simulated_s": RUN_S}
@@ -37,17 +37,17 @@ def run(plant: str = "finite_element") -> tuple[dict[str, Any], dict[str, dict[s
         ticks = int(round(RUN_S / twin.tick_s))
         reference = antenna.joint_move([0.0, 0.0], [np.radians(MOVE_DEG), 0.0], MOVE_S, ticks, START_S, twin.tick_s)
         start = time.perf_counter()
-        rec = twin.run_closed_loop(antenna.Controller(c), reference)
+        runs[mode] = r = twin.run(reference=reference)
         wall += time.perf_counter() - start
-        runs[mode] = rec
-        deflection = rec["tip_deflection_m"][:, 0]
-        after = rec["time_s"] > end_s + 0.3
+        truth, states = r.truth, r.states
+        deflection = truth["tip_deflection_m"][:, 0]
+        after = truth["time_s"] > end_s + 0.3
         summary[mode] = {
             "max_tip_deflection_mm": float(1e3 * np.abs(deflection).max()),
             "residual_vibration_mm": float(1e3 * np.abs(deflection[after]).max()),
-            "max_coupling_torque_nm": float(np.abs(rec["coupling_torque_nm"][:, 0]).max()),
-            "final_tip_azimuth_deg": float(np.degrees(rec["tip_angles_rad"][-1, 0])),
-            "max_voltage_v": float(np.abs(rec["control"]["commanded_voltage_v"]).max()),
+            "max_coupling_torque_nm": float(np.abs(truth["coupling_torque_nm"][:, 0]).max()),
+            "final_tip_azimuth_deg": float(np.degrees(truth["tip_angles_rad"][-1, 0])),
+            "max_voltage_v": float(np.abs(states["voltage_v"]).max()),
         }
         summary["natural_frequencies_rad_s"] = twin.natural_frequencies()[:3].tolist()
     summary["wall_s"] = wall
@@ -55,16 +55,19 @@ def run(plant: str = "finite_element") -> tuple[dict[str, Any], dict[str, dict[s
     return summary, runs
 
 
-def draw(runs: dict[str, dict[str, Any]], path: Path) -> Path:
+def draw(runs: dict[str, antenna.Run], path: Path) -> Path:
     fig, axes = plots.new_figure(2, 2, size=(11, 7))
-    for mode, rec in runs.items():
-        t = rec["time_s"]
+    for mode, r in runs.items():
+        truth, states = r.truth, r.states
+        t = truth["time_s"]
         label = mode.replace("_", " ")
-        axes[0][0].plot(t, np.degrees(rec["tip_angles_rad"][:, 0]), label=f"tip phi_1, {label}")
-        axes[0][1].plot(t, 1e3 * rec["tip_deflection_m"][:, 0], lw=0.9, label=label)
-        axes[1][0].plot(t, -rec["torque_nm"][:, 2], lw=0.6, label=f"sensor -Gamma_z', {label}")
-        axes[1][1].plot(t, rec["control"]["commanded_voltage_v"][:, 0], lw=0.8, label=label)
-    axes[0][0].plot(t, np.degrees(runs["complete"]["theta_rad"][:, 0]), ":", color="k", label="motor theta_1, complete")
+        axes[0][0].plot(t, np.degrees(truth["tip_angles_rad"][:, 0]), label=f"tip phi_1, {label}")
+        axes[0][1].plot(t, 1e3 * truth["tip_deflection_m"][:, 0], lw=0.9, label=label)
+        axes[1][0].plot(t, states["coupling_torque_nm"][:, 0], lw=0.6, label=f"sensor Gamma_1, {label}")
+        axes[1][1].plot(t, states["voltage_v"][:, 0], lw=0.8, label=label)
+    complete = runs["complete"].truth
+    motor = np.degrees(complete["theta_rad"][:, 0])
+    axes[0][0].plot(complete["time_s"], motor, ":", color="k", label="motor theta_1, complete")
     axes[0][0].set_ylabel("azimuth (deg)")
     axes[0][0].set_title("45 degree azimuthal move in 1.2 s")
     axes[0][1].set_ylabel("tip deflection (mm)")

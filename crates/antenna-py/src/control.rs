@@ -1,7 +1,7 @@
 //! Bindings of the control system: the controller, the design tool, discretisations and
 //! smooth references. Conversions only.
 
-use antenna_core::config::ControlMode;
+use antenna_core::config::{Config as CoreConfig, ControlMode};
 use antenna_core::control::design::{self, LoopReport, OuterLoopPlant};
 use antenna_core::control::inner::{DiscreteInnerDesign, InnerLoopGains};
 use antenna_core::control::{ControlFault, ControlInput, Controller as CoreController};
@@ -12,20 +12,21 @@ use numpy::{AllowTypeChange, IntoPyArray, PyArrayLike1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use crate::{Config, ConfigError, InputError, from_json};
+use crate::errors::{self, input};
+use crate::{Config, from_json};
 
 pub(crate) fn mode_from_str(s: &str) -> PyResult<ControlMode> {
     match s {
         "motor_only" => Ok(ControlMode::MotorOnly),
         "complete" => Ok(ControlMode::Complete),
         "integer" => Ok(ControlMode::Integer),
-        other => Err(InputError::new_err(format!(
+        other => Err(input(format!(
             "mode must be 'motor_only', 'complete' or 'integer', got {other:?}"
         ))),
     }
 }
 
-fn mode_str(m: ControlMode) -> &'static str {
+pub(crate) fn mode_str(m: ControlMode) -> &'static str {
     match m {
         ControlMode::MotorOnly => "motor_only",
         ControlMode::Complete => "complete",
@@ -33,7 +34,7 @@ fn mode_str(m: ControlMode) -> &'static str {
     }
 }
 
-fn fault_str(f: Option<ControlFault>) -> Option<String> {
+pub(crate) fn fault_str(f: Option<ControlFault>) -> Option<String> {
     f.map(|f| match f {
         ControlFault::NonFiniteInput => "non_finite_input".to_string(),
         ControlFault::ActuatorSaturated { axis } => format!("actuator_saturated_{axis}"),
@@ -43,7 +44,7 @@ fn fault_str(f: Option<ControlFault>) -> Option<String> {
 /// A reference array of shape (ticks, 2, k) with k >= 3 columns (position, velocity,
 /// acceleration[, jerk, snap]) per axis.
 pub(crate) fn references(a: &Bound<'_, PyAny>) -> PyResult<Vec<[ReferenceSample; 2]>> {
-    let bad = || InputError::new_err("reference must be a float array of shape (ticks, 2, k)");
+    let bad = || input("reference must be a float array of shape (ticks, 2, k)");
     let converted = a
         .py()
         .import("numpy")?
@@ -53,7 +54,7 @@ pub(crate) fn references(a: &Bound<'_, PyAny>) -> PyResult<Vec<[ReferenceSample;
     let v = arr.as_array();
     let shape = v.shape();
     if shape[1] != 2 || shape[2] < 3 || shape[2] > 5 {
-        return Err(InputError::new_err(format!(
+        return Err(input(format!(
             "reference must have shape (ticks, 2, 3..5): position, velocity, acceleration[, jerk, snap]; got {shape:?}"
         )));
     }
@@ -76,10 +77,7 @@ pub(crate) fn references(a: &Bound<'_, PyAny>) -> PyResult<Vec<[ReferenceSample;
 fn pair(a: PyArrayLike1<'_, f64, AllowTypeChange>, name: &str) -> PyResult<[f64; 2]> {
     let v = a.as_array();
     if v.len() != 2 {
-        return Err(InputError::new_err(format!(
-            "{name} needs 2 values, got {}",
-            v.len()
-        )));
+        return Err(input(format!("{name} needs 2 values, got {}", v.len())));
     }
     Ok([v[0], v[1]])
 }
@@ -100,7 +98,7 @@ fn lag_from_dict(d: Option<&Bound<'_, PyDict>>) -> PyResult<FractionalLag> {
     let get = |k: &str, default: Option<f64>| -> PyResult<f64> {
         match d.get_item(k)? {
             Some(v) => v.extract(),
-            None => default.ok_or_else(|| InputError::new_err(format!("controller needs `{k}`"))),
+            None => default.ok_or_else(|| input(format!("controller needs `{k}`"))),
         }
     };
     FractionalLag::new(
@@ -109,7 +107,7 @@ fn lag_from_dict(d: Option<&Bound<'_, PyDict>>) -> PyResult<FractionalLag> {
         get("pole_time_constant_s", None)?,
         get("order", None)?,
     )
-    .map_err(|e| InputError::new_err(e.to_string()))
+    .map_err(errors::fractional)
 }
 
 fn plant_from(obj: Option<&Bound<'_, PyAny>>) -> PyResult<OuterLoopPlant> {
@@ -120,13 +118,13 @@ fn plant_from(obj: Option<&Bound<'_, PyAny>>) -> PyResult<OuterLoopPlant> {
                 if s == "paper" {
                     return Ok(OuterLoopPlant::paper());
                 }
-                return Err(InputError::new_err(format!(
+                return Err(input(format!(
                     "plant must be 'paper' or a Config, got {s:?}"
                 )));
             }
             let c: PyRef<'_, Config> = o
                 .extract()
-                .map_err(|_| InputError::new_err("plant must be 'paper' or a Config"))?;
+                .map_err(|_| input("plant must be 'paper' or a Config"))?;
             Ok(OuterLoopPlant::from_config(&c.inner))
         }
     }
@@ -184,7 +182,7 @@ impl Controller {
         let c = config.map(|c| c.inner.clone()).unwrap_or_default();
         CoreController::new(&c)
             .map(|inner| Self { inner })
-            .map_err(|e| ConfigError::new_err(e.to_string()))
+            .map_err(errors::control)
     }
 
     #[getter]
@@ -228,7 +226,7 @@ impl Controller {
         let r2 = np.call_method1("asarray", (reference, "float64"))?;
         let shape: Vec<usize> = r2.getattr("shape")?.extract()?;
         if shape.len() != 2 || shape[0] != 2 {
-            return Err(InputError::new_err(format!(
+            return Err(input(format!(
                 "reference must have shape (2, 3..5): per axis position, velocity, acceleration[, jerk, snap]; got {shape:?}"
             )));
         }
@@ -277,8 +275,8 @@ impl Controller {
 
     /// Every coefficient and state the controller steps with (nested dicts and lists).
     fn coefficients<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let text = serde_json::to_string(&self.inner.coefficients())
-            .map_err(|e| InputError::new_err(e.to_string()))?;
+        let text =
+            serde_json::to_string(&self.inner.coefficients()).map_err(|e| input(e.to_string()))?;
         from_json(py, &text)
     }
 
@@ -302,7 +300,7 @@ impl Controller {
         let r = references(reference)?;
         let (e, g) = (encoder_rad.as_array(), coupling_torque_nm.as_array());
         if e.shape() != [r.len(), 2] || g.shape() != [r.len(), 2] {
-            return Err(InputError::new_err(
+            return Err(input(
                 "encoder_rad and coupling_torque_nm must have shape (ticks, 2) like the reference",
             ));
         }
@@ -371,13 +369,11 @@ pub(crate) fn inner_loop_gains<'py>(
     axis: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
     if axis > 1 {
-        return Err(InputError::new_err(
-            "axis must be 0 (azimuth) or 1 (attitude)",
-        ));
+        return Err(input("axis must be 0 (azimuth) or 1 (attitude)"));
     }
     let c = &config.inner;
     let g = InnerLoopGains::place(c.motors.get(axis), c.control.inner_pole_rad_s)
-        .map_err(InputError::new_err)?;
+        .map_err(errors::inner_design)?;
     gains_to_dict(py, &g)
 }
 
@@ -410,7 +406,7 @@ pub(crate) fn open_loop_response<'py>(
     let p = plant_from(plant)?;
     let w = omegas.as_array().to_vec();
     if w.iter().any(|x| !x.is_finite()) {
-        return Err(InputError::new_err("frequencies must be finite"));
+        return Err(input("frequencies must be finite"));
     }
     let l: Vec<numpy::Complex64> = design::open_loop_response(&p, &c, &w)
         .into_iter()
@@ -430,7 +426,7 @@ pub(crate) fn frequency_grid<'py>(
     plant: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
     if !(low > 0.0 && high > low && points >= 2) {
-        return Err(InputError::new_err("need 0 < low < high and points >= 2"));
+        return Err(input("need 0 < low < high and points >= 2"));
     }
     let p = plant_from(plant)?;
     Ok(design::frequency_grid(&p, low, high, points).into_pyarray(py))
@@ -447,8 +443,8 @@ pub(crate) fn design_eq7<'py>(
     plant: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = plant_from(plant)?;
-    let c = design::design_eq7(&p, order, phase_margin_deg, crossover_rad_s)
-        .map_err(|e| InputError::new_err(e.to_string()))?;
+    let c =
+        design::design_eq7(&p, order, phase_margin_deg, crossover_rad_s).map_err(errors::design)?;
     let d = lag_to_dict(py, &c)?;
     if let Some((rho, eta)) = c.eq7_parameters(crossover_rad_s) {
         d.set_item("rho", rho)?;
@@ -467,7 +463,7 @@ pub(crate) fn integer_equivalent<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let c = lag_from_dict(controller)?;
     let p = plant_from(plant)?;
-    let i = design::integer_equivalent(&p, &c).map_err(|e| InputError::new_err(e.to_string()))?;
+    let i = design::integer_equivalent(&p, &c).map_err(errors::design)?;
     lag_to_dict(py, &i)
 }
 
@@ -482,7 +478,7 @@ fn discretisation(method: &str, memory: usize) -> PyResult<Discretisation> {
             memory,
             generating: Generating::BackwardDifference,
         }),
-        other => Err(InputError::new_err(format!(
+        other => Err(input(format!(
             "method must be 'oustaloup', 'grunwald_letnikov' or 'grunwald_letnikov_backward', got {other:?}"
         ))),
     }
@@ -508,13 +504,9 @@ pub(crate) fn fractional_discretisation<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let c = lag_from_dict(controller)?;
     let m = discretisation(method, memory)?;
-    let f = c
-        .discretise(m, sample_time_s)
-        .map_err(|e| InputError::new_err(e.to_string()))?;
+    let f = c.discretise(m, sample_time_s).map_err(errors::fractional)?;
     if !(band_low_rad_s > 0.0 && band_high_rad_s > band_low_rad_s) {
-        return Err(InputError::new_err(
-            "need 0 < band_low_rad_s < band_high_rad_s",
-        ));
+        return Err(input("need 0 < band_low_rad_s < band_high_rad_s"));
     }
     let e = f.error_over_band(band_low_rad_s, band_high_rad_s, 400);
     let d = PyDict::new(py);
@@ -563,7 +555,7 @@ pub(crate) fn tustin(
 ) -> PyResult<(Vec<f64>, Vec<f64>)> {
     let d = TransferFunction::continuous(&num, &den)
         .and_then(|g| g.tustin(sample_time_s, prewarp_rad_s))
-        .map_err(|e| InputError::new_err(e.to_string()))?;
+        .map_err(errors::lti)?;
     Ok((d.num, d.den))
 }
 
@@ -576,15 +568,15 @@ pub(crate) fn zoh(
 ) -> PyResult<(Vec<f64>, Vec<f64>)> {
     let d = TransferFunction::continuous(&num, &den)
         .and_then(|g| g.zoh(sample_time_s))
-        .map_err(|e| InputError::new_err(e.to_string()))?;
+        .map_err(errors::lti)?;
     Ok((d.num, d.den))
 }
 
 /// A tip move of both axes from `start` to `end` (rad) in `duration` s from `start_time_s`,
-/// sampled at t = k tick_s for k < ticks: shape (ticks, 2, 5) with position, velocity,
-/// acceleration, jerk and snap.
+/// sampled at t = k tick_s for k < ticks (the tick of the paper's antenna's configuration
+/// unless given): shape (ticks, 2, 5) with position, velocity, acceleration, jerk and snap.
 #[pyfunction]
-#[pyo3(signature = (start, end, duration, ticks, start_time_s = 0.0, tick_s = 1e-3))]
+#[pyo3(signature = (start, end, duration, ticks, start_time_s = 0.0, tick_s = None))]
 pub(crate) fn joint_move<'py>(
     py: Python<'py>,
     start: PyArrayLike1<'py, f64, AllowTypeChange>,
@@ -592,10 +584,11 @@ pub(crate) fn joint_move<'py>(
     duration: f64,
     ticks: usize,
     start_time_s: f64,
-    tick_s: f64,
+    tick_s: Option<f64>,
 ) -> PyResult<Bound<'py, numpy::PyArray3<f64>>> {
+    let tick_s = tick_s.unwrap_or_else(|| CoreConfig::default().simulation.tick_s);
     if !(tick_s.is_finite() && tick_s > 0.0) {
-        return Err(InputError::new_err("tick_s must be positive"));
+        return Err(input("tick_s must be positive"));
     }
     let mv = JointMove::new(
         pair(start, "start")?,
@@ -603,7 +596,7 @@ pub(crate) fn joint_move<'py>(
         duration,
         start_time_s,
     )
-    .map_err(|e| InputError::new_err(e.to_string()))?;
+    .map_err(errors::trajectory)?;
     let data: Vec<f64> = mv
         .references(ticks, tick_s)
         .iter()

@@ -1,18 +1,19 @@
 //! Bindings of the estimators. Conversions only.
 
 use antenna_core::estimation::position::{BeamPositionEstimator as Core, DeflectionModel};
-use antenna_hw::twin::calibration;
+use antenna_twin::calibration;
 use numpy::{AllowTypeChange, IntoPyArray, PyArrayLike2, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::{Config, InputError, twin_err};
+use crate::Config;
+use crate::errors::{self, input};
 
 /// mu of eq. (13), fitted against the twin of `config` resting under gravity at several
 /// attitudes (the paper fitted it against its finite-element model).
 #[pyfunction]
 pub(crate) fn calibrate_gravity_coefficient(config: &Config) -> PyResult<f64> {
-    calibration::gravity_coefficient(&config.inner).map_err(twin_err)
+    calibration::gravity_coefficient(&config.inner).map_err(errors::twin)
 }
 
 /// The beam position estimator of eqs. (14)/(19), or the lumped-mass one of eq. (20).
@@ -37,7 +38,7 @@ impl BeamPositionEstimator {
             "first_mode" => DeflectionModel::FirstMode,
             "lumped" => DeflectionModel::LumpedTip,
             other => {
-                return Err(InputError::new_err(format!(
+                return Err(input(format!(
                     "model must be 'first_mode' or 'lumped', got {other:?}"
                 )));
             }
@@ -45,13 +46,13 @@ impl BeamPositionEstimator {
         let mu = match gravity_coefficient {
             Some(mu) => mu,
             None if model == DeflectionModel::FirstMode => {
-                calibration::gravity_coefficient(&c).map_err(twin_err)?
+                calibration::gravity_coefficient(&c).map_err(errors::twin)?
             }
             None => 0.0,
         };
         Core::new(&c.beam, model, mu)
             .map(|inner| Self { inner })
-            .map_err(|e| InputError::new_err(e.to_string()))
+            .map_err(errors::estimator)
     }
 
     #[getter]
@@ -88,7 +89,7 @@ impl BeamPositionEstimator {
     ) -> PyResult<Bound<'py, PyDict>> {
         let (a, g) = (motor_angles_rad.as_array(), coupling_torque_nm.as_array());
         if a.ncols() != 2 || g.shape() != a.shape() {
-            return Err(InputError::new_err(
+            return Err(input(
                 "motor_angles_rad and coupling_torque_nm must both have shape (ticks, 2)",
             ));
         }
@@ -156,12 +157,12 @@ fn detector_inputs(
     );
     let n = t.len();
     if e.shape() != [n, 2] || tq.shape() != [n, 3] || f.shape() != [n, 3] || n == 0 {
-        return Err(InputError::new_err(
+        return Err(input(
             "need tick (n,), encoder_rad (n, 2), torque_nm (n, 3), force_n (n, 3), n > 0",
         ));
     }
     if t.iter().any(|x| *x < 0) {
-        return Err(InputError::new_err("ticks must not be negative"));
+        return Err(input("ticks must not be negative"));
     }
     Ok((0..n)
         .map(|k| DetectorInput {
@@ -194,7 +195,7 @@ impl ContactDetector {
                 flexural_rigidity_nm2: c.beam.flexural_rigidity(),
                 gravity_m_s2: g,
             })
-            .map_err(|e| InputError::new_err(e.to_string()))
+            .map_err(errors::detector)
     }
 
     #[getter]
@@ -317,7 +318,7 @@ impl ContactDetector {
         );
         let n = a.len();
         if tq.shape() != [n, 3] || f.shape() != [n, 3] {
-            return Err(InputError::new_err(
+            return Err(input(
                 "need torque_nm (n, 3), force_n (n, 3), attitude_rad (n,)",
             ));
         }

@@ -1,84 +1,16 @@
-//! The exploration task on the twin, and the profile of its points, for Python.
+//! The exploration task's phases and the profile of its points, for Python.
 
+use antenna_core::exploration::Phase;
 use antenna_core::exploration::profile::Profile;
-use antenna_core::exploration::{Phase, TapOutcome};
-use antenna_hw::twin::{
-    ENGINE_SIGNALS_BOOL, ENGINE_SIGNALS_F64, ENGINE_SIGNALS_I64, EngineRecording, Exploration,
-};
 use numpy::{AllowTypeChange, IntoPyArray, PyArrayLike2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use crate::{InputError, signal_array};
-
-pub(crate) fn engine_to_dict<'py>(
-    py: Python<'py>,
-    rec: EngineRecording,
-) -> PyResult<Bound<'py, PyDict>> {
-    let out = PyDict::new(py);
-    let t = rec.ticks;
-    for ((name, k), data) in ENGINE_SIGNALS_F64.iter().zip(rec.f64s) {
-        out.set_item(*name, signal_array(py, data, t, *k)?)?;
-    }
-    for ((name, _), data) in ENGINE_SIGNALS_I64.iter().zip(rec.i64s) {
-        out.set_item(*name, data.into_pyarray(py))?;
-    }
-    for ((name, k), data) in ENGINE_SIGNALS_BOOL.iter().zip(rec.bools) {
-        out.set_item(*name, signal_array(py, data, t, *k)?)?;
-    }
-    Ok(out)
-}
+use crate::errors::{self, input};
 
 /// The phases' names, indexed by their codes.
 pub(crate) fn phase_names() -> Vec<&'static str> {
     Phase::ALL.iter().map(|p| p.name()).collect()
-}
-
-pub(crate) fn exploration_to_dict<'py>(
-    py: Python<'py>,
-    found: Exploration,
-) -> PyResult<Bound<'py, PyDict>> {
-    let out = PyDict::new(py);
-    let points = PyList::empty(py);
-    for p in &found.points {
-        let d = PyDict::new(py);
-        let t = &p.tap;
-        d.set_item("index", t.index)?;
-        d.set_item(
-            "outcome",
-            match t.outcome {
-                TapOutcome::Touched => "touched",
-                TapOutcome::Lost => "lost",
-            },
-        )?;
-        d.set_item("detection_tick", t.detection_tick)?;
-        d.set_item("motor_angles_rad", t.motor_angles_rad.to_vec())?;
-        d.set_item("arc_length_m", t.contact.arc_length_m)?;
-        d.set_item("confident", t.contact.confident)?;
-        d.set_item("force_n", t.contact.force_n)?;
-        d.set_item("deflection_m", t.contact.deflection_m)?;
-        d.set_item("force_obliquity_rad", t.contact.force_obliquity_rad)?;
-        d.set_item("position_m", t.position_m.to_vec())?;
-        match &p.truth {
-            Some(truth) => {
-                let td = PyDict::new(py);
-                td.set_item("onset_tick", truth.onset_tick)?;
-                td.set_item("arc_length_m", truth.arc_length_m)?;
-                td.set_item("point_m", truth.point_m.to_vec())?;
-                d.set_item("truth", td)?;
-            }
-            None => d.set_item("truth", py.None())?,
-        }
-        points.append(d)?;
-    }
-    out.set_item("points", points)?;
-    out.set_item("missed", found.missed.clone())?;
-    out.set_item("stop_reason", found.stop_reason.map(|r| r.name()))?;
-    out.set_item("finished", found.finished)?;
-    out.set_item("ticks", found.ticks)?;
-    out.set_item("sweep_direction", found.sweep_direction)?;
-    out.set_item("phase_names", phase_names())?;
-    Ok(out)
 }
 
 /// The profile of world points (n, 3) found by horizontal sweeps in `sweep_direction` (+1
@@ -94,14 +26,13 @@ pub(crate) fn profile<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let v = points_m.as_array();
     if v.ncols() != 3 {
-        return Err(InputError::new_err(format!(
+        return Err(input(format!(
             "points must have shape (n, 3), got {:?}",
             v.shape()
         )));
     }
     let pts: Vec<[f64; 3]> = v.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect();
-    let p = Profile::from_points(&pts, sweep_direction, min_depth_m)
-        .map_err(|e| InputError::new_err(e.to_string()))?;
+    let p = Profile::from_points(&pts, sweep_direction, min_depth_m).map_err(errors::profile)?;
     let out = PyDict::new(py);
     let col = |f: fn(&antenna_core::exploration::profile::ProfilePoint) -> f64| {
         p.points.iter().map(f).collect::<Vec<f64>>()

@@ -1,55 +1,31 @@
 //! PyO3 bindings: conversions and error mapping only. Every number is computed by
-//! `antenna-core` and `antenna-hw`.
+//! `antenna-core`, `antenna-twin` and `antenna-hw`; every run goes through the session and the
+//! runner of `antenna-hw`, as on the robot.
 
 mod control;
+mod errors;
 mod estimation;
 mod exploration;
 mod logs;
-mod runtime;
+mod run;
 
 use std::borrow::Cow;
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
 
-use antenna_core::config::{Config as CoreConfig, ConfigError as CoreConfigError, ObjectConfig};
-use antenna_hw::twin::{
-    Batch, CONTROL_SIGNALS_F64, ClosedLoopRun, ControlRecording, Plant, Recording, SIGNALS_BOOL,
-    SIGNALS_F64, SIGNALS_I64, Signals, TwinError,
+use antenna_core::config::{Config as CoreConfig, ControlMode, ObjectConfig};
+use antenna_core::engine::Engine as CoreEngine;
+use antenna_core::hardware::HardwareError;
+use antenna_hw::runtime::SafetyFault;
+use antenna_hw::session::{self, Drive, Settings};
+use antenna_twin::{
+    Batch, Plant, Recording, SIGNALS_BOOL, SIGNALS_F64, SIGNALS_I64, Signals, TruthRecorder,
 };
 use numpy::{AllowTypeChange, IntoPyArray, PyArrayLike1, PyArrayLike2, PyArrayMethods};
-use pyo3::create_exception;
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-create_exception!(
-    _engine,
-    ConfigError,
-    PyValueError,
-    "A configuration that could not be read or is not physical."
-);
-create_exception!(
-    _engine,
-    InputError,
-    PyValueError,
-    "An input the engine refuses (NaN, wrong shape, out of range)."
-);
-create_exception!(
-    _engine,
-    TwinStopped,
-    PyRuntimeError,
-    "The twin's state left the range its model holds in; `recording` holds the ticks run before."
-);
-
-fn config_err(e: CoreConfigError) -> PyErr {
-    ConfigError::new_err(e.to_string())
-}
-
-fn twin_err(e: TwinError) -> PyErr {
-    match e {
-        TwinError::Config(c) => config_err(c),
-        TwinError::Diverged(_) => TwinStopped::new_err(e.to_string()),
-        other => InputError::new_err(other.to_string()),
-    }
-}
+use errors::{Class, input};
 
 /// Convert plain Python data (dicts, lists, numbers, strings) to JSON, refusing non-finite
 /// numbers with the dotted key that holds them (JSON itself has no NaN to carry them).
@@ -76,7 +52,7 @@ fn to_value(obj: &Bound<'_, PyAny>, path: &str) -> PyResult<serde_json::Value> {
         serde_json::Number::from_f64(v)
             .map(serde_json::Value::Number)
             .ok_or_else(|| {
-                ConfigError::new_err(format!(
+                errors::config_text(format!(
                     "invalid configuration {}: must be a finite number, got {v}",
                     at(path)
                 ))
@@ -88,7 +64,7 @@ fn to_value(obj: &Bound<'_, PyAny>, path: &str) -> PyResult<serde_json::Value> {
         for (k, v) in d.iter() {
             let key: String = k
                 .extract()
-                .map_err(|_| ConfigError::new_err(format!("{}: keys must be strings", at(path))))?;
+                .map_err(|_| errors::config_text(format!("{}: keys must be strings", at(path))))?;
             let child = if path.is_empty() {
                 key.clone()
             } else {
@@ -112,7 +88,7 @@ fn to_value(obj: &Bound<'_, PyAny>, path: &str) -> PyResult<serde_json::Value> {
         }
         Ok(serde_json::Value::Array(out))
     } else {
-        Err(ConfigError::new_err(format!(
+        Err(errors::config_text(format!(
             "{}: unsupported value {}",
             at(path),
             obj.repr()?
@@ -166,13 +142,17 @@ impl Config {
     fn from_toml(text: &str) -> PyResult<Self> {
         CoreConfig::from_toml_str(text)
             .map(|inner| Self { inner })
-            .map_err(config_err)
+            .map_err(errors::config)
     }
 
     #[staticmethod]
     fn load(path: std::path::PathBuf) -> PyResult<Self> {
-        let text = std::fs::read_to_string(&path)
-            .map_err(|e| ConfigError::new_err(format!("cannot read {}: {e}", path.display())))?;
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            errors::new_err(
+                Class::Storage,
+                format!("cannot read {}: {e}", path.display()),
+            )
+        })?;
         Self::from_toml(&text)
     }
 
@@ -181,7 +161,13 @@ impl Config {
         let text = to_json(data.as_any())?;
         CoreConfig::from_json_str(&text)
             .map(|inner| Self { inner })
-            .map_err(config_err)
+            .map_err(errors::config)
+    }
+
+    /// The control period (s): the tick of every run.
+    #[getter]
+    fn tick_s(&self) -> f64 {
+        self.inner.simulation.tick_s
     }
 
     fn to_toml(&self) -> String {
@@ -195,12 +181,12 @@ impl Config {
     /// A copy with `overrides` (a nested dict, e.g. {"beam": {"length_m": 0.5}}) merged in.
     fn updated(&self, overrides: &Bound<'_, PyDict>) -> PyResult<Self> {
         let mut base: serde_json::Value = serde_json::from_str(&self.inner.to_json_string())
-            .map_err(|e| ConfigError::new_err(e.to_string()))?;
+            .map_err(|e| errors::config_text(e.to_string()))?;
         let patch = to_value(overrides.as_any(), "")?;
         merge(&mut base, patch);
         CoreConfig::from_json_str(&base.to_string())
             .map(|inner| Self { inner })
-            .map_err(config_err)
+            .map_err(errors::config)
     }
 
     fn __repr__(&self) -> String {
@@ -268,7 +254,7 @@ fn recording_to_dict<'py>(py: Python<'py>, rec: Recording) -> PyResult<Bound<'py
 /// The recording as a dict, or the run's error carrying the recording of the ticks before it.
 fn finish_run<'py>(
     py: Python<'py>,
-    (rec, result): (Recording, Result<(), TwinError>),
+    (rec, result): (Recording, Result<(), antenna_twin::TwinError>),
 ) -> PyResult<Bound<'py, PyDict>> {
     dict_or_stopped(py, recording_to_dict(py, rec)?, result)
 }
@@ -277,12 +263,12 @@ fn finish_run<'py>(
 fn dict_or_stopped<'py>(
     py: Python<'py>,
     dict: Bound<'py, PyDict>,
-    result: Result<(), TwinError>,
+    result: Result<(), antenna_twin::TwinError>,
 ) -> PyResult<Bound<'py, PyDict>> {
     match result {
         Ok(()) => Ok(dict),
         Err(e) => {
-            let err = twin_err(e);
+            let err = errors::twin(e);
             err.value(py).setattr("recording", dict)?;
             Err(err)
         }
@@ -299,7 +285,7 @@ fn rows2<'a>(
 ) -> PyResult<Cow<'a, [[f64; 2]]>> {
     let v = a.as_array();
     if v.ncols() != 2 || ticks.is_some_and(|t| t != v.nrows()) {
-        return Err(InputError::new_err(format!(
+        return Err(input(format!(
             "{name} must have shape (ticks, 2), got {:?}",
             v.shape()
         )));
@@ -314,14 +300,14 @@ fn rows2<'a>(
 fn signals(names: Option<Vec<String>>) -> PyResult<Signals> {
     match names {
         None => Ok(Signals::all()),
-        Some(names) => Signals::only(&names).map_err(twin_err),
+        Some(names) => Signals::only(&names).map_err(errors::twin),
     }
 }
 
 fn points(a: Option<PyArrayLike1<'_, f64, AllowTypeChange>>) -> PyResult<Vec<f64>> {
     let p: Vec<f64> = a.map(|a| a.as_array().to_vec()).unwrap_or_default();
     if p.iter().any(|x| !x.is_finite()) {
-        return Err(InputError::new_err("points must be finite arc lengths"));
+        return Err(input("points must be finite arc lengths"));
     }
     Ok(p)
 }
@@ -334,7 +320,7 @@ impl Twin {
         let inner = config.map(|c| c.inner.clone()).unwrap_or_default();
         Plant::new(inner)
             .map(|plant| Self { plant })
-            .map_err(twin_err)
+            .map_err(errors::twin)
     }
 
     #[getter]
@@ -383,9 +369,9 @@ impl Twin {
     /// Place a rigid object (a dict in the configuration's `objects` format).
     fn add_object(&mut self, object: &Bound<'_, PyDict>) -> PyResult<()> {
         let text = to_json(object.as_any())?;
-        let obj: ObjectConfig = serde_json::from_str(&text)
-            .map_err(|e| ConfigError::new_err(format!("object: {e}")))?;
-        self.plant.add_object(obj).map_err(twin_err)
+        let obj: ObjectConfig =
+            serde_json::from_str(&text).map_err(|e| errors::config_text(format!("object: {e}")))?;
+        self.plant.add_object(obj).map_err(errors::twin)
     }
 
     fn clear_objects(&mut self) {
@@ -464,7 +450,7 @@ impl Twin {
         py: Python<'py>,
         s: f64,
     ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
-        let p = self.plant.point_position(s).map_err(twin_err)?;
+        let p = self.plant.point_position(s).map_err(errors::twin)?;
         Ok(p.to_vec().into_pyarray(py))
     }
 
@@ -476,7 +462,7 @@ impl Twin {
         n: usize,
     ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
         if n < 2 {
-            return Err(InputError::new_err("beam_shape needs at least 2 points"));
+            return Err(input("beam_shape needs at least 2 points"));
         }
         let l = self.plant.config().beam.length_m;
         let mut data = Vec::with_capacity(3 * n);
@@ -484,7 +470,7 @@ impl Twin {
             data.extend(
                 self.plant
                     .point_position(l * i as f64 / (n - 1) as f64)
-                    .map_err(twin_err)?,
+                    .map_err(errors::twin)?,
             );
         }
         data.into_pyarray(py).reshape([n, 3])
@@ -498,7 +484,9 @@ impl Twin {
         qd: PyArrayLike1<'_, f64, AllowTypeChange>,
     ) -> PyResult<()> {
         let (q, qd) = (q.as_array().to_vec(), qd.as_array().to_vec());
-        self.plant.set_deflection(plane, &q, &qd).map_err(twin_err)
+        self.plant
+            .set_deflection(plane, &q, &qd)
+            .map_err(errors::twin)
     }
 
     /// Model coordinates of the static deflection under a transverse tip force (N).
@@ -511,7 +499,7 @@ impl Twin {
         let q = self
             .plant
             .tip_load_deflection(plane, force_n)
-            .map_err(twin_err)?;
+            .map_err(errors::twin)?;
         Ok(q.into_pyarray(py))
     }
 
@@ -525,127 +513,170 @@ impl Twin {
     fn apply_impulse(&mut self, plane: usize, arc_length_m: f64, impulse_n_s: f64) -> PyResult<()> {
         self.plant
             .apply_impulse(plane, arc_length_m, impulse_n_s)
-            .map_err(twin_err)
+            .map_err(errors::twin)
     }
 
-    /// Run `controller` against the twin for one tick per row of `reference` (shape
-    /// (ticks, 2, 3..5): per axis the tip angle reference phi* and its derivatives).
-    /// `mode_switches` is a list of (tick, mode). Returns the recording with a "control"
-    /// entry (motor_reference_rad, torque_error_nm, commanded_voltage_v, saturated, fault,
-    /// mode per tick). Releases the GIL.
-    #[pyo3(signature = (controller, reference, mode_switches = None, points = None))]
-    fn run_closed_loop<'py>(
+    /// Run the engine on the twin, tick by tick, through the robot's runner on a simulated
+    /// clock (deterministic: a seed gives the same states bit for bit, whoever starts the run).
+    /// What drives the engine: a `reference` to follow (shape (ticks, 2, 3..5): per axis the
+    /// tip angle phi* and its derivatives; jerk and snap are not used), with `mode_switches`
+    /// (a list of (tick, mode), the mode switched before that tick); or the exploration task
+    /// (`explore`, until it ends); or neither: the engine holds still for `seconds`.
+    /// `seconds` also bounds the other two (default: the reference's length; 600 s for a
+    /// task). `engine` carries the engine from one run to the next (default: a new holding
+    /// engine of the twin's configuration). `truth` names the twin's signals recorded beside
+    /// the states (default: every signal no sensor sees; `[]` for none) and `points` the arc
+    /// lengths whose world positions are recorded. `log` writes the run to an MCAP file as the
+    /// robot's recorder would; `prefix` publishes it on iceoryx2. Releases the GIL.
+    #[pyo3(signature = (seconds = None, *, engine = None, reference = None, mode_switches = None, explore = false, points = None, truth = None, log = None, prefix = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn run<'py>(
         &mut self,
         py: Python<'py>,
-        controller: &mut control::Controller,
-        reference: &Bound<'py, PyAny>,
-        mode_switches: Option<Vec<(usize, String)>>,
+        seconds: Option<f64>,
+        engine: Option<PyRefMut<'py, run::Engine>>,
+        reference: Option<&Bound<'py, PyAny>>,
+        mode_switches: Option<Vec<(u64, String)>>,
+        explore: bool,
         points: Option<PyArrayLike1<'py, f64, AllowTypeChange>>,
-    ) -> PyResult<Bound<'py, PyDict>> {
-        let r = control::references(reference)?;
+        truth: Option<Vec<String>>,
+        log: Option<PathBuf>,
+        prefix: Option<String>,
+    ) -> PyResult<run::Run> {
+        let tick_s = self.plant.config().simulation.tick_s;
+        if let Some(s) = seconds
+            && !(s.is_finite() && s > 0.0 && s <= MAX_RUN_S)
+        {
+            return Err(input(format!(
+                "seconds must be in (0, {MAX_RUN_S}], got {s}"
+            )));
+        }
+        let reference = reference.map(control::references).transpose()?;
         let switches = mode_switches
             .unwrap_or_default()
             .into_iter()
             .map(|(t, m)| control::mode_from_str(&m).map(|m| (t, m)))
-            .collect::<PyResult<Vec<_>>>()?;
-        let p = self::points(points)?;
-        let plant = &mut self.plant;
-        let core = &mut controller.inner;
-        let (rec, ctl, result) = py.detach(|| {
-            plant.run_closed_loop(
-                core,
-                ClosedLoopRun {
-                    reference: &r,
-                    mode_switches: &switches,
-                    point_arc_lengths_m: &p,
-                },
-            )
-        });
-        let dict = recording_to_dict(py, rec)?;
-        dict.set_item("control", control_to_dict(py, ctl)?)?;
-        dict_or_stopped(py, dict, result)
-    }
-
-    /// Run the exploration task of `config` (default: the twin's own configuration) on the
-    /// twin, the whole engine stepping every tick, until the task ends or `max_seconds` of
-    /// simulated time pass. Returns the taps (each with the twin's truth), the missed heights,
-    /// the stop reason, and with `record` every tick's signals under "recording" (the twin's)
-    /// with an "engine" entry. `points` are arc lengths whose positions are recorded. With
-    /// `log`, every tick's state is written to that MCAP file as the robot's recorder writes
-    /// it (its summary under "log"). Releases the GIL.
-    #[pyo3(signature = (config = None, max_seconds = 600.0, points = None, record = true, log = None))]
-    fn explore<'py>(
-        &mut self,
-        py: Python<'py>,
-        config: Option<&Config>,
-        max_seconds: f64,
-        points: Option<PyArrayLike1<'py, f64, AllowTypeChange>>,
-        record: bool,
-        log: Option<std::path::PathBuf>,
-    ) -> PyResult<Bound<'py, PyDict>> {
-        let c = config
-            .map(|c| c.inner.clone())
-            .unwrap_or_else(|| self.plant.config().clone());
-        if !(max_seconds.is_finite() && max_seconds > 0.0 && max_seconds <= 86_400.0) {
-            return Err(InputError::new_err(format!(
-                "max_seconds must be in (0, 86400], got {max_seconds}"
-            )));
+            .collect::<PyResult<Vec<(u64, ControlMode)>>>()?;
+        if reference.is_none() && !switches.is_empty() {
+            return Err(input("mode_switches need a reference to follow"));
         }
-        let mut engine = antenna_core::engine::Engine::new(&c)
-            .map_err(|e| ConfigError::new_err(e.to_string()))?;
-        let ticks = (max_seconds / c.simulation.tick_s).ceil() as usize;
-        let p = self::points(points)?;
-        let mut writer = match &log {
-            Some(path) => {
-                let meta = antenna_hw::telemetry::ipc::RunMeta::new(&c, "twin");
-                Some(
-                    antenna_hw::logging::LogWriter::create(path, &meta)
-                        .map_err(|e| pyo3::exceptions::PyOSError::new_err(e.to_string()))?,
-                )
+        let ticks = match (seconds, &reference, explore) {
+            (_, Some(_), true) => {
+                return Err(input("a run follows a reference or explores, not both"));
             }
-            None => None,
+            (Some(s), _, _) => (s / tick_s).round().max(1.0) as u64,
+            (None, Some(r), _) => r.len() as u64,
+            (None, None, true) => (DEFAULT_TASK_S / tick_s).round() as u64,
+            (None, None, false) => {
+                return Err(input("a run that holds still needs `seconds`"));
+            }
+        };
+        let signals = match truth {
+            None => Signals::truth(),
+            Some(names) => Signals::only(&names).map_err(errors::twin)?,
+        };
+        let points = self::points(points)?;
+        check_record_size(ticks, &signals, points.len())?;
+        let mut own;
+        let mut given;
+        let (core, config) = match engine {
+            Some(e) => {
+                given = e;
+                let config = given.config.clone();
+                (&mut given.inner, config)
+            }
+            None => {
+                let config = self.plant.config().clone();
+                own = CoreEngine::holding(&config).map_err(errors::engine)?;
+                (&mut own, config)
+            }
+        };
+        let drive = match &reference {
+            Some(r) => Drive::Follow {
+                reference: r,
+                mode_switches: &switches,
+            },
+            None if explore => Drive::Explore,
+            None => Drive::Hold,
+        };
+        let settings = Settings {
+            max_ticks: Some(ticks),
+            publish: prefix.as_deref(),
+            log,
+            ..Settings::simulated(&config)
         };
         let plant = &mut self.plant;
-        let (rec, eng, found, result) = py.detach(|| {
-            plant.run_exploration_logged(&mut engine, ticks, &p, record, writer.as_mut())
+        let done = py.detach(|| {
+            let mut twin = TruthRecorder::new(plant, &points, signals, ticks as usize)?;
+            let outcome = session::run(
+                &mut twin,
+                core,
+                drive,
+                &settings,
+                &AtomicBool::new(false),
+                (),
+            );
+            Ok::<_, RunFailure>((outcome, twin.finish()))
         });
-        let log_error = found.log_error.clone();
-        let out = exploration::exploration_to_dict(py, found)?;
-        if let Some(w) = writer {
-            let summary = py
-                .detach(|| w.finish())
-                .map_err(|e| pyo3::exceptions::PyOSError::new_err(e.to_string()))?;
-            if let Some(e) = log_error {
-                return Err(pyo3::exceptions::PyOSError::new_err(e));
+        let (outcome, truth) = done.map_err(|e| match e {
+            RunFailure::Twin(t) => errors::twin(t),
+        })?;
+        let outcome = outcome.map_err(errors::session)?;
+        // A twin that stopped itself is an exception, as in an open-loop run; the run's other
+        // faults (a safety cut, the controller's) are states, in its report, as on the robot.
+        let stopped = match &outcome.report.fault {
+            Some(SafetyFault::Hardware(h @ HardwareError::Diverged { .. })) => {
+                Some(errors::hardware(*h))
             }
-            out.set_item("log", logs::summary_to_dict(py, &summary)?)?;
-        }
-        if record {
-            let dict = recording_to_dict(py, rec)?;
-            dict.set_item("engine", exploration::engine_to_dict(py, eng)?)?;
-            out.set_item("recording", dict)?;
-        }
-        match result {
-            Ok(()) => Ok(out),
-            Err(e) => {
-                let err = twin_err(e);
-                err.value(py).setattr("recording", out)?;
+            _ => None,
+        };
+        let log_failed = match &outcome.log {
+            Some(Err(e)) => Some(errors::new_err(errors::session_class(e), e.to_string())),
+            _ => None,
+        };
+        let run = run::run_of(py, outcome, Some(truth), core)?;
+        match stopped.or(log_failed) {
+            None => Ok(run),
+            Some(err) => {
+                err.value(py).setattr("run", Py::new(py, run)?)?;
                 Err(err)
             }
         }
     }
 }
 
-fn control_to_dict<'py>(py: Python<'py>, ctl: ControlRecording) -> PyResult<Bound<'py, PyDict>> {
-    let out = PyDict::new(py);
-    let t = ctl.ticks;
-    for ((name, k), data) in CONTROL_SIGNALS_F64.iter().zip(ctl.f64s) {
-        out.set_item(*name, signal_array(py, data, t, *k)?)?;
+/// The longest run one call takes (s of simulated time).
+const MAX_RUN_S: f64 = 86_400.0;
+/// A task's run ends after this long unless `seconds` says otherwise (s).
+const DEFAULT_TASK_S: f64 = 600.0;
+/// The most memory a run's record (its states and truth) may take.
+const MAX_RECORD_BYTES: u64 = 8 << 30;
+
+/// Refuse a run whose record would not fit in memory, before anything runs.
+fn check_record_size(ticks: u64, signals: &Signals, points: usize) -> PyResult<()> {
+    let per_tick = antenna_hw::protocol::state::AntennaState::SIZE as u64
+        + signals.bytes_per_tick() as u64
+        + 24 * points as u64;
+    let bytes = ticks.saturating_mul(per_tick);
+    if bytes > MAX_RECORD_BYTES {
+        return Err(input(format!(
+            "a run of {ticks} ticks would record {:.1} GiB ({per_tick} bytes a tick); the limit is {} GiB: run shorter, or keep less truth",
+            bytes as f64 / (1u64 << 30) as f64,
+            MAX_RECORD_BYTES >> 30
+        )));
     }
-    out.set_item("saturated", signal_array(py, ctl.saturated, t, 2)?)?;
-    out.set_item("fault", ctl.fault.into_pyarray(py))?;
-    out.set_item("mode", ctl.mode.into_pyarray(py))?;
-    Ok(out)
+    Ok(())
+}
+
+/// What can stop a run before it starts, inside the released GIL.
+enum RunFailure {
+    Twin(antenna_twin::TwinError),
+}
+
+impl From<antenna_twin::TwinError> for RunFailure {
+    fn from(e: antenna_twin::TwinError) -> Self {
+        RunFailure::Twin(e)
+    }
 }
 
 /// Central-difference derivative of rows sampled every `dt`, with `first` the value one
@@ -663,6 +694,56 @@ fn differentiate(first: [f64; 2], rows: &[[f64; 2]], dt: f64) -> Vec<[f64; 2]> {
             [(after[0] - before[0]) / span, (after[1] - before[1]) / span]
         })
         .collect()
+}
+
+/// The coupling torques Gamma_1, Gamma_2 (N m, signed as `antenna_core::frames`) of sensor
+/// torques about X', Y', Z' (shape (n, 3) or (3,)), as the engine reads them.
+#[pyfunction]
+fn coupling_torques<'py>(
+    py: Python<'py>,
+    torque_nm: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let np = py.import("numpy")?;
+    let a = np.call_method1("asarray", (torque_nm, "float64"))?;
+    let single = a.getattr("ndim")?.extract::<usize>()? == 1;
+    let rows: numpy::PyReadonlyArray2<'_, f64> = a
+        .call_method1("reshape", ((-1i64, 3i64),))
+        .map_err(|_| input("torques must have shape (n, 3) or (3,)"))?
+        .extract()
+        .map_err(|_| input("torques must have shape (n, 3) or (3,)"))?;
+    let v = rows.as_array();
+    let mut out = Vec::with_capacity(2 * v.nrows());
+    for r in v.rows() {
+        out.extend(antenna_core::frames::coupling_torques(&[r[0], r[1], r[2]]));
+    }
+    let n = v.nrows();
+    let arr = out.into_pyarray(py).reshape([n, 2])?.into_any();
+    if single { arr.get_item(0) } else { Ok(arr) }
+}
+
+/// World vectors (shape (n, 3)) in the rotated frame X', Y', Z' of the motor angles (shape
+/// (n, 2): azimuth, attitude), as `antenna_core::frames` turns them.
+#[pyfunction]
+fn world_to_rotated<'py>(
+    py: Python<'py>,
+    theta_rad: PyArrayLike2<'py, f64, AllowTypeChange>,
+    world: PyArrayLike2<'py, f64, AllowTypeChange>,
+) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+    let (theta, world) = (theta_rad.as_array(), world.as_array());
+    if theta.ncols() != 2 || world.ncols() != 3 || theta.nrows() != world.nrows() {
+        return Err(input(format!(
+            "angles must have shape (n, 2) and vectors (n, 3), got {:?} and {:?}",
+            theta.shape(),
+            world.shape()
+        )));
+    }
+    let mut out = Vec::with_capacity(3 * world.nrows());
+    for (t, w) in theta.rows().into_iter().zip(world.rows()) {
+        let r = antenna_core::frames::rotated_to_world(t[0], t[1]);
+        let local = r.transpose() * nalgebra::Vector3::new(w[0], w[1], w[2]);
+        out.extend([local.x, local.y, local.z]);
+    }
+    out.into_pyarray(py).reshape([world.nrows(), 3])
 }
 
 /// The modes of the paper's identified model, eq. (2): natural frequency (rad/s), damping
@@ -709,7 +790,7 @@ fn point_to_point<'py>(
     times: PyArrayLike1<'py, f64, AllowTypeChange>,
 ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
     let m = antenna_core::trajectory::PointToPoint::new(start, end, duration)
-        .map_err(|e| InputError::new_err(e.to_string()))?;
+        .map_err(errors::trajectory)?;
     let t = times.as_array();
     let data: Vec<f64> = t
         .iter()
@@ -747,13 +828,15 @@ fn _engine(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(control::joint_move, m)?)?;
     m.add_function(wrap_pyfunction!(exploration::profile, m)?)?;
     m.add_function(wrap_pyfunction!(logs::layouts, m)?)?;
-    m.add_function(wrap_pyfunction!(runtime::run_engine, m)?)?;
     m.add_function(wrap_pyfunction!(logs::describe_log, m)?)?;
     m.add_function(wrap_pyfunction!(logs::recover_log, m)?)?;
     m.add_function(wrap_pyfunction!(logs::replay_log, m)?)?;
-    m.add("ConfigError", m.py().get_type::<ConfigError>())?;
-    m.add("InputError", m.py().get_type::<InputError>())?;
-    m.add("TwinStopped", m.py().get_type::<TwinStopped>())?;
+    m.add_class::<run::Engine>()?;
+    m.add_class::<run::Run>()?;
+    m.add_function(wrap_pyfunction!(run::state_layout_dtype, m)?)?;
+    m.add_function(wrap_pyfunction!(coupling_torques, m)?)?;
+    m.add_function(wrap_pyfunction!(world_to_rotated, m)?)?;
+    errors::add_to(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -4,20 +4,13 @@
 use std::path::PathBuf;
 
 use antenna_hw::logging::{self, LogSummary};
-use antenna_hw::telemetry::command::{AntennaCommand, CommandReply, REASON_BYTES};
-use antenna_hw::telemetry::state::{AntennaState, STATE_FIELDS, STATE_TYPE_NAME, STATE_VERSION};
-use pyo3::exceptions::{PyOSError, PyValueError};
+use antenna_hw::protocol::command::{AntennaCommand, CommandReply, REASON_BYTES};
+use antenna_hw::protocol::state::{AntennaState, STATE_FIELDS, STATE_TYPE_NAME, STATE_VERSION};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::Config;
-
-fn log_err(e: logging::LogError) -> PyErr {
-    match e {
-        logging::LogError::Io { .. } => PyOSError::new_err(e.to_string()),
-        _ => PyValueError::new_err(e.to_string()),
-    }
-}
+use crate::errors;
 
 pub(crate) fn summary_to_dict<'py>(
     py: Python<'py>,
@@ -56,7 +49,7 @@ fn layout<'py>(
 /// "u32" and "u8".
 #[pyfunction]
 pub(crate) fn layouts(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
-    use antenna_hw::telemetry::command::{COMMAND_TYPE_NAME, COMMAND_VERSION, REPLY_TYPE_NAME};
+    use antenna_hw::protocol::command::{COMMAND_TYPE_NAME, COMMAND_VERSION, REPLY_TYPE_NAME};
     use core::mem::{align_of, offset_of, size_of};
     let out = PyDict::new(py);
     let state_fields = STATE_FIELDS
@@ -123,7 +116,9 @@ pub(crate) fn layouts(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
 /// `antenna info`: a log's channels, counts, duration, gaps and truncation, in words.
 #[pyfunction]
 pub(crate) fn describe_log(py: Python<'_>, path: PathBuf) -> PyResult<String> {
-    let contents = py.detach(|| logging::read_log(&path)).map_err(log_err)?;
+    let contents = py
+        .detach(|| logging::read_log(&path))
+        .map_err(errors::log)?;
     Ok(logging::describe(&contents))
 }
 
@@ -136,7 +131,7 @@ pub(crate) fn recover_log(
 ) -> PyResult<Bound<'_, PyDict>> {
     let r = py
         .detach(|| logging::recover(&path, &out))
-        .map_err(log_err)?;
+        .map_err(errors::log)?;
     let d = PyDict::new(py);
     d.set_item("messages", r.messages)?;
     d.set_item("states", r.states)?;
@@ -155,10 +150,12 @@ pub(crate) fn replay_log<'py>(
     config: Option<&Config>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let config = config.map(|c| c.inner.clone());
-    let contents = py.detach(|| logging::read_log(&path)).map_err(log_err)?;
+    let contents = py
+        .detach(|| logging::read_log(&path))
+        .map_err(errors::log)?;
     let r = py
         .detach(|| antenna_hw::replay::replay(&contents, config.as_ref()))
-        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        .map_err(errors::replay)?;
     let d = PyDict::new(py);
     d.set_item("ticks", r.ticks)?;
     d.set_item("recorded_ticks", contents.states.len())?;

@@ -135,13 +135,9 @@ def inputs(seconds: float = 4.0, config: antenna.Config | None = None) -> tuple[
     twin = antenna.Twin(config)
     ticks = int(round(seconds / twin.tick_s))
     reference = antenna.joint_move([0.0, 0.0], [0.785, 0.785], 1.2, ticks, 0.1, twin.tick_s)
-    first = twin.frame()
-    run = twin.run_closed_loop(Controller(config), reference)
-    # The controller at tick k read the frame left by tick k - 1 (the initial one at k = 0).
-    encoder = np.vstack([first["encoder_rad"], run["encoder_rad"][:-1]])
-    sensor_torque = np.vstack([first["torque_nm"], run["torque_nm"][:-1]])
-    torque = np.column_stack([-sensor_torque[:, 2], sensor_torque[:, 1]])
-    return reference, encoder, torque, run["control"]["commanded_voltage_v"]
+    # Each tick's state holds what the engine read (encoders, coupling torques) and commanded.
+    states = twin.run(reference=reference).states
+    return reference, states["encoder_rad"], states["coupling_torque_nm"], states["voltage_v"]
 
 
 def time_numpy(config: antenna.Config, reference: np.ndarray, encoder: np.ndarray, torque: np.ndarray) -> np.ndarray:

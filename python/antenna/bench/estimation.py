@@ -9,6 +9,7 @@ import time
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 from scipy import signal
 
 import antenna
@@ -82,9 +83,10 @@ class NumpyEstimation:
         return signals, fired, positions
 
 
-def recorded_run(seconds: float = 3.0) -> dict[str, Any]:
-    """A free 45 degree combined move under complete control: the samples the estimators read."""
-    return control.move("combined", "complete", hold_s=seconds - 1.4).run
+def recorded_run(seconds: float = 3.0) -> npt.NDArray[Any]:
+    """A free 45 degree combined move under complete control: the states, whose sensor fields
+    are the samples the estimators read."""
+    return control.move("combined", "complete", hold_s=seconds - 1.4).run.states
 
 
 def bench(quick: bool = False) -> dict[str, Any]:

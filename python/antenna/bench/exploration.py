@@ -1,5 +1,6 @@
 """``bench exploration``: the exploration task's throughput on the twin and the main demo's
-wall time.
+wall time, every run through the robot's runner (``Twin.run(explore=True)``: the session, the
+runner on a simulated clock, the engine's own task).
 
 - ``points_per_sim_s``: contacted points per simulated second of the 10 mm exploration under
   complete control (every phase included: approach, press, the 4 s hold eq. 18 averages over,

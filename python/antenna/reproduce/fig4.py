@@ -55,8 +55,8 @@ def identify(
     run = twin.run_prescribed(
         np.column_stack([theta, zeros]), np.column_stack([rate, zeros]), np.column_stack([accel, zeros])
     )
-    # Gamma_1 is minus the sensor's Z' torque (see antenna_core::frames); remove the static part.
-    gamma1 = -run["torque_nm"][:, 2]
+    # Gamma_1 as the engine reads it from the sensor's torques; remove the static part.
+    gamma1 = antenna.coupling_torques(run["torque_nm"])[:, 0]
     gamma1 = gamma1 - gamma1[:100].mean()
     theta1 = run["encoder_rad"][:, 0]
     band = (2 * np.pi * chirp.f0_hz * 1.5, 2 * np.pi * chirp.f1_hz / 1.1)

@@ -87,8 +87,8 @@ def _seconds(s: float | None) -> str:
 def draw(runs: dict[str, control.MoveResult], path: Path) -> Path:
     fig, axes = plots.new_figure(2, 1, size=(9, 7))
     for mode, r in runs.items():
-        t = r.run["time_s"]
-        tip = r.run["tip_position_m"]
+        t = r.run.truth["time_s"]
+        tip = r.run.truth["tip_position_m"]
         azimuth = np.degrees(np.arctan2(tip[:, 1], tip[:, 0]))
         axes[0][0].plot(t, azimuth, label=mode.replace("_", " "))
         after = t >= r.end_s

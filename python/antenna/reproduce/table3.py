@@ -13,7 +13,7 @@ import numpy as np
 
 import antenna
 from antenna import plots
-from antenna._engine import Controller, inner_loop_gains
+from antenna._engine import inner_loop_gains
 from antenna.logs import write_runs
 
 KEYS = ("a0", "a1", "a2", "b0", "b1", "h")
@@ -33,14 +33,14 @@ def step_response(
     step at t = 10 ms; times from the step and angles."""
     config = config.updated({"control": {"mode": "motor_only"}})
     twin = antenna.Twin(config)
-    controller = Controller(config)
     reference = np.zeros((400, 2, 3))
     reference[10:, axis, 0] = step_rad
-    run = twin.run_closed_loop(controller, reference)
+    run = twin.run(reference=reference)
     if runs is not None:
         runs[f"step_{MOTORS[axis]}"] = run
-    t = run["time_s"] - 10 * twin.tick_s
-    return t[10:], run["theta_rad"][10:, axis]
+    # The step is the reference of tick 10: the motor answers from the tick after.
+    t = run.truth["time_s"] - 10 * twin.tick_s
+    return t[11:], run.truth["theta_rad"][11:, axis]
 
 
 def reproduce(out: Path | None = None, **_: Any) -> dict[str, Any]:

@@ -31,27 +31,21 @@ PAPER: dict[str, Any] = {
 PLANE = {"azimuthal": 0, "attitude": 1, "combined": None}
 
 
-def _rotated(theta: np.ndarray, world: np.ndarray) -> np.ndarray:
-    """World vectors (ticks, 3) in the rotated frame X', Y', Z' of the motor angles (ticks, 2)."""
-    c1, s1, c2, s2 = np.cos(theta[:, 0]), np.sin(theta[:, 0]), np.cos(theta[:, 1]), np.sin(theta[:, 1])
-    x_axis = np.column_stack([c2 * c1, c2 * s1, s2])
-    y_axis = np.column_stack([-s1, c1, np.zeros_like(c1)])
-    z_axis = np.column_stack([-s2 * c1, -s2 * s1, c2])
-    return np.column_stack([(world * a).sum(axis=1) for a in (x_axis, y_axis, z_axis)])
-
-
 def errors_mm(
-    run: dict[str, Any], estimate: dict[str, np.ndarray], point: int, plane: int | None
+    run: antenna.Run, estimate: dict[str, np.ndarray], point: int, plane: int | None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Error of the estimate per tick (mm), and the truth it is compared with."""
-    truth_world = run["point_positions_m"][:, point, :]
+    """Error of the estimate per tick (mm), and the truth it is compared with: the twin's point
+    in the world, or (in one plane) its deflection in the rotated frame of the true motor
+    angles (the engine's frames, ``antenna.world_to_rotated``)."""
+    truth = run.truth
+    truth_world = truth["point_positions_m"][:, point, :]
     if plane is None:
         return 1e3 * np.linalg.norm(estimate["position_m"] - truth_world, axis=1), truth_world
-    local = _rotated(run["theta_rad"], truth_world)[:, 1 + plane]
+    local = antenna.world_to_rotated(truth["theta_rad"], truth_world)[:, 1 + plane]
     return 1e3 * np.abs(estimate["deflection_m"][:, plane] - local), local
 
 
-Traces = dict[tuple[str, str], tuple[dict[str, Any], dict[str, np.ndarray], np.ndarray, np.ndarray]]
+Traces = dict[tuple[str, str], tuple[antenna.Run, dict[str, np.ndarray], np.ndarray, np.ndarray]]
 
 
 def evaluate(config: antenna.Config, estimator: antenna.BeamPositionEstimator) -> tuple[dict[str, Any], Traces]:
@@ -67,17 +61,17 @@ def evaluate(config: antenna.Config, estimator: antenna.BeamPositionEstimator) -
         reference = antenna.joint_move(
             [0.0, 0.0], control.MOVEMENTS[movement], control.MOVE_DURATION_S, ticks, control.MOVE_START_S, twin.tick_s
         )
-        run = twin.run_closed_loop(antenna.Controller(c), reference, points=arcs)
-        torque = run["torque_nm"]
-        gamma = np.column_stack([-torque[:, 2], torque[:, 1]])
+        run = twin.run(reference=reference, points=arcs)
+        # What the engine read at each tick: the encoders and the coupling torques.
+        encoder, gamma = run.states["encoder_rad"], run.states["coupling_torque_nm"]
         ours[movement] = {}
         for j, (name, x) in enumerate(zip(POINTS, arcs, strict=True)):
-            est = estimator.estimate(x, run["encoder_rad"], gamma)
+            est = estimator.estimate(x, encoder, gamma)
             err, truth = errors_mm(run, est, j, plane)
             ours[movement][name] = {"E_m_mm": float(err.mean()), "E_max_mm": float(err.max())}
             traces[(movement, name)] = (run, est, truth, err)
         if movement == "azimuthal":
-            est = lumped.estimate(arcs[0], run["encoder_rad"], gamma)
+            est = lumped.estimate(arcs[0], encoder, gamma)
             err, truth = errors_mm(run, est, 0, 0)
             ours["lumped"] = {"azimuthal": {"l": {"E_m_mm": float(err.mean()), "E_max_mm": float(err.max())}}}
             traces[("lumped", "l")] = (run, est, truth, err)
@@ -125,7 +119,7 @@ def reproduce(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any
 def draw(traces: Traces, out: Path) -> list[Path]:
     run, est, truth, _ = traces[("azimuthal", "l")]
     _, lumped, _, _ = traces[("lumped", "l")]
-    t = run["time_s"]
+    t = run.truth["time_s"]
     fig, axes = plots.new_figure(size=(8, 4.5))
     ax = axes[0][0]
     ax.plot(t, 1e3 * truth, label="twin (100 finite elements)")
@@ -147,7 +141,7 @@ def draw(traces: Traces, out: Path) -> list[Path]:
     ax3.set_title("Tip trajectory, combined move (Fig. 9a)")
     ax3.legend()
     ax = fig.add_subplot(1, 2, 2)
-    ax.plot(run["time_s"], err)
+    ax.plot(run.truth["time_s"], err)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("E(t) (mm)")
     ax.set_title("Absolute error of the estimator (Fig. 9b)")
