@@ -2,10 +2,12 @@
 
 - :func:`hit`: the antenna moves 45 degrees in azimuth in 1.2 s, in the horizontal plane, and
   hits a cylinder whose axis is tilted ``orientation_deg`` from the horizontal (90: vertical,
-  hit square on); the engine's four detectors run on the sensor stream as they would on the
-  robot; at the first ``dr`` detection the move stops, the control switches to the motor loops
-  and the antenna presses a little further, and in the quasi-static phase that follows eq. (18)
-  estimates where along the beam the contact is.
+  hit square on). The hit is the engine's exploration task with one tap and the press settings
+  of :data:`PRESS` (the robot's code path, on the twin): its approach is the 45 degree move; at
+  the first ``dr`` detection the move stops, the control switches to the motor loops and the
+  antenna presses a little further; in the quasi-static hold that follows, eq. (18) reads where
+  along the beam the contact is from the mean wrench; then the task backs away and ends. The
+  four detectors run on the sensor stream throughout, as on the robot.
 - :func:`calibrate_thresholds`: the paper's rule, the largest value of each detector's signal
   in free movements under complete control plus 50 %, on seeds kept for calibration.
 - :func:`free_movement_signals`: a free movement's detector signals, for the calibration and
@@ -24,7 +26,6 @@ import numpy.typing as npt
 
 import antenna
 from antenna import control, objects
-from antenna._engine import ContactDetector
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -37,28 +38,46 @@ CALIBRATION_SEEDS = tuple(range(1000, 1010))
 # stays within a few milliseconds.
 CONTACT_AZIMUTH_RAD = np.radians(40.0)
 CYLINDER_RADIUS_M = 0.02
-CHUNK_TICKS = 5
-# After a detection the antenna presses on at this rate until the contact's torque exceeds
-# PRESS_TORQUE_NM (120 times the sensor's resolution) or the deflection the contact force implies
-# reaches PRESS_MAX_DEFLECTION of the length (the paper's linear range is 10 %).
-PRESS_RATE_RAD_S = 0.1
-PRESS_TORQUE_NM = 0.03
-PRESS_MAX_DEFLECTION = 0.08
-GUARD_TICKS = 100
-# The smallest mean contact force eq. (18) is trusted with: half the Mini40's resolution, read
-# through the average of a window of noisy samples.
-AVERAGED_MIN_FORCE_N = 0.005
-# After the press stops: 1 s for the impact's vibration to fade, then 3 s of wrench averaged (the
-# force noise of 0.015 N per sample falls to 0.3 mN, about 1 % of a contact force at 95 cm).
-QUASI_STATIC_WINDOW_S = (1.0, 4.0)
+# The task's settings for a hit (the `exploration` section of the configuration): one tap, the
+# approach being the 45 degree move in 1.2 s, stopped at the first dr detection. After the
+# detection the antenna presses on at 0.1 rad/s until the contact's torque exceeds the task's
+# `press_torque_nm` (0.022 N m, 90 times the sensor's resolution) or the deflection the contact
+# force implies reaches 8 % of the length (the paper's linear range is 10 %), reading the mean
+# wrench of 100 ms windows; then it holds: 1 s for the impact's vibration to fade, then 3 s of
+# wrench averaged for eq. (18) (the force noise of 0.015 N per sample falls to 0.3 mN, about 1 %
+# of a contact force at 95 cm), reading forces down to 5 mN (half the Mini40's resolution,
+# through the average). The torque is the task's: 0.03 N m, which an earlier Python loop pressed
+# to, lies beyond the runtime's 10 % deflection limit (its bound, l^2/(3 EI) = 3.4 m per N m of
+# base torque, reaches 98 mm at 0.029 N m), so on the robot's path a hit at 74 cm would abort.
+PRESS: dict[str, Any] = {
+    "start_azimuth_rad": 0.0,
+    "end_azimuth_rad": np.pi / 4,
+    "approach_duration_s": control.MOVE_DURATION_S,
+    "first_attitude_rad": 0.0,
+    "points": 1,
+    "detector": "dr",
+    "press_rate_rad_s": 0.1,
+    "press_max_deflection": 0.08,
+    "guard_window_s": 0.1,
+    "hold_settle_s": 1.0,
+    "hold_average_s": 3.0,
+    "min_force_n": 0.005,
+}
 
 
 def _seeded(config: antenna.Config, seed: int, mode: str) -> antenna.Config:
     return config.updated({"sensors": {"force_torque": {"seed": seed}}, "control": {"mode": mode}})
 
 
-def _detector_inputs(run: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    return run["tick"], run["encoder_rad"], run["torque_nm"], run["force_n"]
+def hit_config(
+    config: antenna.Config | None, seed: int, mode: str, thresholds: Sequence[float] | None = None
+) -> antenna.Config:
+    """The configuration of a hit: the task's settings of :data:`PRESS`, the seed, the mode and
+    the detectors' thresholds (the configuration's own when None)."""
+    overrides: dict[str, Any] = {"exploration": PRESS}
+    if thresholds is not None:
+        overrides["detection"] = {"thresholds": [float(t) for t in thresholds]}
+    return _seeded(config or antenna.Config(), seed, mode).updated(overrides)
 
 
 def cylinder(orientation_deg: float, arc_m: float, azimuth_rad: float | None = None) -> dict[str, Any]:
@@ -92,8 +111,26 @@ class HitResult:
     contact_point_confident: bool
     approach_rate_rad_s: float | None
     true_contact_point_m: float | None
-    run: dict[str, Any]
+    run: antenna.Run
     signals: FloatArray
+
+
+def fired(states: npt.NDArray[Any]) -> npt.NDArray[np.bool_]:
+    """Which detector fired at each tick of a run's states (ticks, 4)."""
+    bits = states["detector_fired"].astype(np.uint32)
+    return np.column_stack([(bits >> i) & 1 for i in range(len(DETECTORS))]).astype(bool)
+
+
+def hold_window(run: antenna.Run, config: antenna.Config) -> npt.NDArray[np.bool_]:
+    """The ticks of the hold whose wrench eq. (18) averaged: the last ``hold_average_s`` of the
+    task's hold phase."""
+    phase = run.states["task_phase"]
+    hold = np.flatnonzero(phase == run.report["phase_names"].index("hold") + 1)
+    window = np.zeros(len(phase), dtype=bool)
+    if len(hold):
+        average_ticks = int(round(config.to_dict()["exploration"]["hold_average_s"] / config.tick_s))
+        window[hold[-average_ticks:]] = True
+    return window
 
 
 def hit(
@@ -108,73 +145,23 @@ def hit(
     estimate_point: bool = True,
 ) -> HitResult:
     """One hit (see the module docs). Without ``estimate_point`` the run ends 0.4 s after the
-    move would have (enough for the detectors), else it lasts 7 s: the press, then the 3 s
-    quasi-static window whose mean wrench eq. (18) reads."""
-    if seconds is None:
-        seconds = 7.0 if estimate_point else control.MOVE_START_S + control.MOVE_DURATION_S + 0.4
-    config = _seeded(config or antenna.Config(), seed, mode)
+    move would have (enough for the detectors), else when the task ends: after the press, the
+    hold whose mean wrench eq. (18) reads, and the retract."""
+    config = hit_config(config, seed, mode, thresholds)
+    plan = config.to_dict()["exploration"]
+    tick_s = config.tick_s
+    if seconds is None and not estimate_point:
+        # The task first positions (a move as long as a retract) and settles, then arms.
+        seconds = plan["retract_duration_s"] + plan["settle_s"] + plan["approach_duration_s"] + 0.4
     twin = antenna.Twin(config)
     twin.add_object(cylinder(orientation_deg, arc_m, contact_azimuth_rad))
-    controller = antenna.Controller(config)
-    detector = ContactDetector(config, list(thresholds) if thresholds is not None else None)
-    estimator = antenna.BeamPositionEstimator(config, gravity_coefficient=0.0)
-    length = config.to_dict()["beam"]["length_m"]
-    tick_s = twin.tick_s
-    ticks = int(round(seconds / tick_s))
-    reference = antenna.joint_move(
-        [0.0, 0.0], [np.pi / 4, 0.0], control.MOVE_DURATION_S, ticks, control.MOVE_START_S, tick_s
-    )
-    chunks: list[dict[str, Any]] = []
-    outputs: list[dict[str, Any]] = []
-    stopped_at: int | None = None
-    pressed_at: int | None = None
-    k = 0
-    first = True
-    while k < ticks:
-        run = twin.run_closed_loop(controller, reference[k : k + CHUNK_TICKS])
-        tick, encoder, torque_in, force = _detector_inputs(run)
-        out = detector.run(tick, encoder, torque_in, force, start=first)
-        first = False
-        chunks.append(run)
-        outputs.append(out)
-        k += len(run["tick"])
-        if stopped_at is None and out["fired"][:, 1].any():
-            # Stop the move. The outer loop would read the contact's torque as vibration and
-            # back away from the object, so the control switches to the motor loops (as the
-            # paper says it must), which turn to where the tip is (eq. 19: a decelerating beam
-            # leads its motor) and then press on at PRESS_RATE_RAD_S.
-            stopped_at = k
-            controller.mode = "motor_only"
-            torque = run["torque_nm"][-1:]
-            gamma = np.column_stack([-torque[:, 2], torque[:, 1]])
-            tip = estimator.estimate(length, run["encoder_rad"][-1:], gamma)["deflection_m"][0, 0]
-            start = run["encoder_rad"][-1, 0] + tip / length
-            rest = np.arange(1, ticks - k + 1) * tick_s
-            reference[k:, :, :] = 0.0
-            reference[k:, 0, 0] = start + PRESS_RATE_RAD_S * rest
-            reference[k:, 0, 1] = PRESS_RATE_RAD_S
-            reference[k:, 1, 0] = run["encoder_rad"][-1, 1]
-        elif stopped_at is not None and pressed_at is None and k - stopped_at >= GUARD_TICKS:
-            # A guarded press: until the contact's torque (from the mean wrench of the last
-            # GUARD_TICKS, past the impact's transient) is well above the sensor's resolution,
-            # or the deflection it implies reaches PRESS_MAX_DEFLECTION of the length; then hold.
-            recent = chunks[-GUARD_TICKS // CHUNK_TICKS :]
-            mean_torque = np.concatenate([c["torque_nm"] for c in recent]).mean(axis=0, keepdims=True)
-            mean_force = np.concatenate([c["force_n"] for c in recent]).mean(axis=0, keepdims=True)
-            attitude = run["encoder_rad"][-1:, 1]
-            cp = detector.contact_point(mean_torque, mean_force, attitude, min_force_n=AVERAGED_MIN_FORCE_N)
-            contact_torque = cp["force_n"][0] * np.nan_to_num(cp["arc_length_m"][0])
-            implied = np.nan_to_num(cp["deflection_m"][0])
-            if contact_torque > PRESS_TORQUE_NM or implied > PRESS_MAX_DEFLECTION * length:
-                pressed_at = k
-                reference[k:, 0, 0] = reference[k - 1, 0, 0]
-                reference[k:, 0, 1] = 0.0
-    run = {key: np.concatenate([c[key] for c in chunks]) for key in chunks[0] if key not in ("control",)}
-    signals = np.concatenate([o["signals"] for o in outputs])
-    fired = np.concatenate([o["fired"] for o in outputs])
-    onset_ticks = run["contact_onset_tick"][run["contact_onset_tick"] >= 0]
+    run = twin.run(seconds, explore=True)
+    states, truth = run.states, run.truth
+    onset_ticks = truth["contact_onset_tick"][truth["contact_onset_tick"] >= 0]
     onset = int(onset_ticks[0]) if len(onset_ticks) else None
-    fired_ticks = {name: [int(t) for t in run["tick"][fired[:, i]]] for i, name in enumerate(DETECTORS)}
+    ticks = states["tick"]
+    hits = fired(states)
+    fired_ticks = {name: [int(t) for t in ticks[hits[:, i]]] for i, name in enumerate(DETECTORS)}
     delays: dict[str, float | None] = {}
     false: dict[str, int] = {}
     for name, ts in fired_ticks.items():
@@ -183,25 +170,16 @@ def hit(
         false[name] = len(before)
         delays[name] = (after[0] - onset) * tick_s * 1e3 if after and onset is not None else None
     point, confident, true_point = None, False, None
-    if pressed_at is not None:
-        t = run["time_s"]
-        t0 = t[pressed_at - 1]
-        window = (t >= t0 + QUASI_STATIC_WINDOW_S[0]) & (t <= t0 + QUASI_STATIC_WINDOW_S[1])
-        if window.sum() > 10:
-            # Eq. (18) on the window's mean wrench: the sensor's noise averages out, and its
-            # resolution with it (the contact forces of this slender beam are a few 10 mN).
-            cp = detector.contact_point(
-                run["torque_nm"][window].mean(axis=0, keepdims=True),
-                run["force_n"][window].mean(axis=0, keepdims=True),
-                run["encoder_rad"][window, 1].mean(keepdims=True),
-                min_force_n=AVERAGED_MIN_FORCE_N,
-            )
-            if np.isfinite(cp["arc_length_m"][0]):
-                point = float(cp["arc_length_m"][0])
-            in_contact = run["contact_active"][window].mean()
-            confident = bool(cp["confident"][0] and in_contact > 0.9)
-            arcs = run["contact_arc_length_m"][window]
-            true_point = float(np.nanmedian(arcs)) if np.isfinite(arcs).any() else None
+    taps = [t for t in run.taps if t["outcome"] == "touched"]
+    if estimate_point and taps:
+        tap = taps[0]
+        if np.isfinite(tap["arc_length_m"]):
+            point = float(tap["arc_length_m"])
+        window = hold_window(run, config)
+        in_contact = truth["contact_active"][window].mean() if window.any() else 0.0
+        confident = bool(tap["confident"] and in_contact > 0.9)
+        arcs = truth["contact_arc_length_m"][window]
+        true_point = float(np.nanmedian(arcs)) if np.isfinite(arcs).any() else None
     return HitResult(
         orientation_deg=orientation_deg,
         arc_m=arc_m,
@@ -215,22 +193,24 @@ def hit(
         contact_point_confident=confident,
         approach_rate_rad_s=None
         if onset is None
-        else float(run["theta_rate_rad_s"][max(onset - int(run["tick"][0]), 0), 0]),
+        else float(truth["theta_rate_rad_s"][max(onset - int(ticks[0]), 0), 0]),
         true_contact_point_m=true_point,
         run=run,
-        signals=signals,
+        signals=np.asarray(states["detector_signals"], dtype=np.float64),
     )
 
 
 def free_movement_signals(
     movement: str, seed: int, mode: str = "complete", config: antenna.Config | None = None
 ) -> FloatArray:
-    """The detectors' signals (ticks, 4) during a free 45 degree move and 2 s of rest."""
+    """The detectors' signals (ticks, 4) during a free 45 degree move and 2 s of rest after it,
+    from the move's start: before it the engine's detectors settle from their first sample (a
+    start-up transient of d|r|/dt up to 0.1 N m/s on the first sample's noise, which the
+    exploration task avoids by restarting them when it arms), and nothing moves."""
     seeded = _seeded(config or antenna.Config(), seed, mode)
-    result = control.move(movement, mode, seeded)
-    detector = ContactDetector(seeded)
-    tick, encoder, torque, force = _detector_inputs(result.run)
-    signals: FloatArray = np.asarray(detector.run(tick, encoder, torque, force)["signals"], dtype=np.float64)
+    states = control.move(movement, mode, seeded).run.states
+    moving = states["time_s"] >= control.MOVE_START_S
+    signals: FloatArray = np.asarray(states["detector_signals"][moving], dtype=np.float64)
     return signals
 
 
@@ -258,7 +238,7 @@ def check_evaluation_seeds(seeds: Iterable[int]) -> None:
     """Refuse evaluation seeds that the threshold calibration uses."""
     shared = sorted(set(seeds) & set(CALIBRATION_SEEDS))
     if shared:
-        raise ValueError(f"seeds {shared} are the threshold calibration's; evaluate on others")
+        raise antenna.InputError(f"seeds {shared} are the threshold calibration's; evaluate on others")
 
 
 def false_detections(

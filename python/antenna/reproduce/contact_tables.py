@@ -1,10 +1,11 @@
 """Tables 5, 6 and 9 and Figs. 12, 13 and 16: contact detection and the point of contact.
 
-Every hit is :func:`antenna.contact.hit`: a 45 degree azimuthal move in 1.2 s in the horizontal
-plane into a cylinder tilted 90, 75, 60 or 45 degrees from the horizontal, the four detectors on
-the sensor stream, a stop and a guarded press at the first ``dr`` detection, and eq. (18) in the
-quasi-static phase. The thresholds are calibrated first, as the paper did: the largest signal of
-free movements under complete control plus 50 %, on seeds (1000-1009) that no evaluation uses.
+Every hit is :func:`antenna.contact.hit`: the engine's exploration task with one tap, whose
+approach is a 45 degree azimuthal move in 1.2 s in the horizontal plane into a cylinder tilted 90,
+75, 60 or 45 degrees from the horizontal, the four detectors on the sensor stream, a stop and a
+guarded press at the first ``dr`` detection, and eq. (18) in the quasi-static hold. The
+thresholds are calibrated first, as the paper did: the largest signal of free movements under
+complete control plus 50 %, on seeds (1000-1009) that no evaluation uses.
 A trial's seed sets the sensor noise and moves the cylinder by up to 5 mm, so trials differ as
 the paper's ten experiments did.
 """
@@ -202,8 +203,8 @@ def table9(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
 def draw_signals(hits: dict[str, contact.HitResult], path: Path, thresholds: list[float], title: str) -> Path:
     fig, axes = plots.new_figure(2, len(hits), size=(5 * len(hits) + 1, 6))
     for col, (label, r) in enumerate(hits.items()):
-        t = r.run["time_s"]
-        onset = (r.onset_tick or 0) * 1e-3
+        t = r.run.states["time_s"]
+        onset = float(np.interp(r.onset_tick or 0, r.run.states["tick"], t))
         window = (t > onset - 0.4) & (t < onset + 0.15)
         for row, (i, name) in enumerate(((0, "r_m^f (N m)"), (1, "|d r_m^f / dt| (N m/s)"))):
             ax = axes[row][col]
