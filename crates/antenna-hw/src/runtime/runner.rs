@@ -316,18 +316,16 @@ pub fn run<H: Hardware, C: Clock>(
         last_command_v: [0.0; 2],
     };
     let body = catch_unwind(AssertUnwindSafe(|| {
-        tick_loop(
-            hardware,
-            engine,
+        let mut ticking = Ticking {
+            hardware: &mut *hardware,
+            engine: &mut *engine,
             clock,
             config,
             monitor,
             stats,
             stop,
-            &mut source,
-            &mut observer,
-            &mut progress,
-        )
+        };
+        ticking.tick_loop(&mut source, &mut observer, &mut progress)
     }));
     if let Err(payload) = body {
         let message = payload
@@ -353,137 +351,152 @@ pub fn run<H: Hardware, C: Clock>(
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn tick_loop<H: Hardware, C: Clock>(
-    hardware: &mut H,
-    engine: &mut Engine,
-    clock: &mut C,
-    config: &RunnerConfig,
-    monitor: &SafetyMonitor,
-    stats: &TimingStats,
-    stop: &AtomicBool,
-    source: &mut impl Source,
-    observer: &mut impl TickObserver,
-    progress: &mut Progress,
-) {
-    let mut builder = StateBuilder::new();
-    let mut retracting = false;
-    let period = config.period_ns.max(1);
-    let mut next = clock.now_ns() + period;
-    let mut index = 0u64;
-    if config.max_ticks == Some(0) {
-        return;
-    }
-    loop {
-        clock.sleep_until(next);
-        let wake = clock.now_ns();
-        stats.jitter.record(wake.saturating_sub(next));
-        if stop.load(Ordering::Relaxed) {
-            progress.end = RunEnd::Signal;
+/// What the loop ticks with.
+struct Ticking<'a, H, C> {
+    hardware: &'a mut H,
+    engine: &'a mut Engine,
+    clock: &'a mut C,
+    config: &'a RunnerConfig,
+    monitor: &'a SafetyMonitor,
+    stats: &'a TimingStats,
+    stop: &'a AtomicBool,
+}
+
+impl<H: Hardware, C: Clock> Ticking<'_, H, C> {
+    fn tick_loop(
+        &mut self,
+        source: &mut impl Source,
+        observer: &mut impl TickObserver,
+        progress: &mut Progress,
+    ) {
+        let Ticking {
+            hardware,
+            engine,
+            clock,
+            config,
+            monitor,
+            stats,
+            stop,
+        } = self;
+        let mut builder = StateBuilder::new();
+        let mut retracting = false;
+        let period = config.period_ns.max(1);
+        let mut next = clock.now_ns() + period;
+        let mut index = 0u64;
+        if config.max_ticks == Some(0) {
             return;
         }
-        let frame = match hardware.read_sensors() {
-            Ok(f) => f,
-            Err(e) => {
-                progress.fault(SafetyFault::Hardware(e), index);
-                progress.end = RunEnd::Fault;
+        loop {
+            clock.sleep_until(next);
+            let wake = clock.now_ns();
+            stats.jitter.record(wake.saturating_sub(next));
+            if stop.load(Ordering::Relaxed) {
+                progress.end = RunEnd::Signal;
                 return;
             }
-        };
-        let mut step = Step {
-            index,
-            frame: &frame,
-            engine,
-            builder: &mut builder,
-            commanded: false,
-            stop_motors: false,
-        };
-        source.before_step(&mut step);
-        if step.stop_motors {
-            progress.end = RunEnd::OperatorStop;
-            return;
-        }
-        let mut seen = monitor.check_frame(&frame);
-        let mut cut = false;
-        let out = engine.step(&frame.engine_input());
-        if seen.is_none() {
-            seen = monitor.check_engine(&out);
-        }
-        if let Some(f) = seen {
-            match (f.reaction(), engine.task_mut()) {
-                (Reaction::Retract, Some(task)) if !task.is_finished() => {
-                    if !retracting {
-                        task.safety_stop();
-                        retracting = true;
-                    }
-                }
-                // Retracting already: the task is backing away, let it.
-                (Reaction::Retract, _) if retracting => {}
-                _ => cut = true,
-            }
-            progress.fault(f, index);
-        }
-        let info = TickInfo {
-            index,
-            deadline_ns: next,
-            wake_ns: wake,
-        };
-        let written = if cut {
-            false
-        } else {
-            let command = MotorCommand {
-                voltage_v: out.voltage_v,
-            };
-            match hardware.write_command(&command) {
-                Ok(()) => {
-                    progress.last_command_v = command.voltage_v;
-                    true
-                }
+            let frame = match hardware.read_sensors() {
+                Ok(f) => f,
                 Err(e) => {
                     progress.fault(SafetyFault::Hardware(e), index);
-                    false
+                    progress.end = RunEnd::Fault;
+                    return;
                 }
+            };
+            let mut step = Step {
+                index,
+                frame: &frame,
+                engine,
+                builder: &mut builder,
+                commanded: false,
+                stop_motors: false,
+            };
+            source.before_step(&mut step);
+            if step.stop_motors {
+                progress.end = RunEnd::OperatorStop;
+                return;
             }
-        };
-        let verdict = TickVerdict {
-            safety_fault: progress.fault.as_ref().map_or(0, |f| f.code()),
-            cut: !written,
-        };
-        let state = builder.build(&info, &frame, &out, verdict.safety_fault, verdict.cut, 0);
-        progress.states += 1;
-        observer.observe(&Tick {
-            info,
-            frame: &frame,
-            out: &out,
-            state: &state,
-            verdict,
-        });
-        if !written {
-            progress.end = RunEnd::Fault;
-            return;
-        }
-        index += 1;
-        stats.ticks.fetch_add(1, Ordering::Relaxed);
-        let end = clock.now_ns();
-        stats.work.record(end.saturating_sub(wake));
-        next += period;
-        if end > next {
-            let skipped = (end - next) / period + 1;
-            next += skipped * period;
-            let total = stats.overruns.fetch_add(skipped, Ordering::Relaxed) + skipped;
-            if total > config.max_overruns {
-                progress.fault(SafetyFault::Overruns(total), index);
+            let mut seen = monitor.check_frame(&frame);
+            let mut cut = false;
+            let out = engine.step(&frame.engine_input());
+            if seen.is_none() {
+                seen = monitor.check_engine(&out);
+            }
+            if let Some(f) = seen {
+                match (f.reaction(), engine.task_mut()) {
+                    (Reaction::Retract, Some(task)) if !task.is_finished() => {
+                        if !retracting {
+                            task.safety_stop();
+                            retracting = true;
+                        }
+                    }
+                    // Retracting already: the task is backing away, let it.
+                    (Reaction::Retract, _) if retracting => {}
+                    _ => cut = true,
+                }
+                progress.fault(f, index);
+            }
+            let info = TickInfo {
+                index,
+                deadline_ns: next,
+                wake_ns: wake,
+            };
+            let written = if cut {
+                false
+            } else {
+                let command = MotorCommand {
+                    voltage_v: out.voltage_v,
+                };
+                match hardware.write_command(&command) {
+                    Ok(()) => {
+                        progress.last_command_v = command.voltage_v;
+                        true
+                    }
+                    Err(e) => {
+                        progress.fault(SafetyFault::Hardware(e), index);
+                        false
+                    }
+                }
+            };
+            let verdict = TickVerdict {
+                safety_fault: progress.fault.as_ref().map_or(0, |f| f.code()),
+                cut: !written,
+            };
+            let state = builder.build(&info, &frame, &out, verdict.safety_fault, verdict.cut, 0);
+            progress.states += 1;
+            observer.observe(&Tick {
+                info,
+                frame: &frame,
+                out: &out,
+                state: &state,
+                verdict,
+            });
+            if !written {
                 progress.end = RunEnd::Fault;
                 return;
             }
-        }
-        if source.done(engine) {
-            progress.end = RunEnd::SourceDone;
-            return;
-        }
-        if config.max_ticks.is_some_and(|m| index >= m) {
-            progress.end = RunEnd::MaxTicks;
-            return;
+            index += 1;
+            stats.ticks.fetch_add(1, Ordering::Relaxed);
+            let end = clock.now_ns();
+            stats.work.record(end.saturating_sub(wake));
+            next += period;
+            if end > next {
+                let skipped = (end - next) / period + 1;
+                next += skipped * period;
+                let total = stats.overruns.fetch_add(skipped, Ordering::Relaxed) + skipped;
+                if total > config.max_overruns {
+                    progress.fault(SafetyFault::Overruns(total), index);
+                    progress.end = RunEnd::Fault;
+                    return;
+                }
+            }
+            if source.done(engine) {
+                progress.end = RunEnd::SourceDone;
+                return;
+            }
+            if config.max_ticks.is_some_and(|m| index >= m) {
+                progress.end = RunEnd::MaxTicks;
+                return;
+            }
         }
     }
 }
