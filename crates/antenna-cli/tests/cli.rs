@@ -2,22 +2,18 @@
 //! configurations refused with the key named, a paced minute with its statistics, and the
 //! motors at zero after SIGTERM and after a panic.
 
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-fn antenna() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_antenna"))
-}
+mod common;
+use common::antenna;
 
 fn temp(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("antenna-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
+    common::temp("cli", name)
 }
 
-/// An iceoryx2 prefix of this test alone (tests run in parallel, each engine publishes).
 fn prefix(test: &str) -> String {
-    format!("cli-{}-{test}", std::process::id())
+    common::prefix("cli", test)
 }
 
 fn stats(path: &std::path::Path) -> serde_json::Value {

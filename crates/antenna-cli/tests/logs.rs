@@ -3,7 +3,6 @@
 //! session in process (as the Python bindings start it), or replayed from its own log; and a
 //! ten-minute run of the binary logs every tick.
 
-use std::process::Command;
 use std::sync::atomic::AtomicBool;
 
 use antenna_core::config::{Config, ObjectConfig};
@@ -15,14 +14,11 @@ use antenna_hw::replay::replay;
 use antenna_hw::session::{self, Drive, Settings};
 use antenna_twin::{Plant, Signals, TruthRecorder};
 
-fn antenna() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_antenna"))
-}
+mod common;
+use common::antenna;
 
 fn temp(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("antenna-cli-logs-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
+    common::temp("logs", name)
 }
 
 /// The twin on the simulated clock, two taps on a cylinder, the sensor's noise on and seeded.

@@ -1,20 +1,22 @@
 //! The binary's live state: a process killed while publishing does not stop the next run, and
 //! `antenna record` attaches to a running engine and records it to its end.
 
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::time::{Duration, Instant};
 
 use antenna_hw::telemetry::ipc::StateSubscriber;
 
+mod common;
+use common::antenna;
+
 fn prefix(test: &str) -> String {
-    format!("cli-telemetry-{}-{test}", std::process::id())
+    common::prefix("telemetry", test)
 }
 
 /// A configuration whose overrun limit a loaded machine cannot reach: these tests are about
 /// the state, not this machine's timing (the cut is tested on a simulated clock).
 fn loose_config() -> std::path::PathBuf {
-    let path =
-        std::env::temp_dir().join(format!("cli-telemetry-{}-loose.toml", std::process::id()));
+    let path = common::temp("telemetry", "loose.toml");
     std::fs::write(&path, "[runtime]\nmax_overruns = 1000000000\n").unwrap();
     path
 }
@@ -22,7 +24,7 @@ fn loose_config() -> std::path::PathBuf {
 #[test]
 fn a_process_killed_while_publishing_does_not_stop_the_next_run() {
     let p = prefix("sigkill");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_antenna"))
+    let mut child = antenna()
         .args(["run", "--duration", "60", "--prefix", &p, "--config"])
         .arg(loose_config())
         .stdout(Stdio::null())
@@ -47,7 +49,7 @@ fn a_process_killed_while_publishing_does_not_stop_the_next_run() {
     child.kill().unwrap(); // SIGKILL: no destructor runs.
     child.wait().unwrap();
     let stats = std::env::temp_dir().join(format!("{p}.json"));
-    let out = Command::new(env!("CARGO_BIN_EXE_antenna"))
+    let out = antenna()
         .args(["run", "--duration", "1", "--prefix", &p, "--stats-json"])
         .arg(&stats)
         .arg("--config")
@@ -71,14 +73,14 @@ fn antenna_record_attaches_to_a_running_engine_and_records_it_to_its_end() {
     let dir = std::env::temp_dir().join(format!("antenna-record-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let log = dir.join("attached.mcap");
-    let mut engine = Command::new(env!("CARGO_BIN_EXE_antenna"))
+    let mut engine = antenna()
         .args(["run", "--duration", "4", "--prefix", &p, "--config"])
         .arg(loose_config())
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let recorder = Command::new(env!("CARGO_BIN_EXE_antenna"))
+    let recorder = antenna()
         .args(["record", "--prefix", &p, "--wait", "20"])
         .arg(&log)
         .output()

@@ -1,0 +1,22 @@
+//! Helpers the binary's integration tests share.
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+use std::process::Command;
+
+/// The `antenna` binary cargo built for these tests.
+pub fn antenna() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_antenna"))
+}
+
+/// A path in a directory of this test process alone (`suite` keeps the test binaries apart).
+pub fn temp(suite: &str, name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("antenna-cli-{suite}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// An iceoryx2 prefix of this test alone (tests run in parallel, each engine publishes).
+pub fn prefix(suite: &str, test: &str) -> String {
+    format!("cli-{suite}-{}-{test}", std::process::id())
+}
