@@ -6,7 +6,7 @@ use std::process::Stdio;
 use std::time::{Duration, Instant};
 
 mod common;
-use common::antenna;
+use common::{antenna, succeeds};
 
 fn temp(name: &str) -> std::path::PathBuf {
     common::temp("cli", name)
@@ -211,15 +211,10 @@ fn the_example_configurations_are_valid() {
         antenna_core::config::Config::from_toml_str(&text)
             .unwrap_or_else(|e| panic!("{name}: {e}"));
     }
-    let out = antenna()
-        .args(["check", "--config"])
-        .arg(root.join("twin.toml"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    succeeds(
+        antenna()
+            .args(["check", "--config"])
+            .arg(root.join("twin.toml")),
     );
 }
 

@@ -15,7 +15,7 @@ use antenna_hw::session::{self, Drive, Settings};
 use antenna_twin::{Plant, Signals, TruthRecorder};
 
 mod common;
-use common::antenna;
+use common::{antenna, succeeds};
 
 fn temp(name: &str) -> std::path::PathBuf {
     common::temp("logs", name)
@@ -74,17 +74,12 @@ fn an_exploration_is_the_same_from_the_binary_in_process_and_replayed() {
     let path = temp("explore.toml");
     std::fs::write(&path, config.to_toml_string()).unwrap();
     let log = temp("explore.mcap");
-    let out = antenna()
-        .args(["explore", "--no-publish", "--config"])
-        .arg(&path)
-        .arg("--record")
-        .arg(&log)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = succeeds(
+        antenna()
+            .args(["explore", "--no-publish", "--config"])
+            .arg(&path)
+            .arg("--record")
+            .arg(&log),
     );
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert_eq!(stdout.matches("tap ").count(), 2, "{stdout}");
@@ -143,17 +138,12 @@ fn a_ten_minute_run_at_1khz_records_every_tick() {
     let config = temp("sim.toml");
     std::fs::write(&config, "[runtime]\npaced = false\n").unwrap();
     let log = temp("ten-minutes.mcap");
-    let out = antenna()
-        .args(["run", "--duration", "600", "--no-publish", "--record"])
-        .arg(&log)
-        .arg("--config")
-        .arg(&config)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    succeeds(
+        antenna()
+            .args(["run", "--duration", "600", "--no-publish", "--record"])
+            .arg(&log)
+            .arg("--config")
+            .arg(&config),
     );
     let contents = logging::read_log(&log).unwrap();
     assert!(contents.truncated.is_none());

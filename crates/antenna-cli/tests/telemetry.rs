@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 use antenna_hw::telemetry::ipc::StateSubscriber;
 
 mod common;
-use common::antenna;
+use common::{antenna, succeeds};
 
 fn prefix(test: &str) -> String {
     common::prefix("telemetry", test)
@@ -49,17 +49,12 @@ fn a_process_killed_while_publishing_does_not_stop_the_next_run() {
     child.kill().unwrap(); // SIGKILL: no destructor runs.
     child.wait().unwrap();
     let stats = std::env::temp_dir().join(format!("{p}.json"));
-    let out = antenna()
-        .args(["run", "--duration", "1", "--prefix", &p, "--stats-json"])
-        .arg(&stats)
-        .arg("--config")
-        .arg(loose_config())
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    succeeds(
+        antenna()
+            .args(["run", "--duration", "1", "--prefix", &p, "--stats-json"])
+            .arg(&stats)
+            .arg("--config")
+            .arg(loose_config()),
     );
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
@@ -80,17 +75,12 @@ fn antenna_record_attaches_to_a_running_engine_and_records_it_to_its_end() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let recorder = antenna()
-        .args(["record", "--prefix", &p, "--wait", "20"])
-        .arg(&log)
-        .output()
-        .unwrap();
-    assert!(engine.wait().unwrap().success());
-    assert!(
-        recorder.status.success(),
-        "{}",
-        String::from_utf8_lossy(&recorder.stderr)
+    succeeds(
+        antenna()
+            .args(["record", "--prefix", &p, "--wait", "20"])
+            .arg(&log),
     );
+    assert!(engine.wait().unwrap().success());
     let contents = antenna_hw::logging::read_log(&log).unwrap();
     assert!(contents.truncated.is_none());
     // From whenever it attached to the engine's last tick, nothing missing.

@@ -20,3 +20,14 @@ pub fn temp(suite: &str, name: &str) -> PathBuf {
 pub fn prefix(suite: &str, test: &str) -> String {
     format!("cli-{suite}-{}-{test}", std::process::id())
 }
+
+/// Run `command` to its end and insist it succeeded, its standard error shown when not.
+pub fn succeeds(command: &mut Command) -> std::process::Output {
+    let out = command.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
