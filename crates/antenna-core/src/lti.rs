@@ -20,6 +20,9 @@ pub type Complex64 = Complex<f64>;
 
 use crate::filters::Biquad;
 
+/// The highest degree of a model's polynomials.
+pub const MAX_DEGREE: usize = 64;
+
 /// Why a model could not be built or transformed, with the values that were refused.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 pub enum LtiError {
@@ -27,6 +30,10 @@ pub enum LtiError {
     NonFiniteCoefficients,
     #[error("LTI model: the denominator is zero")]
     ZeroDenominator,
+    /// Past this degree a polynomial's coefficients are lost to rounding (and the work of a
+    /// discretisation, quadratic in it, becomes a hang).
+    #[error("LTI model: degree {degree} exceeds the {max} a model in doubles keeps")]
+    Degree { degree: usize, max: usize },
     #[error(
         "LTI model: improper: numerator degree {numerator_degree} exceeds denominator degree \
          {denominator_degree}"
@@ -193,6 +200,13 @@ impl TransferFunction {
             return Err(LtiError::NonFiniteCoefficients);
         }
         let (num, den) = (poly::trim(num), poly::trim(den));
+        let degree = num.len().max(den.len()).saturating_sub(1);
+        if degree > MAX_DEGREE {
+            return Err(LtiError::Degree {
+                degree,
+                max: MAX_DEGREE,
+            });
+        }
         if den.iter().all(|&c| c == 0.0) {
             return Err(LtiError::ZeroDenominator);
         }
@@ -825,6 +839,13 @@ mod tests {
         assert!(TransferFunction::continuous(&[1.0, 0.0, 0.0], &[1.0, 1.0]).is_err());
         assert!(TransferFunction::continuous(&[1.0], &[0.0]).is_err());
         assert!(TransferFunction::continuous(&[f64::NAN], &[1.0]).is_err());
+        assert_eq!(
+            TransferFunction::continuous(&[1.0], &vec![1.0; 100_000]),
+            Err(LtiError::Degree {
+                degree: 99_999,
+                max: MAX_DEGREE
+            })
+        );
         let g = TransferFunction::continuous(&[1.0], &[1.0, 1.0]).unwrap();
         assert!(g.tustin(-1.0, None).is_err());
         assert!(g.tustin(1e-3, Some(1e4)).is_err());
