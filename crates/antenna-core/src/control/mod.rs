@@ -57,6 +57,9 @@ pub enum ControlFault {
     NonFiniteInput,
     /// A motor stayed saturated longer than `control.max_saturation_s` (axis 0 or 1).
     ActuatorSaturated { axis: usize },
+    /// The controller computed a voltage that is NaN or infinite from finite inputs (its
+    /// filters' states ran away): the controller's fault, not left to the hardware's write.
+    NonFiniteOutput,
 }
 
 impl ControlFault {
@@ -64,6 +67,7 @@ impl ControlFault {
         match self {
             ControlFault::NonFiniteInput => 1,
             ControlFault::ActuatorSaturated { axis } => 2 + *axis as i64,
+            ControlFault::NonFiniteOutput => 4,
         }
     }
 }
@@ -462,6 +466,9 @@ impl Controller {
                 self.fault = Some(ControlFault::ActuatorSaturated { axis: i });
             }
         }
+        if self.fault.is_none() && !out.voltage_v.iter().all(|v| v.is_finite()) {
+            self.fault = Some(ControlFault::NonFiniteOutput);
+        }
         if let Some(fault) = self.fault {
             return ControlOutput {
                 fault: Some(fault),
@@ -536,6 +543,19 @@ mod tests {
             c.step(&bad_reference).fault,
             Some(ControlFault::NonFiniteInput)
         );
+    }
+
+    #[test]
+    fn finite_inputs_that_overflow_the_filters_latch_a_fault_not_a_nan_voltage() {
+        let mut c = Controller::new(&Config::default()).unwrap();
+        let mut input = at_rest([0.0, 0.0], [0.0, 0.0]);
+        input.reference[0].position = f64::MAX;
+        input.reference[0].velocity = -f64::MAX;
+        input.reference[0].acceleration = f64::MAX;
+        let out = (0..3).map(|_| c.step(&input)).last().unwrap();
+        assert_eq!(out.fault, Some(ControlFault::NonFiniteOutput));
+        assert_eq!(out.voltage_v, [0.0, 0.0]);
+        assert_eq!(ControlFault::NonFiniteOutput.code(), 4);
     }
 
     #[test]
