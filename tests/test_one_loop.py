@@ -113,16 +113,14 @@ def test_the_engines_dtype_is_the_logs_and_the_ctypes_mirrors() -> None:
     assert antenna._engine.state_dtype().itemsize == antenna._engine.layouts()["AntennaState"]["size"]
 
 
-def test_the_runtimes_safety_cuts_a_falling_beam_before_the_twin_leaves_its_model() -> None:
-    # Under 20 g, with the deflection limit at its widest (half the length, where the twin
-    # itself stops), the beam falls: the runtime's bound sees it first and cuts the motors.
-    config = antenna.Config().updated(
-        {
-            "simulation": {"gravity_m_s2": 200.0, "start_at_rest_under_gravity": False},
-            "exploration": {"max_deflection": 0.5},
-        }
-    )
-    run = antenna.Twin(config).run(5.0)
+def test_the_runtimes_safety_cuts_a_swinging_beam_before_the_twin_leaves_its_model() -> None:
+    # A blow near the tip swings the beam past a deflection limit of 20 % of its length: the
+    # runtime's bound sees it, short of the half length where the twin itself stops, and cuts
+    # the motors.
+    config = antenna.Config().updated({"exploration": {"max_deflection": 0.2}})
+    twin = antenna.Twin(config)
+    twin.apply_impulse(0, 0.9, 8e-3)
+    run = twin.run(5.0)
     report = run.report
     assert report["end"] == "fault" and report["fault"]["name"] == "deflection"
     assert report["motors_stopped"] and len(run) == report["ticks"] + 1

@@ -8,7 +8,7 @@
 //! closed-loop experiments' moves); otherwise an operator's target move
 //! ([`EngineCommand::SetTarget`]); otherwise the engine holds where the last one left it.
 
-use crate::config::{Config, ControlMode};
+use crate::config::{Config, ConfigError, ControlMode};
 use crate::control::{ControlError, ControlInput, ControlOutput, Controller};
 use crate::estimation::contact::{
     ContactDetector, DetectorError, DetectorInput, DetectorOutput, DetectorSettings,
@@ -31,6 +31,37 @@ pub enum EngineError {
     Estimator(#[from] EstimatorError),
     #[error("engine: {0}")]
     Task(#[from] ExplorationError),
+}
+
+impl EngineError {
+    /// The configuration's error this is: the key it stems from where one does (a key the
+    /// validation named, the inner loops' pole), else the section whose part could not be
+    /// built (a controller that cannot be designed is the `control` section's).
+    pub fn into_config_error(self) -> ConfigError {
+        let at = |key: &str, e: &dyn std::fmt::Display| ConfigError {
+            key: key.to_owned(),
+            message: e.to_string(),
+        };
+        match self {
+            EngineError::Controller(ControlError::Config(c))
+            | EngineError::Task(ExplorationError::Config(c)) => c,
+            EngineError::Controller(e @ ControlError::InnerDesign(_)) => {
+                at("control.inner_pole_rad_s", &e)
+            }
+            EngineError::Controller(e @ ControlError::OuterDesign(_)) => ConfigError {
+                key: "control".to_owned(),
+                message: format!(
+                    "{e}: the outer loop's integer-order equivalent cannot be designed; give \
+                     integer_gain_rad_per_nm and integer_time_constant_s, or another outer loop"
+                ),
+            },
+            EngineError::Controller(e) => at("control", &e),
+            EngineError::Detector(e) => at("detection", &e),
+            EngineError::Estimator(e) | EngineError::Task(ExplorationError::Estimator(e)) => {
+                at("estimation", &e)
+            }
+        }
+    }
 }
 
 /// The sensors at one tick.

@@ -4,6 +4,8 @@
 //! paper's antenna), and [`Config::validate`] rejects non-physical values with the dotted key
 //! that holds them.
 
+mod document;
+
 use serde::{Deserialize, Serialize};
 
 use crate::{beam_theory, paper};
@@ -508,6 +510,9 @@ pub struct RuntimeConfig {
     pub lock_memory: bool,
     /// Periods skipped by overruns beyond which the run stops and cuts the motors.
     pub max_overruns: u64,
+    /// A paced run whose tick thread completes no tick for this long is stuck (a driver
+    /// blocked in a read): the binary ends, closing the devices (s).
+    pub stuck_tick_s: f64,
 }
 
 impl Default for RuntimeConfig {
@@ -518,6 +523,7 @@ impl Default for RuntimeConfig {
             cpu: None,
             lock_memory: true,
             max_overruns: 100,
+            stuck_tick_s: 0.5,
         }
     }
 }
@@ -689,18 +695,23 @@ pub enum ObjectConfig {
 impl Config {
     /// Parse a TOML document and validate it.
     pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
-        let config: Config = toml::from_str(text)
+        let table: toml::Table = toml::from_str(text)
             .map_err(|e| ConfigError::at("", e.to_string().trim().to_string()))?;
-        config.validate()?;
-        Ok(config)
+        Self::from_value(document::from_toml(toml::Value::Table(table), "")?)
     }
 
     /// Parse a JSON document (the shape Python's `to_dict` gives) and validate it.
     pub fn from_json_str(text: &str) -> Result<Self, ConfigError> {
-        let config: Config =
+        let value: serde_json::Value =
             serde_json::from_str(text).map_err(|e| ConfigError::at("", e.to_string()))?;
-        config.validate()?;
-        Ok(config)
+        Self::from_value(value)
+    }
+
+    /// A document already parsed (Python's dicts, say), checked for its shape (sections are
+    /// tables, arrays have their length), deserialized with the key of a wrong type named,
+    /// and validated.
+    pub fn from_value(value: serde_json::Value) -> Result<Self, ConfigError> {
+        document::config_of(value)
     }
 
     pub fn to_toml_string(&self) -> String {
@@ -711,19 +722,46 @@ impl Config {
         serde_json::to_string(self).expect("a Config always serialises")
     }
 
+    /// [`Config::validate`], then the engine built from it (its controllers designed, its
+    /// detectors and estimator made, its task planned), as every run builds it before anything
+    /// moves: refused with the key, or the section, that it stems from. Every document read
+    /// ([`Config::from_toml_str`], [`Config::from_json_str`], [`Config::from_value`]) is
+    /// checked so.
+    pub fn check(&self) -> Result<(), ConfigError> {
+        self.validate()?;
+        crate::engine::Engine::new(self)
+            .map(drop)
+            .map_err(crate::engine::EngineError::into_config_error)
+    }
+
     /// Reject non-physical values, naming the key. Each section checks its own keys, in the
     /// document's order; a rule across sections sits with the section whose key it names.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        self.beam.validate()?;
+        let tick_s = self.simulation.tick_s;
+        // The tick first: other keys' bounds are in ticks.
+        within(
+            "simulation.tick_s",
+            tick_s,
+            1e-5..=0.1,
+            "a control period of 10 us to 100 ms",
+        )?;
+        within(
+            "simulation.gravity_m_s2",
+            self.simulation.gravity_m_s2,
+            0.0..=100.0,
+            "up to ten Earth gravities",
+        )?;
+        self.beam.validate(self.simulation.gravity_m_s2)?;
         self.motors.validate()?;
         self.sensors.validate()?;
-        self.control.validate(&self.motors)?;
+        self.control.validate(&self.motors, tick_s)?;
         self.estimation.validate()?;
         self.detection.validate()?;
-        self.exploration.validate(self.beam.length_m)?;
-        self.runtime.validate()?;
-        self.hardware.validate(&self.runtime)?;
-        self.simulation.validate(&self.sensors.force_torque)?;
+        self.exploration.validate(self.beam.length_m, tick_s)?;
+        self.runtime.validate(tick_s)?;
+        self.hardware.validate(&self.runtime, tick_s)?;
+        self.simulation
+            .validate(&self.sensors.force_torque, &self.motors)?;
         self.contact.validate()?;
         for (i, o) in self.objects.iter().enumerate() {
             o.validate(&format!("objects[{i}]"))?;
@@ -733,14 +771,44 @@ impl Config {
 }
 
 impl BeamConfig {
-    /// The beam's keys: positive dimensions and material, damping ratios in [0, 1).
-    fn validate(&self) -> Result<(), ConfigError> {
+    /// The beam's keys: a slender beam (Euler-Bernoulli holds), of a material that exists, that
+    /// stays within the linear model under its own weight (`simulation.gravity_m_s2`).
+    fn validate(&self, gravity_m_s2: f64) -> Result<(), ConfigError> {
         let b = self;
-        positive("beam.length_m", b.length_m)?;
-        positive("beam.radius_m", b.radius_m)?;
-        positive("beam.density_kg_per_m", b.density_kg_per_m)?;
-        positive("beam.young_modulus_pa", b.young_modulus_pa)?;
-        positive("beam.second_moment_m4", b.second_moment_m4)?;
+        within(
+            "beam.length_m",
+            b.length_m,
+            0.01..=10.0,
+            "an antenna of 1 cm to 10 m",
+        )?;
+        positive_up_to(
+            "beam.radius_m",
+            b.radius_m,
+            SLENDERNESS * b.length_m,
+            "a slender beam, at least 20 radii long: Euler-Bernoulli theory holds",
+        )?;
+        let section = std::f64::consts::PI * b.radius_m * b.radius_m;
+        within(
+            "beam.density_kg_per_m",
+            b.density_kg_per_m,
+            MATERIAL_DENSITY_KG_M3.start() * section..=MATERIAL_DENSITY_KG_M3.end() * section,
+            "the section of this radius filled with a material from aerogel (1 kg/m^3) to \
+             osmium (22,600 kg/m^3)",
+        )?;
+        within(
+            "beam.young_modulus_pa",
+            b.young_modulus_pa,
+            1e5..=1.2e12,
+            "from soft elastomers to diamond",
+        )?;
+        let solid = std::f64::consts::PI * b.radius_m.powi(4) / 4.0;
+        within(
+            "beam.second_moment_m4",
+            b.second_moment_m4,
+            1e-6 * solid..=1.01 * solid,
+            "no section within this radius is stiffer than the solid one, pi r^4 / 4; a tube \
+             a millionth of that is no beam",
+        )?;
         for (i, z) in b.damping.mode_damping_ratios.iter().enumerate() {
             let key = format!("beam.damping.mode_damping_ratios[{i}]");
             finite(&key, *z)?;
@@ -748,26 +816,86 @@ impl BeamConfig {
                 return Err(ConfigError::at(key, format!("must be in [0, 1), got {z}")));
             }
         }
+        // A cantilever under its weight w sags w L^4 / (8 E I) at the tip.
+        let sag =
+            b.density_kg_per_m * gravity_m_s2 * b.length_m.powi(4) / (8.0 * b.flexural_rigidity());
+        if sag > MAX_SAG_FRACTION * b.length_m {
+            return Err(ConfigError::at(
+                "beam.young_modulus_pa",
+                format!(
+                    "the beam would sag {sag:.3} m under its own weight, more than {} of its \
+                     {} m length: beyond the linear model (stiffen it, or shorten it)",
+                    MAX_SAG_FRACTION, b.length_m
+                ),
+            ));
+        }
         Ok(())
     }
 }
+
+/// The thickest beam, as a fraction of its length, the Euler-Bernoulli model describes.
+const SLENDERNESS: f64 = 0.05;
+/// The lightest and densest materials a beam is made of (kg/m^3).
+const MATERIAL_DENSITY_KG_M3: std::ops::RangeInclusive<f64> = 1.0..=25_000.0;
+/// The most a beam may sag under gravity, as a fraction of its length: the paper's beam sags
+/// 7.5 %; past a quarter the small-deflection model is off by several percent at the tip.
+const MAX_SAG_FRACTION: f64 = 0.25;
 
 impl MotorsConfig {
     /// Each motor's keys, and an attitude travel that stays off the vertical.
     fn validate(&self) -> Result<(), ConfigError> {
         for (name, m) in [("azimuth", &self.azimuth), ("attitude", &self.attitude)] {
             let k = |f: &str| format!("motors.{name}.{f}");
-            positive(&k("gain_nm_per_v"), m.gain_nm_per_v)?;
-            positive(&k("rotor_inertia_kg_m2"), m.rotor_inertia_kg_m2)?;
-            non_negative(
+            positive_up_to(
+                &k("gain_nm_per_v"),
+                m.gain_nm_per_v,
+                100.0,
+                "a servomotor's torque per volt",
+            )?;
+            within(
+                &k("rotor_inertia_kg_m2"),
+                m.rotor_inertia_kg_m2,
+                1e-10..=10.0,
+                "a rotor of a micromotor to a large servomotor",
+            )?;
+            within(
                 &k("viscous_friction_nm_s_per_rad"),
                 m.viscous_friction_nm_s_per_rad,
+                0.0..=100.0,
+                "a motor's viscous friction",
             )?;
-            non_negative(&k("coulomb_friction_v"), m.coulomb_friction_v)?;
-            positive(&k("saturation_v"), m.saturation_v)?;
-            positive(&k("gear_ratio"), m.gear_ratio)?;
-            finite(&k("limit_min_rad"), m.limit_min_rad)?;
-            finite(&k("limit_max_rad"), m.limit_max_rad)?;
+            positive_up_to(
+                &k("saturation_v"),
+                m.saturation_v,
+                1000.0,
+                "an amplifier's output",
+            )?;
+            // Above the saturation the motor cannot move: a jammed motor, which the controller's
+            // saturation fault handles, not a configuration's mistake.
+            within(
+                &k("coulomb_friction_v"),
+                m.coulomb_friction_v,
+                0.0..=1000.0,
+                "a friction in volts of an amplifier's output",
+            )?;
+            within(
+                &k("gear_ratio"),
+                m.gear_ratio,
+                0.01..=1e5,
+                "a gearbox's ratio",
+            )?;
+            within(
+                &k("limit_min_rad"),
+                m.limit_min_rad,
+                -std::f64::consts::PI..=std::f64::consts::PI,
+                "a travel within one turn",
+            )?;
+            within(
+                &k("limit_max_rad"),
+                m.limit_max_rad,
+                -std::f64::consts::PI..=std::f64::consts::PI,
+                "a travel within one turn",
+            )?;
             if m.limit_min_rad >= m.limit_max_rad {
                 return Err(ConfigError::at(
                     k("limit_max_rad"),
@@ -786,60 +914,72 @@ impl MotorsConfig {
 }
 
 impl SensorsConfig {
-    /// Resolutions and ranges positive, noise non-negative, biases finite.
+    /// The encoder's step, and each F/T axis's range, resolution, noise and bias within it.
     fn validate(&self) -> Result<(), ConfigError> {
-        positive(
+        positive_up_to(
             "sensors.encoder.resolution_rad",
             self.encoder.resolution_rad,
+            0.1,
+            "an encoder of at least 63 steps a turn",
         )?;
         let ft = &self.force_torque;
+        let key = |name: &str, i: usize| format!("sensors.force_torque.{name}[{i}]");
         for i in 0..3 {
-            positive(
-                &format!("sensors.force_torque.force_resolution_n[{i}]"),
-                ft.force_resolution_n[i],
-            )?;
-            positive(
-                &format!("sensors.force_torque.torque_resolution_nm[{i}]"),
-                ft.torque_resolution_nm[i],
-            )?;
-            positive(
-                &format!("sensors.force_torque.force_range_n[{i}]"),
-                ft.force_range_n[i],
-            )?;
-            positive(
-                &format!("sensors.force_torque.torque_range_nm[{i}]"),
-                ft.torque_range_nm[i],
-            )?;
-            non_negative(
-                &format!("sensors.force_torque.force_noise_std_n[{i}]"),
-                ft.force_noise_std_n[i],
-            )?;
-            non_negative(
-                &format!("sensors.force_torque.torque_noise_std_nm[{i}]"),
-                ft.torque_noise_std_nm[i],
-            )?;
-            finite(
-                &format!("sensors.force_torque.force_bias_n[{i}]"),
-                ft.force_bias_n[i],
-            )?;
-            finite(
-                &format!("sensors.force_torque.torque_bias_nm[{i}]"),
-                ft.torque_bias_nm[i],
-            )?;
+            for (name, range, max, unit) in [
+                ("force", ft.force_range_n[i], 1e5, "N"),
+                ("torque", ft.torque_range_nm[i], 1e4, "N m"),
+            ] {
+                let suffix = if name == "force" { "n" } else { "nm" };
+                positive_up_to(
+                    &key(&format!("{name}_range_{suffix}"), i),
+                    range,
+                    max,
+                    &format!("a force/torque sensor's range ({unit})"),
+                )?;
+            }
+            let (force, torque) = (ft.force_range_n[i], ft.torque_range_nm[i]);
+            for (name, v, range) in [
+                ("force_resolution_n", ft.force_resolution_n[i], force),
+                ("torque_resolution_nm", ft.torque_resolution_nm[i], torque),
+            ] {
+                positive_up_to(&key(name, i), v, range, "one step within the range")?;
+            }
+            for (name, v, range) in [
+                ("force_noise_std_n", ft.force_noise_std_n[i], force),
+                ("torque_noise_std_nm", ft.torque_noise_std_nm[i], torque),
+            ] {
+                within(&key(name, i), v, 0.0..=range, "noise within the range")?;
+            }
+            for (name, v, range) in [
+                ("force_bias_n", ft.force_bias_n[i], force),
+                ("torque_bias_nm", ft.torque_bias_nm[i], torque),
+            ] {
+                within(&key(name, i), v, -range..=range, "a bias within the range")?;
+            }
         }
-        non_negative(
+        toml_integer("sensors.force_torque.seed", ft.seed)?;
+        let widest = ft.torque_range_nm.iter().copied().fold(0.0, f64::max);
+        within(
             "sensors.force_torque.band_noise_std_nm",
             ft.band_noise_std_nm,
+            0.0..=widest,
+            "noise within the range",
         )?;
         Ok(())
     }
 }
 
 impl ControlConfig {
-    /// The controllers' keys; the inner pole must beat each motor's own (`motors`).
-    fn validate(&self, motors: &MotorsConfig) -> Result<(), ConfigError> {
+    /// The controllers' keys; the inner pole must beat each motor's own (`motors`) and stay
+    /// well below the sampling rate (`simulation.tick_s`), as must the mode Q(s) cancels.
+    fn validate(&self, motors: &MotorsConfig, tick_s: f64) -> Result<(), ConfigError> {
         let c = self;
-        positive("control.inner_pole_rad_s", c.inner_pole_rad_s)?;
+        positive_up_to(
+            "control.inner_pole_rad_s",
+            c.inner_pole_rad_s,
+            MAX_POLE_TICKS / tick_s,
+            "sampled at least 4 pi times per unit of the pole, as digital control needs",
+        )?;
         for (i, name) in ["azimuth", "attitude"].iter().enumerate() {
             let m = motors.get(i);
             if 4.0 * c.inner_pole_rad_s <= m.viscous_friction_nm_s_per_rad / m.rotor_inertia_kg_m2 {
@@ -849,45 +989,60 @@ impl ControlConfig {
                 ));
             }
         }
-        positive(
+        positive_up_to(
             "control.friction_velocity_scale_rad_s",
             c.friction_velocity_scale_rad_s,
+            10.0,
+            "a velocity the motors reach",
         )?;
-        non_negative(
+        within(
             "control.friction_learning_rate_per_s",
             c.friction_learning_rate_per_s,
+            0.0..=1.0 / tick_s,
+            "learning faster than a tick chases the noise",
         )?;
-        positive("control.outer_gain_rad_per_nm", c.outer_gain_rad_per_nm)?;
-        positive(
+        positive_up_to(
+            "control.outer_gain_rad_per_nm",
+            c.outer_gain_rad_per_nm,
+            1e4,
+            "a loop gain",
+        )?;
+        positive_up_to(
             "control.outer_pole_time_constant_s",
             c.outer_pole_time_constant_s,
+            100.0,
+            "a time constant of the beam's dynamics",
         )?;
-        non_negative(
+        within(
             "control.outer_zero_time_constant_s",
             c.outer_zero_time_constant_s,
+            0.0..=c.outer_pole_time_constant_s,
+            "R is a lag, f >= 1: the zero's time constant is at most the pole's",
         )?;
-        if c.outer_zero_time_constant_s > c.outer_pole_time_constant_s {
-            return Err(ConfigError::at(
-                "control.outer_zero_time_constant_s",
-                "must not exceed outer_pole_time_constant_s (R is a lag, f >= 1)",
-            ));
-        }
-        positive("control.outer_order", c.outer_order)?;
-        if c.outer_order > 2.0 {
-            return Err(ConfigError::at("control.outer_order", "must be in (0, 2]"));
-        }
+        positive_up_to("control.outer_order", c.outer_order, 2.0, "eq. (8)'s order")?;
         if !(2..=100_000).contains(&c.fractional_memory) {
             return Err(ConfigError::at(
                 "control.fractional_memory",
                 "must be 2..=100000 samples",
             ));
         }
-        positive("control.first_mode_rad_s", c.first_mode_rad_s)?;
+        let nyquist = std::f64::consts::PI / tick_s;
+        positive_up_to(
+            "control.first_mode_rad_s",
+            c.first_mode_rad_s,
+            0.5 * nyquist,
+            "below half the Nyquist frequency: the notch Q(s) needs samples of its mode",
+        )?;
         if let Some(k) = c.integer_gain_rad_per_nm {
-            positive("control.integer_gain_rad_per_nm", k)?;
+            positive_up_to("control.integer_gain_rad_per_nm", k, 1e4, "a loop gain")?;
         }
         if let Some(t) = c.integer_time_constant_s {
-            positive("control.integer_time_constant_s", t)?;
+            positive_up_to(
+                "control.integer_time_constant_s",
+                t,
+                100.0,
+                "a time constant of the beam's dynamics",
+            )?;
         }
         if c.integer_gain_rad_per_nm.is_some() != c.integer_time_constant_s.is_some() {
             return Err(ConfigError::at(
@@ -895,17 +1050,36 @@ impl ControlConfig {
                 "give both integer_gain_rad_per_nm and integer_time_constant_s, or neither",
             ));
         }
-        positive("control.max_saturation_s", c.max_saturation_s)?;
-        positive("control.switch_time_constant_s", c.switch_time_constant_s)?;
+        positive_up_to(
+            "control.max_saturation_s",
+            c.max_saturation_s,
+            3600.0,
+            "an hour at most",
+        )?;
+        positive_up_to(
+            "control.switch_time_constant_s",
+            c.switch_time_constant_s,
+            100.0,
+            "a blend of a move's length",
+        )?;
         Ok(())
     }
 }
+
+/// The fastest closed-loop pole, in units of the sampling rate: p T <= 1/2 samples it at
+/// least 4 pi times per unit, the rule of thumb of sampled control.
+const MAX_POLE_TICKS: f64 = 0.5;
 
 impl EstimationConfig {
     /// A given gravity coefficient must be finite.
     fn validate(&self) -> Result<(), ConfigError> {
         if let Some(mu) = self.gravity_coefficient {
-            finite("estimation.gravity_coefficient", mu)?;
+            within(
+                "estimation.gravity_coefficient",
+                mu,
+                -10.0..=10.0,
+                "eq. (13)'s coefficient, of order one",
+            )?;
         }
         Ok(())
     }
@@ -916,23 +1090,39 @@ impl DetectionConfig {
     fn validate(&self) -> Result<(), ConfigError> {
         let d = self;
         for (i, t) in d.thresholds.iter().enumerate() {
-            positive(&format!("detection.thresholds[{i}]"), *t)?;
+            positive_up_to(
+                &format!("detection.thresholds[{i}]"),
+                *t,
+                1e4,
+                "a torque or its rate",
+            )?;
         }
-        positive("detection.filter_time_constant_s", d.filter_time_constant_s)?;
+        within(
+            "detection.filter_time_constant_s",
+            d.filter_time_constant_s,
+            1e-6..=10.0,
+            "a filter of a microsecond to ten seconds",
+        )?;
         if !(d.rearm_fraction > 0.0 && d.rearm_fraction < 1.0) {
             return Err(ConfigError::at(
                 "detection.rearm_fraction",
                 format!("must be in (0, 1), got {}", d.rearm_fraction),
             ));
         }
-        non_negative("detection.rearm_s", d.rearm_s)?;
+        within(
+            "detection.rearm_s",
+            d.rearm_s,
+            0.0..=3600.0,
+            "an hour at most",
+        )?;
         Ok(())
     }
 }
 
 impl RuntimeConfig {
-    /// A real-time priority the scheduler knows.
-    fn validate(&self) -> Result<(), ConfigError> {
+    /// A real-time priority the scheduler knows, a CPU a CPU set holds, a stuck tick some
+    /// ticks long (`simulation.tick_s`).
+    fn validate(&self, tick_s: f64) -> Result<(), ConfigError> {
         let r = self;
         if !(0..=99).contains(&r.realtime_priority) {
             return Err(ConfigError::at(
@@ -940,13 +1130,32 @@ impl RuntimeConfig {
                 format!("must be 0 (none) or 1-99, got {}", r.realtime_priority),
             ));
         }
+        if let Some(cpu) = r.cpu
+            && cpu >= MAX_CPUS
+        {
+            return Err(ConfigError::at(
+                "runtime.cpu",
+                format!("must be below {MAX_CPUS} (the CPUs a CPU set holds), got {cpu}"),
+            ));
+        }
+        toml_integer("runtime.max_overruns", r.max_overruns)?;
+        within(
+            "runtime.stuck_tick_s",
+            r.stuck_tick_s,
+            (10.0 * tick_s).max(0.05)..=60.0,
+            "ten ticks (and 50 ms) to a minute",
+        )?;
         Ok(())
     }
 }
 
+/// The CPUs Linux's `cpu_set_t` holds (CPU_SETSIZE).
+const MAX_CPUS: usize = 1024;
+
 impl HardwareConfig {
-    /// The backend's keys; real hardware runs paced (`runtime.paced`).
-    fn validate(&self, runtime: &RuntimeConfig) -> Result<(), ConfigError> {
+    /// The backend's keys; real hardware runs paced (`runtime.paced`); data goes stale no
+    /// sooner than a tick (`simulation.tick_s`).
+    fn validate(&self, runtime: &RuntimeConfig, tick_s: f64) -> Result<(), ConfigError> {
         let h = self;
         if h.backend != HardwareBackend::Twin && !runtime.paced {
             return Err(ConfigError::at(
@@ -954,14 +1163,24 @@ impl HardwareConfig {
                 "real hardware runs paced in real time (only the twin may run free)",
             ));
         }
+        if h.serial_baud == 0 || h.serial_baud > 100_000_000 {
+            return Err(ConfigError::at(
+                "hardware.serial_baud",
+                format!("must be in 1..=100000000, got {}", h.serial_baud),
+            ));
+        }
         for i in 0..2 {
-            positive(
+            positive_up_to(
                 &format!("hardware.encoder_counts_per_rad[{i}]"),
                 h.encoder_counts_per_rad[i],
+                1e12,
+                "an encoder's counts",
             )?;
-            positive(
+            positive_up_to(
                 &format!("hardware.motor_output_scale[{i}]"),
                 h.motor_output_scale[i],
+                1e3,
+                "an amplifier's input scale",
             )?;
         }
         if h.backend == HardwareBackend::SerialNetft {
@@ -975,15 +1194,29 @@ impl HardwareConfig {
                 return Err(ConfigError::at("hardware.serial_port", "must name a port"));
             }
         }
-        positive("hardware.netft_counts_per_force", h.netft_counts_per_force)?;
-        positive(
-            "hardware.netft_counts_per_torque",
-            h.netft_counts_per_torque,
+        for (key, v) in [
+            ("hardware.netft_counts_per_force", h.netft_counts_per_force),
+            (
+                "hardware.netft_counts_per_torque",
+                h.netft_counts_per_torque,
+            ),
+        ] {
+            positive_up_to(key, v, 1e12, "a sensor's counts")?;
+        }
+        within(
+            "hardware.stale_after_s",
+            h.stale_after_s,
+            tick_s..=10.0,
+            "no sooner than a tick (every sample would be stale), no later than 10 s",
         )?;
-        positive("hardware.stale_after_s", h.stale_after_s)?;
         for (i, row) in h.ft_calibration.iter().enumerate() {
             for (j, v) in row.iter().enumerate() {
-                finite(&format!("hardware.ft_calibration[{i}][{j}]"), *v)?;
+                within(
+                    &format!("hardware.ft_calibration[{i}][{j}]"),
+                    *v,
+                    -1e6..=1e6,
+                    "a gain from a gauge's volts",
+                )?;
             }
         }
         Ok(())
@@ -991,10 +1224,11 @@ impl HardwareConfig {
 }
 
 impl SimulationConfig {
-    /// The twin's keys, and the sensor's noise band below this tick's Nyquist frequency.
-    fn validate(&self, ft: &ForceTorqueConfig) -> Result<(), ConfigError> {
+    /// The twin's keys (its tick and gravity, which other sections' bounds use, come first in
+    /// [`Config::validate`]), the sensor's noise band below this tick's Nyquist frequency, and
+    /// a start within the motors' travel.
+    fn validate(&self, ft: &ForceTorqueConfig, motors: &MotorsConfig) -> Result<(), ConfigError> {
         let s = self;
-        positive("simulation.tick_s", s.tick_s)?;
         let nyquist = 0.5 / s.tick_s;
         let [lo, hi] = ft.band_noise_hz;
         positive("sensors.force_torque.band_noise_hz[0]", lo)?;
@@ -1018,11 +1252,12 @@ impl SimulationConfig {
                 format!("must be in 1..=1000, got {}", s.contact_substeps),
             ));
         }
-        non_negative("simulation.gravity_m_s2", s.gravity_m_s2)?;
-        for i in 0..2 {
-            finite(
+        for (i, m) in [&motors.azimuth, &motors.attitude].iter().enumerate() {
+            within(
                 &format!("simulation.initial_theta_rad[{i}]"),
                 s.initial_theta_rad[i],
+                m.limit_min_rad..=m.limit_max_rad,
+                "within the motor's travel",
             )?;
         }
         Ok(())
@@ -1030,32 +1265,61 @@ impl SimulationConfig {
 }
 
 impl ContactConfig {
-    /// Penalty stiffness positive, damping and friction non-negative.
+    /// Penalty stiffness positive, damping and friction non-negative, each of a contact.
     fn validate(&self) -> Result<(), ConfigError> {
         let c = self;
-        positive("contact.stiffness_n_per_m", c.stiffness_n_per_m)?;
-        non_negative("contact.damping_n_s_per_m", c.damping_n_s_per_m)?;
-        non_negative("contact.friction_coefficient", c.friction_coefficient)?;
-        positive(
+        positive_up_to(
+            "contact.stiffness_n_per_m",
+            c.stiffness_n_per_m,
+            1e9,
+            "a contact's stiffness",
+        )?;
+        within(
+            "contact.damping_n_s_per_m",
+            c.damping_n_s_per_m,
+            0.0..=1e6,
+            "a contact's damping",
+        )?;
+        within(
+            "contact.friction_coefficient",
+            c.friction_coefficient,
+            0.0..=10.0,
+            "a coefficient of friction",
+        )?;
+        positive_up_to(
             "contact.friction_regularisation_m_s",
             c.friction_regularisation_m_s,
+            1.0,
+            "a slip speed",
         )?;
         Ok(())
     }
 }
 
 impl ExplorationConfig {
-    fn validate(&self, length_m: f64) -> Result<(), ConfigError> {
+    /// The task's keys: angles within a turn, durations within an hour, a press below the
+    /// sensor's range (`sensors`), taps that rise less than the beam is long.
+    fn validate(&self, length_m: f64, tick_s: f64) -> Result<(), ConfigError> {
         let k = |f: &str| format!("exploration.{f}");
-        finite(&k("start_azimuth_rad"), self.start_azimuth_rad)?;
-        finite(&k("end_azimuth_rad"), self.end_azimuth_rad)?;
+        let pi = std::f64::consts::PI;
+        for (key, v) in [
+            ("start_azimuth_rad", self.start_azimuth_rad),
+            ("end_azimuth_rad", self.end_azimuth_rad),
+        ] {
+            within(&k(key), v, -pi..=pi, "an azimuth within one turn")?;
+        }
         if self.start_azimuth_rad == self.end_azimuth_rad {
             return Err(ConfigError::at(
                 k("end_azimuth_rad"),
                 "must differ from start_azimuth_rad (the sweep has no length)",
             ));
         }
-        finite(&k("first_attitude_rad"), self.first_attitude_rad)?;
+        within(
+            &k("first_attitude_rad"),
+            self.first_attitude_rad,
+            -0.5 * pi..=0.5 * pi,
+            "an attitude off the vertical",
+        )?;
         finite(&k("height_step_m"), self.height_step_m)?;
         if self.points == 0 || self.points > 10_000 {
             return Err(ConfigError::at(
@@ -1074,24 +1338,49 @@ impl ExplorationConfig {
             ("approach_duration_s", self.approach_duration_s),
             ("step_duration_s", self.step_duration_s),
             ("retract_duration_s", self.retract_duration_s),
-            ("press_rate_rad_s", self.press_rate_rad_s),
-            ("press_torque_nm", self.press_torque_nm),
-            ("max_press_rad", self.max_press_rad),
-            ("guard_window_s", self.guard_window_s),
             ("hold_average_s", self.hold_average_s),
-            ("min_force_n", self.min_force_n),
-            ("slot_min_depth_m", self.slot_min_depth_m),
         ] {
-            positive(&k(key), v)?;
+            within(&k(key), v, tick_s..=3600.0, "a tick to an hour")?;
         }
+        within(
+            &k("guard_window_s"),
+            self.guard_window_s,
+            tick_s..=60.0,
+            "a tick to a minute",
+        )?;
         for (key, v) in [
             ("approach_timeout_s", self.approach_timeout_s),
             ("settle_s", self.settle_s),
             ("arm_timeout_s", self.arm_timeout_s),
             ("hold_settle_s", self.hold_settle_s),
         ] {
-            non_negative(&k(key), v)?;
+            within(&k(key), v, 0.0..=3600.0, "an hour at most")?;
         }
+        positive_up_to(
+            &k("press_rate_rad_s"),
+            self.press_rate_rad_s,
+            10.0,
+            "a rate the motors reach",
+        )?;
+        positive_up_to(&k("max_press_rad"), self.max_press_rad, pi, "within a turn")?;
+        positive_up_to(
+            &k("press_torque_nm"),
+            self.press_torque_nm,
+            1e4,
+            "a torque a sensor reads",
+        )?;
+        positive_up_to(
+            &k("min_force_n"),
+            self.min_force_n,
+            1e5,
+            "a force a sensor reads",
+        )?;
+        positive_up_to(
+            &k("slot_min_depth_m"),
+            self.slot_min_depth_m,
+            length_m,
+            "within the beam's reach",
+        )?;
         for (key, v) in [
             ("press_max_deflection", self.press_max_deflection),
             ("max_deflection", self.max_deflection),
@@ -1112,12 +1401,16 @@ fn attitude_travel_reaches_the_vertical(m: &MotorConfig) -> bool {
     m.limit_min_rad < -half_pi - 1e-12 || m.limit_max_rad > half_pi + 1e-12
 }
 
+/// How far from the antenna an object may be (m): beyond it, a reach no beam has.
+const WORLD_M: f64 = 1e3;
+
 impl ObjectConfig {
     fn validate(&self, key: &str) -> Result<(), ConfigError> {
         let k = |f: &str| format!("{key}.{f}");
+        let size = |f: &str, v: f64| positive_up_to(&k(f), v, WORLD_M, "within the world");
         match self {
             ObjectConfig::Plane { point_m, normal } => {
-                finite3(&k("point_m"), point_m)?;
+                place(&k("point_m"), point_m)?;
                 direction(&k("normal"), normal)
             }
             ObjectConfig::Cylinder {
@@ -1126,10 +1419,10 @@ impl ObjectConfig {
                 radius_m,
                 length_m,
             } => {
-                finite3(&k("base_m"), base_m)?;
+                place(&k("base_m"), base_m)?;
                 direction(&k("axis"), axis)?;
-                positive(&k("radius_m"), *radius_m)?;
-                positive(&k("length_m"), *length_m)
+                size("radius_m", *radius_m)?;
+                size("length_m", *length_m)
             }
             ObjectConfig::SlottedCylinder {
                 base_m,
@@ -1140,11 +1433,16 @@ impl ObjectConfig {
                 slot_top_m,
                 slot_depth_m,
             } => {
-                finite3(&k("base_m"), base_m)?;
+                place(&k("base_m"), base_m)?;
                 direction(&k("axis"), axis)?;
-                positive(&k("radius_m"), *radius_m)?;
-                positive(&k("length_m"), *length_m)?;
-                non_negative(&k("slot_bottom_m"), *slot_bottom_m)?;
+                size("radius_m", *radius_m)?;
+                size("length_m", *length_m)?;
+                within(
+                    &k("slot_bottom_m"),
+                    *slot_bottom_m,
+                    0.0..=*length_m,
+                    "within the length",
+                )?;
                 finite(&k("slot_top_m"), *slot_top_m)?;
                 if !(slot_top_m > slot_bottom_m && slot_top_m <= length_m) {
                     return Err(ConfigError::at(
@@ -1167,12 +1465,18 @@ impl ObjectConfig {
                 yaw_rad,
                 pitch_rad,
             } => {
-                finite3(&k("center_m"), center_m)?;
+                place(&k("center_m"), center_m)?;
                 for (i, h) in half_extents_m.iter().enumerate() {
-                    positive(&format!("{key}.half_extents_m[{i}]"), *h)?;
+                    positive_up_to(
+                        &format!("{key}.half_extents_m[{i}]"),
+                        *h,
+                        WORLD_M,
+                        "within the world",
+                    )?;
                 }
-                finite(&k("yaw_rad"), *yaw_rad)?;
-                finite(&k("pitch_rad"), *pitch_rad)
+                let turn = 2.0 * std::f64::consts::PI;
+                within(&k("yaw_rad"), *yaw_rad, -turn..=turn, "within a turn")?;
+                within(&k("pitch_rad"), *pitch_rad, -turn..=turn, "within a turn")
             }
         }
     }
@@ -1198,21 +1502,71 @@ fn positive(key: &str, v: f64) -> Result<(), ConfigError> {
     }
 }
 
-fn non_negative(key: &str, v: f64) -> Result<(), ConfigError> {
+/// `v` in the closed `range`, `why` saying what the range is.
+fn within(
+    key: &str,
+    v: f64,
+    range: std::ops::RangeInclusive<f64>,
+    why: &str,
+) -> Result<(), ConfigError> {
     finite(key, v)?;
-    if v >= 0.0 {
+    if range.contains(&v) {
         Ok(())
     } else {
         Err(ConfigError::at(
             key,
-            format!("must not be negative, got {v}"),
+            format!(
+                "must be in [{}, {}] ({why}), got {v}",
+                range.start(),
+                range.end()
+            ),
         ))
     }
+}
+
+/// `v` in (0, max], `why` saying what the bound is.
+fn positive_up_to(key: &str, v: f64, max: f64, why: &str) -> Result<(), ConfigError> {
+    positive(key, v)?;
+    if v <= max {
+        Ok(())
+    } else {
+        Err(ConfigError::at(
+            key,
+            format!("must be in (0, {max}] ({why}), got {v}"),
+        ))
+    }
+}
+
+/// An integer a TOML document holds (every configuration is written as one, to its logs).
+fn toml_integer(key: &str, v: u64) -> Result<(), ConfigError> {
+    if v > i64::MAX as u64 {
+        return Err(ConfigError::at(
+            key,
+            format!(
+                "must be at most {} (TOML's largest integer), got {v}",
+                i64::MAX
+            ),
+        ));
+    }
+    Ok(())
 }
 
 fn finite3(key: &str, v: &[f64; 3]) -> Result<(), ConfigError> {
     for (i, x) in v.iter().enumerate() {
         finite(&format!("{key}[{i}]"), *x)?;
+    }
+    Ok(())
+}
+
+/// A point of the world.
+fn place(key: &str, v: &[f64; 3]) -> Result<(), ConfigError> {
+    for (i, x) in v.iter().enumerate() {
+        within(
+            &format!("{key}[{i}]"),
+            *x,
+            -WORLD_M..=WORLD_M,
+            "within the world",
+        )?;
     }
     Ok(())
 }
@@ -1270,6 +1624,116 @@ mod tests {
         let mut c = Config::default();
         c.beam.young_modulus_pa = f64::NAN;
         assert_eq!(c.validate().unwrap_err().key, "beam.young_modulus_pa");
+    }
+
+    #[test]
+    fn a_wrong_type_is_refused_with_its_key_in_toml_and_json() {
+        let err = Config::from_toml_str("[beam]\nlength_m = \"long\"\n").unwrap_err();
+        assert_eq!(err.key, "beam.length_m", "{err}");
+        let err = Config::from_json_str(r#"{"simulation": {"elements": -3}}"#).unwrap_err();
+        assert_eq!(err.key, "simulation.elements", "{err}");
+        let err = Config::from_json_str(
+            r#"{"objects": [{"kind": "cylinder", "base_m": [0, 0, 0],
+            "axis": [0, 0, 1], "radius_m": "wide", "length_m": 1}]}"#,
+        )
+        .unwrap_err();
+        // An object is read through its kind first (serde buffers it): the object is named,
+        // and the value refused.
+        assert_eq!(err.key, "objects[0]", "{err}");
+        assert!(err.message.contains("\"wide\""), "{err}");
+    }
+
+    #[test]
+    fn an_array_longer_or_shorter_than_its_key_holds_is_refused() {
+        for doc in [
+            "[simulation]\ninitial_theta_rad = [0.0, 0.0, 5.0]\n",
+            "[simulation]\ninitial_theta_rad = [0.0]\n",
+        ] {
+            let err = Config::from_toml_str(doc).unwrap_err();
+            assert_eq!(err.key, "simulation.initial_theta_rad", "{doc}: {err}");
+        }
+    }
+
+    #[test]
+    fn a_section_given_as_an_array_is_refused_not_filled_by_position() {
+        let err = Config::from_toml_str("beam = [0.5, 0.001]\n").unwrap_err();
+        assert_eq!(err.key, "beam", "{err}");
+        assert!(err.message.contains("table"), "{err}");
+        let err = Config::from_json_str(r#"{"motors": {"azimuth": [0.003]}}"#).unwrap_err();
+        assert_eq!(err.key, "motors.azimuth", "{err}");
+        let err =
+            Config::from_json_str(r#"{"objects": [["plane", [0, 0, 0], [0, 0, 1]]]}"#).unwrap_err();
+        assert_eq!(err.key, "objects[0]", "{err}");
+        let err = Config::from_json_str("[1, 2]").unwrap_err();
+        assert_eq!(err.key, "", "{err}");
+    }
+
+    #[test]
+    fn values_past_physics_are_refused_with_their_key() {
+        for (doc, key) in [
+            (
+                "[control]\ninner_pole_rad_s = 1e300",
+                "control.inner_pole_rad_s",
+            ),
+            ("[simulation]\ntick_s = 1e-10", "simulation.tick_s"),
+            ("[simulation]\ntick_s = 5.0", "simulation.tick_s"),
+            ("[beam]\nyoung_modulus_pa = 1e300", "beam.young_modulus_pa"),
+            ("[beam]\nyoung_modulus_pa = 1e-300", "beam.young_modulus_pa"),
+            ("[beam]\ndensity_kg_per_m = 1e-300", "beam.density_kg_per_m"),
+            ("[beam]\nsecond_moment_m4 = 1e300", "beam.second_moment_m4"),
+            ("[beam]\nlength_m = 1e300", "beam.length_m"),
+            ("[beam]\nradius_m = 0.2", "beam.radius_m"),
+            (
+                "[motors.azimuth]\nrotor_inertia_kg_m2 = 1e-300",
+                "motors.azimuth.rotor_inertia_kg_m2",
+            ),
+            (
+                "[detection]\nfilter_time_constant_s = 1e-300",
+                "detection.filter_time_constant_s",
+            ),
+            ("[hardware]\nstale_after_s = 1e-6", "hardware.stale_after_s"),
+            ("[runtime]\ncpu = 5000", "runtime.cpu"),
+            (
+                "[simulation]\ninitial_theta_rad = [3.0, 0.0]",
+                "simulation.initial_theta_rad[0]",
+            ),
+        ] {
+            let err = Config::from_toml_str(doc).unwrap_err();
+            assert_eq!(err.key, key, "{doc}: {err}");
+        }
+        // Past TOML's largest integer, which every configuration is written as.
+        let err = Config::from_json_str(r#"{"runtime": {"max_overruns": 18446744073709551615}}"#)
+            .unwrap_err();
+        assert_eq!(err.key, "runtime.max_overruns", "{err}");
+    }
+
+    #[test]
+    fn a_beam_that_would_sag_past_the_linear_model_is_refused() {
+        // The paper's beam sags 7.5 % of its length; a tenth of its stiffness, 75 %.
+        let mut c = Config::default();
+        c.validate().unwrap();
+        c.beam.young_modulus_pa /= 10.0;
+        let err = c.validate().unwrap_err();
+        assert_eq!(err.key, "beam.young_modulus_pa");
+        assert!(err.message.contains("sag"), "{err}");
+        // Without gravity nothing sags.
+        c.simulation.gravity_m_s2 = 0.0;
+        c.validate().unwrap();
+    }
+
+    #[test]
+    fn a_controller_that_cannot_be_designed_is_refused_by_the_check_with_its_section() {
+        let mut c = Config::default();
+        c.control.outer_gain_rad_per_nm = 1e-6;
+        c.validate().expect("each key is within its range");
+        let err = c.check().unwrap_err();
+        assert_eq!(err.key, "control", "{err}");
+        let doc = "[control]\nouter_gain_rad_per_nm = 1e-6\n";
+        assert_eq!(Config::from_toml_str(doc).unwrap_err(), err);
+        // Given the integer equivalent, nothing is left to design and the check passes.
+        c.control.integer_gain_rad_per_nm = Some(1.0);
+        c.control.integer_time_constant_s = Some(0.1);
+        c.check().unwrap();
     }
 
     #[test]
