@@ -14,6 +14,7 @@
 //!   for the binary, the Python bindings and replay alike.
 //! - [`backend`]: the hardware a configuration names (the twin, the robot, comedi), as one type.
 //! - [`drivers`], [`robot`]: the serial board, the Net F/T, comedi.
+//! - [`files`]: the files a user names, read without trusting them.
 //!
 //! The digital twin is a backend like the robot; it lives in `antenna-twin` (which knows
 //! nothing of iceoryx2 or MCAP).
@@ -23,6 +24,7 @@
 
 pub mod backend;
 pub mod drivers;
+pub mod files;
 pub mod logging;
 pub mod protocol;
 pub mod replay;
