@@ -28,6 +28,7 @@ use crate::protocol::command::{AntennaCommand, COMMAND_VERSION, kind};
 use crate::protocol::meta::RunMeta;
 use crate::protocol::state::{AntennaState, control_mode_code};
 use crate::runtime::rt::{self, RealTimeRequest};
+use crate::runtime::watchdog::{self, Stuck, StuckHandler, StuckLimits};
 use crate::runtime::{
     Clock, MonotonicClock, RelativeSleepClock, RunReport, RunnerConfig, SafetyMonitor,
     SimulatedClock, Source, Step, Tick, TickObserver, TimingStats,
@@ -222,6 +223,9 @@ pub struct Settings<'a> {
     /// Told each real-time request the system refuses, as the run starts (the binary prints
     /// them); they are in [`Outcome::warnings`] too.
     pub warn: fn(&str),
+    /// Told once when a paced run's tick thread is stuck (see [`watchdog`]); the binary ends
+    /// the process there. Without one the run goes on, and [`Outcome::stuck`] says so.
+    pub on_stuck: Option<StuckHandler<'a>>,
 }
 
 impl<'a> Settings<'a> {
@@ -236,6 +240,7 @@ impl<'a> Settings<'a> {
             log: None,
             keep_states: true,
             warn: |_| {},
+            on_stuck: None,
         }
     }
 }
@@ -295,6 +300,8 @@ pub struct Outcome {
     pub warnings: Vec<String>,
     /// The log, when one was asked for: its summary, or why it failed (the run went on).
     pub log: Option<Result<LogOutcome, SessionError>>,
+    /// The watchdog found the tick thread stuck (a paced run whose handler let it go on).
+    pub stuck: Option<Stuck>,
 }
 
 /// Keeps every tick's state.
@@ -379,11 +386,14 @@ pub fn run<H: Hardware + Send>(
         (Some(path), false) => Some(LogWriter::create(path, &meta)?),
         _ => None,
     };
+    // Shared with the watchdog of a paced run, which reads the ticks from another thread.
+    let stats = TimingStats::new();
     let tick = TickSide {
         drive,
         settings,
         meta: &meta,
         stop,
+        stats: &stats,
     };
     if !paced {
         let ClockChoice::Simulated(clock) = &settings.clock else {
@@ -397,8 +407,9 @@ pub fn run<H: Hardware + Send>(
             None,
             extra,
         )?;
-        return Ok(ticked.into_outcome(None));
+        return Ok(ticked.into_outcome(None, None));
     }
+    let tick_done = AtomicBool::new(false);
     let recorder_done = AtomicBool::new(false);
     let (ready_tx, ready_rx) = mpsc::channel::<bool>();
     let (subscribed_tx, subscribed_rx) = mpsc::channel::<Result<(), RecordError>>();
@@ -411,29 +422,40 @@ pub fn run<H: Hardware + Send>(
         });
         let sync = record_in_thread.then_some((ready_tx, subscribed_rx));
         let clock = settings.clock.clone();
+        let (stats, done) = (&stats, &tick_done);
+        let limits = StuckLimits::new(
+            settings.config.runtime.stuck_tick_s,
+            settings.config.simulation.tick_s,
+        );
+        let watchdog =
+            s.spawn(move || watchdog::watch(stats, stop, done, limits, settings.on_stuck));
         let tick_thread = s.spawn(move || {
             let request = RealTimeRequest {
                 priority: settings.config.runtime.realtime_priority,
                 cpu: settings.config.runtime.cpu,
                 lock_memory: settings.config.runtime.lock_memory,
             };
-            match clock {
+            let ticked = match clock {
                 ClockChoice::RelativeSleep => {
                     tick.go_realtime(hardware, engine, RelativeSleepClock, request, sync, extra)
                 }
                 _ => tick.go_realtime(hardware, engine, MonotonicClock, request, sync, extra),
-            }
+            };
+            done.store(true, Ordering::Release);
+            ticked
         });
-        let ticked = tick_thread
-            .join()
-            .map_err(|_| SessionError::ThreadPanicked("tick"));
+        let ticked = tick_thread.join().map_err(|_| {
+            done.store(true, Ordering::Release);
+            SessionError::ThreadPanicked("tick")
+        });
+        let stuck = watchdog.join().unwrap_or(None);
         recorder_done.store(true, Ordering::Relaxed);
         let recording = recorder.map(|r| {
             r.join()
                 .map_err(|_| SessionError::ThreadPanicked("recorder"))
                 .and_then(|r| r.map_err(SessionError::from))
         });
-        Ok(ticked??.into_outcome(recording))
+        Ok(ticked??.into_outcome(recording, stuck))
     })
 }
 
@@ -481,6 +503,7 @@ struct TickSide<'s, 'd> {
     settings: &'s Settings<'s>,
     meta: &'s RunMeta,
     stop: &'s AtomicBool,
+    stats: &'s TimingStats,
 }
 
 type RecorderSync = (mpsc::Sender<bool>, mpsc::Receiver<Result<(), RecordError>>);
@@ -565,7 +588,7 @@ impl TickSide<'_, '_> {
             clock,
             &runner,
             &SafetyMonitor::new(config),
-            &TimingStats::new(),
+            self.stats,
             self.stop,
             source,
             (
@@ -592,7 +615,11 @@ impl TickSide<'_, '_> {
 }
 
 impl Ticked {
-    fn into_outcome(self, recording: Option<Result<RecordReport, SessionError>>) -> Outcome {
+    fn into_outcome(
+        self,
+        recording: Option<Result<RecordReport, SessionError>>,
+        stuck: Option<Stuck>,
+    ) -> Outcome {
         let log = match (self.log, recording) {
             (Some(direct), _) => Some(direct.map(LogOutcome::Written).map_err(SessionError::from)),
             (None, Some(r)) => Some(r.map(LogOutcome::Recorded)),
@@ -609,6 +636,7 @@ impl Ticked {
             dead_nodes_cleaned: self.dead_nodes_cleaned,
             warnings: self.warnings,
             log,
+            stuck,
         }
     }
 }

@@ -31,7 +31,12 @@ impl Injection {
             "limit_switch" => Self::LimitSwitch,
             "wrench_range" => Self::WrenchRange,
             "panic" => Self::Panic,
-            _ => Self::Stall(s.strip_prefix("stall_us=")?.parse::<u64>().ok()? * 1_000),
+            _ => Self::Stall(
+                s.strip_prefix("stall_us=")?
+                    .parse::<u64>()
+                    .ok()?
+                    .checked_mul(1_000)?,
+            ),
         })
     }
 }

@@ -11,6 +11,7 @@
 //! - [`rt`]: SCHED_FIFO, mlockall, CPU affinity, each a warning when refused.
 //! - [`signals`]: SIGINT/SIGTERM set a flag the runner reads each tick.
 //! - [`inject`]: a `Hardware` wrapper that injects faults, for tests and drills.
+//! - [`watchdog`]: a thread that notices a tick thread that is stuck, or deaf to a stop.
 
 pub mod clock;
 pub mod inject;
@@ -19,6 +20,7 @@ pub mod runner;
 pub mod safety;
 pub mod signals;
 pub mod stats;
+pub mod watchdog;
 
 pub use clock::{Clock, MonotonicClock, RelativeSleepClock, SimulatedClock};
 pub use runner::{
@@ -27,3 +29,4 @@ pub use runner::{
 };
 pub use safety::{Reaction, SafetyFault, SafetyMonitor};
 pub use stats::{TimingSnapshot, TimingStats};
+pub use watchdog::{Stuck, StuckHandler, StuckLimits};
