@@ -44,7 +44,7 @@ def _engine(binary: Path, prefix: str, seconds: float, *extra: str) -> subproces
     not this machine's timing: overruns on a loaded machine must not cut the run (the cut
     itself is tested on a simulated clock)."""
     config = Path(tempfile.mkdtemp()) / "loose.toml"
-    config.write_text("[runtime]\nmax_overruns = 1000000000\n")
+    config.write_text("[runtime]\nmax_overruns = 1000000000\nstuck_tick_s = 60.0\n")
     return subprocess.Popen(
         [str(binary), "run", "--duration", str(seconds), "--prefix", prefix, "--config", str(config), *extra],
         stdout=subprocess.PIPE,
@@ -102,6 +102,23 @@ def test_a_subscriber_of_another_layout_is_refused(antenna_binary: Path, prefix:
         with pytest.raises(iox2.PublishSubscribeOpenError, match="Incompatible"):
             node.service_builder(iox2.ServiceName.new(f"{prefix}/state")).publish_subscribe(Shorter).open()
     finally:
+        engine.wait(timeout=30)
+
+
+def test_sixteen_subscribers_attach_and_the_next_is_told_the_service_and_its_limit(
+    antenna_binary: Path, prefix: str
+) -> None:
+    engine = _engine(antenna_binary, prefix, 10)
+    try:
+        subscribers = [ipc.StateSubscriber.open(prefix, wait_s=20) for _ in range(ipc.MAX_SUBSCRIBERS)]
+        with pytest.raises(antenna.IpcError, match=f"{prefix}/state.*16 subscribers"):
+            ipc.StateSubscriber.open(prefix)
+        subscribers.pop().close()
+        ipc.StateSubscriber.open(prefix).close()
+        for s in subscribers:
+            s.close()
+    finally:
+        engine.terminate()
         engine.wait(timeout=30)
 
 

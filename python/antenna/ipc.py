@@ -38,6 +38,8 @@ __all__ = [
 ]
 
 STATE_VERSION = 2
+# Subscribers one engine's state serves (antenna-hw's `MAX_SUBSCRIBERS`).
+MAX_SUBSCRIBERS = 16
 COMMAND_VERSION = 1
 
 _C = {"f64": ctypes.c_double, "u64": ctypes.c_uint64, "u32": ctypes.c_uint32, "u8": ctypes.c_uint8}
@@ -239,6 +241,18 @@ def _node(iox2: Any, name: str) -> Any:
     )
 
 
+def _subscriber(iox2: Any, service: str, builder: Any) -> Any:
+    """A subscriber of `builder`, or an IpcError naming the service and its limit."""
+    try:
+        return builder.create()
+    except iox2.SubscriberCreateError as e:
+        if "ExceedsMaxSupportedSubscribers" in str(e):
+            raise _engine.IpcError(
+                f"`{service}` serves {MAX_SUBSCRIBERS} subscribers, all of them taken: close one to attach"
+            ) from e
+        raise _engine.IpcError(f"`{service}`: {e}") from e
+
+
 class StateSubscriber:
     """A subscriber to an engine's state (and its metadata).
 
@@ -289,8 +303,10 @@ class StateSubscriber:
                 if time.monotonic() >= deadline:
                     raise EngineNotFound(f"no engine publishes under {prefix!r} ({text})") from e
                 time.sleep(0.02)
-        subscriber = state_service.subscriber_builder().buffer_size(max(1, min(buffer, 4096))).create()
-        meta = meta_service.subscriber_builder().history_request(1).create()
+        subscriber = _subscriber(
+            iox2, f"{prefix}/state", state_service.subscriber_builder().buffer_size(max(1, min(buffer, 4096)))
+        )
+        meta = _subscriber(iox2, f"{prefix}/meta", meta_service.subscriber_builder().history_request(1))
         return cls(node, state_service, meta_service, subscriber, meta)
 
     def __enter__(self) -> StateSubscriber:

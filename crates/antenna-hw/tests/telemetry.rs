@@ -30,6 +30,35 @@ fn state(sequence: u64) -> AntennaState {
 }
 
 #[test]
+fn the_live_state_serves_its_sixteen_subscribers_and_the_next_is_told_the_limit() {
+    use antenna_hw::telemetry::ipc::MAX_SUBSCRIBERS;
+    let p = prefix("limit");
+    let _endpoint = EngineEndpoint::create(&p, &RunMeta::new(&Config::default(), "test")).unwrap();
+    let mut subscribers: Vec<_> = (0..MAX_SUBSCRIBERS)
+        .map(|k| {
+            StateSubscriber::open(&p, 16)
+                .unwrap_or_else(|e| panic!("subscriber {k}: {e}"))
+                .expect("the services exist")
+        })
+        .collect();
+    assert_eq!(subscribers.len(), 16);
+    let Err(err) = StateSubscriber::open(&p, 16) else {
+        panic!("a seventeenth subscriber was admitted");
+    };
+    assert_eq!(
+        err,
+        IpcError::TooManySubscribers {
+            service: format!("{p}/state"),
+            max: 16
+        }
+    );
+    assert!(err.to_string().contains("16 subscribers"), "{err}");
+    // One leaves, another comes.
+    subscribers.pop();
+    assert!(StateSubscriber::open(&p, 16).unwrap().is_some());
+}
+
+#[test]
 fn every_sample_arrives_whole_and_in_order() {
     let p = prefix("order");
     let endpoint = EngineEndpoint::create(&p, &RunMeta::new(&Config::default(), "test")).unwrap();

@@ -41,6 +41,8 @@ pub enum IpcError {
     Service { service: String, detail: String },
     #[error("`{0}` has a publisher already: another engine runs under this prefix")]
     AlreadyPublishing(String),
+    #[error("`{service}` serves {max} subscribers, all of them taken: close one to attach")]
+    TooManySubscribers { service: String, max: usize },
     #[error("publishing on `{service}`: {detail}")]
     Send { service: String, detail: String },
     #[error("receiving on `{service}`: {detail}")]
@@ -139,6 +141,8 @@ impl EngineEndpoint {
             .service_builder(&meta_name)
             .publish_subscribe::<[u8]>()
             .max_publishers(1)
+            // Each subscriber of the state subscribes to the meta too.
+            .max_subscribers(MAX_SUBSCRIBERS)
             .history_size(1)
             .subscriber_max_buffer_size(1)
             .open_or_create()
@@ -260,16 +264,24 @@ impl StateSubscriber {
             Err(E::DoesNotExist) => return Ok(None),
             Err(e) => return Err(service_error(meta_name.as_str(), e)),
         };
+        use iceoryx2::port::subscriber::SubscriberCreateError as S;
+        let subscriber_error = |service: &ServiceName, e: S| match e {
+            S::ExceedsMaxSupportedSubscribers => IpcError::TooManySubscribers {
+                service: service.to_string(),
+                max: MAX_SUBSCRIBERS,
+            },
+            e => service_error(service.as_str(), e),
+        };
         let subscriber = state_service
             .subscriber_builder()
             .buffer_size(buffer.clamp(1, MAX_SUBSCRIBER_BUFFER))
             .create()
-            .map_err(|e| service_error(state_name.as_str(), e))?;
+            .map_err(|e| subscriber_error(&state_name, e))?;
         let meta = meta_service
             .subscriber_builder()
             .history_request(1)
             .create()
-            .map_err(|e| service_error(meta_name.as_str(), e))?;
+            .map_err(|e| subscriber_error(&meta_name, e))?;
         Ok(Some(Self {
             subscriber,
             meta,
