@@ -5,6 +5,7 @@
 //! logs from [`antenna_hw::logging`]. What is here parses the arguments, prints, and turns
 //! each kind of error into its exit status (see `antenna --help`).
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -17,7 +18,7 @@ use antenna_hw::logging::recorder::{self, RecordError};
 use antenna_hw::logging::{self, LogError, LogSummary};
 use antenna_hw::replay::ReplayError;
 use antenna_hw::runtime::inject::Injection;
-use antenna_hw::runtime::{RunReport, SimulatedClock, signals};
+use antenna_hw::runtime::{RunReport, SimulatedClock, Stuck, StuckHandler, signals};
 use antenna_hw::session::{self, ClockChoice, Drive, LogOutcome, Outcome, SessionError, Settings};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
@@ -32,6 +33,25 @@ Exit status:
   4  a log that cannot be read, is not an antenna log, or cannot be replayed
   5  a device, a service or a file that could not be opened: the hardware, the iceoryx2
      prefix (another engine runs under it), the log to write, the signal handlers";
+
+/// Print a line to standard output. A reader that went away (`antenna info x.mcap | head`)
+/// ends the printing, not the command: its outcome is in the exit status and `--stats-json`.
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        let _ = writeln!(std::io::stdout().lock(), $($arg)*);
+    }};
+}
+
+/// Print a line to standard error, as [`say!`] does to standard output.
+macro_rules! tell {
+    ($($arg:tt)*) => {{
+        let _ = writeln!(std::io::stderr().lock(), $($arg)*);
+    }};
+}
+
+/// The longest duration or wait the command line takes (s): about four months, and well
+/// inside what a `Duration` and a tick count hold.
+const MAX_SECONDS: f64 = 1e7;
 
 #[derive(Parser)]
 #[command(
@@ -163,8 +183,10 @@ enum ClockArg {
 
 fn positive_seconds(v: &str) -> Result<f64, String> {
     let d: f64 = v.parse().map_err(|_| format!("not a number: {v}"))?;
-    if !(d.is_finite() && d > 0.0) {
-        return Err(format!("must be a positive number of seconds, got {v}"));
+    if !(d.is_finite() && d > 0.0 && d <= MAX_SECONDS) {
+        return Err(format!(
+            "must be a number of seconds in (0, {MAX_SECONDS:e}], got {v}"
+        ));
     }
     Ok(d)
 }
@@ -174,7 +196,16 @@ fn drill(v: &str) -> Result<Drill, String> {
         .split_once('@')
         .ok_or_else(|| format!("KIND@TICK, got {v}"))?;
     let injection = Injection::parse(kind).ok_or_else(|| {
-        format!("unknown kind {kind:?}: non_finite, stale, limit_switch, wrench_range, panic or stall_us=N")
+        if kind.starts_with("stall_us=") {
+            format!(
+                "stall_us=N takes a whole number of microseconds up to {}, got {kind:?}",
+                u64::MAX / 1_000
+            )
+        } else {
+            format!(
+                "unknown kind {kind:?}: non_finite, stale, limit_switch, wrench_range, panic or stall_us=N"
+            )
+        }
     })?;
     let tick = tick
         .parse()
@@ -197,7 +228,7 @@ enum Failure {
 
 #[derive(Debug)]
 enum ConfigSource {
-    Read(std::io::Error),
+    Read(antenna_hw::files::FileError),
     Invalid(ConfigError),
 }
 
@@ -205,7 +236,7 @@ impl std::fmt::Display for Failure {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Failure::Config { path, source } => match source {
-                ConfigSource::Read(e) => write!(f, "{}: {e}", path.display()),
+                ConfigSource::Read(e) => write!(f, "{e}"),
                 ConfigSource::Invalid(e) => write!(f, "{}: {e}", path.display()),
             },
             Failure::Engine(e) => write!(f, "{e}"),
@@ -251,7 +282,7 @@ fn load(path: &Path) -> Result<Config, Failure> {
         path: path.to_path_buf(),
         source,
     };
-    let text = std::fs::read_to_string(path).map_err(|e| err(ConfigSource::Read(e)))?;
+    let text = antenna_hw::files::read_config_text(path).map_err(|e| err(ConfigSource::Read(e)))?;
     Config::from_toml_str(&text).map_err(|e| err(ConfigSource::Invalid(e)))
 }
 
@@ -272,6 +303,20 @@ fn run_command(args: &RunArgs, explore: bool) -> Result<ExitCode, Failure> {
     };
     let mut hardware = Backend::open(&config, args.inject, simulated).map_err(Failure::Backend)?;
     let mut engine = Engine::holding(&config).map_err(Failure::Engine)?;
+    let on_stuck = |stuck: &Stuck| {
+        tell!(
+            "antenna: {stuck}; exiting, which closes the devices (the motor board's watchdog then stops the motors)"
+        );
+        if let Some(path) = &args.stats_json {
+            let v = serde_json::json!({
+                "end": "stuck",
+                "stuck": stuck_json(stuck),
+                "motors_stopped": false,
+            });
+            let _ = std::fs::write(path, v.to_string() + "\n");
+        }
+        std::process::exit(1);
+    };
     let settings = Settings {
         config: &config,
         backend: hardware.name(),
@@ -282,7 +327,8 @@ fn run_command(args: &RunArgs, explore: bool) -> Result<ExitCode, Failure> {
         publish: (!args.no_publish).then_some(args.prefix.as_str()),
         log: args.record.clone(),
         keep_states: false,
-        warn: |w| eprintln!("antenna: warning: {w}"),
+        warn: |w| tell!("antenna: warning: {w}"),
+        on_stuck: Some(StuckHandler(&on_stuck)),
     };
     let drive = if explore { Drive::Explore } else { Drive::Hold };
     let outcome = session::run(
@@ -294,11 +340,7 @@ fn run_command(args: &RunArgs, explore: bool) -> Result<ExitCode, Failure> {
         (),
     )
     .map_err(Failure::Session)?;
-    let mut failed = print_outcome(&outcome);
-    if hardware.motors_at_rest() == Some(false) {
-        eprintln!("antenna: the twin's motors were not stopped");
-        failed = true;
-    }
+    // The statistics first: printing can fail (a closed pipe), the file must not be lost to it.
     if let Some(path) = &args.stats_json {
         write_stats(path, &outcome, &settings, args).map_err(|e| {
             Failure::Log(LogError::Io {
@@ -306,6 +348,11 @@ fn run_command(args: &RunArgs, explore: bool) -> Result<ExitCode, Failure> {
                 source: e,
             })
         })?;
+    }
+    let mut failed = print_outcome(&outcome);
+    if hardware.motors_at_rest() == Some(false) {
+        tell!("antenna: the twin's motors were not stopped");
+        failed = true;
     }
     Ok(if failed {
         ExitCode::from(1)
@@ -318,13 +365,17 @@ fn run_command(args: &RunArgs, explore: bool) -> Result<ExitCode, Failure> {
 fn print_outcome(outcome: &Outcome) -> bool {
     let report = &outcome.report;
     for p in &outcome.taps {
-        println!(
+        say!(
             "tap {}: x_c {:.3} m, point [{:.4}, {:.4}, {:.4}] m",
-            p.index, p.contact.arc_length_m, p.position_m[0], p.position_m[1], p.position_m[2]
+            p.index,
+            p.contact.arc_length_m,
+            p.position_m[0],
+            p.position_m[1],
+            p.position_m[2]
         );
     }
     let t = &report.timing;
-    println!(
+    say!(
         "antenna: {} ticks, {} overruns; wake-up jitter p50 {:.0} us, p99 {:.0} us, p99.9 {:.0} us, max {:.0} us; tick work p99.9 {:.0} us",
         t.ticks,
         t.overruns,
@@ -335,7 +386,7 @@ fn print_outcome(outcome: &Outcome) -> bool {
         t.tick_work_p999_us
     );
     if let Some(f) = &report.fault {
-        eprintln!(
+        tell!(
             "antenna: fault at tick {}: {f}; reaction: {:?}; motors stopped: {}",
             report.fault_tick.unwrap_or(0),
             f.reaction(),
@@ -343,19 +394,19 @@ fn print_outcome(outcome: &Outcome) -> bool {
         );
     }
     if report.signalled {
-        eprintln!(
+        tell!(
             "antenna: stopped by a signal; motors stopped: {}",
             report.motors_stopped
         );
     }
     if report.operator_stop {
-        eprintln!(
+        tell!(
             "antenna: the operator stopped the motors; motors stopped: {}",
             report.motors_stopped
         );
     }
     if outcome.publish_failures > 0 {
-        eprintln!(
+        tell!(
             "antenna: warning: {} of {} states could not be published",
             outcome.publish_failures,
             outcome.published + outcome.publish_failures
@@ -363,14 +414,14 @@ fn print_outcome(outcome: &Outcome) -> bool {
     }
     let mut log_failed = false;
     match &outcome.log {
-        Some(Ok(LogOutcome::Written(s))) => println!(
+        Some(Ok(LogOutcome::Written(s))) => say!(
             "antenna: recorded {} states and {} events to {} ({} bytes)",
             s.states,
             s.events,
             s.path.display(),
             s.bytes
         ),
-        Some(Ok(LogOutcome::Recorded(r))) => println!(
+        Some(Ok(LogOutcome::Recorded(r))) => say!(
             "antenna: recorded {} states and {} events to {} ({} bytes, {} lost, recorder CPU {:.2} % of a core)",
             r.summary.states,
             r.summary.events,
@@ -380,12 +431,12 @@ fn print_outcome(outcome: &Outcome) -> bool {
             100.0 * r.cpu_s / r.wall_s.max(1e-9)
         ),
         Some(Err(e)) => {
-            eprintln!("antenna: the recording failed: {e}");
+            tell!("antenna: the recording failed: {e}");
             log_failed = true;
         }
         None => {}
     }
-    report.fault.is_some() || !report.motors_stopped || log_failed
+    report.fault.is_some() || !report.motors_stopped || log_failed || outcome.stuck.is_some()
 }
 
 fn summary_json(s: &LogSummary) -> serde_json::Value {
@@ -422,6 +473,14 @@ fn report_json(report: &RunReport) -> serde_json::Value {
     })
 }
 
+fn stuck_json(stuck: &Stuck) -> serde_json::Value {
+    serde_json::json!({
+        "ticks": stuck.ticks,
+        "for_s": stuck.for_s,
+        "stopping": stuck.stopping,
+    })
+}
+
 fn write_stats(
     path: &Path,
     outcome: &Outcome,
@@ -438,7 +497,9 @@ fn write_stats(
             j["recorder_wall_s"] = r.wall_s.into();
             j
         }
-        _ => serde_json::Value::Null,
+        // The run went on; the log's failure, with its cause, is the recording's entry.
+        Some(Err(e)) => serde_json::json!({ "error": e.to_string() }),
+        None => serde_json::Value::Null,
     };
     let more = serde_json::json!({
         "backend": settings.backend,
@@ -448,6 +509,7 @@ fn write_stats(
         "published": outcome.published,
         "publish_failures": outcome.publish_failures,
         "dead_nodes_cleaned": outcome.dead_nodes_cleaned,
+        "stuck": outcome.stuck.as_ref().map(stuck_json),
         "recording": recording,
     });
     if let (Some(obj), serde_json::Value::Object(more)) = (v.as_object_mut(), more) {
@@ -462,12 +524,12 @@ fn write_stats(
 
 fn check_command(path: &Path) -> Result<ExitCode, Failure> {
     let config = load(path)?;
-    println!(
+    say!(
         "configuration: valid ({} backend)",
         antenna_hw::backend::name_of(config.hardware.backend)
     );
     let mut hardware = Backend::open(&config, None, None).map_err(Failure::Backend)?;
-    println!("{}", hardware.probe(1.0).map_err(Failure::Backend)?);
+    say!("{}", hardware.probe(1.0).map_err(Failure::Backend)?);
     Ok(ExitCode::SUCCESS)
 }
 
@@ -499,7 +561,7 @@ fn record_command(
         r
     })
     .map_err(Failure::Record)?;
-    println!(
+    say!(
         "antenna: recorded {} states and {} events to {} ({} bytes, {} lost, {} refused, recorder CPU {:.2} % of a core)",
         r.summary.states,
         r.summary.events,
@@ -514,13 +576,13 @@ fn record_command(
 
 fn info_command(log: &Path) -> Result<ExitCode, Failure> {
     let contents = logging::read_log(log).map_err(Failure::Log)?;
-    print!("{}", logging::describe(&contents));
+    let _ = write!(std::io::stdout().lock(), "{}", logging::describe(&contents));
     Ok(ExitCode::SUCCESS)
 }
 
 fn recover_command(log: &Path, out: &Path) -> Result<ExitCode, Failure> {
     let r = logging::recover(log, out).map_err(Failure::Log)?;
-    println!(
+    say!(
         "antenna: {} messages ({} states) from {} whole chunks written to {}{}",
         r.messages,
         r.states,
@@ -537,14 +599,14 @@ fn replay_command(log: &Path, config: Option<&Path>) -> Result<ExitCode, Failure
     let contents = logging::read_log(log).map_err(Failure::Log)?;
     let config = config.map(load).transpose()?;
     let r = antenna_hw::replay::replay(&contents, config.as_ref()).map_err(Failure::Replay)?;
-    println!(
+    say!(
         "antenna: replayed {} of {} ticks; {} differ from the recording",
         r.ticks,
         contents.states.len(),
         r.mismatched_ticks
     );
     if let Some((tick, fields)) = &r.first_mismatch {
-        println!(
+        say!(
             "antenna: first difference at tick {tick}: {}",
             fields.join(", ")
         );
@@ -572,7 +634,7 @@ fn main() -> ExitCode {
     match result {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("antenna: {e}");
+            tell!("antenna: {e}");
             ExitCode::from(e.exit_code())
         }
     }

@@ -145,10 +145,13 @@ fn bad_usage_prints_the_usage_and_exits_two() {
     }
     // A bad value: what is wrong with it, by its flag.
     for (args, why) in [
-        (vec!["run", "--duration=-1"], "positive number of seconds"),
+        (
+            vec!["run", "--duration=-1"],
+            "number of seconds in (0, 1e7]",
+        ),
         (
             vec!["run", "--duration", "NaN"],
-            "positive number of seconds",
+            "number of seconds in (0, 1e7]",
         ),
         (vec!["run", "--inject", "meteor@10"], "unknown kind"),
         (vec!["run", "--inject", "panic"], "KIND@TICK"),

@@ -17,7 +17,11 @@ fn prefix(test: &str) -> String {
 /// the state, not this machine's timing (the cut is tested on a simulated clock).
 fn loose_config() -> std::path::PathBuf {
     let path = common::temp("telemetry", "loose.toml");
-    std::fs::write(&path, "[runtime]\nmax_overruns = 1000000000\n").unwrap();
+    std::fs::write(
+        &path,
+        "[runtime]\nmax_overruns = 1000000000\nstuck_tick_s = 60.0\n",
+    )
+    .unwrap();
     path
 }
 

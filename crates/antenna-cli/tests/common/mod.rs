@@ -31,3 +31,22 @@ pub fn succeeds(command: &mut Command) -> std::process::Output {
     );
     out
 }
+
+/// The engine publishing under `prefix`, subscribed once it has sent a state (a run's signal
+/// handlers are in place before it publishes).
+pub fn subscribed(prefix: &str) -> antenna_hw::telemetry::ipc::StateSubscriber {
+    use std::time::{Duration, Instant};
+    let start = Instant::now();
+    let subscriber = loop {
+        if let Some(s) = antenna_hw::telemetry::ipc::StateSubscriber::open(prefix, 64).unwrap() {
+            break s;
+        }
+        assert!(start.elapsed() < Duration::from_secs(30), "never published");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    while subscriber.receive().unwrap().is_none() {
+        assert!(start.elapsed() < Duration::from_secs(30), "no state");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    subscriber
+}
