@@ -64,7 +64,7 @@ def test_unknown_keys_and_nan_are_refused() -> None:
 
 def test_load_reports_a_missing_file(tmp_path) -> None:
     # A file that is not there is the storage's fault, not the configuration's: an OSError too.
-    with pytest.raises(antenna.StorageError, match="cannot read") as missing:
+    with pytest.raises(antenna.StorageError, match="No such file") as missing:
         antenna.Config.load(tmp_path / "absent.toml")
     assert isinstance(missing.value, OSError) and isinstance(missing.value, antenna.AntennaError)
     path = tmp_path / "antenna.toml"

@@ -17,6 +17,7 @@ from antenna import ipc, logs
 TREE = {
     antenna.ConfigError: ValueError,
     antenna.InputError: ValueError,
+    antenna.TooLargeError: MemoryError,
     antenna.TwinStopped: RuntimeError,
     antenna.LogError: ValueError,
     antenna.StorageError: OSError,
@@ -31,6 +32,7 @@ def test_each_class_is_an_antenna_error_and_its_builtin() -> None:
         # Raised errors pickle (a sweep's workers send them back).
         again = pickle.loads(pickle.dumps(cls("why")))
         assert type(again) is cls and str(again) == "why"
+    assert issubclass(antenna.TooLargeError, antenna.InputError)
     for cls in (ipc.LayoutMismatch, ipc.CommandError, ipc.EngineNotFound):
         assert issubclass(cls, antenna.AntennaError), cls
     assert issubclass(ipc.EngineNotFound, antenna.IpcError) and issubclass(ipc.EngineNotFound, TimeoutError)
@@ -107,8 +109,10 @@ def test_logs_that_cannot_be_read_or_replayed_are_log_errors(tmp_path: Path) -> 
 
 
 def test_files_that_cannot_be_read_or_written_are_storage_errors(tmp_path: Path) -> None:
-    with pytest.raises(antenna.StorageError, match="cannot read"):
+    with pytest.raises(antenna.StorageError, match="absent.toml"):
         antenna.Config.load(tmp_path / "absent.toml")
+    with pytest.raises(antenna.StorageError, match="not a regular file"):
+        antenna.Config.load("/dev/zero")
     blocker = tmp_path / "a-file"
     blocker.write_text("")
     with pytest.raises(antenna.StorageError):
@@ -140,6 +144,7 @@ def test_every_class_of_the_tree_is_raised_by_some_bad_input(tmp_path: Path) -> 
     triggers = {
         antenna.ConfigError: lambda: antenna.Config.from_dict({"motors": {"azimuth": {"gear_ratio": 0}}}),
         antenna.InputError: lambda: antenna.Twin().run(reference=np.zeros((5, 1, 3))),
+        antenna.TooLargeError: lambda: antenna.frequency_grid(1.0, 10.0, 10**12),
         antenna.TwinStopped: stop_the_twin,
         antenna.LogError: lambda: antenna.describe_log(junk),
         antenna.StorageError: lambda: antenna.Config.load(tmp_path / "absent.toml"),

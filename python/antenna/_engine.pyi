@@ -41,6 +41,7 @@ __all__ = [
     "AntennaError",
     "ConfigError",
     "InputError",
+    "TooLargeError",
     "TwinStopped",
     "LogError",
     "StorageError",
@@ -60,6 +61,9 @@ class ConfigError(AntennaError, ValueError):
 
 class InputError(AntennaError, ValueError):
     """An argument the engine refuses (NaN, a wrong shape, out of range, too large)."""
+
+class TooLargeError(InputError, MemoryError):
+    """A result that would not fit in memory, refused before any of it is allocated."""
 
 class TwinStopped(AntennaError, RuntimeError):
     """The twin's state left the range its model holds in: ``run`` (an engine's run) or

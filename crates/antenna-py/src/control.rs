@@ -13,6 +13,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use crate::errors::{self, input};
+use crate::limits;
 use crate::{Config, from_json};
 
 pub(crate) fn mode_from_str(s: &str) -> PyResult<ControlMode> {
@@ -38,6 +39,7 @@ pub(crate) fn fault_str(f: Option<ControlFault>) -> Option<String> {
     f.map(|f| match f {
         ControlFault::NonFiniteInput => "non_finite_input".to_string(),
         ControlFault::ActuatorSaturated { axis } => format!("actuator_saturated_{axis}"),
+        ControlFault::NonFiniteOutput => "non_finite_output".to_string(),
     })
 }
 
@@ -45,6 +47,11 @@ pub(crate) fn fault_str(f: Option<ControlFault>) -> Option<String> {
 /// acceleration[, jerk, snap]) per axis.
 pub(crate) fn references(a: &Bound<'_, PyAny>) -> PyResult<Vec<[ReferenceSample; 2]>> {
     let bad = || input("reference must be a float array of shape (ticks, 2, k)");
+    if let Ok(size) = a.getattr("size").and_then(|s| s.extract::<u128>()) {
+        // The contiguous float copy numpy may make, and the samples made of it (80 bytes for
+        // each 6 to 10 values).
+        limits::sized("reference", size, 8 + 16)?;
+    }
     let converted = a
         .py()
         .import("numpy")?
@@ -72,6 +79,16 @@ pub(crate) fn references(a: &Bound<'_, PyAny>) -> PyResult<Vec<[ReferenceSample;
             })
         })
         .collect())
+}
+
+/// A motor axis: 0 (azimuth) or 1 (attitude).
+fn axis(axis: usize) -> PyResult<usize> {
+    if axis > 1 {
+        return Err(input(format!(
+            "axis must be 0 (azimuth) or 1 (attitude), got {axis}"
+        )));
+    }
+    Ok(axis)
 }
 
 fn pair(a: PyArrayLike1<'_, f64, AllowTypeChange>, name: &str) -> PyResult<[f64; 2]> {
@@ -265,12 +282,12 @@ impl Controller {
     /// The continuous design of eq. (4) for motor `axis`: a0, a1, a2, b0, b1, h (Table 3),
     /// and the plant's k = K/(nJ), c = v/J.
     fn inner_gains<'py>(&self, py: Python<'py>, axis: usize) -> PyResult<Bound<'py, PyDict>> {
-        gains_to_dict(py, self.inner.inner_gains(axis))
+        gains_to_dict(py, self.inner.inner_gains(self::axis(axis)?))
     }
 
     /// The discrete C1(z), C2(z) the inner loop of `axis` runs: numerators and denominators.
     fn inner_discrete<'py>(&self, py: Python<'py>, axis: usize) -> PyResult<Bound<'py, PyDict>> {
-        discrete_to_dict(py, self.inner.inner_design(axis))
+        discrete_to_dict(py, self.inner.inner_design(self::axis(axis)?))
     }
 
     /// Every coefficient and state the controller steps with (nested dicts and lists).
@@ -368,9 +385,7 @@ pub(crate) fn inner_loop_gains<'py>(
     config: &Config,
     axis: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
-    if axis > 1 {
-        return Err(input("axis must be 0 (azimuth) or 1 (attitude)"));
-    }
+    let axis = self::axis(axis)?;
     let c = &config.inner;
     let g = InnerLoopGains::place(c.motors.get(axis), c.control.inner_pole_rad_s)
         .map_err(errors::inner_design)?;
@@ -404,6 +419,7 @@ pub(crate) fn open_loop_response<'py>(
 ) -> PyResult<Bound<'py, numpy::PyArray1<numpy::Complex64>>> {
     let c = lag_from_dict(controller)?;
     let p = plant_from(plant)?;
+    limits::sized("omegas", omegas.as_array().len() as u128, 8 + 16)?;
     let w = omegas.as_array().to_vec();
     if w.iter().any(|x| !x.is_finite()) {
         return Err(input("frequencies must be finite"));
@@ -428,6 +444,7 @@ pub(crate) fn frequency_grid<'py>(
     if !(low > 0.0 && high > low && points >= 2) {
         return Err(input("need 0 < low < high and points >= 2"));
     }
+    limits::sized("points", points as u128, 8)?;
     let p = plant_from(plant)?;
     Ok(design::frequency_grid(&p, low, high, points).into_pyarray(py))
 }
@@ -515,6 +532,7 @@ pub(crate) fn fractional_discretisation<'py>(
     d.set_item("max_magnitude_db", e.max_magnitude_db)?;
     d.set_item("max_phase_deg", e.max_phase_deg)?;
     d.set_item("multiply_adds_per_sample", f.multiply_adds_per_sample())?;
+    limits::timed("time_samples", time_samples)?;
     if time_samples > 0 {
         let mut filter = f.clone();
         let ns = py.detach(|| {
@@ -534,6 +552,7 @@ pub(crate) fn fractional_discretisation<'py>(
         d.set_item("ns_per_sample", ns)?;
     }
     if let Some(w) = omegas {
+        limits::sized("omegas", w.as_array().len() as u128, 8 + 2 * 16)?;
         let w = w.as_array().to_vec();
         let to = |z: antenna_core::lti::Complex64| numpy::Complex64::new(z.re, z.im);
         let discrete: Vec<_> = w.iter().map(|&x| to(f.frequency_response(x))).collect();
@@ -597,6 +616,8 @@ pub(crate) fn joint_move<'py>(
         start_time_s,
     )
     .map_err(errors::trajectory)?;
+    // The samples, then the array made of them.
+    limits::sized("ticks", ticks as u128, 2 * 80)?;
     let data: Vec<f64> = mv
         .references(ticks, tick_s)
         .iter()

@@ -5,6 +5,7 @@
 //! AntennaError (Exception)
 //! ├── ConfigError (also ValueError): a configuration that cannot be read or is not physical
 //! ├── InputError (also ValueError): an argument the engine refuses
+//! │   └── TooLargeError (also MemoryError): a result that would not fit, refused before it is made
 //! ├── TwinStopped (also RuntimeError): the twin's state left its model's range
 //! ├── LogError (also ValueError): a log that is not an antenna log, or cannot be replayed
 //! ├── StorageError (also OSError): a file that cannot be read or written
@@ -32,53 +33,69 @@ pub(crate) enum Class {
     Antenna,
     Config,
     Input,
+    TooLarge,
     TwinStopped,
     Log,
     Storage,
     Ipc,
 }
 
-/// Each class: its name, its built-in second base, and its docstring.
-const TREE: [(Class, &str, &str, &str); 7] = [
+/// Each class: its name, its parent in the tree (itself for the root), its built-in second
+/// base, and its docstring. A parent comes before its children.
+const TREE: [(Class, &str, Class, &str, &str); 8] = [
     (
         Class::Antenna,
         "AntennaError",
+        Class::Antenna,
         "Exception",
         "The base of every error the antenna's engine raises.",
     ),
     (
         Class::Config,
         "ConfigError",
+        Class::Antenna,
         "ValueError",
         "A configuration that cannot be read or is not physical; `key` is its dotted key.",
     ),
     (
         Class::Input,
         "InputError",
+        Class::Antenna,
         "ValueError",
         "An argument the engine refuses (NaN, a wrong shape, out of range, too large).",
     ),
     (
+        Class::TooLarge,
+        "TooLargeError",
+        Class::Input,
+        "MemoryError",
+        "A result that would not fit in memory, refused before any of it is allocated.",
+    ),
+    (
         Class::TwinStopped,
         "TwinStopped",
+        Class::Antenna,
         "RuntimeError",
         "The twin's state left the range its model holds in; `run` holds what ran before.",
     ),
     (
         Class::Log,
         "LogError",
+        Class::Antenna,
         "ValueError",
         "A log that cannot be read as an antenna log, or cannot be replayed.",
     ),
     (
         Class::Storage,
         "StorageError",
+        Class::Antenna,
         "OSError",
         "A file that cannot be read or written.",
     ),
     (
         Class::Ipc,
         "IpcError",
+        Class::Antenna,
         "RuntimeError",
         "The engine's iceoryx2 services (a prefix another engine holds, say).",
     ),
@@ -92,7 +109,7 @@ fn classes(py: Python<'_>) -> &Vec<Py<PyType>> {
             let builtins = py.import("builtins")?;
             let make = builtins.getattr("type")?;
             let mut out: Vec<Py<PyType>> = Vec::new();
-            for (class, name, builtin, doc) in TREE {
+            for (class, name, parent, builtin, doc) in TREE {
                 let namespace = PyDict::new(py);
                 namespace.set_item("__module__", "antenna._engine")?;
                 namespace.set_item("__doc__", doc)?;
@@ -100,7 +117,11 @@ fn classes(py: Python<'_>) -> &Vec<Py<PyType>> {
                 let bases = if class == Class::Antenna {
                     vec![builtin]
                 } else {
-                    vec![out[0].bind(py).clone().into_any(), builtin]
+                    let parent = TREE
+                        .iter()
+                        .position(|t| t.0 == parent)
+                        .expect("in the tree");
+                    vec![out[parent].bind(py).clone().into_any(), builtin]
                 };
                 let ty = make.call1((name, pyo3::types::PyTuple::new(py, bases)?, namespace))?;
                 out.push(ty.cast_into::<PyType>()?.unbind());
@@ -113,7 +134,7 @@ fn classes(py: Python<'_>) -> &Vec<Py<PyType>> {
 /// Put the classes in the module.
 pub(crate) fn add_to(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
-    for ((_, name, _, _), ty) in TREE.iter().zip(classes(py)) {
+    for ((_, name, _, _, _), ty) in TREE.iter().zip(classes(py)) {
         m.add(*name, ty.bind(py))?;
     }
     Ok(())
@@ -149,10 +170,10 @@ pub(crate) fn config(e: CoreConfigError) -> PyErr {
     err
 }
 
-/// A configuration that the bindings could not parse (no key to name).
-pub(crate) fn config_text(message: impl Into<String>) -> PyErr {
+/// A configuration refused at dotted `key` before the core saw it (its shape, say).
+pub(crate) fn config_at(key: &str, message: impl Into<String>) -> PyErr {
     config(CoreConfigError {
-        key: String::new(),
+        key: key.to_owned(),
         message: message.into(),
     })
 }
@@ -238,14 +259,15 @@ pub(crate) fn replay(e: ReplayError) -> PyErr {
     }
 }
 
-/// The engine is built from a configuration: whatever it refuses is the configuration's.
+/// The engine is built from a configuration: whatever it refuses is the configuration's, at
+/// the key or the section it stems from.
 pub(crate) fn engine(e: antenna_core::engine::EngineError) -> PyErr {
-    new_err(Class::Config, e.to_string())
+    config(e.into_config_error())
 }
 
 /// The controller is built from a configuration, as the engine is.
 pub(crate) fn control(e: antenna_core::control::ControlError) -> PyErr {
-    new_err(Class::Config, e.to_string())
+    engine(e.into())
 }
 
 /// The control system's design tool and filters refuse their arguments: each of these is a

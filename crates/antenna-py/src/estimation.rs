@@ -161,6 +161,8 @@ fn detector_inputs(
             "need tick (n,), encoder_rad (n, 2), torque_nm (n, 3), force_n (n, 3), n > 0",
         ));
     }
+    // The samples, and the detectors' outputs made of them.
+    crate::limits::sized("tick", n as u128, 72 + 72)?;
     if t.iter().any(|x| *x < 0) {
         return Err(input("ticks must not be negative"));
     }
@@ -322,6 +324,7 @@ impl ContactDetector {
                 "need torque_nm (n, 3), force_n (n, 3), attitude_rad (n,)",
             ));
         }
+        crate::limits::sized("attitude_rad", n as u128, 40)?;
         let (mut x, mut ok, mut ob, mut fm) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         let mut dm = Vec::new();
         for k in 0..n {

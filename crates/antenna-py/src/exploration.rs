@@ -31,6 +31,8 @@ pub(crate) fn profile<'py>(
             v.shape()
         )));
     }
+    // The points, and the profile made of them.
+    crate::limits::sized("points_m", v.nrows() as u128, 24 + 64)?;
     let pts: Vec<[f64; 3]> = v.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect();
     let p = Profile::from_points(&pts, sweep_direction, min_depth_m).map_err(errors::profile)?;
     let out = PyDict::new(py);

@@ -6,6 +6,7 @@ mod control;
 mod errors;
 mod estimation;
 mod exploration;
+mod limits;
 mod logs;
 mod run;
 
@@ -28,76 +29,107 @@ use pyo3::types::PyDict;
 use errors::{Class, input};
 
 /// Convert plain Python data (dicts, lists, numbers, strings) to JSON, refusing non-finite
-/// numbers with the dotted key that holds them (JSON itself has no NaN to carry them).
+/// numbers with the dotted key that holds them (JSON itself has no NaN to carry them), and
+/// data nested deeper than [`limits::MAX_DEPTH`] (a recursive dict, say) before the stack
+/// overflows.
 fn to_value(obj: &Bound<'_, PyAny>, path: &str) -> PyResult<serde_json::Value> {
+    to_value_at(obj, path, 0)
+}
+
+fn to_value_at(obj: &Bound<'_, PyAny>, path: &str, depth: usize) -> PyResult<serde_json::Value> {
     use pyo3::types::{PyBool, PyFloat, PyInt, PyList, PyString, PyTuple};
-    let at = |p: &str| {
-        if p.is_empty() {
-            "the document".to_string()
-        } else {
-            format!("key `{p}`")
-        }
-    };
+    if depth > limits::MAX_DEPTH {
+        return Err(errors::config_at(
+            path,
+            format!(
+                "nested deeper than {} levels (a dict that holds itself?)",
+                limits::MAX_DEPTH
+            ),
+        ));
+    }
     if obj.is_none() {
         Ok(serde_json::Value::Null)
     } else if let Ok(b) = obj.cast::<PyBool>() {
         Ok(serde_json::Value::Bool(b.is_true()))
     } else if obj.is_instance_of::<PyInt>() {
-        let v: i64 = obj.extract()?;
-        Ok(serde_json::Value::from(v))
-    } else if obj.is_instance_of::<PyFloat>()
-        || obj.hasattr("__float__")? && !obj.is_instance_of::<PyString>()
-    {
+        if let Ok(v) = obj.extract::<i64>() {
+            Ok(serde_json::Value::from(v))
+        } else if let Ok(v) = obj.extract::<u64>() {
+            Ok(serde_json::Value::from(v))
+        } else {
+            Err(errors::config_at(
+                path,
+                format!("{} is out of range for any key", obj.repr()?),
+            ))
+        }
+    } else if obj.is_instance_of::<PyFloat>() {
         let v: f64 = obj.extract()?;
         serde_json::Number::from_f64(v)
             .map(serde_json::Value::Number)
-            .ok_or_else(|| {
-                errors::config_text(format!(
-                    "invalid configuration {}: must be a finite number, got {v}",
-                    at(path)
-                ))
-            })
+            .ok_or_else(|| errors::config_at(path, format!("must be a finite number, got {v}")))
     } else if let Ok(s) = obj.cast::<PyString>() {
         Ok(serde_json::Value::String(s.to_str()?.to_owned()))
     } else if let Ok(d) = obj.cast::<PyDict>() {
         let mut map = serde_json::Map::new();
-        for (k, v) in d.iter() {
+        // Over a copy of its items: code the conversion calls (a `__float__`) may change it.
+        for (k, v) in d
+            .items()
+            .iter()
+            .map(|kv| kv.extract::<(Bound<'_, PyAny>, Bound<'_, PyAny>)>())
+            .collect::<PyResult<Vec<_>>>()?
+        {
             let key: String = k
                 .extract()
-                .map_err(|_| errors::config_text(format!("{}: keys must be strings", at(path))))?;
+                .map_err(|_| errors::config_at(path, "keys must be strings"))?;
             let child = if path.is_empty() {
                 key.clone()
             } else {
                 format!("{path}.{key}")
             };
-            map.insert(key, to_value(&v, &child)?);
+            map.insert(key, to_value_at(&v, &child, depth + 1)?);
         }
         Ok(serde_json::Value::Object(map))
-    } else if obj.is_instance_of::<PyList>()
-        || obj.is_instance_of::<PyTuple>()
-        || obj.hasattr("tolist")?
-    {
-        let seq = if obj.hasattr("tolist")? {
-            obj.call_method0("tolist")?
-        } else {
-            obj.clone()
-        };
+    } else if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>() {
+        values(path, obj.len()?)?;
         let mut out = Vec::new();
-        for (i, item) in seq.try_iter()?.enumerate() {
-            out.push(to_value(&item?, &format!("{path}[{i}]"))?);
+        for (i, item) in obj.try_iter()?.enumerate() {
+            out.push(to_value_at(&item?, &format!("{path}[{i}]"), depth + 1)?);
         }
         Ok(serde_json::Value::Array(out))
+    } else if obj.hasattr("tolist")? {
+        // A numpy array or scalar: its plain Python value (lists of floats, a float).
+        if let Ok(size) = obj.getattr("size").and_then(|s| s.extract::<usize>()) {
+            values(path, size)?;
+        }
+        to_value_at(&obj.call_method0("tolist")?, path, depth + 1)
+    } else if obj.hasattr("__float__")? && !obj.is_instance_of::<PyString>() {
+        let Ok(v) = obj.extract::<f64>() else {
+            return Err(errors::config_at(
+                path,
+                format!("not a number: {}", obj.repr()?),
+            ));
+        };
+        to_value_at(&PyFloat::new(obj.py(), v).into_any(), path, depth)
     } else {
-        Err(errors::config_text(format!(
-            "{}: unsupported value {}",
-            at(path),
-            obj.repr()?
-        )))
+        Err(errors::config_at(
+            path,
+            format!("unsupported value {}", obj.repr()?),
+        ))
     }
 }
 
-fn to_json(obj: &Bound<'_, PyAny>) -> PyResult<String> {
-    Ok(to_value(obj, "")?.to_string())
+/// A list of `len` values at `path`, refused when it is longer than any key holds.
+fn values(path: &str, len: usize) -> PyResult<()> {
+    if len > limits::MAX_CONFIG_VALUES {
+        return Err(errors::config_at(
+            path,
+            format!(
+                "{len} values; no key holds more than {}",
+                limits::MAX_CONFIG_VALUES
+            ),
+        ));
+    }
+    Ok(())
 }
 
 fn from_json<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
@@ -147,19 +179,14 @@ impl Config {
 
     #[staticmethod]
     fn load(path: std::path::PathBuf) -> PyResult<Self> {
-        let text = std::fs::read_to_string(&path).map_err(|e| {
-            errors::new_err(
-                Class::Storage,
-                format!("cannot read {}: {e}", path.display()),
-            )
-        })?;
+        let text = antenna_hw::files::read_config_text(&path)
+            .map_err(|e| errors::new_err(Class::Storage, e.to_string()))?;
         Self::from_toml(&text)
     }
 
     #[staticmethod]
     fn from_dict(data: &Bound<'_, PyDict>) -> PyResult<Self> {
-        let text = to_json(data.as_any())?;
-        CoreConfig::from_json_str(&text)
+        CoreConfig::from_value(to_value(data.as_any(), "")?)
             .map(|inner| Self { inner })
             .map_err(errors::config)
     }
@@ -180,11 +207,10 @@ impl Config {
 
     /// A copy with `overrides` (a nested dict, e.g. {"beam": {"length_m": 0.5}}) merged in.
     fn updated(&self, overrides: &Bound<'_, PyDict>) -> PyResult<Self> {
-        let mut base: serde_json::Value = serde_json::from_str(&self.inner.to_json_string())
-            .map_err(|e| errors::config_text(e.to_string()))?;
+        let mut base = serde_json::to_value(&self.inner).expect("a Config always serialises");
         let patch = to_value(overrides.as_any(), "")?;
         merge(&mut base, patch);
-        CoreConfig::from_json_str(&base.to_string())
+        CoreConfig::from_value(base)
             .map(|inner| Self { inner })
             .map_err(errors::config)
     }
@@ -292,7 +318,10 @@ fn rows2<'a>(
     }
     Ok(match a.as_slice() {
         Ok(flat) => Cow::Borrowed(bytemuck::cast_slice::<f64, [f64; 2]>(flat)),
-        Err(_) => Cow::Owned(v.rows().into_iter().map(|r| [r[0], r[1]]).collect()),
+        Err(_) => {
+            limits::sized(name, v.nrows() as u128, 16)?;
+            Cow::Owned(v.rows().into_iter().map(|r| [r[0], r[1]]).collect())
+        }
     })
 }
 
@@ -305,6 +334,9 @@ fn signals(names: Option<Vec<String>>) -> PyResult<Signals> {
 }
 
 fn points(a: Option<PyArrayLike1<'_, f64, AllowTypeChange>>) -> PyResult<Vec<f64>> {
+    if let Some(a) = &a {
+        limits::sized("points", a.as_array().len() as u128, 8)?;
+    }
     let p: Vec<f64> = a.map(|a| a.as_array().to_vec()).unwrap_or_default();
     if p.iter().any(|x| !x.is_finite()) {
         return Err(input("points must be finite arc lengths"));
@@ -368,9 +400,8 @@ impl Twin {
 
     /// Place a rigid object (a dict in the configuration's `objects` format).
     fn add_object(&mut self, object: &Bound<'_, PyDict>) -> PyResult<()> {
-        let text = to_json(object.as_any())?;
-        let obj: ObjectConfig =
-            serde_json::from_str(&text).map_err(|e| errors::config_text(format!("object: {e}")))?;
+        let obj = ObjectConfig::from_value(to_value(object.as_any(), "object")?, "object")
+            .map_err(errors::config)?;
         self.plant.add_object(obj).map_err(errors::twin)
     }
 
@@ -396,6 +427,7 @@ impl Twin {
         let v = rows2(&voltages, "voltages", None)?;
         let p = self::points(points)?;
         let signals = self::signals(signals)?;
+        record_size("voltages", v.len() as u64, &signals, p.len())?;
         let plant = &mut self.plant;
         let outcome = py.detach(|| plant.run(Batch::Voltages(&v), &p, signals));
         finish_run(py, outcome)
@@ -418,6 +450,8 @@ impl Twin {
     ) -> PyResult<Bound<'py, PyDict>> {
         let th = rows2(&theta, "theta", None)?;
         let t = th.len();
+        // The derivatives this makes when they are not given.
+        limits::sized("theta", t as u128, 32)?;
         let dt = self.plant.config().simulation.tick_s;
         let start = self.plant.truth().theta_rad;
         let rate = match &rate {
@@ -434,6 +468,7 @@ impl Twin {
         };
         let p = self::points(points)?;
         let signals = self::signals(signals)?;
+        record_size("theta", t as u64, &signals, p.len())?;
         let plant = &mut self.plant;
         let batch = Batch::Prescribed {
             theta: &th,
@@ -464,6 +499,7 @@ impl Twin {
         if n < 2 {
             return Err(input("beam_shape needs at least 2 points"));
         }
+        limits::sized("n", n as u128, 24)?;
         let l = self.plant.config().beam.length_m;
         let mut data = Vec::with_capacity(3 * n);
         for i in 0..n {
@@ -483,6 +519,8 @@ impl Twin {
         q: PyArrayLike1<'_, f64, AllowTypeChange>,
         qd: PyArrayLike1<'_, f64, AllowTypeChange>,
     ) -> PyResult<()> {
+        limits::sized("q", q.as_array().len() as u128, 8)?;
+        limits::sized("qd", qd.as_array().len() as u128, 8)?;
         let (q, qd) = (q.as_array().to_vec(), qd.as_array().to_vec());
         self.plant
             .set_deflection(plane, &q, &qd)
@@ -576,7 +614,14 @@ impl Twin {
             Some(names) => Signals::only(&names).map_err(errors::twin)?,
         };
         let points = self::points(points)?;
-        check_record_size(ticks, &signals, points.len())?;
+        let argument = if seconds.is_some() {
+            "seconds"
+        } else if reference.is_some() {
+            "reference"
+        } else {
+            "explore"
+        };
+        record_size(argument, ticks, &signals, points.len())?;
         let mut own;
         let mut given;
         let (core, config) = match engine {
@@ -649,23 +694,18 @@ impl Twin {
 const MAX_RUN_S: f64 = 86_400.0;
 /// A task's run ends after this long unless `seconds` says otherwise (s).
 const DEFAULT_TASK_S: f64 = 600.0;
-/// The most memory a run's record (its states and truth) may take.
-const MAX_RECORD_BYTES: u64 = 8 << 30;
-
-/// Refuse a run whose record would not fit in memory, before anything runs.
-fn check_record_size(ticks: u64, signals: &Signals, points: usize) -> PyResult<()> {
-    let per_tick = antenna_hw::protocol::state::AntennaState::SIZE as u64
-        + signals.bytes_per_tick() as u64
-        + 24 * points as u64;
-    let bytes = ticks.saturating_mul(per_tick);
-    if bytes > MAX_RECORD_BYTES {
-        return Err(input(format!(
-            "a run of {ticks} ticks would record {:.1} GiB ({per_tick} bytes a tick); the limit is {} GiB: run shorter, or keep less truth",
-            bytes as f64 / (1u64 << 30) as f64,
-            MAX_RECORD_BYTES >> 30
-        )));
-    }
-    Ok(())
+/// Refuse a run of `ticks` (set by `argument`) whose record would not fit in memory, before
+/// anything runs.
+fn record_size(argument: &str, ticks: u64, signals: &Signals, points: usize) -> PyResult<()> {
+    let per_tick = antenna_hw::protocol::state::AntennaState::SIZE as u128
+        + signals.bytes_per_tick() as u128
+        + 24 * points as u128;
+    limits::sized(
+        &format!("{argument} ({ticks} ticks)"),
+        ticks as u128,
+        per_tick,
+    )
+    .map(|_| ())
 }
 
 /// What can stop a run before it starts, inside the released GIL.
@@ -704,6 +744,10 @@ fn coupling_torques<'py>(
     torque_nm: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let np = py.import("numpy")?;
+    if let Ok(size) = torque_nm.getattr("size").and_then(|s| s.extract::<u128>()) {
+        // The float copy numpy may make, and the result.
+        limits::sized("torque_nm", size, 8 + 8)?;
+    }
     let a = np.call_method1("asarray", (torque_nm, "float64"))?;
     let single = a.getattr("ndim")?.extract::<usize>()? == 1;
     let rows: numpy::PyReadonlyArray2<'_, f64> = a
@@ -737,6 +781,7 @@ fn world_to_rotated<'py>(
             world.shape()
         )));
     }
+    limits::sized("world", world.nrows() as u128, 24)?;
     let mut out = Vec::with_capacity(3 * world.nrows());
     for (t, w) in theta.rows().into_iter().zip(world.rows()) {
         let r = antenna_core::frames::rotated_to_world(t[0], t[1]);
@@ -766,9 +811,10 @@ fn paper_eq2_modes() -> Vec<(f64, f64, f64)> {
 /// modes, (natural frequency rad/s, coupling residue N m/rad, rotational modal inertia kg m^2).
 #[pyfunction]
 #[pyo3(signature = (config, modes = 3))]
-fn beam_theory(config: &Config, modes: usize) -> Vec<(f64, f64, f64)> {
+fn beam_theory(config: &Config, modes: usize) -> PyResult<Vec<(f64, f64, f64)>> {
+    limits::sized("modes", modes as u128, 24)?;
     let beam = config.inner.beam.uniform();
-    (1..=modes)
+    Ok((1..=modes)
         .map(|k| {
             (
                 beam.natural_frequency(k),
@@ -776,7 +822,7 @@ fn beam_theory(config: &Config, modes: usize) -> Vec<(f64, f64, f64)> {
                 beam.rotational_modal_inertia(k),
             )
         })
-        .collect()
+        .collect())
 }
 
 /// A smooth point-to-point move from `start` to `end` in `duration` s, sampled at `times` (s):
@@ -792,6 +838,7 @@ fn point_to_point<'py>(
     let m = antenna_core::trajectory::PointToPoint::new(start, end, duration)
         .map_err(errors::trajectory)?;
     let t = times.as_array();
+    limits::sized("times", t.len() as u128, 40)?;
     let data: Vec<f64> = t
         .iter()
         .flat_map(|&t| {
