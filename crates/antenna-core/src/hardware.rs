@@ -118,6 +118,37 @@ pub enum HardwareError {
         age_s: f64,
         limit_s: f64,
     },
+    /// More datagrams wait than a tick reads, for longer than the stale limit: the newest the
+    /// device sent may be newer than the newest read.
+    #[error(
+        "the {device} sends more than {per_tick} datagrams a tick: the newest has not been reached for {age_s:.3} s (allowed: {limit_s:.3} s)"
+    )]
+    Flooded {
+        device: Device,
+        per_tick: u32,
+        age_s: f64,
+        limit_s: f64,
+    },
+    /// The device's line would not take the commands: more were dropped than allowed.
+    #[error(
+        "the {device} is not taking commands: {dropped} of the last {window} dropped (allowed: {allowed})"
+    )]
+    CommandsDropped {
+        device: Device,
+        dropped: u32,
+        window: u32,
+        allowed: u32,
+    },
+    /// The command that stops the motors did not leave within the wait: they may still be
+    /// driven.
+    #[error(
+        "the {device} did not take the command that stops the motors within {waited_s:.3} s ({unsent} bytes unsent)"
+    )]
+    StopUnconfirmed {
+        device: Device,
+        waited_s: f64,
+        unsent: u32,
+    },
     #[error("the motor board's watchdog tripped: the board cut the motors itself")]
     WatchdogTripped,
     #[error("the force/torque sensor reports status {status:#010x}")]

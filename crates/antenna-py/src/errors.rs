@@ -291,6 +291,9 @@ pub(crate) fn hardware_class(e: &antenna_core::hardware::HardwareError) -> Class
         H::NonFiniteCommand { .. } => Class::Input,
         H::EndOfLog { .. } => Class::Log,
         H::Stale { .. }
+        | H::Flooded { .. }
+        | H::CommandsDropped { .. }
+        | H::StopUnconfirmed { .. }
         | H::WatchdogTripped
         | H::SensorStatus { .. }
         | H::Io { .. }
@@ -413,6 +416,32 @@ mod tests {
                     device: Device::MotorBoard,
                     age_s: 0.1,
                     limit_s: 0.02,
+                },
+                Class::Antenna,
+            ),
+            (
+                H::Flooded {
+                    device: Device::ForceTorque,
+                    per_tick: 32,
+                    age_s: 0.02,
+                    limit_s: 0.01,
+                },
+                Class::Antenna,
+            ),
+            (
+                H::CommandsDropped {
+                    device: Device::MotorBoard,
+                    dropped: 3,
+                    window: 64,
+                    allowed: 2,
+                },
+                Class::Antenna,
+            ),
+            (
+                H::StopUnconfirmed {
+                    device: Device::MotorBoard,
+                    waited_s: 0.05,
+                    unsent: 9,
                 },
                 Class::Antenna,
             ),
