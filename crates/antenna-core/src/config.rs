@@ -549,8 +549,19 @@ pub struct HardwareConfig {
     pub netft_address: String,
     pub netft_counts_per_force: f64,
     pub netft_counts_per_torque: f64,
-    /// Sensor data older than this is stale: a fault (s).
+    /// Sensor data older than this is stale: a fault (s). Only data that is new and valid
+    /// counts: a device that sends garbage, repeats or nothing goes stale alike.
     pub stale_after_s: f64,
+    /// The most Net F/T datagrams one tick reads (1-4096; default 32, over four periods of
+    /// the sensor's fastest stream, 7 kHz, at 1 kHz). More wait for the next tick; a flood
+    /// that keeps the queue from emptying for `stale_after_s` is a fault.
+    pub netft_max_datagrams_per_tick: u32,
+    /// The most commands to the board that may be dropped (its line would not take them)
+    /// among the last 64 (0-63; default 2): one more is a fault.
+    pub serial_max_dropped_commands: u32,
+    /// How long the run's last command (0 V, disabled) may take to leave for the board (s,
+    /// at most 1; default 0.05). Not gone by then, the run reports the motors not stopped.
+    pub serial_stop_timeout_s: f64,
     /// comedi: the encoder/motor card (PCI-6229) and the F/T card (PCI-6220).
     pub comedi_motion_device: String,
     pub comedi_ft_device: String,
@@ -575,6 +586,9 @@ impl Default for HardwareConfig {
             netft_counts_per_force: 1e6,
             netft_counts_per_torque: 1e6,
             stale_after_s: 0.01,
+            netft_max_datagrams_per_tick: 32,
+            serial_max_dropped_commands: 2,
+            serial_stop_timeout_s: 0.05,
             comedi_motion_device: "/dev/comedi0".into(),
             comedi_ft_device: "/dev/comedi1".into(),
             ft_calibration: identity,
@@ -981,6 +995,31 @@ impl HardwareConfig {
             h.netft_counts_per_torque,
         )?;
         positive("hardware.stale_after_s", h.stale_after_s)?;
+        if !(1..=4096).contains(&h.netft_max_datagrams_per_tick) {
+            return Err(ConfigError::at(
+                "hardware.netft_max_datagrams_per_tick",
+                format!("must be 1-4096, got {}", h.netft_max_datagrams_per_tick),
+            ));
+        }
+        if h.serial_max_dropped_commands > 63 {
+            return Err(ConfigError::at(
+                "hardware.serial_max_dropped_commands",
+                format!(
+                    "must be 0-63 (of the last 64 commands), got {}",
+                    h.serial_max_dropped_commands
+                ),
+            ));
+        }
+        positive("hardware.serial_stop_timeout_s", h.serial_stop_timeout_s)?;
+        if h.serial_stop_timeout_s > 1.0 {
+            return Err(ConfigError::at(
+                "hardware.serial_stop_timeout_s",
+                format!(
+                    "must be at most 1 s (the way out waits for it), got {}",
+                    h.serial_stop_timeout_s
+                ),
+            ));
+        }
         for (i, row) in h.ft_calibration.iter().enumerate() {
             for (j, v) in row.iter().enumerate() {
                 finite(&format!("hardware.ft_calibration[{i}][{j}]"), *v)?;
@@ -1270,6 +1309,39 @@ mod tests {
         let mut c = Config::default();
         c.beam.young_modulus_pa = f64::NAN;
         assert_eq!(c.validate().unwrap_err().key, "beam.young_modulus_pa");
+    }
+
+    #[test]
+    fn the_drivers_bounds_are_refused_outside_their_range_with_the_key_named() {
+        for (doc, key) in [
+            (
+                "[hardware]\nnetft_max_datagrams_per_tick = 0\n",
+                "hardware.netft_max_datagrams_per_tick",
+            ),
+            (
+                "[hardware]\nnetft_max_datagrams_per_tick = 5000\n",
+                "hardware.netft_max_datagrams_per_tick",
+            ),
+            (
+                "[hardware]\nserial_max_dropped_commands = 64\n",
+                "hardware.serial_max_dropped_commands",
+            ),
+            (
+                "[hardware]\nserial_stop_timeout_s = 0.0\n",
+                "hardware.serial_stop_timeout_s",
+            ),
+            (
+                "[hardware]\nserial_stop_timeout_s = 2.0\n",
+                "hardware.serial_stop_timeout_s",
+            ),
+        ] {
+            let err = Config::from_toml_str(doc).unwrap_err();
+            assert_eq!(err.key, key, "{doc}: {err}");
+        }
+        let h = Config::default().hardware;
+        assert_eq!(h.netft_max_datagrams_per_tick, 32);
+        assert_eq!(h.serial_max_dropped_commands, 2);
+        assert_eq!(h.serial_stop_timeout_s, 0.05);
     }
 
     #[test]
