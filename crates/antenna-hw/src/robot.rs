@@ -1,8 +1,9 @@
 //! The robot as a `Hardware` backend: the serial motor and encoder board and the ATI Net F/T.
 //!
-//! Each read polls both devices without blocking. Board data older than
+//! Each read polls both devices without blocking, the Net F/T at most
+//! `hardware.netft_max_datagrams_per_tick` datagrams. Board data older than
 //! `hardware.stale_after_s`, a board whose watchdog tripped, or a Net F/T fault (status word,
-//! silence) make the read fail, which the runner's safety treats as a cut. Encoder angles are
+//! no new valid record, a flood that keeps its queue full) make the read fail, which the runner's safety treats as a cut. Encoder angles are
 //! counts over `encoder_counts_per_rad`, relative to the counts of the first state (the motors
 //! start at their zero, as the paper's experiments did).
 
@@ -85,7 +86,8 @@ impl SerialNetFtHardware {
         let mut ft_config = NetFtConfig::new(address);
         ft_config.counts_per_force = h.netft_counts_per_force;
         ft_config.counts_per_torque = h.netft_counts_per_torque;
-        ft_config.silent_after_s = h.stale_after_s;
+        ft_config.stale_after_s = h.stale_after_s;
+        ft_config.max_datagrams_per_poll = h.netft_max_datagrams_per_tick as usize;
         let ft = NetFt::connect(ft_config, 0.0)?;
         Ok(Self {
             board,
@@ -161,9 +163,17 @@ impl Hardware for SerialNetFtHardware {
             Ok(Some(w)) => self.wrench = w,
             Ok(None) => {}
             Err(NetFtFault::Status(status)) => return Err(HardwareError::SensorStatus { status }),
-            Err(NetFtFault::Silent(age_s)) => {
+            Err(NetFtFault::Stale(age_s)) => {
                 return Err(HardwareError::Stale {
                     device: Device::ForceTorque,
+                    age_s,
+                    limit_s: self.stale_after_s,
+                });
+            }
+            Err(NetFtFault::Flooded(age_s)) => {
+                return Err(HardwareError::Flooded {
+                    device: Device::ForceTorque,
+                    per_tick: self.ft.config().max_datagrams_per_poll as u32,
                     age_s,
                     limit_s: self.stale_after_s,
                 });
