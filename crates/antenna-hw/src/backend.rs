@@ -108,6 +108,15 @@ impl Backend {
         }
     }
 
+    /// The robot's device counters (frames, datagrams and commands by kind); None for the
+    /// other backends.
+    pub fn device_counts(&self) -> Option<crate::robot::DeviceCounts> {
+        match self {
+            Backend::SerialNetFt(r) => Some(r.device_counts()),
+            _ => None,
+        }
+    }
+
     /// For the twin: whether the voltage it was last commanded is zero (every way out of a run
     /// stops the motors). None for real hardware, which cannot be asked.
     pub fn motors_at_rest(&self) -> Option<bool> {

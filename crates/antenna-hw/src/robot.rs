@@ -1,11 +1,15 @@
 //! The robot as a `Hardware` backend: the serial motor and encoder board and the ATI Net F/T.
 //!
-//! Each read polls both devices without blocking, the Net F/T at most
-//! `hardware.netft_max_datagrams_per_tick` datagrams. Board data older than
-//! `hardware.stale_after_s`, a board whose watchdog tripped, or a Net F/T fault (status word,
-//! no new valid record, a flood that keeps its queue full) make the read fail, which the runner's safety treats as a cut. Encoder angles are
-//! counts over `encoder_counts_per_rad`, relative to the counts of the first state (the motors
-//! start at their zero, as the paper's experiments did).
+//! Each read polls both devices without blocking, each a bounded amount
+//! (`hardware.netft_max_datagrams_per_tick`). No new board state for `hardware.stale_after_s`,
+//! a board whose watchdog tripped, or a Net F/T fault (status word, no new valid record, a
+//! flood that keeps its queue full) make the read fail, which the runner's safety treats as a
+//! cut. A write fails when the board's line dropped more commands than
+//! `hardware.serial_max_dropped_commands` of the last 64; stopping the motors fails when the
+//! last command (0 V, disabled) has not left within `hardware.serial_stop_timeout_s`, so a run
+//! never reports motors stopped that were not told. Encoder angles are counts over
+//! `encoder_counts_per_rad`, relative to the counts of the first state (the motors start at
+//! their zero, as the paper's experiments did).
 
 use std::net::SocketAddr;
 use std::time::Instant;
@@ -54,9 +58,31 @@ fn board_error(e: SerialError) -> HardwareError {
             kind,
             errno,
         },
+        SerialError::CommandsDropped {
+            dropped,
+            window,
+            allowed,
+        } => HardwareError::CommandsDropped {
+            device: Device::MotorBoard,
+            dropped,
+            window,
+            allowed,
+        },
+        SerialError::StopUnconfirmed { waited_s, unsent } => HardwareError::StopUnconfirmed {
+            device: Device::MotorBoard,
+            waited_s,
+            unsent,
+        },
         // Only `open` fails so.
         SerialError::Open { .. } => unreachable!("an open board does not fail to open"),
     }
+}
+
+/// What the robot's devices did: every kind of datagram, frame and command counted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub struct DeviceCounts {
+    pub board: SerialCounts,
+    pub netft: NetFtCounts,
 }
 
 /// The serial board and the Net F/T.
@@ -67,6 +93,7 @@ pub struct SerialNetFtHardware {
     counts_per_rad: [f64; 2],
     zero_counts: Option<[i32; 2]>,
     stale_after_s: f64,
+    stop_timeout_s: f64,
     tick_s: f64,
     start: Instant,
     last_state_s: f64,
@@ -78,7 +105,8 @@ impl SerialNetFtHardware {
     /// Open both devices (the configuration was validated).
     pub fn open(config: &Config) -> Result<Self, RobotError> {
         let h = &config.hardware;
-        let board = SerialBoard::open(&h.serial_port, h.serial_baud)?;
+        let mut board = SerialBoard::open(&h.serial_port, h.serial_baud)?;
+        board.set_allowed_drops(h.serial_max_dropped_commands);
         let address: SocketAddr = h
             .netft_address
             .parse()
@@ -95,6 +123,7 @@ impl SerialNetFtHardware {
             counts_per_rad: h.encoder_counts_per_rad,
             zero_counts: None,
             stale_after_s: h.stale_after_s,
+            stop_timeout_s: h.serial_stop_timeout_s,
             tick_s: config.simulation.tick_s,
             start: Instant::now(),
             last_state_s: 0.0,
@@ -103,6 +132,13 @@ impl SerialNetFtHardware {
         })
     }
 
+    /// Both devices' counters, as a run reports them.
+    pub fn device_counts(&self) -> DeviceCounts {
+        DeviceCounts {
+            board: self.board.counts(),
+            netft: self.ft.counts(),
+        }
+    }
     pub fn board_counts(&self) -> SerialCounts {
         self.board.counts()
     }
@@ -195,10 +231,11 @@ impl Hardware for SerialNetFtHardware {
     fn write_command(&mut self, command: &MotorCommand) -> Result<(), HardwareError> {
         self.board
             .send(command.voltage_v, true)
+            .map(|_| ())
             .map_err(board_error)
     }
     fn stop_motors(&mut self) -> Result<(), HardwareError> {
-        let board = self.board.send([0.0; 2], false);
+        let board = self.board.stop(self.stop_timeout_s);
         let _ = self.ft.stop();
         board.map_err(board_error)
     }

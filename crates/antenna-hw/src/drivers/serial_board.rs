@@ -10,9 +10,19 @@
 //!   limits u8, status u8` with limits bits 0-3 = azimuth min, azimuth max, attitude min,
 //!   attitude max, and status bit 0 = watchdog tripped, bit 1 = motors enabled.
 //!
-//! The board sends a `State` every period; the driver keeps the latest, counts every frame,
-//! every sequence gap (states missed), every malformed frame (bad framing, CRC, type or length),
-//! and refuses a command that is not finite.
+//! The board sends a `State` every period; the driver ([`BoardReader`]) keeps the latest,
+//! counts every frame, every sequence gap (states missed), every state that repeats the
+//! newest's sequence number (not new: it does not make the data fresh), every malformed frame
+//! (bad framing, CRC, type or length), and reads at most [`MAX_READS_PER_POLL`] a poll.
+//!
+//! Commands go out through a [`Transmitter`]: a write the line takes only in part keeps its
+//! rest, which goes first at the next command; a command whose rest the line still will not
+//! take is dropped for the newer one (whose leading delimiter ends the part the board got, which
+//! it drops). Nothing is reported sent that was not written whole. More than the allowed drops
+//! among the last [`DROP_WINDOW`] commands is an error, [`SerialError::CommandsDropped`]. The
+//! last command of a run ([`SerialBoard::stop`]: 0 V, disabled) is waited for, a bounded time,
+//! until it has left (written, and the port's output queue empty where the driver tells);
+//! [`SerialError::StopUnconfirmed`] when it has not. A command that is not finite is refused.
 
 use std::ffi::CString;
 use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
@@ -24,6 +34,14 @@ pub const COMMAND: u8 = 0x01;
 pub const STATE: u8 = 0x81;
 pub const COMMAND_LEN: usize = 7;
 pub const STATE_LEN: usize = 12;
+
+/// Reads of the port one poll makes at most, of 256 bytes each: 4 KB, over 40 times what the
+/// line carries in a 1 ms tick at 921,600 baud, so a babbling port cannot stretch a tick.
+pub const MAX_READS_PER_POLL: usize = 16;
+/// The commands over which drops are counted.
+pub const DROP_WINDOW: u32 = 64;
+/// The drops among the last [`DROP_WINDOW`] commands allowed by default; one more is an error.
+pub const DEFAULT_ALLOWED_DROPS: u32 = 2;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SerialError {
@@ -37,6 +55,18 @@ pub enum SerialError {
     },
     #[error("motor command {index} is not finite ({value})")]
     NonFiniteCommand { index: usize, value: f64 },
+    #[error(
+        "the board is not taking commands: {dropped} of the last {window} dropped (allowed: {allowed})"
+    )]
+    CommandsDropped {
+        dropped: u32,
+        window: u32,
+        allowed: u32,
+    },
+    #[error(
+        "the command that stops the motors did not leave within {waited_s:.3} s ({unsent} bytes unsent)"
+    )]
+    StopUnconfirmed { waited_s: f64, unsent: u32 },
 }
 
 impl SerialError {
@@ -128,16 +158,246 @@ impl BoardCommand {
 }
 
 /// Counters of the link.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
 pub struct SerialCounts {
     pub states: u64,
     /// States the sequence numbers show were never received.
     pub missed: u64,
+    /// States with the newest's sequence number again: not new, not used.
+    pub repeated: u64,
     /// Frames dropped: framing or CRC errors, or a frame that is not a state.
     pub malformed: u64,
+    /// Commands written whole.
     pub commands_sent: u64,
-    /// Commands the line could not take at once (the port's buffer full).
+    /// Of those, commands the line took in part at first and whole a tick later.
+    pub commands_late: u64,
+    /// Commands that never left whole: the line would not take them (its buffer full).
     pub commands_dropped: u64,
+    /// The most drops seen among [`DROP_WINDOW`] commands.
+    pub max_dropped_in_window: u64,
+}
+
+/// The host's side of the board's states, without the port: bytes in, states out.
+/// Allocation free; no input panics it.
+#[derive(Debug, Clone, Default)]
+pub struct BoardReader {
+    decoder: FrameDecoder,
+    latest: Option<BoardState>,
+    states: u64,
+    missed: u64,
+    repeated: u64,
+    malformed: u64,
+}
+
+impl BoardReader {
+    pub fn new() -> Self {
+        Self::default()
+    }
+    pub fn latest(&self) -> Option<BoardState> {
+        self.latest
+    }
+    pub fn decoder(&self) -> &FrameDecoder {
+        &self.decoder
+    }
+    /// The read side's counters (the command fields zero).
+    pub fn counts(&self) -> SerialCounts {
+        SerialCounts {
+            states: self.states,
+            missed: self.missed,
+            repeated: self.repeated,
+            malformed: self.malformed,
+            ..Default::default()
+        }
+    }
+
+    /// Take bytes as they came; the number of new states among them.
+    pub fn push(&mut self, bytes: &[u8]) -> usize {
+        let mut new = 0;
+        for &byte in bytes {
+            let Some(frame) = self.decoder.push(byte) else {
+                continue;
+            };
+            let Some(state) = frame.ok().and_then(BoardState::decode) else {
+                self.malformed += 1;
+                continue;
+            };
+            if let Some(prev) = self.latest {
+                let gap = state.seq.wrapping_sub(prev.seq);
+                if gap == 0 {
+                    self.repeated += 1;
+                    continue;
+                }
+                self.missed += (gap - 1) as u64;
+            }
+            self.latest = Some(state);
+            self.states += 1;
+            new += 1;
+        }
+        new
+    }
+}
+
+/// What the line did with a command at once.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sent {
+    /// Written whole.
+    Whole,
+    /// Written in part (or not at all): the rest goes first at the next command, or the
+    /// command is dropped for it.
+    Partly,
+}
+
+/// Frames on their way to the board, without the port: the unwritten rest of one frame at most,
+/// and a record of the last [`DROP_WINDOW`] commands' fates. The port is a `write` function
+/// (bytes written, or an OS error; would-block and interrupted are nothing written).
+/// Allocation free.
+#[derive(Debug, Clone)]
+pub struct Transmitter {
+    frame: [u8; MAX_FRAME],
+    start: usize,
+    end: usize,
+    /// Bit k: the k-th command before the newest settled was dropped.
+    history: u64,
+    allowed: u32,
+    sent: u64,
+    late: u64,
+    dropped: u64,
+    max_in_window: u64,
+}
+
+impl Transmitter {
+    /// `allowed` drops among the last [`DROP_WINDOW`] commands (below 64).
+    pub fn new(allowed: u32) -> Self {
+        Self {
+            frame: [0; MAX_FRAME],
+            start: 0,
+            end: 0,
+            history: 0,
+            allowed: allowed.min(DROP_WINDOW - 1),
+            sent: 0,
+            late: 0,
+            dropped: 0,
+            max_in_window: 0,
+        }
+    }
+    /// Bytes of the pending frame not written yet.
+    pub fn pending(&self) -> usize {
+        self.end - self.start
+    }
+    /// Drops among the last [`DROP_WINDOW`] commands settled.
+    pub fn dropped_in_window(&self) -> u32 {
+        self.history.count_ones()
+    }
+    /// The command side's counters (the state fields zero).
+    pub fn counts(&self) -> SerialCounts {
+        SerialCounts {
+            commands_sent: self.sent,
+            commands_late: self.late,
+            commands_dropped: self.dropped,
+            max_dropped_in_window: self.max_in_window,
+            ..Default::default()
+        }
+    }
+
+    fn settle(&mut self, dropped: bool) {
+        self.history = self.history << 1 | dropped as u64;
+        if dropped {
+            self.dropped += 1;
+        } else {
+            self.sent += 1;
+        }
+        self.max_in_window = self.max_in_window.max(self.dropped_in_window() as u64);
+    }
+
+    /// Write what the line takes of the pending frame; true when none is left.
+    fn flush(
+        &mut self,
+        write: &mut impl FnMut(&[u8]) -> std::io::Result<usize>,
+    ) -> Result<bool, SerialError> {
+        while self.start < self.end {
+            match write(&self.frame[self.start..self.end]) {
+                Ok(0) => break,
+                Ok(n) => self.start += n.min(self.end - self.start),
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::Interrupted
+                    ) =>
+                {
+                    break;
+                }
+                Err(e) => return Err(SerialError::io("write", &e)),
+            }
+        }
+        Ok(self.start == self.end)
+    }
+
+    /// Make `frame` the pending one; the one it replaces, unfinished, is dropped.
+    fn load(&mut self, frame: &[u8]) {
+        if self.pending() > 0 {
+            self.settle(true);
+        }
+        let n = frame.len().min(MAX_FRAME);
+        self.frame[..n].copy_from_slice(&frame[..n]);
+        self.start = 0;
+        self.end = n;
+    }
+
+    /// Send `frame` (one whole frame, delimiters included): the rest of the last one first,
+    /// then as much of this one as the line takes. An error when the drops among the last
+    /// [`DROP_WINDOW`] commands exceed the allowed.
+    pub fn send(
+        &mut self,
+        frame: &[u8],
+        mut write: impl FnMut(&[u8]) -> std::io::Result<usize>,
+    ) -> Result<Sent, SerialError> {
+        if self.pending() > 0 && self.flush(&mut write)? {
+            self.late += 1;
+            self.settle(false);
+        }
+        self.load(frame);
+        let sent = if self.flush(&mut write)? {
+            self.settle(false);
+            Sent::Whole
+        } else {
+            Sent::Partly
+        };
+        let dropped = self.dropped_in_window();
+        if dropped > self.allowed {
+            return Err(SerialError::CommandsDropped {
+                dropped,
+                window: DROP_WINDOW,
+                allowed: self.allowed,
+            });
+        }
+        Ok(sent)
+    }
+
+    /// Replace whatever is pending with `frame`, and write what the line takes of it: true
+    /// when it was written whole. For the last command, which waits (see [`SerialBoard::stop`]).
+    pub fn replace(
+        &mut self,
+        frame: &[u8],
+        mut write: impl FnMut(&[u8]) -> std::io::Result<usize>,
+    ) -> Result<bool, SerialError> {
+        self.load(frame);
+        self.resume(&mut write)
+    }
+
+    /// Write more of the pending frame: true when it is written whole (and counted sent).
+    pub fn resume(
+        &mut self,
+        mut write: impl FnMut(&[u8]) -> std::io::Result<usize>,
+    ) -> Result<bool, SerialError> {
+        if self.pending() == 0 {
+            return Ok(true);
+        }
+        let done = self.flush(&mut write)?;
+        if done {
+            self.settle(false);
+        }
+        Ok(done)
+    }
 }
 
 /// Set a file descriptor to raw 8N1 at `baud` (a termios constant's rate), non-blocking.
@@ -181,16 +441,33 @@ pub fn baud_constant(baud: u32) -> Option<libc::speed_t> {
 #[derive(Debug)]
 pub struct SerialBoard {
     fd: OwnedFd,
-    decoder: FrameDecoder,
-    latest: Option<BoardState>,
-    counts: SerialCounts,
+    reader: BoardReader,
+    tx: Transmitter,
     seq: u8,
     watchdog: bool,
     buf: [u8; 256],
 }
 
+/// `write(2)` on `fd`, as the transmitter takes it.
+fn write_fd(fd: i32, bytes: &[u8]) -> std::io::Result<usize> {
+    // SAFETY: bytes is a valid, initialised buffer of its length; fd is an open descriptor.
+    let n = unsafe { libc::write(fd, bytes.as_ptr().cast(), bytes.len()) };
+    if n < 0 {
+        return Err(std::io::Error::last_os_error());
+    }
+    Ok(n as usize)
+}
+
+/// Bytes the port's driver holds that have not left (TIOCOUTQ); 0 when it does not tell.
+fn output_queue(fd: i32) -> usize {
+    let mut queued: libc::c_int = 0;
+    // SAFETY: TIOCOUTQ writes one c_int into `queued`; fd is an open descriptor.
+    let r = unsafe { libc::ioctl(fd, libc::TIOCOUTQ, &mut queued) };
+    if r == 0 { queued.max(0) as usize } else { 0 }
+}
+
 impl SerialBoard {
-    /// Open the board's port (a tty) raw at `baud`.
+    /// Open the board's port (a tty) raw at `baud`, allowing [`DEFAULT_ALLOWED_DROPS`].
     pub fn open(path: &str, baud: u32) -> Result<Self, SerialError> {
         let err = |reason: String| SerialError::Open {
             path: path.to_string(),
@@ -214,26 +491,37 @@ impl SerialBoard {
         make_raw(fd.as_raw_fd(), speed).map_err(err)?;
         Ok(Self {
             fd,
-            decoder: FrameDecoder::new(),
-            latest: None,
-            counts: SerialCounts::default(),
+            reader: BoardReader::new(),
+            tx: Transmitter::new(DEFAULT_ALLOWED_DROPS),
             seq: 0,
             watchdog: false,
             buf: [0; 256],
         })
     }
 
-    pub fn counts(&self) -> SerialCounts {
-        self.counts
-    }
-    pub fn latest(&self) -> Option<BoardState> {
-        self.latest
+    /// Allow `allowed` dropped commands among the last [`DROP_WINDOW`] (at most 63).
+    pub fn set_allowed_drops(&mut self, allowed: u32) {
+        self.tx.allowed = allowed.min(DROP_WINDOW - 1);
     }
 
-    /// Read every byte waiting; the number of new states. Allocation free.
+    pub fn counts(&self) -> SerialCounts {
+        SerialCounts {
+            commands_sent: self.tx.sent,
+            commands_late: self.tx.late,
+            commands_dropped: self.tx.dropped,
+            max_dropped_in_window: self.tx.max_in_window,
+            ..self.reader.counts()
+        }
+    }
+    pub fn latest(&self) -> Option<BoardState> {
+        self.reader.latest()
+    }
+
+    /// Read the bytes waiting, at most [`MAX_READS_PER_POLL`] reads; the number of new states.
+    /// Allocation free.
     pub fn poll(&mut self) -> Result<usize, SerialError> {
         let mut new = 0;
-        loop {
+        for _ in 0..MAX_READS_PER_POLL {
             // SAFETY: buf is a valid writable buffer of its length; fd is open.
             let n = unsafe {
                 libc::read(
@@ -244,7 +532,10 @@ impl SerialBoard {
             };
             if n < 0 {
                 let e = std::io::Error::last_os_error();
-                if e.kind() == std::io::ErrorKind::WouldBlock {
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::Interrupted
+                ) {
                     break;
                 }
                 return Err(SerialError::io("read", &e));
@@ -252,36 +543,14 @@ impl SerialBoard {
             if n == 0 {
                 break;
             }
-            for i in 0..n as usize {
-                let byte = self.buf[i];
-                let Some(frame) = self.decoder.push(byte) else {
-                    continue;
-                };
-                match frame.ok().and_then(BoardState::decode) {
-                    Some(state) => {
-                        if let Some(prev) = self.latest {
-                            let gap = state.seq.wrapping_sub(prev.seq);
-                            self.counts.missed += gap.saturating_sub(1) as u64;
-                        }
-                        self.latest = Some(state);
-                        self.counts.states += 1;
-                        new += 1;
-                    }
-                    None => self.counts.malformed += 1,
-                }
-            }
+            new += self.reader.push(&self.buf[..n as usize]);
         }
         Ok(new)
     }
 
-    /// Send motor voltages (V), saturated to +-32 V of the i16 millivolts; toggles the
-    /// watchdog bit.
-    pub fn send(&mut self, voltage_v: [f64; 2], enabled: bool) -> Result<(), SerialError> {
-        for (index, &value) in voltage_v.iter().enumerate() {
-            if !value.is_finite() {
-                return Err(SerialError::NonFiniteCommand { index, value });
-            }
-        }
+    /// The next command's frame: voltages (V) saturated to +-32 V of the i16 millivolts, the
+    /// watchdog bit toggled.
+    fn frame(&mut self, voltage_v: [f64; 2], enabled: bool) -> ([u8; MAX_FRAME], usize) {
         self.watchdog = !self.watchdog;
         self.seq = self.seq.wrapping_add(1);
         let mv =
@@ -295,27 +564,202 @@ impl SerialBoard {
         .encode();
         let mut frame = [0u8; MAX_FRAME];
         let n = encode_frame(&payload, &mut frame).expect("a command fits a frame");
-        // SAFETY: frame[..n] is initialised; fd is open.
-        let written = unsafe { libc::write(self.fd.as_raw_fd(), frame.as_ptr().cast(), n) };
-        if written < 0 {
-            let e = std::io::Error::last_os_error();
-            if e.kind() == std::io::ErrorKind::WouldBlock {
-                self.counts.commands_dropped += 1;
+        (frame, n)
+    }
+
+    /// Send motor voltages (V), saturated to +-32 V; toggles the watchdog bit. What the line
+    /// does not take at once goes first at the next command (see [`Transmitter::send`]); an
+    /// error when more commands were dropped than allowed.
+    pub fn send(&mut self, voltage_v: [f64; 2], enabled: bool) -> Result<Sent, SerialError> {
+        for (index, &value) in voltage_v.iter().enumerate() {
+            if !value.is_finite() {
+                return Err(SerialError::NonFiniteCommand { index, value });
+            }
+        }
+        let (frame, n) = self.frame(voltage_v, enabled);
+        let fd = self.fd.as_raw_fd();
+        self.tx.send(&frame[..n], |b| write_fd(fd, b))
+    }
+
+    /// The run's last command: 0 V, motors disabled, in place of anything unsent, waited for
+    /// up to `timeout_s` until it has left (written whole, and the port's output queue empty
+    /// where its driver tells). Allocation free.
+    pub fn stop(&mut self, timeout_s: f64) -> Result<(), SerialError> {
+        let start = std::time::Instant::now();
+        let (frame, n) = self.frame([0.0; 2], false);
+        let fd = self.fd.as_raw_fd();
+        let mut done = self.tx.replace(&frame[..n], |b| write_fd(fd, b))?;
+        loop {
+            let waited_s = start.elapsed().as_secs_f64();
+            let unsent = if done {
+                output_queue(fd)
+            } else {
+                self.tx.pending()
+            };
+            if unsent == 0 {
                 return Ok(());
             }
-            return Err(SerialError::io("write", &e));
+            if waited_s >= timeout_s {
+                return Err(SerialError::StopUnconfirmed {
+                    waited_s,
+                    unsent: unsent as u32,
+                });
+            }
+            let left_ms = ((timeout_s - waited_s) * 1e3).ceil().clamp(1.0, 1000.0) as i32;
+            if done {
+                // The driver tells no event for an emptied queue: look again shortly.
+                std::thread::sleep(std::time::Duration::from_millis(1));
+                continue;
+            }
+            let mut p = libc::pollfd {
+                fd,
+                events: libc::POLLOUT,
+                revents: 0,
+            };
+            // SAFETY: p is one valid pollfd; the wait is bounded by left_ms.
+            unsafe { libc::poll(&mut p, 1, left_ms) };
+            let before = self.tx.pending();
+            done = self.tx.resume(|b| write_fd(fd, b))?;
+            if !done && self.tx.pending() == before {
+                // Writable by poll's account yet nothing taken: do not spin on it.
+                std::thread::sleep(std::time::Duration::from_millis(1));
+            }
         }
-        if (written as usize) < n {
-            // A partial frame: the board drops it at the next delimiter.
-            self.counts.commands_dropped += 1;
-        } else {
-            self.counts.commands_sent += 1;
-        }
-        Ok(())
     }
 
     /// Frame counters of the decoder (framing and CRC errors by kind).
     pub fn frame_counts(&self) -> super::framing::FrameCounts {
-        self.decoder.counts()
+        self.reader.decoder().counts()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::{Error, ErrorKind};
+
+    fn command(seq: u8) -> ([u8; MAX_FRAME], usize) {
+        let payload = BoardCommand {
+            seq,
+            voltage_mv: [seq as i16, -1],
+            enabled: true,
+            watchdog: seq.is_multiple_of(2),
+        }
+        .encode();
+        let mut frame = [0u8; MAX_FRAME];
+        let n = encode_frame(&payload, &mut frame).unwrap();
+        (frame, n)
+    }
+
+    /// The commands a board decodes from what went on the wire.
+    fn decoded(wire: &[u8]) -> Vec<u8> {
+        let mut d = FrameDecoder::new();
+        wire.iter()
+            .filter_map(|&b| d.push(b).and_then(|r| r.ok().and_then(BoardCommand::decode)))
+            .map(|c| c.seq)
+            .collect()
+    }
+
+    #[test]
+    fn a_frame_the_line_takes_in_part_is_finished_first_at_the_next_command() {
+        let mut tx = Transmitter::new(2);
+        let mut wire = Vec::new();
+        let (f, n) = command(1);
+        let mut calls = 0;
+        let took = tx.send(&f[..n], |b| {
+            calls += 1;
+            if calls > 1 {
+                return Err(Error::from(ErrorKind::WouldBlock));
+            }
+            wire.extend_from_slice(&b[..4]);
+            Ok(4)
+        });
+        assert_eq!(took, Ok(Sent::Partly));
+        assert_eq!(tx.counts().commands_sent, 0, "not sent before its last byte");
+        let (f, n) = command(2);
+        assert_eq!(
+            tx.send(&f[..n], |b| {
+                wire.extend_from_slice(b);
+                Ok(b.len())
+            }),
+            Ok(Sent::Whole)
+        );
+        assert_eq!(decoded(&wire), [1, 2]);
+        let c = tx.counts();
+        assert_eq!((c.commands_sent, c.commands_late, c.commands_dropped), (2, 1, 0));
+    }
+
+    #[test]
+    fn a_line_that_takes_nothing_drops_commands_and_fails_past_the_allowed() {
+        let mut tx = Transmitter::new(2);
+        let blocked = |_: &[u8]| Err(Error::from(ErrorKind::WouldBlock));
+        let mut results = Vec::new();
+        for seq in 1..=5 {
+            let (f, n) = command(seq);
+            results.push(tx.send(&f[..n], blocked));
+        }
+        assert_eq!(results[0], Ok(Sent::Partly));
+        assert_eq!(results[2], Ok(Sent::Partly), "two dropped: allowed");
+        assert_eq!(
+            results[3],
+            Err(SerialError::CommandsDropped {
+                dropped: 3,
+                window: DROP_WINDOW,
+                allowed: 2
+            })
+        );
+        let c = tx.counts();
+        assert_eq!((c.commands_sent, c.commands_dropped), (0, 4));
+        assert_eq!(tx.pending(), n_of(5));
+        // A line that takes every other command a tick late drops none: each goes whole.
+        let mut tx = Transmitter::new(0);
+        let mut wire = Vec::new();
+        for seq in 0..64u8 {
+            let (f, n) = command(seq);
+            let r = if seq % 2 == 0 {
+                tx.send(&f[..n], blocked)
+            } else {
+                tx.send(&f[..n], |b| {
+                    wire.extend_from_slice(b);
+                    Ok(b.len())
+                })
+            };
+            assert!(r.is_ok(), "{seq}: {r:?}");
+        }
+        assert_eq!(decoded(&wire), (0..64).collect::<Vec<u8>>());
+        let c = tx.counts();
+        assert_eq!((c.commands_sent, c.commands_late, c.commands_dropped), (64, 32, 0));
+    }
+
+    fn n_of(seq: u8) -> usize {
+        command(seq).1
+    }
+
+    #[test]
+    fn an_os_error_of_the_line_is_an_io_error() {
+        let mut tx = Transmitter::new(2);
+        let (f, n) = command(1);
+        let r = tx.send(&f[..n], |_| Err(Error::from_raw_os_error(libc::EIO)));
+        assert!(
+            matches!(r, Err(SerialError::Io { operation: "write", errno, .. }) if errno == libc::EIO),
+            "{r:?}"
+        );
+    }
+
+    #[test]
+    fn a_repeated_state_is_not_new() {
+        let mut r = BoardReader::new();
+        let mut frame = [0u8; MAX_FRAME];
+        let s = BoardState {
+            seq: 7,
+            ..Default::default()
+        };
+        let n = encode_frame(&s.encode(), &mut frame).unwrap();
+        assert_eq!(r.push(&frame[..n]), 1);
+        for _ in 0..10 {
+            assert_eq!(r.push(&frame[..n]), 0);
+        }
+        let c = r.counts();
+        assert_eq!((c.states, c.repeated, c.missed), (1, 10, 0));
     }
 }

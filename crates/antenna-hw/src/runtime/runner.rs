@@ -21,7 +21,7 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use antenna_core::engine::{CommandRefusal, Engine, EngineOutput};
-use antenna_core::hardware::{Hardware, MotorCommand, SensorFrame};
+use antenna_core::hardware::{Hardware, HardwareError, MotorCommand, SensorFrame};
 use antenna_core::trajectory::ReferenceSample;
 
 use super::clock::Clock;
@@ -98,6 +98,8 @@ pub struct RunReport {
     pub last_command_v: [f64; 2],
     /// `stop_motors` succeeded on the way out.
     pub motors_stopped: bool,
+    /// Why it did not (the motors may still be driven).
+    pub stop_error: Option<HardwareError>,
 }
 
 /// What the runner tells an observer about a tick besides the frame and the engine's output.
@@ -336,7 +338,7 @@ pub fn run<H: Hardware, C: Clock>(
         progress.fault = Some(SafetyFault::Panic(message));
         progress.end = RunEnd::Fault;
     }
-    let motors_stopped = hardware.stop_motors().is_ok();
+    let stop_error = hardware.stop_motors().err();
     RunReport {
         timing: stats.snapshot(),
         end: progress.end,
@@ -347,7 +349,8 @@ pub fn run<H: Hardware, C: Clock>(
         task_finished: engine.task().is_some_and(|t| t.is_finished()),
         states: progress.states,
         last_command_v: progress.last_command_v,
-        motors_stopped,
+        motors_stopped: stop_error.is_none(),
+        stop_error,
     }
 }
 
