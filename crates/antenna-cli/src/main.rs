@@ -16,6 +16,7 @@ use antenna_hw::backend::{Backend, BackendError, Drill};
 use antenna_hw::logging::recorder::{self, RecordError};
 use antenna_hw::logging::{self, LogError, LogSummary};
 use antenna_hw::replay::ReplayError;
+use antenna_hw::robot::DeviceCounts;
 use antenna_hw::runtime::inject::Injection;
 use antenna_hw::runtime::{RunReport, SimulatedClock, signals};
 use antenna_hw::session::{self, ClockChoice, Drive, LogOutcome, Outcome, SessionError, Settings};
@@ -295,12 +296,16 @@ fn run_command(args: &RunArgs, explore: bool) -> Result<ExitCode, Failure> {
     )
     .map_err(Failure::Session)?;
     let mut failed = print_outcome(&outcome);
+    let devices = hardware.device_counts();
+    if let Some(d) = &devices {
+        print_devices(d);
+    }
     if hardware.motors_at_rest() == Some(false) {
         eprintln!("antenna: the twin's motors were not stopped");
         failed = true;
     }
     if let Some(path) = &args.stats_json {
-        write_stats(path, &outcome, &settings, args).map_err(|e| {
+        write_stats(path, &outcome, &settings, args, devices.as_ref()).map_err(|e| {
             Failure::Log(LogError::Io {
                 path: path.clone(),
                 source: e,
@@ -341,6 +346,9 @@ fn print_outcome(outcome: &Outcome) -> bool {
             f.reaction(),
             report.motors_stopped
         );
+    }
+    if let Some(e) = &report.stop_error {
+        eprintln!("antenna: the motors could not be confirmed stopped: {e}");
     }
     if report.signalled {
         eprintln!(
@@ -388,6 +396,35 @@ fn print_outcome(outcome: &Outcome) -> bool {
     report.fault.is_some() || !report.motors_stopped || log_failed
 }
 
+/// The robot's devices: what each sent, and what was made of it.
+fn print_devices(d: &DeviceCounts) {
+    let (b, n) = (&d.board, &d.netft);
+    println!(
+        "antenna: motor board: {} states ({} missed, {} repeated, {} malformed); {} commands sent ({} late), {} dropped (at most {} of 64)",
+        b.states,
+        b.missed,
+        b.repeated,
+        b.malformed,
+        b.commands_sent,
+        b.commands_late,
+        b.commands_dropped,
+        b.max_dropped_in_window
+    );
+    println!(
+        "antenna: Net F/T: {} records ({} lost, {} restarts); not data: {} short, {} oversized, {} duplicated, {} late, {} out of sequence; at most {} datagrams a tick ({} ticks at the bound)",
+        n.received,
+        n.lost,
+        n.restarts,
+        n.short,
+        n.oversized,
+        n.duplicated,
+        n.late,
+        n.out_of_sequence,
+        n.max_per_poll,
+        n.polls_at_bound
+    );
+}
+
 fn summary_json(s: &LogSummary) -> serde_json::Value {
     serde_json::json!({
         "path": s.path.display().to_string(),
@@ -419,6 +456,7 @@ fn report_json(report: &RunReport) -> serde_json::Value {
         "task_finished": report.task_finished,
         "last_command_v": report.last_command_v,
         "motors_stopped": report.motors_stopped,
+        "stop_error": report.stop_error.as_ref().map(|e| e.to_string()),
     })
 }
 
@@ -427,6 +465,7 @@ fn write_stats(
     outcome: &Outcome,
     settings: &Settings<'_>,
     args: &RunArgs,
+    devices: Option<&DeviceCounts>,
 ) -> std::io::Result<()> {
     let mut v = report_json(&outcome.report);
     let recording = match &outcome.log {
@@ -449,6 +488,7 @@ fn write_stats(
         "publish_failures": outcome.publish_failures,
         "dead_nodes_cleaned": outcome.dead_nodes_cleaned,
         "recording": recording,
+        "devices": devices.map(|d| serde_json::to_value(d).expect("plain counters")),
     });
     if let (Some(obj), serde_json::Value::Object(more)) = (v.as_object_mut(), more) {
         obj.extend(more);
