@@ -3,6 +3,7 @@
 //! that stops reading gets nothing counted sent that it did not get, the driver fails past the
 //! allowed drops, and the last command is waited for, a bounded time.
 
+mod fakes;
 mod pty;
 
 use std::os::fd::AsRawFd;
@@ -12,8 +13,9 @@ use std::time::{Duration, Instant};
 use antenna_hw::LimitSwitches;
 use antenna_hw::drivers::framing::{FrameDecoder, MAX_FRAME, encode_frame};
 use antenna_hw::drivers::serial_board::{
-    BoardCommand, BoardState, DROP_WINDOW, SerialBoard, SerialError, Sent,
+    BoardCommand, BoardState, DROP_WINDOW, Sent, SerialBoard, SerialError,
 };
+use fakes::fill;
 use pty::{pty, write_all};
 
 fn state(seq: u8, k: i32) -> BoardState {
@@ -132,50 +134,6 @@ fn a_port_that_is_not_there_is_a_clear_error() {
     );
 }
 
-/// Fill the pty's buffer toward the board, as a board that stopped reading leaves it: zeros
-/// (which a decoder skips) through the slave's path, opened beside the driver's descriptor.
-/// The kernel moves what was written on toward the reader's own buffer a little later, so the
-/// fill goes on until two passes, a few milliseconds apart, find no room.
-fn fill(path: &str) -> std::os::fd::OwnedFd {
-    use std::os::fd::FromRawFd;
-    let c = std::ffi::CString::new(path).unwrap();
-    // SAFETY: a valid NUL-terminated path; the descriptor is owned below.
-    let fd = unsafe { libc::open(c.as_ptr(), libc::O_WRONLY | libc::O_NOCTTY | libc::O_NONBLOCK) };
-    assert!(fd >= 0, "{}", std::io::Error::last_os_error());
-    // SAFETY: just opened, owned here alone.
-    let fd = unsafe { std::os::fd::OwnedFd::from_raw_fd(fd) };
-    let mut full_passes = 0;
-    for _ in 0..1000 {
-        if top_up(fd.as_raw_fd()) == 0 {
-            full_passes += 1;
-            if full_passes == 2 {
-                return fd;
-            }
-        } else {
-            full_passes = 0;
-        }
-        thread::sleep(Duration::from_millis(5));
-    }
-    panic!("the pty never stayed full");
-}
-
-/// Write zeros to `fd` until it takes no more; the bytes written.
-fn top_up(fd: i32) -> usize {
-    let zeros = [0u8; 512];
-    let mut total = 0;
-    for chunk in [512, 1] {
-        loop {
-            // SAFETY: zeros is a valid buffer of at least `chunk` bytes.
-            let n = unsafe { libc::write(fd, zeros.as_ptr().cast(), chunk) };
-            if n <= 0 {
-                break;
-            }
-            total += n as usize;
-        }
-    }
-    total
-}
-
 /// Every byte the board's end holds, decoded into the commands it would apply.
 fn drain(master: i32, decoder: &mut FrameDecoder, commands: &mut Vec<BoardCommand>) -> usize {
     let mut buf = [0u8; 4096];
@@ -209,7 +167,10 @@ fn a_board_that_stops_reading_gets_nothing_counted_sent_and_the_driver_fails_pas
     // Written in part or not at all, then dropped one by one for the newer: two allowed.
     let mut results: Vec<_> = (0..4).map(|_| board.send([1.0, 1.0], true)).collect();
     let last = results.pop().unwrap();
-    assert!(results.iter().all(|r| *r == Ok(Sent::Partly)), "{results:?}");
+    assert!(
+        results.iter().all(|r| *r == Ok(Sent::Partly)),
+        "{results:?}"
+    );
     assert_eq!(
         last,
         Err(SerialError::CommandsDropped {
@@ -231,7 +192,10 @@ fn a_board_that_stops_reading_gets_nothing_counted_sent_and_the_driver_fails_pas
     let (mut decoder, mut commands) = (FrameDecoder::new(), Vec::new());
     drain(master.as_raw_fd(), &mut decoder, &mut commands);
     let volts: Vec<_> = commands.iter().map(|c| c.voltage_mv).collect();
-    assert_eq!(volts[..5], [[500, 0], [500, 1000], [500, 2000], [500, 3000], [500, 4000]]);
+    assert_eq!(
+        volts[..5],
+        [[500, 0], [500, 1000], [500, 2000], [500, 3000], [500, 4000]]
+    );
     assert!(
         commands[5..].iter().all(|c| c.voltage_mv == [1000, 1000]),
         "at most a dropped command's whole frame if the fill left room for one: {commands:?}"
@@ -268,5 +232,9 @@ fn a_board_that_reads_again_within_the_wait_gets_the_last_command() {
     let commands = reader.join().unwrap();
     let last = commands.last().expect("the board got commands");
     assert_eq!((last.voltage_mv, last.enabled), ([0, 0], false));
-    assert_eq!(commands.len(), 2, "the first command, then the stop: {commands:?}");
+    assert_eq!(
+        commands.len(),
+        2,
+        "the first command, then the stop: {commands:?}"
+    );
 }
