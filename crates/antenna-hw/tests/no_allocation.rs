@@ -1,7 +1,10 @@
-//! The runner's tick loop allocates nothing, with the session's sources and observers; iceoryx2
-//! allocates one small block per published sample.
+//! The runner's tick loop allocates nothing, with the session's sources and observers, on the
+//! twin and on the robot's drivers (their fault paths and the bounded wait for the stop
+//! included); iceoryx2 allocates one small block per published sample.
 
 mod common;
+mod fakes;
+mod pty;
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -141,4 +144,67 @@ fn telemetry_allocates_only_iceoryx2s_one_block_per_published_sample() {
         received += 1;
     }
     assert_eq!(received, 2_000 + warm_up);
+}
+
+/// The robot backend against the fakes, through the runner: reads, writes, a device's fault,
+/// the cut and the stop (its bounded wait too), counted on the tick thread alone (the fakes
+/// run on their own threads).
+#[test]
+fn the_robot_drivers_allocate_nothing_on_the_tick_and_fault_paths() {
+    use antenna_core::engine::Engine;
+    use antenna_core::hardware::HardwareError;
+    use antenna_hw::robot::SerialNetFtHardware;
+    use antenna_hw::runtime::{
+        MonotonicClock, RunnerConfig, SafetyFault, SafetyMonitor, TimingStats, observe_fn, run,
+    };
+    use fakes::{Sensor, rig};
+    use std::sync::atomic::{AtomicBool, Ordering};
+    for (sensor, deaf) in [(Sensor::Garbage, false), (Sensor::Good, true)] {
+        let rig = rig(sensor, deaf, 0.05);
+        let mut hw = SerialNetFtHardware::open(&rig.config).unwrap();
+        let mut engine = Engine::holding(&rig.config).unwrap();
+        let (monitor, stats) = (SafetyMonitor::new(&rig.config), TimingStats::new());
+        let (stop, switch) = (AtomicBool::new(false), rig.switch.clone());
+        let runner = RunnerConfig {
+            period_ns: 1_000_000,
+            max_ticks: Some(3_000),
+            max_overruns: 100_000,
+        };
+        let before = allocations();
+        let report = run(
+            &mut hw,
+            &mut engine,
+            &mut MonotonicClock,
+            &runner,
+            &monitor,
+            &stats,
+            &stop,
+            (),
+            observe_fn(|t| {
+                if t.info.index == 200 {
+                    switch.store(true, Ordering::Relaxed);
+                }
+            }),
+        );
+        let after = allocations();
+        rig.done.store(true, Ordering::Relaxed);
+        rig.board.join().unwrap();
+        rig.sensor.join().unwrap();
+        assert!(
+            matches!(
+                report.fault,
+                Some(SafetyFault::Hardware(
+                    HardwareError::Stale { .. } | HardwareError::CommandsDropped { .. }
+                ))
+            ),
+            "{:?}",
+            report.fault
+        );
+        assert_eq!(report.motors_stopped, !deaf, "{:?}", report.stop_error);
+        assert_eq!(
+            after - before,
+            0,
+            "allocations with {sensor:?}, deaf board {deaf}"
+        );
+    }
 }
