@@ -18,9 +18,10 @@
 //! Commands go out through a [`Transmitter`]: a write the line takes only in part keeps its
 //! rest, which goes first at the next command; a command whose rest the line still will not
 //! take is dropped for the newer one (whose leading delimiter ends the part the board got, which
-//! it drops). Nothing is reported sent that was not written whole. More than the allowed drops
-//! among the last [`DROP_WINDOW`] commands is an error, [`SerialError::CommandsDropped`]. The
-//! last command of a run ([`SerialBoard::stop`]: 0 V, disabled) is waited for, a bounded time,
+//! it drops; a frame that lacked only its closing delimiter is whole by then, and counted sent
+//! once that leading delimiter is written). Nothing is reported sent that was not written whole.
+//! More than the allowed drops among the last [`DROP_WINDOW`] commands is an error,
+//! [`SerialError::CommandsDropped`]. The last command of a run ([`SerialBoard::stop`]: 0 V, disabled) is waited for, a bounded time,
 //! until it has left (written, and the port's output queue empty where the driver tells);
 //! [`SerialError::StopUnconfirmed`] when it has not. A command that is not finite is refused.
 
@@ -256,6 +257,9 @@ pub struct Transmitter {
     frame: [u8; MAX_FRAME],
     start: usize,
     end: usize,
+    /// The frame before the pending one went out but for its closing delimiter: the pending
+    /// frame's leading one closes it, so it is sent when that is written.
+    unclosed: bool,
     /// Bit k: the k-th command before the newest settled was dropped.
     history: u64,
     allowed: u32,
@@ -272,6 +276,7 @@ impl Transmitter {
             frame: [0; MAX_FRAME],
             start: 0,
             end: 0,
+            unclosed: false,
             history: 0,
             allowed: allowed.min(DROP_WINDOW - 1),
             sent: 0,
@@ -283,6 +288,10 @@ impl Transmitter {
     /// Bytes of the pending frame not written yet.
     pub fn pending(&self) -> usize {
         self.end - self.start
+    }
+    /// A frame waits for the pending one's leading delimiter to close it.
+    pub fn unclosed(&self) -> bool {
+        self.unclosed
     }
     /// Drops among the last [`DROP_WINDOW`] commands settled.
     pub fn dropped_in_window(&self) -> u32 {
@@ -317,7 +326,13 @@ impl Transmitter {
         while self.start < self.end {
             match write(&self.frame[self.start..self.end]) {
                 Ok(0) => break,
-                Ok(n) => self.start += n.min(self.end - self.start),
+                Ok(n) => {
+                    self.start += n.min(self.end - self.start);
+                    if std::mem::take(&mut self.unclosed) {
+                        self.late += 1;
+                        self.settle(false);
+                    }
+                }
                 Err(e)
                     if matches!(
                         e.kind(),
@@ -332,9 +347,12 @@ impl Transmitter {
         Ok(self.start == self.end)
     }
 
-    /// Make `frame` the pending one; the one it replaces, unfinished, is dropped.
+    /// Make `frame` the pending one; the one it replaces, unfinished, is dropped, unless all
+    /// it lacks is its closing delimiter, which this frame's leading one stands for.
     fn load(&mut self, frame: &[u8]) {
-        if self.pending() > 0 {
+        if self.pending() == 1 && self.start > 0 && self.frame[self.start] == 0 {
+            self.unclosed = true;
+        } else if self.pending() > 0 {
             self.settle(true);
         }
         let n = frame.len().min(MAX_FRAME);
@@ -655,7 +673,10 @@ mod tests {
     fn decoded(wire: &[u8]) -> Vec<u8> {
         let mut d = FrameDecoder::new();
         wire.iter()
-            .filter_map(|&b| d.push(b).and_then(|r| r.ok().and_then(BoardCommand::decode)))
+            .filter_map(|&b| {
+                d.push(b)
+                    .and_then(|r| r.ok().and_then(BoardCommand::decode))
+            })
             .map(|c| c.seq)
             .collect()
     }
@@ -675,7 +696,11 @@ mod tests {
             Ok(4)
         });
         assert_eq!(took, Ok(Sent::Partly));
-        assert_eq!(tx.counts().commands_sent, 0, "not sent before its last byte");
+        assert_eq!(
+            tx.counts().commands_sent,
+            0,
+            "not sent before its last byte"
+        );
         let (f, n) = command(2);
         assert_eq!(
             tx.send(&f[..n], |b| {
@@ -686,7 +711,10 @@ mod tests {
         );
         assert_eq!(decoded(&wire), [1, 2]);
         let c = tx.counts();
-        assert_eq!((c.commands_sent, c.commands_late, c.commands_dropped), (2, 1, 0));
+        assert_eq!(
+            (c.commands_sent, c.commands_late, c.commands_dropped),
+            (2, 1, 0)
+        );
     }
 
     #[test]
@@ -728,11 +756,52 @@ mod tests {
         }
         assert_eq!(decoded(&wire), (0..64).collect::<Vec<u8>>());
         let c = tx.counts();
-        assert_eq!((c.commands_sent, c.commands_late, c.commands_dropped), (64, 32, 0));
+        assert_eq!(
+            (c.commands_sent, c.commands_late, c.commands_dropped),
+            (64, 32, 0)
+        );
     }
 
     fn n_of(seq: u8) -> usize {
         command(seq).1
+    }
+
+    #[test]
+    fn a_frame_short_of_its_closing_delimiter_is_sent_when_the_next_ones_leading_one_goes() {
+        let mut tx = Transmitter::new(2);
+        let mut wire = Vec::new();
+        let (f, n) = command(1);
+        let mut took = false;
+        let r = tx.send(&f[..n], |b| {
+            if std::mem::replace(&mut took, true) {
+                return Err(Error::from(ErrorKind::WouldBlock));
+            }
+            wire.extend_from_slice(&b[..b.len() - 1]);
+            Ok(b.len() - 1)
+        });
+        assert_eq!(r, Ok(Sent::Partly));
+        // The line takes nothing of the rest: the next frame replaces it, but its leading
+        // delimiter closes the first, which is not dropped, and sent once that is written.
+        let (f, n) = command(2);
+        let blocked = |_: &[u8]| Err(Error::from(ErrorKind::WouldBlock));
+        assert_eq!(tx.send(&f[..n], blocked), Ok(Sent::Partly));
+        assert!(tx.unclosed());
+        assert_eq!(
+            (tx.counts().commands_sent, tx.counts().commands_dropped),
+            (0, 0)
+        );
+        let (f, n) = command(3);
+        let r = tx.send(&f[..n], |b| {
+            wire.extend_from_slice(b);
+            Ok(b.len())
+        });
+        assert_eq!(r, Ok(Sent::Whole));
+        assert_eq!(decoded(&wire), [1, 2, 3]);
+        let c = tx.counts();
+        assert_eq!(
+            (c.commands_sent, c.commands_late, c.commands_dropped),
+            (3, 2, 0)
+        );
     }
 
     #[test]
