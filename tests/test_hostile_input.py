@@ -61,9 +61,7 @@ def test_data_nested_without_end_is_a_config_error_not_a_crash(call: str) -> Non
         ("antenna.coupling_torques(np.broadcast_to(np.zeros(3), (10**12, 3)))", "torque_nm"),
     ],
 )
-def test_sizes_past_memory_are_refused_naming_the_argument_before_anything_is_made(
-    call: str, argument: str
-) -> None:
+def test_sizes_past_memory_are_refused_naming_the_argument_before_anything_is_made(call: str, argument: str) -> None:
     done = _in_a_child(
         call,
         "antenna.TooLargeError",
