@@ -1,5 +1,7 @@
-"""MCAP logs read back with the official ``mcap`` reader: every tick of a ten-minute run, the
-schemas decoding, a log cut anywhere read up to its last whole chunk, and recovery."""
+"""MCAP logs read back: every tick of a ten-minute run in the official ``mcap`` reader, the
+schemas decoding, a log cut anywhere read up to its last whole chunk, recovery, and damaged logs
+(bits flipped, bytes overwritten, chunks copied or removed) read as the Rust reader reads them,
+every intact chunk kept and nothing raised but LogError."""
 
 from __future__ import annotations
 
@@ -183,3 +185,144 @@ def test_runs_are_logged_and_read_back_as_the_same_arrays(tmp_path: Path) -> Non
         for _, _, _, m in reader.iter_decoded_messages(topics=["/azimuthal complete/state"]):
             assert list(m.encoder_rad) == list(run.states["encoder_rad"][0]) and m.tick == run.states["tick"][0]
             break
+
+
+@pytest.fixture(scope="module")
+def twelve_chunks(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("damaged") / "twelve-seconds.mcap"
+    antenna.Twin().run(12.0, truth=[], log=path)
+    return path
+
+
+def _chunk_spans(data: bytes) -> list[tuple[int, int]]:
+    """The chunk records' (start, end), walking MCAP's opcode / length framing."""
+    spans, at = [], 8
+    while at + 9 <= len(data):
+        opcode, length = data[at], int.from_bytes(data[at + 1 : at + 9], "little")
+        if opcode == 0x06:
+            spans.append((at, at + 9 + length))
+        if opcode == 0x0F:
+            break
+        at += 9 + length
+    return spans
+
+
+def _same_reading(path: Path) -> antenna.logs.Log | None:
+    """Python's reading of ``path``, held to the Rust reader's: the same states, chunks, damaged
+    records and cut; None when both refuse it (Python with LogError and nothing else)."""
+    try:
+        rust = antenna._engine.log_contents(path)
+    except antenna.LogError:
+        with pytest.raises(antenna.LogError):
+            read_log(path)
+        return None
+    log = read_log(path)
+    assert log.states.tobytes() == rust["states"]
+    assert log.whole_chunks == rust["whole_chunks"]
+    assert (len(log[EVENTS_TOPIC]["tick"]) if EVENTS_TOPIC in log else 0) == rust["events"]
+    assert [d.offset for d in log.damaged] == [d["offset"] for d in rust["damaged"]]
+    # The decompressors' words differ (and which of their checks fails first); the rest agree.
+    decompression = {"undecodable", "size_mismatch", "bad_crc"}
+    for mine, theirs in zip(log.damaged, rust["damaged"], strict=True):
+        assert (mine.opcode, mine.resumed_at) == (theirs["opcode"], theirs["resumed_at"])
+        if mine.kind not in decompression or theirs["kind"] not in decompression:
+            assert (mine.kind, mine.reason) == (theirs["kind"], theirs["reason"])
+    assert log.truncated == rust["truncated"]
+    return log
+
+
+def _mutated(data: bytes, spans: list[tuple[int, int]], rng: np.random.Generator) -> tuple[bytes, set[int]]:
+    """A damaged copy of ``data`` and the chunks (by index) whose bytes it leaves as they were."""
+    out = bytearray(data)
+    touched: set[int] = set()
+
+    def hit(at: int, n: int = 1) -> None:
+        touched.update(k for k, (a, b) in enumerate(spans) if at < b and at + n > a)
+
+    kind = rng.integers(0, 6)
+    if kind == 0:  # 1-8 flipped bits
+        for at in rng.integers(0, len(out), rng.integers(1, 9)):
+            out[at] ^= 1 << int(rng.integers(0, 8))
+            hit(int(at))
+    elif kind == 1:  # a run of bytes overwritten
+        at, n = int(rng.integers(0, len(out))), int(rng.integers(1, 2048))
+        out[at : at + n] = rng.integers(0, 256, len(out[at : at + n]), dtype=np.uint8).tobytes()
+        hit(at, n)
+    elif kind == 2:  # a chunk's header hit (its length, sizes, CRC)
+        a, b = spans[int(rng.integers(0, len(spans)))]
+        at = a + int(rng.integers(1, 53))
+        out[at] ^= 1 << int(rng.integers(0, 8))
+        hit(at)
+    elif kind == 3:  # cut, with a bit flipped before the cut
+        cut = int(rng.integers(8, len(out)))
+        at = int(rng.integers(0, cut))
+        out[at] ^= 0x10
+        hit(at)
+        del out[cut:]
+        touched.update(k for k, (a, b) in enumerate(spans) if b > cut)
+    else:  # a chunk copied after itself or removed (offsets shift: only the copy rule is checked)
+        k = int(rng.integers(0, len(spans)))
+        a, b = spans[k]
+        out[b:b] = out[a:b] if kind == 4 else b""
+        if kind == 5:
+            del out[a:b]
+            touched.add(k)
+        touched.add(-1)  # the summary's offsets no longer hold
+    return bytes(out), touched
+
+
+def test_a_damaged_log_is_read_by_python_as_by_rust_and_keeps_every_intact_chunk(
+    twelve_chunks: Path, tmp_path: Path
+) -> None:
+    data = twelve_chunks.read_bytes()
+    spans = _chunk_spans(data)
+    assert len(spans) >= 12
+    whole = read_log(twelve_chunks)
+    per_chunk = []
+    for _, b in spans:  # the states each chunk holds: those of the file cut at its end, minus before
+        per_chunk.append(len(read_log_bytes(data[:b], tmp_path).states))
+    per_chunk = np.diff([0, *per_chunk]).tolist()
+    rng = np.random.default_rng(16)
+    damaged = 0
+    for _ in range(40):
+        mutated, touched = _mutated(data, spans, rng)
+        path = tmp_path / "damaged.mcap"
+        path.write_bytes(mutated)
+        log = _same_reading(path)
+        assert log is not None, "a damaged log with intact chunks is read, not refused"
+        damaged += len(log.damaged)
+        # The states read are the ones written, each once, and every intact chunk's are there.
+        sequences = log["/antenna/state"]["sequence"] if len(log.states) else np.zeros(0, np.uint64)
+        assert np.all(np.diff(sequences.astype(np.int64)) > 0)
+        assert log.states.tobytes() == whole.states[sequences.astype(np.int64)].tobytes()
+        summary_lost = -1 in touched or len(mutated) < len(data)
+        if 0 not in touched or not summary_lost:  # the channels' definitions survived
+            intact = sum(n for k, n in enumerate(per_chunk) if k not in touched)
+            assert len(log.states) >= intact, (len(log.states), intact)
+        assert mutated == data or log.damaged or log.truncated is not None
+    assert damaged >= 30
+
+
+def test_a_chunk_claiming_an_impossible_size_is_skipped_not_allocated(twelve_chunks: Path, tmp_path: Path) -> None:
+    data = bytearray(twelve_chunks.read_bytes())
+    a, _ = _chunk_spans(bytes(data))[2]
+    data[a + 25 + 6] ^= 0x01  # the chunk's uncompressed size: one bit, 2.8e14 bytes
+    path = tmp_path / "huge-claim.mcap"
+    path.write_bytes(bytes(data))
+    log = _same_reading(path)
+    assert log is not None and [d.kind for d in log.damaged] == ["implausible_size"]
+    assert log.damaged[0].offset == a and log.damaged[0].reason.startswith("it claims 2814749")
+    assert "a chunk at byte" in antenna.describe_log(path)
+    out = tmp_path / "recovered.mcap"
+    report = antenna.recover_log(path, out)
+    assert report["states"] == len(log.states) and report["damaged"][0]["kind"] == "implausible_size"
+    assert read_log(out).states.tobytes() == log.states.tobytes()
+
+
+def test_files_that_are_not_logs_raise_log_errors_and_absent_ones_storage_errors(tmp_path: Path) -> None:
+    for name, junk in [("empty", b""), ("text", b"not a log"), ("opcodes", bytes([6]) * 5000)]:
+        path = tmp_path / f"{name}.mcap"
+        path.write_bytes(junk)
+        assert _same_reading(path) is None
+    with pytest.raises(antenna.StorageError):
+        read_log(tmp_path / "absent.mcap")

@@ -12,6 +12,7 @@ __all__ = [
     "layouts",
     "state_dtype",
     "describe_log",
+    "log_contents",
     "recover_log",
     "replay_log",
     "Config",
@@ -337,10 +338,16 @@ def layouts() -> dict[str, dict[str, Any]]:
     "CommandReply"): type_name, size, alignment, version and fields (name, type, count, offset)."""
 
 def describe_log(path: str | PathLike[str]) -> str:
-    """A log's channels, counts, duration, gaps and truncation, in words (``antenna info``)."""
+    """A log's channels, counts, duration, gaps, truncation and damage, in words (``antenna info``)."""
+
+def log_contents(path: str | PathLike[str]) -> dict[str, Any]:
+    """The Rust reader's reading of a log: "states" (their bytes), "events", "whole_chunks",
+    "damaged" (dicts: offset, opcode, kind, reason, resumed_at) and "truncated"."""
 
 def recover_log(path: str | PathLike[str], out: str | PathLike[str]) -> dict[str, Any]:
-    """Rewrite a truncated log up to its last whole chunk (``antenna recover``)."""
+    """Rewrite a cut or damaged log of every chunk that verifies (``antenna recover``); "damaged"
+    lists the records skipped."""
 
 def replay_log(path: str | PathLike[str], config: Config | None = None) -> dict[str, Any]:
-    """Replay a log through a new engine; "mismatched_ticks" and the first differing tick."""
+    """Replay a log through a new engine; "mismatched_ticks", the first differing tick, and
+    "stopped_at_gap" (the last tick replayed and the states missing after it, for a damaged log)."""

@@ -1,12 +1,14 @@
-"""Reading the antenna's MCAP logs with the official ``mcap`` reader.
+"""Reading the antenna's MCAP logs (and writing the twin's runs to MCAP).
 
 A log (written by ``antenna run --record``, ``antenna record`` or ``Twin.run(log=...)``) holds
 the channel ``/antenna/state`` (one :class:`AntennaState` per tick, CDR with a ``ros2msg``
 schema), ``/antenna/events`` (JSON with a JSON Schema) and the metadata ``antenna`` (software
 version, configuration TOML, backend, start time).
 
-:func:`read_log` reads a log linearly, so a file cut short (a crash, a full disk) is read up
-to its last whole chunk; chunks are closed every second, so at most the last second is lost.
+:func:`read_log` reads every chunk of a log that verifies, as the Rust reader does (see
+``antenna._mcap_walk``): a file cut short (a crash, a full disk) is read up to its last whole
+chunk (chunks are closed every second, so at most the last second is lost), and a damaged chunk
+is skipped and reported in ``Log.damaged`` while every chunk after it is read.
 
 >>> log = read_log("run.mcap")  # doctest: +SKIP
 >>> log["/antenna/state"]["tip_angles_rad"].shape  # doctest: +SKIP
@@ -18,7 +20,7 @@ from __future__ import annotations
 import ctypes
 import json
 import re
-import struct
+import zlib
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from os import PathLike
@@ -27,17 +29,17 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from mcap.exceptions import McapError
-from mcap.reader import breakup_chunk  # type: ignore[attr-defined]
-from mcap.records import Channel, Chunk, DataEnd, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
+from mcap.records import Channel, Message, Metadata, Schema
 
 from antenna import _engine
+from antenna import _mcap_walk as _walk
 from antenna._engine import Config
+from antenna._mcap_walk import DamagedRecord
 from antenna.ipc import STATE_VERSION, AntennaState, LayoutMismatch
 
 __all__ = [
     "Log",
+    "DamagedRecord",
     "read_log",
     "write_runs",
     "state_dtype",
@@ -95,6 +97,8 @@ class Log(Mapping[str, dict[str, npt.NDArray[Any]]]):
     schemas: dict[str, tuple[str, str]]
     whole_chunks: int
     truncated: str | None = None
+    #: The records skipped as damaged (most are chunks), by their offset in the file.
+    damaged: list[DamagedRecord] = field(default_factory=list)
     _raw_states: npt.NDArray[Any] = field(default_factory=lambda: np.zeros(0, dtype=state_dtype()))
 
     def __getitem__(self, topic: str) -> dict[str, npt.NDArray[Any]]:
@@ -152,41 +156,72 @@ def _decode_states(payloads: list[bytes], path: str) -> npt.NDArray[Any]:
 
 
 def read_log(path: str | PathLike[str]) -> Log:
-    """Read an antenna log (whole, or up to the last whole chunk of a truncated one).
+    """Read an antenna log: all of it, or every chunk that verifies of a cut or damaged one.
 
-    Raises LayoutMismatch if its states are of another version than this package's, and
-    LogError if the file is not MCAP at all."""
+    The damaged records skipped are in ``Log.damaged`` and a cut file's end in
+    ``Log.truncated``; the Rust reader (``antenna info``) reads the same chunks. Raises
+    LayoutMismatch if its states are of another version than this package's, LogError if the
+    file is not MCAP at all, StorageError if it cannot be read."""
     path = str(path)
+    try:
+        raw = Path(path).read_bytes()
+    except OSError as e:
+        raise _engine.StorageError(f"{path}: {e.strerror or e}") from e
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     metadata: dict[str, dict[str, str]] = {}
     payloads: dict[int, list[bytes]] = {}
     times: dict[int, list[int]] = {}
+    damaged: list[DamagedRecord] = []
     whole_chunks = 0
-    truncated: str | None = "the file ends before its data-end record"
-    with open(path, "rb") as f:
-        try:
-            reader = StreamReader(f, skip_magic=False, emit_chunks=True, validate_crcs=True)
-            records = reader.records
-            for record in records:
-                if isinstance(record, Chunk):
-                    # A chunk is taken whole or not at all (its records arrive only once it is).
-                    inner = breakup_chunk(record, validate_crc=True)
-                    whole_chunks += 1
-                    for r in inner:
-                        _take(r, schemas, channels, metadata, payloads, times)
-                elif isinstance(record, DataEnd):
-                    truncated = None
-                    break
-                else:
-                    _take(record, schemas, channels, metadata, payloads, times)
-        except McapError as e:
-            if not whole_chunks and not metadata:
-                raise _engine.LogError(f"{path}: not a readable MCAP file: {e}") from e
-            truncated = f"{type(e).__name__}: {e}"
-        except (EOFError, ValueError, OSError, struct.error) as e:
-            # The reader meets the cut inside a record.
-            truncated = f"{type(e).__name__}: {e}"
+    try:
+        tail = _walk.summary(raw)
+    except _walk.SummaryDamaged as e:
+        damaged.append(e.record)
+        tail = _walk.NO_SUMMARY
+    summary = tail if isinstance(tail, _walk.Summary) else None
+    walk = _walk.Walk(raw, summary.chunks if summary else None)
+    if not walk.start():
+        raise _engine.LogError(f"{path}: not an antenna log: no MCAP magic at its start, and no chunk in it")
+    if walk.bad_magic is not None:
+        damaged.append(walk.bad_magic)
+    # The summary's schemas and channels first: the first chunk holds them too, but it may be the
+    # damaged one.
+    for record in summary.records if summary else []:
+        _take(record, schemas, channels, metadata, payloads, times)
+    for item in walk:
+        if isinstance(item, DamagedRecord):
+            damaged.append(item)
+            continue
+        if isinstance(item, _walk.RecordItem):
+            offset, opcode, records = item.offset, item.opcode, [item.record]
+            verified = False  # nothing vouches for a record outside the chunks
+        else:
+            offset, opcode, records, verified = item.offset, _walk.CHUNK, item.records, item.verified
+        problem = _vet(records, verified, channels, bool(damaged), path)
+        if problem is not None:
+            damaged.append(DamagedRecord(offset, opcode, *problem))
+            continue
+        for r in records:
+            _take(r, schemas, channels, metadata, payloads, times)
+        if opcode == _walk.CHUNK:
+            whole_chunks += 1
+    if walk.data_end is not None and tail == _walk.NO_FOOTER:
+        # The data section is whole, but what should follow it is not.
+        reason = "the file does not end in a footer and the MCAP magic"
+        damaged.append(DamagedRecord(walk.data_end[0] + _walk.DATA_END_RECORD, _walk.FOOTER, "no_footer", reason))
+    if walk.data_end is not None and walk.data_end[1] != 0 and all(d.offset >= walk.data_end[0] for d in damaged):
+        # Damage the chunks' CRCs cannot see: in the metadata, say.
+        at, saved = walk.data_end
+        calculated = zlib.crc32(raw[:at])
+        if calculated != saved:
+            reason = (
+                f"the data section's CRC is {saved:#010x} but its bytes' is {calculated:#010x} "
+                "(damage outside the chunks)"
+            )
+            damaged.append(DamagedRecord(at, _walk.DATA_END, "data_section_crc", reason))
+    damaged.sort(key=lambda d: d.offset)
+    truncated = walk.truncated
     out: dict[str, dict[str, npt.NDArray[Any]]] = {}
     raw_states = np.zeros(0, dtype=state_dtype())
     schema_of: dict[str, tuple[str, str]] = {}
@@ -198,7 +233,7 @@ def read_log(path: str | PathLike[str]) -> Log:
         if channel.topic == STATE_TOPIC:
             if schema is None or schema.name != STATE_SCHEMA_NAME:
                 raise LayoutMismatch(f"{path}: {STATE_TOPIC} has schema {schema and schema.name!r}")
-            if schema.data.decode() != state_message_definition():
+            if schema.data != state_message_definition().encode():
                 version = metadata.get("antenna", {}).get("state_version", "?")
                 raise LayoutMismatch(
                     f"{path}: its states are version {version} with another layout; this package reads "
@@ -210,8 +245,9 @@ def read_log(path: str | PathLike[str]) -> Log:
                 columns[name] = np.ascontiguousarray(raw_states[name])
             out[channel.topic] = columns
         elif channel.message_encoding == "cdr" and schema is not None and schema.encoding == "ros2msg":
-            layout = _dtype_of_definition(schema.data.decode())
-            if layout is None:
+            layout = _dtype_of_definition(schema.data.decode("utf-8", "replace"))
+            size = len(CDR_HEADER) + layout[0].itemsize if layout else 0
+            if layout is None or any(len(d) < size for d in data):
                 out[channel.topic] = {"log_time_ns": log_time, "data": np.array(data, dtype=object)}
                 continue
             dtype, bools = layout
@@ -222,8 +258,9 @@ def read_log(path: str | PathLike[str]) -> Log:
                 columns[name] = values.astype(bool) if name in bools else values
             out[channel.topic] = columns
         elif channel.message_encoding == "json":
-            decoded = [json.loads(d) for d in data]
+            decoded = [_json(d) for d in data]
             if channel.topic == EVENTS_TOPIC:
+                decoded = [_event(e, d) for e, d in zip(decoded, data, strict=True)]
                 out[channel.topic] = {
                     "log_time_ns": log_time,
                     "tick": np.array([e["tick"] for e in decoded], dtype=np.uint64),
@@ -236,7 +273,30 @@ def read_log(path: str | PathLike[str]) -> Log:
                 out[channel.topic] = {"log_time_ns": log_time, "data": np.array(decoded, dtype=object)}
         else:
             out[channel.topic] = {"log_time_ns": log_time, "data": np.array(data, dtype=object)}
-    return Log(out, metadata, schema_of, whole_chunks, truncated, raw_states)
+    return Log(out, metadata, schema_of, whole_chunks, truncated, damaged, raw_states)
+
+
+def _json(data: bytes) -> Any:
+    """A JSON message decoded, or its bytes when they are not JSON."""
+    try:
+        return json.loads(data)
+    except ValueError:  # JSONDecodeError and UnicodeDecodeError both
+        return data
+
+
+def _event(event: Any, data: bytes) -> dict[str, Any]:
+    """An event as written, or one of kind "undecodable" holding its text."""
+    if (
+        isinstance(event, dict)
+        and isinstance(event.get("tick"), int)
+        and 0 <= event["tick"] < 1 << 64
+        and isinstance(event.get("time_s"), int | float)
+        and isinstance(event.get("kind"), str)
+        and isinstance(event.get("detail"), str)
+    ):
+        return event
+    text = data.decode("utf-8", "replace")
+    return {"tick": 0, "time_s": float("nan"), "kind": "undecodable", "detail": text, "values": {}}
 
 
 def _dtype_of_definition(definition: str) -> tuple[np.dtype[Any], set[str]] | None:
@@ -249,7 +309,10 @@ def _dtype_of_definition(definition: str) -> tuple[np.dtype[Any], set[str]] | No
         line = line.split("#", 1)[0].strip()
         if not line:
             continue
-        kind, name = line.split()[:2]
+        words = line.split()
+        if len(words) < 2:
+            return None
+        kind, name = words[:2]
         count = 1
         if kind.endswith("]"):
             kind, _, n = kind[:-1].partition("[")
@@ -265,7 +328,10 @@ def _dtype_of_definition(definition: str) -> tuple[np.dtype[Any], set[str]] | No
             return None  # CDR would pad here: not one of ours
         fields.append((name, _ROS2_NUMPY[kind], (count,) if count > 1 else ()))
         offset += size * count
-    return (np.dtype(fields), bools) if fields else None
+    try:
+        return (np.dtype(fields), bools) if fields else None
+    except (TypeError, ValueError):  # names numpy refuses (repeated, say): not one of ours
+        return None
 
 
 def _columns(run: Mapping[str, Any], prefix: str = "") -> dict[str, npt.NDArray[Any]]:
@@ -359,6 +425,44 @@ def write_runs(
             _write_columns(writer, f"/twin/{name}", "Twin" + _message_name(name), columns, columns["time_s"])
         writer.finish()  # type: ignore[no-untyped-call]
     return Path(path)
+
+
+def _state_problem(payload: bytes) -> str | None:
+    """What makes a state message no state, in the Rust reader's words (None: it is one)."""
+    dtype = state_dtype()
+    expected = len(CDR_HEADER) + dtype.itemsize
+    if len(payload) != expected or not payload.startswith(CDR_HEADER):
+        return f"a state message of {len(payload)} bytes; a state is {expected}"
+    state = np.frombuffer(payload, dtype=dtype, offset=len(CDR_HEADER))[0]
+    if state["version"] != STATE_VERSION:
+        return f"state version {state['version']}, this build reads version {STATE_VERSION}"
+    if state["sequence"] != state["sequence_check"]:
+        return f"torn sample: sequence {state['sequence']} but check {state['sequence_check']}"
+    return None
+
+
+def _vet(
+    records: list[_walk.Record], verified: bool, channels: dict[int, Channel], damaged: bool, path: str
+) -> tuple[str, str] | None:
+    """Whether a chunk's records (or one outside the chunks) can be taken whole: the (kind,
+    reason) that skips them when no CRC vouched for their bytes, or when they are on a channel
+    whose definition was lost with a damaged record (as the Rust reader decides)."""
+    defined: dict[int, str] = {}
+    for r in records:
+        if isinstance(r, Channel):
+            defined[r.id] = r.topic
+        elif isinstance(r, Message):
+            channel = channels.get(r.channel_id)
+            topic = defined.get(r.channel_id, channel.topic if channel else None)
+            if topic is None:
+                if damaged:
+                    return "undefined_channel", f"its messages are on channel {r.channel_id}, whose definition was lost"
+                raise _engine.LogError(f"{path}: not an antenna log: a message on unknown channel {r.channel_id}")
+            if topic == STATE_TOPIC and not verified:
+                problem = _state_problem(r.data)
+                if problem is not None:
+                    return "bad_state", problem
+    return None
 
 
 def _take(

@@ -93,13 +93,15 @@ enum Command {
         #[arg(long, value_name = "SECONDS", value_parser = positive_seconds, default_value = "10")]
         wait: f64,
     },
-    /// Describe a log: its channels, counts, duration, gaps, and where it was cut.
+    /// Describe a log: its channels, counts, duration, gaps, where it was cut, and the damaged
+    /// records its reading skipped.
     #[command(after_help = EXIT_CODES)]
     Info {
         #[arg(value_name = "LOG.mcap")]
         log: PathBuf,
     },
-    /// Rewrite a cut log up to its last whole chunk, with a summary.
+    /// Rewrite a cut or damaged log as a whole one: every chunk of it that verifies, with a
+    /// summary.
     #[command(after_help = EXIT_CODES)]
     Recover {
         #[arg(value_name = "LOG.mcap")]
@@ -109,7 +111,8 @@ enum Command {
         out: PathBuf,
     },
     /// Play a log's sensor readings, commands and followed references through a new engine
-    /// and compare every computed field of every tick with the recording.
+    /// and compare every computed field of every tick with the recording (a damaged log: up to
+    /// the first gap its skipped chunks left).
     #[command(after_help = EXIT_CODES)]
     Replay {
         #[arg(value_name = "LOG.mcap")]
@@ -526,10 +529,15 @@ fn recover_command(log: &Path, out: &Path) -> Result<ExitCode, Failure> {
         r.states,
         r.whole_chunks,
         out.display(),
-        r.truncated
-            .map(|why| format!("; the input was cut: {why}"))
-            .unwrap_or_else(|| "; the input was whole".into())
+        match (&r.truncated, r.damaged.is_empty()) {
+            (Some(why), _) => format!("; the input was cut: {why}"),
+            (None, true) => "; the input was whole".into(),
+            (None, false) => "; the input ended whole".into(),
+        }
     );
+    for d in &r.damaged {
+        println!("antenna: skipped {d}");
+    }
     Ok(ExitCode::SUCCESS)
 }
 
@@ -543,6 +551,15 @@ fn replay_command(log: &Path, config: Option<&Path>) -> Result<ExitCode, Failure
         contents.states.len(),
         r.mismatched_ticks
     );
+    if let Some(gap) = &r.stopped_at_gap {
+        println!(
+            "antenna: the replay stopped after tick {}: {} states after it were lost with the \
+             log's damaged chunks ({} skipped; `antenna info` lists them)",
+            gap.after_tick,
+            gap.missing,
+            contents.damaged.len()
+        );
+    }
     if let Some((tick, fields)) = &r.first_mismatch {
         println!(
             "antenna: first difference at tick {tick}: {}",

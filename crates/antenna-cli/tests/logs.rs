@@ -169,3 +169,48 @@ fn a_ten_minute_run_at_1khz_records_every_tick() {
         "{text}"
     );
 }
+
+#[test]
+fn info_recover_and_replay_go_on_past_a_damaged_chunk() {
+    let config = temp("sim-damaged.toml");
+    std::fs::write(&config, "[runtime]\npaced = false\n").unwrap();
+    let log = temp("to-damage.mcap");
+    succeeds(
+        antenna()
+            .args(["run", "--duration", "4", "--no-publish", "--record"])
+            .arg(&log)
+            .arg("--config")
+            .arg(&config),
+    );
+    let whole = logging::read_log(&log).unwrap();
+    // A bit flipped in the second chunk's data (found by walking MCAP's opcode/length framing).
+    let mut bytes = std::fs::read(&log).unwrap();
+    let mut at = 8;
+    let mut chunks = Vec::new();
+    while chunks.len() < 2 {
+        let len = u64::from_le_bytes(bytes[at + 1..at + 9].try_into().unwrap()) as usize;
+        if bytes[at] == 0x06 {
+            chunks.push(at);
+        }
+        at += 9 + len;
+    }
+    bytes[chunks[1] + 300] ^= 0x08;
+    std::fs::write(&log, &bytes).unwrap();
+    let text = String::from_utf8(succeeds(antenna().arg("info").arg(&log)).stdout).unwrap();
+    assert!(text.contains("damaged: 1 records skipped"), "{text}");
+    assert!(
+        text.contains(&format!("a chunk at byte {}", chunks[1])),
+        "{text}"
+    );
+    let out = temp("recovered-damaged.mcap");
+    let text =
+        String::from_utf8(succeeds(antenna().arg("recover").arg(&log).arg(&out)).stdout).unwrap();
+    assert!(text.contains("skipped a chunk at byte"), "{text}");
+    let back = logging::read_log(&out).unwrap();
+    assert!(back.damaged.is_empty() && back.states.len() < whole.states.len());
+    assert!(back.states.len() >= whole.states.len() - 1001);
+    // The replay runs from the first tick to the gap, and says so.
+    let text = String::from_utf8(succeeds(antenna().arg("replay").arg(&log)).stdout).unwrap();
+    assert!(text.contains("0 differ"), "{text}");
+    assert!(text.contains("the replay stopped after tick"), "{text}");
+}

@@ -7,6 +7,10 @@
 //! recorded estimate bit for bit; a changed algorithm shows up as the fields that differ,
 //! from the first tick they differ at. The replay goes through the session and the runner as
 //! the recorded run did, on the simulated clock.
+//!
+//! A log whose reading skipped damaged chunks is replayed from its first tick up to the first
+//! gap they left (the engine's history past a gap is unknown), and the report says where it
+//! stopped; a log without damage must have every tick.
 
 use std::sync::atomic::AtomicBool;
 
@@ -132,10 +136,21 @@ pub fn differing_fields(a: &AntennaState, b: &AntennaState) -> Vec<&'static str>
         .collect()
 }
 
+/// Where a replay of a damaged log stopped: ticks were lost with its damaged chunks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StoppedAtGap {
+    /// The last tick replayed.
+    pub after_tick: u64,
+    /// The states missing after it (up to the next one read).
+    pub missing: u64,
+}
+
 /// What a replay found.
 #[derive(Debug, Clone)]
 pub struct ReplayReport {
     pub ticks: u64,
+    /// A damaged log's replay stops at the first gap its skipped chunks left.
+    pub stopped_at_gap: Option<StoppedAtGap>,
     /// States whose computed fields differ from the recording's.
     pub mismatched_ticks: u64,
     /// The first tick that differs, and the fields that do there.
@@ -163,14 +178,26 @@ pub fn replay(
     contents: &LogContents,
     config: Option<&Config>,
 ) -> Result<ReplayReport, ReplayError> {
-    let recorded = &contents.states;
+    let mut recorded = contents.states.as_slice();
     let first = recorded.first().ok_or(ReplayError::Empty)?;
     if first.tick[0] != 0 {
         return Err(ReplayError::NotFromTheStart(first.tick[0]));
     }
-    let missing: u64 = contents.state_gaps().iter().map(|g| g.1).sum();
-    if missing > 0 {
-        return Err(ReplayError::Gaps(missing));
+    let gaps = contents.state_gaps();
+    let mut stopped_at_gap = None;
+    if !contents.damaged.is_empty()
+        && let Some(k) = recorded
+            .windows(2)
+            .position(|w| w[1].sequence[0] != w[0].sequence[0] + 1)
+    {
+        let missing = recorded[k + 1].sequence[0].saturating_sub(recorded[k].sequence[0] + 1);
+        stopped_at_gap = Some(StoppedAtGap {
+            after_tick: recorded[k].tick[0],
+            missing,
+        });
+        recorded = &recorded[..=k];
+    } else if !gaps.is_empty() {
+        return Err(ReplayError::Gaps(gaps.iter().map(|g| g.1).sum()));
     }
     let own;
     let config = match config {
@@ -212,6 +239,7 @@ pub fn replay(
     }
     Ok(ReplayReport {
         ticks: replayed.len() as u64,
+        stopped_at_gap,
         mismatched_ticks,
         first_mismatch,
         states: replayed,

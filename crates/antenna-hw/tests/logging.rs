@@ -1,6 +1,7 @@
 //! MCAP logs: a log cut anywhere is read up to its last whole chunk (each chunk at most a
 //! second), `recover` makes a whole file of it, and a replay through the estimators reproduces
-//! the recording bit for bit (and sees a change). (A ten-minute run through the binary is in
+//! the recording bit for bit (and sees a change), a damaged log's up to its first gap. (Damaged
+//! logs are in `log_damage.rs`.) (A ten-minute run through the binary is in
 //! `antenna-cli`'s tests.)
 
 use antenna_core::config::{Config, ObjectConfig};
@@ -63,23 +64,28 @@ fn read_cut(bytes: &[u8]) -> logging::LogContents {
     logging::read_log_from_bytes(bytes).unwrap_or_default()
 }
 
-/// The end offsets of the file's chunk records (walking MCAP's opcode/length framing).
-fn chunk_ends(bytes: &[u8]) -> Vec<usize> {
-    let mut ends = Vec::new();
+/// The file's chunk records, start to end (walking MCAP's opcode/length framing).
+fn chunk_spans(bytes: &[u8]) -> Vec<std::ops::Range<usize>> {
+    let mut spans = Vec::new();
     let mut at = 8; // the magic
     while at + 9 <= bytes.len() {
         let op = bytes[at];
         let len = u64::from_le_bytes(bytes[at + 1..at + 9].try_into().unwrap()) as usize;
         let end = at + 9 + len;
         if op == 0x06 {
-            ends.push(end);
+            spans.push(at..end);
         }
         if op == 0x0F {
             break; // data end
         }
         at = end;
     }
-    ends
+    spans
+}
+
+/// The end offsets of the file's chunk records.
+fn chunk_ends(bytes: &[u8]) -> Vec<usize> {
+    chunk_spans(bytes).into_iter().map(|r| r.end).collect()
 }
 
 #[test]
@@ -107,6 +113,38 @@ fn a_replay_reproduces_the_recorded_estimates_exactly_and_sees_a_change() {
     let mut late = contents.clone();
     late.states.drain(..10);
     assert!(replay(&late, None).is_err());
+}
+
+#[test]
+fn a_replay_of_a_damaged_log_stops_at_the_gap_its_skipped_chunk_left() {
+    let config = explored();
+    let (path, _) = logged_exploration(&config, "damaged-replay.mcap", 5.0);
+    let original = std::fs::read(&path).unwrap();
+    let spans = chunk_spans(&original);
+    assert!(spans.len() >= 5, "{} chunks", spans.len());
+    let whole = logging::read_log(&path).unwrap();
+    // One flipped bit in the third chunk's data.
+    let mut bytes = original.clone();
+    bytes[spans[2].start + 200] ^= 0x04;
+    let damaged = logging::read_log_from_bytes(&bytes).unwrap();
+    assert_eq!(damaged.damaged.len(), 1);
+    let before = read_cut(&original[..spans[1].end]).states.len();
+    let after = read_cut(&original[..spans[2].end]).states.len();
+    assert_eq!(damaged.states.len(), whole.states.len() - (after - before));
+    let r = replay(&damaged, None).unwrap();
+    // Every tick up to the gap, bit for bit; none after it (the engine's history is lost).
+    assert_eq!(r.ticks as usize, before);
+    assert_eq!(r.mismatched_ticks, 0, "{:?}", r.first_mismatch);
+    let gap = r.stopped_at_gap.expect("the replay says where it stopped");
+    assert_eq!(gap.after_tick, whole.states[before - 1].tick[0]);
+    assert_eq!(gap.missing as usize, after - before);
+    // The same gap without damage is samples the recording lost: no replay at all.
+    let mut lost = damaged.clone();
+    lost.damaged.clear();
+    assert!(matches!(
+        replay(&lost, None),
+        Err(antenna_hw::replay::ReplayError::Gaps(n)) if n == gap.missing
+    ));
 }
 
 #[test]

@@ -829,6 +829,7 @@ fn _engine(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(exploration::profile, m)?)?;
     m.add_function(wrap_pyfunction!(logs::layouts, m)?)?;
     m.add_function(wrap_pyfunction!(logs::describe_log, m)?)?;
+    m.add_function(wrap_pyfunction!(logs::log_contents, m)?)?;
     m.add_function(wrap_pyfunction!(logs::recover_log, m)?)?;
     m.add_function(wrap_pyfunction!(logs::replay_log, m)?)?;
     m.add_class::<run::Engine>()?;

@@ -3,11 +3,11 @@
 
 use std::path::PathBuf;
 
-use antenna_hw::logging::{self, LogSummary};
+use antenna_hw::logging::{self, DamagedRecord, LogSummary};
 use antenna_hw::protocol::command::{AntennaCommand, CommandReply, REASON_BYTES};
 use antenna_hw::protocol::state::{AntennaState, STATE_FIELDS, STATE_TYPE_NAME, STATE_VERSION};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBytes, PyDict};
 
 use crate::Config;
 use crate::errors;
@@ -113,7 +113,7 @@ pub(crate) fn layouts(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     Ok(out)
 }
 
-/// `antenna info`: a log's channels, counts, duration, gaps and truncation, in words.
+/// `antenna info`: a log's channels, counts, duration, gaps, truncation and damage, in words.
 #[pyfunction]
 pub(crate) fn describe_log(py: Python<'_>, path: PathBuf) -> PyResult<String> {
     let contents = py
@@ -122,7 +122,7 @@ pub(crate) fn describe_log(py: Python<'_>, path: PathBuf) -> PyResult<String> {
     Ok(logging::describe(&contents))
 }
 
-/// `antenna recover`: rewrite a (truncated) log up to its last whole chunk.
+/// `antenna recover`: rewrite a cut or damaged log as a whole one, of every chunk that verifies.
 #[pyfunction]
 pub(crate) fn recover_log(
     py: Python<'_>,
@@ -136,7 +136,51 @@ pub(crate) fn recover_log(
     d.set_item("messages", r.messages)?;
     d.set_item("states", r.states)?;
     d.set_item("whole_chunks", r.whole_chunks)?;
-    d.set_item("truncated", r.truncated)?;
+    d.set_item("damaged", damaged_to_list(py, &r.damaged)?)?;
+    d.set_item("truncated", r.truncated.map(|t| t.to_string()))?;
+    Ok(d)
+}
+
+/// The damaged records as dicts: "offset", "opcode" (None: the magic), "kind" (as Python's
+/// reader names it), "reason" (in words), "resumed_at".
+fn damaged_to_list<'py>(
+    py: Python<'py>,
+    damaged: &[DamagedRecord],
+) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    damaged
+        .iter()
+        .map(|r| {
+            let d = PyDict::new(py);
+            d.set_item("offset", r.offset)?;
+            d.set_item("opcode", r.opcode)?;
+            d.set_item("kind", r.reason.kind())?;
+            d.set_item("reason", r.reason.to_string())?;
+            d.set_item("resumed_at", r.resumed_at)?;
+            Ok(d)
+        })
+        .collect()
+}
+
+/// The Rust reader's reading of a log (`antenna info`'s): its states' bytes, one
+/// `AntennaState` after another; the number of events and of chunks read; the damaged records
+/// skipped; why a cut file's reading stopped. `antenna.read_log` must read the same.
+#[pyfunction]
+pub(crate) fn log_contents(py: Python<'_>, path: PathBuf) -> PyResult<Bound<'_, PyDict>> {
+    let c = py
+        .detach(|| logging::read_log(&path))
+        .map_err(errors::log)?;
+    let states: Vec<u8> = c
+        .states
+        .iter()
+        .flat_map(|s| s.as_bytes())
+        .copied()
+        .collect();
+    let d = PyDict::new(py);
+    d.set_item("states", PyBytes::new(py, &states))?;
+    d.set_item("events", c.events.len())?;
+    d.set_item("whole_chunks", c.whole_chunks)?;
+    d.set_item("damaged", damaged_to_list(py, &c.damaged)?)?;
+    d.set_item("truncated", c.truncated.map(|t| t.to_string()))?;
     Ok(d)
 }
 
@@ -160,6 +204,10 @@ pub(crate) fn replay_log<'py>(
     d.set_item("ticks", r.ticks)?;
     d.set_item("recorded_ticks", contents.states.len())?;
     d.set_item("mismatched_ticks", r.mismatched_ticks)?;
+    match &r.stopped_at_gap {
+        Some(gap) => d.set_item("stopped_at_gap", (gap.after_tick, gap.missing))?,
+        None => d.set_item("stopped_at_gap", py.None())?,
+    }
     match &r.first_mismatch {
         Some((tick, fields)) => {
             d.set_item("first_mismatch_tick", *tick)?;

@@ -1,5 +1,6 @@
-//! Logs in MCAP: the writer the recorder and simulated runs use, a reader that survives a
-//! truncated file, `info` and `recover`.
+//! Logs in MCAP: the writer the recorder and simulated runs use, a reader that survives a cut
+//! or damaged file (every chunk that verifies is read, the rest reported: [`read`]), `info`
+//! and `recover`.
 //!
 //! A log holds:
 //! - `/antenna/state`: one [`AntennaState`] per tick, encoded `cdr` with a `ros2msg` schema
@@ -12,6 +13,7 @@
 //! Chunks are zstd-compressed and closed at least every second of log time, so a crash loses
 //! at most the last second.
 
+pub mod read;
 pub mod recorder;
 
 use std::collections::BTreeMap;
@@ -22,6 +24,8 @@ use std::path::{Path, PathBuf};
 use mcap::records::{MessageHeader, Metadata, Record};
 use mcap::{Compression, WriteOptions, Writer};
 
+pub use self::read::{BadState, Damage, DamagedRecord, RecordError, Truncation};
+use self::read::{Item, Tail, Walk};
 use crate::protocol::meta::RunMeta;
 use crate::protocol::state::{
     AntennaState, STATE_SCHEMA_NAME, STATE_TYPE_NAME, STATE_VERSION, ros2_message_definition,
@@ -56,7 +60,7 @@ pub enum LogError {
         path: PathBuf,
         source: std::io::Error,
     },
-    #[error("{path}: mcap: {source}")]
+    #[error("{path}: mcap: {}", Chain(source))]
     Mcap {
         path: PathBuf,
         source: mcap::McapError,
@@ -66,6 +70,22 @@ pub enum LogError {
     /// Writing failed at a tick (a full disk, say): the log ends there, the run went on.
     #[error("the log stopped at tick {tick}: {source}")]
     StoppedAt { tick: u64, source: Box<LogError> },
+}
+
+/// An error and its sources in one line: `mcap`'s I/O error says only "I/O error from writing,
+/// or reading a compression stream" and keeps what went wrong (a full disk) as its source.
+struct Chain<'a>(&'a dyn std::error::Error);
+
+impl std::fmt::Display for Chain<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.0)?;
+        let mut source = self.0.source();
+        while let Some(e) = source {
+            write!(f, ": {e}")?;
+            source = e.source();
+        }
+        Ok(())
+    }
 }
 
 /// What a finished log holds.
@@ -414,7 +434,8 @@ pub struct ChannelLog {
     pub last_log_time_ns: Option<u64>,
 }
 
-/// A log read from its start up to its end, or up to its last whole chunk.
+/// A log read back: every record and chunk that verified, in the file's order (a chunk is
+/// read whole or not at all); the records skipped as damaged; where a cut file ends.
 #[derive(Debug, Clone, Default)]
 pub struct LogContents {
     pub metadata: BTreeMap<String, BTreeMap<String, String>>,
@@ -422,10 +443,13 @@ pub struct LogContents {
     pub states: Vec<AntennaState>,
     /// The events as JSON text.
     pub events: Vec<(u64, String)>,
+    /// The chunks read.
     pub whole_chunks: u64,
+    /// The records skipped as damaged (most are chunks), by their offset in the file.
+    pub damaged: Vec<DamagedRecord>,
     /// The file ended before its summary: why the reading stopped.
-    pub truncated: Option<String>,
-    /// Every message up to the last whole chunk, kept only for `recover`.
+    pub truncated: Option<Truncation>,
+    /// Every message read, kept only for `recover`.
     raw: Vec<RawMessage>,
     schemas: BTreeMap<u16, (String, String, Vec<u8>)>,
     channel_defs: BTreeMap<u16, (u16, String, String, BTreeMap<String, String>)>,
@@ -466,8 +490,8 @@ impl LogContents {
     }
 }
 
-/// Read a log (all of it, or up to the last whole chunk of a truncated one). A state whose
-/// layout is not this build's is an error, not a misreading.
+/// Read a log: all of it, or every chunk that verifies of a cut or damaged one (see [`read`]).
+/// A state whose layout is not this build's is an error, not a misreading.
 pub fn read_log(path: impl AsRef<Path>) -> Result<LogContents, LogError> {
     let path = path.as_ref();
     let bytes = std::fs::read(path).map_err(|source| LogError::Io {
@@ -484,60 +508,158 @@ pub fn read_log_from_bytes(bytes: &[u8]) -> Result<LogContents, LogError> {
 
 /// `keep_messages`: also keep every message's bytes (for `recover`).
 fn read_log_bytes(path: &Path, bytes: &[u8], keep_messages: bool) -> Result<LogContents, LogError> {
-    let not_ours = |detail: String| LogError::NotAntennaLog {
-        path: path.to_path_buf(),
-        detail,
-    };
-    if bytes.len() < mcap::MAGIC.len() || bytes[..mcap::MAGIC.len()] != *mcap::MAGIC {
-        return Err(not_ours("no MCAP magic at its start".into()));
-    }
     let mut out = LogContents::default();
-    let reader = mcap::read::LinearReader::new_with_options(
-        bytes,
-        mcap::read::Options::IgnoreEndMagic.into(),
-    )
-    .map_err(|source| LogError::Mcap {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let mut ended = false;
-    for record in reader {
-        let record = match record {
-            Ok(r) => r,
-            Err(e) => {
-                out.truncated = Some(e.to_string());
-                break;
+    let tail = read::summary(bytes).unwrap_or_else(|damaged| {
+        out.damaged.push(damaged);
+        Tail::NoSummary
+    });
+    let no_footer = matches!(tail, Tail::NoFooter);
+    let summary = match tail {
+        Tail::Summary(s) => Some(s),
+        _ => None,
+    };
+    let index = summary.as_ref().map(|s| s.chunks.clone());
+    let Some((mut walk, magic)) = Walk::new(bytes, index) else {
+        return Err(LogError::NotAntennaLog {
+            path: path.to_path_buf(),
+            detail: "no MCAP magic at its start, and no chunk in it".into(),
+        });
+    };
+    out.damaged.extend(magic);
+    // The summary's schemas and channels first: the first chunk holds them too, but it may be
+    // the damaged one.
+    for r in summary.into_iter().flat_map(|s| s.records) {
+        take(&mut out, r, path, keep_messages)?;
+    }
+    for item in &mut walk {
+        let (offset, opcode, records, verified) = match item {
+            Item::Damaged(d) => {
+                out.damaged.push(d);
+                continue;
+            }
+            // Nothing vouches for a record outside the chunks.
+            Item::Record {
+                offset,
+                opcode,
+                record,
+            } => (offset, opcode, vec![record], false),
+            Item::Chunk(c) => {
+                let records =
+                    read::chunk_records(&c.data).map_err(|e| LogError::NotAntennaLog {
+                        path: path.to_path_buf(),
+                        detail: format!("a chunk that verified does not parse: {e}"),
+                    })?;
+                let taken = take_all(&mut out, records, c.verified, path, keep_messages)?;
+                match taken {
+                    None => out.whole_chunks += 1,
+                    Some(reason) => out.damaged.push(DamagedRecord {
+                        offset: c.offset,
+                        opcode: Some(mcap::records::op::CHUNK),
+                        reason,
+                        resumed_at: None,
+                    }),
+                }
+                continue;
             }
         };
-        match record {
-            Record::DataEnd(_) => {
-                ended = true;
-                break;
-            }
-            Record::Chunk { header, data } => {
-                // Parse the whole chunk before taking any of it: a chunk is all or nothing.
-                let inner: Result<Vec<_>, _> =
-                    mcap::read::ChunkReader::new(header, &data).and_then(|r| r.collect());
-                match inner {
-                    Ok(records) => {
-                        for r in records {
-                            take(&mut out, r, path, keep_messages)?;
-                        }
-                        out.whole_chunks += 1;
-                    }
-                    Err(e) => {
-                        out.truncated = Some(format!("a damaged chunk: {e}"));
-                        break;
-                    }
-                }
-            }
-            other => take(&mut out, other, path, keep_messages)?,
+        if let Some(reason) = take_all(&mut out, records, verified, path, keep_messages)? {
+            out.damaged.push(DamagedRecord {
+                offset,
+                opcode: Some(opcode),
+                reason,
+                resumed_at: None,
+            });
         }
     }
-    if !ended && out.truncated.is_none() {
-        out.truncated = Some("the file ends before its data-end record".into());
+    if let Some((at, _)) = walk.data_end
+        && no_footer
+    {
+        // The data section is whole, but what should follow it is not.
+        out.damaged.push(DamagedRecord {
+            offset: (at + read::DATA_END_RECORD) as u64,
+            opcode: Some(mcap::records::op::FOOTER),
+            reason: Damage::NoFooter,
+            resumed_at: None,
+        });
     }
+    if let Some((at, saved)) = walk.data_end
+        && saved != 0
+        && out.damaged.iter().all(|d| d.offset >= at as u64)
+    {
+        // Damage the chunks' CRCs cannot see: in the metadata, say.
+        let calculated = crc32fast::hash(&bytes[..at]);
+        if calculated != saved {
+            out.damaged.push(DamagedRecord {
+                offset: at as u64,
+                opcode: Some(mcap::records::op::DATA_END),
+                reason: Damage::DataSectionCrc { saved, calculated },
+                resumed_at: None,
+            });
+        }
+    }
+    out.damaged.sort_by_key(|d| d.offset);
+    out.truncated = walk.truncated;
     Ok(out)
+}
+
+/// A state message's state.
+fn state_of(data: &[u8]) -> Result<AntennaState, BadState> {
+    let expected = CDR_HEADER.len() + AntennaState::SIZE;
+    let state = data
+        .strip_prefix(&CDR_HEADER)
+        .and_then(AntennaState::from_bytes)
+        .ok_or(BadState::Size {
+            bytes: data.len(),
+            expected,
+        })?;
+    state.check()?;
+    Ok(state)
+}
+
+/// Take a chunk's records (or one outside the chunks) whole, or none of them: the damage that
+/// skips them when their bytes were not vouched for by a CRC (`verified`), or when they are on
+/// a channel whose definition was lost with a damaged record. An error when a verified chunk
+/// holds what this build cannot read.
+fn take_all(
+    out: &mut LogContents,
+    records: Vec<Record<'_>>,
+    verified: bool,
+    path: &Path,
+    keep_messages: bool,
+) -> Result<Option<Damage>, LogError> {
+    let mut defined = Vec::new();
+    for r in &records {
+        match r {
+            Record::Channel(c) => defined.push((c.id, c.topic.as_str())),
+            Record::Message { header, data } => {
+                let id = header.channel_id;
+                let topic = defined
+                    .iter()
+                    .rev()
+                    .find(|(c, _)| *c == id)
+                    .map(|(_, t)| *t)
+                    .or_else(|| out.channel_defs.get(&id).map(|d| d.1.as_str()));
+                match topic {
+                    None if !out.damaged.is_empty() => {
+                        return Ok(Some(Damage::UndefinedChannel { channel_id: id }));
+                    }
+                    // `take` says what is wrong.
+                    None => break,
+                    Some(STATE_TOPIC) if !verified => {
+                        if let Err(bad) = state_of(data) {
+                            return Ok(Some(Damage::BadState(bad)));
+                        }
+                    }
+                    Some(_) => {}
+                }
+            }
+            _ => {}
+        }
+    }
+    for r in records {
+        take(out, r, path, keep_messages)?;
+    }
+    Ok(None)
 }
 
 fn take(
@@ -603,20 +725,9 @@ fn take(
                 c.last_log_time_ns = Some(header.log_time);
             }
             if topic == STATE_TOPIC {
-                let state = data
-                    .strip_prefix(&CDR_HEADER)
-                    .and_then(AntennaState::from_bytes)
-                    .ok_or_else(|| LogError::NotAntennaLog {
-                        path: path.to_path_buf(),
-                        detail: format!(
-                            "a state of {} bytes; this build reads {} (version {STATE_VERSION})",
-                            data.len(),
-                            CDR_HEADER.len() + AntennaState::SIZE
-                        ),
-                    })?;
-                state.check().map_err(|e| LogError::NotAntennaLog {
+                let state = state_of(&data).map_err(|e| LogError::NotAntennaLog {
                     path: path.to_path_buf(),
-                    detail: e.to_string(),
+                    detail: format!("{e} (this build reads state version {STATE_VERSION})"),
                 })?;
                 out.states.push(state);
             } else if topic == EVENTS_TOPIC {
@@ -645,11 +756,14 @@ pub struct RecoverReport {
     pub messages: u64,
     pub states: u64,
     pub whole_chunks: u64,
+    /// The input's records skipped as damaged.
+    pub damaged: Vec<DamagedRecord>,
     /// Why the input's reading stopped (None: it was whole).
-    pub truncated: Option<String>,
+    pub truncated: Option<Truncation>,
 }
 
-/// Rewrite `input` (truncated, say) up to its last whole chunk as a valid log at `output`.
+/// Rewrite `input` (cut or damaged, say) as a whole log at `output`: every message of every
+/// chunk of it that verifies (see [`read_log`]), with a summary.
 pub fn recover(
     input: impl AsRef<Path>,
     output: impl AsRef<Path>,
@@ -700,8 +814,15 @@ pub fn recover(
         );
     }
     for m in &contents.raw {
+        // Every message taken is on a channel taken (`take` refuses any other).
+        let Some(&channel_id) = channel_ids.get(&m.channel_id) else {
+            return Err(LogError::NotAntennaLog {
+                path: input.to_path_buf(),
+                detail: format!("a message on unknown channel {}", m.channel_id),
+            });
+        };
         let header = MessageHeader {
-            channel_id: channel_ids[&m.channel_id],
+            channel_id,
             sequence: m.sequence,
             log_time: m.log_time,
             publish_time: m.publish_time,
@@ -719,6 +840,7 @@ pub fn recover(
         messages: contents.raw.len() as u64,
         states: contents.states.len() as u64,
         whole_chunks: contents.whole_chunks,
+        damaged: contents.damaged,
         truncated: contents.truncated,
     })
 }
@@ -765,6 +887,18 @@ pub fn describe(contents: &LogContents) -> String {
         text += &format!("  {n} missing after sequence {after}\n");
     }
     text += &format!("whole chunks: {}\n", contents.whole_chunks);
+    if !contents.damaged.is_empty() {
+        text += &format!(
+            "damaged: {} records skipped, every chunk that verified read\n",
+            contents.damaged.len()
+        );
+        for d in contents.damaged.iter().take(10) {
+            text += &format!("  {d}\n");
+        }
+        if contents.damaged.len() > 10 {
+            text += &format!("  ... and {} more\n", contents.damaged.len() - 10);
+        }
+    }
     if let Some(why) = &contents.truncated {
         text += &format!("truncated: read up to the last whole chunk ({why})\n");
     }
