@@ -207,7 +207,9 @@ pub(crate) fn twin(e: TwinError) -> PyErr {
 pub(crate) fn log_class(e: &CoreLogError) -> Class {
     match e {
         CoreLogError::Io { .. } | CoreLogError::StoppedAt { .. } => Class::Storage,
-        CoreLogError::Mcap { .. } | CoreLogError::NotAntennaLog { .. } => Class::Log,
+        CoreLogError::Mcap { .. }
+        | CoreLogError::NotAntennaLog { .. }
+        | CoreLogError::NotALogFile(_) => Class::Log,
     }
 }
 
