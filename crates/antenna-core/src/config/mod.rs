@@ -1629,6 +1629,24 @@ mod tests {
     }
 
     #[test]
+    fn every_float_written_as_json_reads_back_to_the_bit() {
+        // serde_json's default parser may miss by an ulp (its `float_roundtrip` feature, on
+        // here, does not): a configuration saved as JSON would read back as another one.
+        let mut bits: u64 = 0x9E37_79B9_7F4A_7C15;
+        for _ in 0..20_000 {
+            bits ^= bits << 13;
+            bits ^= bits >> 7;
+            bits ^= bits << 17;
+            // Magnitudes of 1e-10 to 1e12, as a configuration's values have.
+            let unit = f64::from_bits(0x3FF0_0000_0000_0000 | (bits >> 12)) - 1.0;
+            let x = unit * 10f64.powi((bits % 23) as i32 - 10);
+            let text = serde_json::json!({ "x": x }).to_string();
+            let back: serde_json::Value = serde_json::from_str(&text).unwrap();
+            assert_eq!(back["x"].as_f64().map(f64::to_bits), Some(x.to_bits()), "{text}");
+        }
+    }
+
+    #[test]
     fn empty_document_is_the_paper_antenna() {
         assert_eq!(Config::from_toml_str("").unwrap(), Config::default());
     }
