@@ -6,6 +6,7 @@ every intact chunk kept and nothing raised but LogError."""
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -326,3 +327,14 @@ def test_files_that_are_not_logs_raise_log_errors_and_absent_ones_storage_errors
         assert _same_reading(path) is None
     with pytest.raises(antenna.StorageError):
         read_log(tmp_path / "absent.mcap")
+
+
+def test_a_device_or_a_fifo_is_refused_as_no_log_without_reading_or_blocking(tmp_path: Path) -> None:
+    fifo = tmp_path / "fifo.mcap"
+    os.mkfifo(fifo)
+    # /dev/zero has no end and a FIFO blocks whoever opens it: each would hang the reader.
+    for path in [Path("/dev/zero"), fifo, tmp_path]:
+        with pytest.raises(antenna.LogError, match="not a regular file"):
+            read_log(path)
+        with pytest.raises(antenna.LogError, match="not a regular file"):
+            antenna.describe_log(path)

@@ -307,3 +307,28 @@ fn the_fuzz_of_damaged_logs_finds_no_crash_hang_loss_or_unclear_error() {
     assert!(counts.damaged_records > 100, "{}", counts.json());
     assert!(counts.largest_allocation < 8 << 20, "{}", counts.json());
 }
+
+#[cfg(target_os = "linux")]
+#[test]
+fn a_device_or_a_fifo_is_refused_as_no_log_without_reading_or_blocking() {
+    let fifo = temp("fifo.mcap");
+    let _ = std::fs::remove_file(&fifo);
+    let name = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+    // SAFETY: a NUL-terminated path; mkfifo touches nothing else.
+    assert_eq!(unsafe { libc::mkfifo(name.as_ptr(), 0o600) }, 0);
+    // /dev/zero has no end and a FIFO blocks whoever opens it for reading until a writer comes:
+    // each would hang the reader, which instead refuses them before reading.
+    for path in [PathBuf::from("/dev/zero"), fifo.clone(), std::env::temp_dir()] {
+        for e in [
+            logging::read_log(&path).unwrap_err(),
+            logging::recover(&path, temp("out.mcap")).unwrap_err(),
+        ] {
+            assert!(
+                matches!(e, logging::LogError::NotALogFile(_)),
+                "{}: {e:?}",
+                path.display()
+            );
+            assert!(e.to_string().contains("not a regular file"), "{e}");
+        }
+    }
+}
