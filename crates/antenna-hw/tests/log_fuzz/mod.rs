@@ -12,7 +12,7 @@
 //!   is: the first chunk's, or the summary's, intact);
 //! - `wrong_states`: states read back that are not the ones written, or read twice.
 //!
-//! The test `log_damage.rs` runs a fixed number of inputs; `examples/log_fuzz.rs` runs for a
+//! The test `log_damage.rs` runs a fixed number of inputs; `examples/fuzz.rs` runs for a
 //! number of seconds and writes the counts as JSON. With `LOG_FUZZ_FAILURES=DIR` in the
 //! environment, each failing input is written to DIR.
 
@@ -361,6 +361,8 @@ pub struct Counts {
     pub crashes: u64,
     pub hangs: u64,
     pub unclear_errors: u64,
+    /// The states of intact chunks across all inputs: what there was to recover.
+    pub states_recoverable: u64,
     pub states_lost: u64,
     pub wrong_states: u64,
     /// Inputs read Ok, and the damaged records they reported.
@@ -377,12 +379,13 @@ impl Counts {
     pub fn json(&self) -> String {
         format!(
             "{{\"inputs\": {}, \"crashes\": {}, \"hangs\": {}, \"unclear_errors\": {}, \
-             \"states_lost\": {}, \"wrong_states\": {}, \"read\": {}, \"damaged_records\": {}, \
-             \"largest_allocation_bytes\": {}}}",
+             \"states_recoverable\": {}, \"states_lost\": {}, \"wrong_states\": {}, \"read\": {}, \
+             \"damaged_records\": {}, \"largest_allocation_bytes\": {}}}",
             self.inputs,
             self.crashes,
             self.hangs,
             self.unclear_errors,
+            self.states_recoverable,
             self.states_lost,
             self.wrong_states,
             self.read,
@@ -433,6 +436,7 @@ pub fn run(w: &Written, seed: u64, scratch: &Path, mut more: impl FnMut(u64) -> 
         let expected = m.recoverable(w);
         let recover_to = (counts.inputs % 4 == 0).then(|| scratch.join("recovered.mcap"));
         counts.inputs += 1;
+        counts.states_recoverable += expected.len() as u64;
         let before = counts.clone();
         match read_input(m.bytes.clone(), recover_to) {
             None => counts.hangs += 1,

@@ -1,5 +1,5 @@
 //! The drivers' fuzz, shared by `tests/fuzz_drivers.rs` (a fixed count, for `cargo test`) and
-//! `examples/fuzz_drivers.rs` (bounded by seconds, JSON counts for a fuzz runner).
+//! `examples/fuzz.rs` (bounded by seconds, JSON counts for a fuzz runner).
 //!
 //! Seeded and repeatable: random and mutated serial byte streams (valid frames with bit flips,
 //! truncations, insertions, splices, line noise), commands through a line that takes what it
@@ -12,9 +12,6 @@
 #![allow(dead_code)]
 
 use std::net::UdpSocket;
-use std::panic::{AssertUnwindSafe, catch_unwind};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use antenna_hw::drivers::framing::{FrameDecoder, MAX_FRAME, MAX_PAYLOAD, encode_frame};
@@ -26,121 +23,25 @@ use antenna_hw::drivers::serial_board::{
     BoardCommand, BoardReader, BoardState, DROP_WINDOW, Sent, SerialError, Transmitter,
 };
 use rand::rngs::StdRng;
-use rand::{Rng, SeedableRng};
+use rand::Rng;
 
-/// An input that takes longer than this is a hang: every loop in the drivers is bounded, so
-/// one can only be slow, and this is far beyond slow.
-pub const HANG: Duration = Duration::from_secs(10);
-
-/// What one category's inputs gave.
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
-pub struct Tally {
-    pub inputs: u64,
-    pub crashes: u64,
-    pub hangs: u64,
-    pub unclear_errors: u64,
-    /// The first unclear outcome or crash, described.
-    pub first_failure: Option<String>,
-}
-
-impl Tally {
-    pub fn clean(&self) -> bool {
-        self.crashes == 0 && self.hangs == 0 && self.unclear_errors == 0
-    }
-    pub fn json(&self) -> String {
-        format!(
-            "{{\"inputs\": {}, \"crashes\": {}, \"hangs\": {}, \"unclear_errors\": {}}}",
-            self.inputs, self.crashes, self.hangs, self.unclear_errors
-        )
-    }
-}
+use crate::fuzzing::{self, Budget, Category, HANG, Tally};
 
 /// One input: its outcome is fine, or unclear (described).
 type Check = Result<(), String>;
 
-/// A category: its name and one input's run, from the generator.
-pub type Category = (&'static str, fn(&mut StdRng) -> Check);
-
-pub const CATEGORIES: [Category; 5] = [
-    ("serial_stream", serial_stream),
-    ("serial_transmit", serial_transmit),
-    ("netft_datagrams", netft_datagrams),
-    ("netft_sequences", netft_sequences),
-    ("netft_loopback", netft_loopback),
+/// Every category: its name and one input's run.
+pub const CATEGORIES: [Category<()>; 5] = [
+    ("serial_stream", |_, rng| serial_stream(rng).map(|()| "handled")),
+    ("serial_transmit", |_, rng| serial_transmit(rng).map(|()| "handled")),
+    ("netft_datagrams", |_, rng| netft_datagrams(rng).map(|()| "handled")),
+    ("netft_sequences", |_, rng| netft_sequences(rng).map(|()| "handled")),
+    ("netft_loopback", |_, rng| netft_loopback(rng).map(|()| "handled")),
 ];
 
-/// How much to run of each category.
-#[derive(Debug, Clone, Copy)]
-pub enum Budget {
-    Inputs(u64),
-    Time(Duration),
-}
-
-/// Run every category with `seed`; each category's tally, in order. The watchdog ends the
-/// process (status 3, the hang's JSON on stdout) if an input outlasts [`HANG`].
+/// Run every category with `seed` (see [`fuzzing::run`]).
 pub fn run(seed: u64, budget: Budget) -> Vec<(&'static str, Tally)> {
-    let started = Arc::new(AtomicU64::new(0));
-    let category = Arc::new(AtomicU64::new(0));
-    let epoch = Instant::now();
-    let (s, c) = (started.clone(), category.clone());
-    std::thread::spawn(move || {
-        loop {
-            std::thread::sleep(Duration::from_millis(100));
-            let at = s.load(Ordering::Relaxed);
-            let now = epoch.elapsed().as_nanos() as u64;
-            if at != 0 && now.saturating_sub(at) > HANG.as_nanos() as u64 {
-                let name = CATEGORIES[c.load(Ordering::Relaxed) as usize].0;
-                println!(
-                    "{{\"{name}\": {{\"inputs\": 1, \"crashes\": 0, \"hangs\": 1, \"unclear_errors\": 0}}}}"
-                );
-                eprintln!("fuzz_drivers: a {name} input hung (seed {seed})");
-                std::process::exit(3);
-            }
-        }
-    });
-    let mut out = Vec::new();
-    for (k, &(name, input)) in CATEGORIES.iter().enumerate() {
-        category.store(k as u64, Ordering::Relaxed);
-        // Each category its own stream: adding one does not change the others' inputs.
-        let mut rng = StdRng::seed_from_u64(seed ^ (k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-        let mut tally = Tally::default();
-        let begin = Instant::now();
-        loop {
-            match budget {
-                Budget::Inputs(n) if tally.inputs >= n => break,
-                Budget::Time(t) if begin.elapsed() >= t => break,
-                _ => {}
-            }
-            started.store(epoch.elapsed().as_nanos().max(1) as u64, Ordering::Relaxed);
-            let outcome = catch_unwind(AssertUnwindSafe(|| input(&mut rng)));
-            started.store(0, Ordering::Relaxed);
-            tally.inputs += 1;
-            match outcome {
-                Ok(Ok(())) => {}
-                Ok(Err(why)) => {
-                    tally.unclear_errors += 1;
-                    tally.first_failure.get_or_insert(why);
-                }
-                Err(_) => {
-                    tally.crashes += 1;
-                    tally
-                        .first_failure
-                        .get_or_insert(format!("a panic at input {}", tally.inputs));
-                }
-            }
-        }
-        out.push((name, tally));
-    }
-    out
-}
-
-/// The tallies as one JSON object, a category's counts under its name.
-pub fn json(tallies: &[(&'static str, Tally)]) -> String {
-    let fields: Vec<String> = tallies
-        .iter()
-        .map(|(name, t)| format!("  \"{name}\": {}", t.json()))
-        .collect();
-    format!("{{\n{}\n}}\n", fields.join(",\n"))
+    fuzzing::run("drivers", &CATEGORIES, &(), seed, budget)
 }
 
 fn ensure(ok: bool, why: impl FnOnce() -> String) -> Check {
