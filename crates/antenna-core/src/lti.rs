@@ -23,6 +23,9 @@ use crate::filters::Biquad;
 /// The highest degree of a model's polynomials.
 pub const MAX_DEGREE: usize = 64;
 
+/// The largest 1-norm of `[A B] Ts` [`StateSpace::zoh`] takes (see there).
+const MAX_EXP_NORM: f64 = 1e30;
+
 /// Why a model could not be built or transformed, with the values that were refused.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 pub enum LtiError {
@@ -77,6 +80,11 @@ pub enum LtiError {
     },
     #[error("LTI model: matrices must be finite")]
     NonFiniteMatrices,
+    #[error(
+        "LTI model: zoh: the step Ts = {sample_time_s} s is too long for this model (|[A B] Ts| \
+         is {norm:e}; the matrix exponential takes at most 1e30)"
+    )]
+    StepOverflows { sample_time_s: f64, norm: f64 },
     #[error(
         "LTI model: tustin: I - A Ts/2 is singular (a pole at 2/Ts = {})",
         2.0 / .sample_time_s
@@ -449,6 +457,17 @@ impl StateSpace {
         let mut big = DMatrix::zeros(n + m, n + m);
         big.view_mut((0, 0), (n, n)).copy_from(&(&self.a * ts));
         big.view_mut((0, n), (n, m)).copy_from(&(&self.b * ts));
+        // nalgebra's scaling and squaring bounds the norm of the tenth power: past 1e30 that
+        // overflows to infinity, and it then squares without end (log2 of infinity squarings).
+        let norm = (0..big.ncols())
+            .map(|j| big.column(j).iter().map(|x| x.abs()).sum::<f64>())
+            .fold(0.0, f64::max);
+        if norm.is_nan() || norm > MAX_EXP_NORM {
+            return Err(LtiError::StepOverflows {
+                sample_time_s: ts,
+                norm,
+            });
+        }
         let e = big.exp();
         Self::new(
             e.view((0, 0), (n, n)).into_owned(),
@@ -768,6 +787,20 @@ mod tests {
         assert!(close(m.dc_gain(), 1.0, 1e-10));
         for pole in m.poles() {
             assert!((pole - Complex::new(p, 0.0)).norm() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn a_zoh_step_that_overflows_is_refused_and_a_long_finite_one_decays() {
+        let lag = TransferFunction::continuous(&[3.0], &[1.0, 3.0]).unwrap();
+        // e^{-3 Ts} underflows to zero: the lag settles within the step.
+        let settled = lag.zoh(1e20).unwrap();
+        assert!(settled.den[1].abs() < 1e-300 && close(settled.dc_gain(), 1.0, 1e-12));
+        // Before, nalgebra squared without end: its tenth power of A Ts overflowed.
+        for ts in [2.5e41, 1e308] {
+            assert!(
+                matches!(lag.zoh(ts), Err(LtiError::StepOverflows { sample_time_s, .. }) if sample_time_s == ts)
+            );
         }
     }
 
