@@ -101,7 +101,10 @@ fn main() -> ExitCode {
         .filter(|s| args.only.as_deref().is_none_or(|o| o == *s))
         .collect();
     let per_suite = args.seconds / suites.len() as f64;
-    eprintln!("fuzz: seed {}, {} s over {suites:?}", args.seed, args.seconds);
+    eprintln!(
+        "fuzz: seed {}, {} s over {suites:?}",
+        args.seed, args.seconds
+    );
     let mut clean = true;
     let mut fields = vec![
         format!("  \"seed\": {}", args.seed),

@@ -14,7 +14,10 @@ fn mutated_configurations_are_refused_by_key_or_build_everything_a_run_builds() 
         assert_eq!(t.inputs, 150, "{name}");
         // Both sides of the oracle are reached: the mutations are neither all fatal nor all
         // harmless.
-        assert!(t.outcome("refused") > 10 && t.outcome("accepted") > 10, "{name}: {t:?}");
+        assert!(
+            t.outcome("refused") > 10 && t.outcome("accepted") > 10,
+            "{name}: {t:?}"
+        );
     }
     assert_eq!(tallies.len(), config_fuzz::CATEGORIES.len());
 }

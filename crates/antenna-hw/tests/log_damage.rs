@@ -318,7 +318,11 @@ fn a_device_or_a_fifo_is_refused_as_no_log_without_reading_or_blocking() {
     assert_eq!(unsafe { libc::mkfifo(name.as_ptr(), 0o600) }, 0);
     // /dev/zero has no end and a FIFO blocks whoever opens it for reading until a writer comes:
     // each would hang the reader, which instead refuses them before reading.
-    for path in [PathBuf::from("/dev/zero"), fifo.clone(), std::env::temp_dir()] {
+    for path in [
+        PathBuf::from("/dev/zero"),
+        fifo.clone(),
+        std::env::temp_dir(),
+    ] {
         for e in [
             logging::read_log(&path).unwrap_err(),
             logging::recover(&path, temp("out.mcap")).unwrap_err(),

@@ -1642,7 +1642,11 @@ mod tests {
             let x = unit * 10f64.powi((bits % 23) as i32 - 10);
             let text = serde_json::json!({ "x": x }).to_string();
             let back: serde_json::Value = serde_json::from_str(&text).unwrap();
-            assert_eq!(back["x"].as_f64().map(f64::to_bits), Some(x.to_bits()), "{text}");
+            assert_eq!(
+                back["x"].as_f64().map(f64::to_bits),
+                Some(x.to_bits()),
+                "{text}"
+            );
         }
     }
 

@@ -90,14 +90,14 @@ impl Corpus {
         let parent = key.rsplit_once('.').map_or("", |(p, _)| p);
         let known = self.keys.contains(&key)
             || (e.message.contains("unknown") && (parent.is_empty() || self.keys.contains(parent)));
-        let located = key.is_empty() && (e.message.contains("line") || e.message.contains("column"));
+        let located =
+            key.is_empty() && (e.message.contains("line") || e.message.contains("column"));
         if known || located {
             Ok(())
         } else {
             Err(format!("refused naming no key of the document: {e:?}"))
         }
     }
-
 }
 
 impl Default for Corpus {
@@ -158,7 +158,12 @@ pub fn run(seed: u64, budget: Budget) -> Vec<(&'static str, Tally)> {
 /// The oracle on what reading a document gave (see the module's doc).
 fn judge(corpus: &Corpus, read: Result<Config, ConfigError>, input: &str) -> Check {
     let config = match read {
-        Err(e) => return corpus.clear(&e).map(|()| "refused").map_err(|w| format!("{w} in {input}")),
+        Err(e) => {
+            return corpus
+                .clear(&e)
+                .map(|()| "refused")
+                .map_err(|w| format!("{w} in {input}"));
+        }
         Ok(c) => c,
     };
     let unclear = |what: String| Err(format!("{what}; the input: {input}"));
@@ -215,7 +220,9 @@ fn toml_text(corpus: &Corpus, rng: &mut StdRng) -> Check {
                 line.truncate(cut);
             }
             3 => {
-                if let Some(l) = lines.iter_mut().find(|l| l.starts_with('[') && !l.starts_with("[["))
+                if let Some(l) = lines
+                    .iter_mut()
+                    .find(|l| l.starts_with('[') && !l.starts_with("[["))
                 {
                     *l = format!("[{l}]");
                 }
@@ -391,10 +398,18 @@ fn toml_values(corpus: &Corpus, rng: &mut StdRng) -> Check {
             break text;
         }
     };
-    judge(corpus, Config::from_toml_str(&text), &format!("TOML {text:.400}"))
+    judge(
+        corpus,
+        Config::from_toml_str(&text),
+        &format!("TOML {text:.400}"),
+    )
 }
 
 fn json_values(corpus: &Corpus, rng: &mut StdRng) -> Check {
     let text = mutated_document(corpus, rng).to_string();
-    judge(corpus, Config::from_json_str(&text), &format!("JSON {text:.400}"))
+    judge(
+        corpus,
+        Config::from_json_str(&text),
+        &format!("JSON {text:.400}"),
+    )
 }

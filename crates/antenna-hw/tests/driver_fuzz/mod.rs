@@ -22,8 +22,8 @@ use antenna_hw::drivers::netft::{
 use antenna_hw::drivers::serial_board::{
     BoardCommand, BoardReader, BoardState, DROP_WINDOW, Sent, SerialError, Transmitter,
 };
-use rand::rngs::StdRng;
 use rand::Rng;
+use rand::rngs::StdRng;
 
 use crate::fuzzing::{self, Budget, Category, HANG, Tally};
 
@@ -32,11 +32,21 @@ type Check = Result<(), String>;
 
 /// Every category: its name and one input's run.
 pub const CATEGORIES: [Category<()>; 5] = [
-    ("serial_stream", |_, rng| serial_stream(rng).map(|()| "handled")),
-    ("serial_transmit", |_, rng| serial_transmit(rng).map(|()| "handled")),
-    ("netft_datagrams", |_, rng| netft_datagrams(rng).map(|()| "handled")),
-    ("netft_sequences", |_, rng| netft_sequences(rng).map(|()| "handled")),
-    ("netft_loopback", |_, rng| netft_loopback(rng).map(|()| "handled")),
+    ("serial_stream", |_, rng| {
+        serial_stream(rng).map(|()| "handled")
+    }),
+    ("serial_transmit", |_, rng| {
+        serial_transmit(rng).map(|()| "handled")
+    }),
+    ("netft_datagrams", |_, rng| {
+        netft_datagrams(rng).map(|()| "handled")
+    }),
+    ("netft_sequences", |_, rng| {
+        netft_sequences(rng).map(|()| "handled")
+    }),
+    ("netft_loopback", |_, rng| {
+        netft_loopback(rng).map(|()| "handled")
+    }),
 ];
 
 /// Run every category with `seed` (see [`fuzzing::run`]).
