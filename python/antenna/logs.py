@@ -170,16 +170,18 @@ def _log_bytes(path: str) -> bytes:
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
     except OSError as e:
         raise _engine.StorageError(f"{path}: {e.strerror or e}") from e
-    with os.fdopen(fd, "rb") as f:
+    try:
         info = os.fstat(fd)
         if not stat.S_ISREG(info.st_mode):
             raise _engine.LogError(f"{path}: not a regular file (a device, a pipe or a directory)")
         if info.st_size > MAX_LOG_BYTES:
             raise _engine.LogError(f"{path}: more than the {MAX_LOG_BYTES} bytes a log can be")
-        try:
+        with os.fdopen(os.dup(fd), "rb") as f:
             return f.read(MAX_LOG_BYTES + 1)
-        except OSError as e:
-            raise _engine.StorageError(f"{path}: {e.strerror or e}") from e
+    except OSError as e:
+        raise _engine.StorageError(f"{path}: {e.strerror or e}") from e
+    finally:
+        os.close(fd)
 
 
 def read_log(path: str | PathLike[str]) -> Log:
