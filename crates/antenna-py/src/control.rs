@@ -8,7 +8,9 @@ use antenna_core::control::{ControlFault, ControlInput, Controller as CoreContro
 use antenna_core::fractional::{Discretisation, FractionalLag, Generating};
 use antenna_core::lti::TransferFunction;
 use antenna_core::trajectory::{JointMove, ReferenceSample};
-use numpy::{AllowTypeChange, IntoPyArray, PyArrayLike1, PyArrayMethods};
+use numpy::{IntoPyArray, PyArrayMethods};
+
+use crate::limits::{Array1, Array2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
@@ -91,10 +93,10 @@ fn axis(axis: usize) -> PyResult<usize> {
     Ok(axis)
 }
 
-fn pair(a: PyArrayLike1<'_, f64, AllowTypeChange>, name: &str) -> PyResult<[f64; 2]> {
+fn pair(a: Array1<'_, f64>, name: &str) -> PyResult<[f64; 2]> {
     let v = a.as_array();
-    if v.len() != 2 {
-        return Err(input(format!("{name} needs 2 values, got {}", v.len())));
+    if v.len() != 2 || !v.iter().all(|x| x.is_finite()) {
+        return Err(input(format!("{name} needs 2 finite values, got {v}")));
     }
     Ok([v[0], v[1]])
 }
@@ -225,7 +227,7 @@ impl Controller {
     }
 
     /// Rest at the motor angles `theta` (rad), faults cleared.
-    fn start_at(&mut self, theta: PyArrayLike1<'_, f64, AllowTypeChange>) -> PyResult<()> {
+    fn start_at(&mut self, theta: Array1<'_, f64>) -> PyResult<()> {
         self.inner.start_at(pair(theta, "theta")?);
         Ok(())
     }
@@ -236,11 +238,13 @@ impl Controller {
         &mut self,
         py: Python<'py>,
         reference: &Bound<'py, PyAny>,
-        encoder_rad: PyArrayLike1<'py, f64, AllowTypeChange>,
-        coupling_torque_nm: PyArrayLike1<'py, f64, AllowTypeChange>,
+        encoder_rad: Array1<'py, f64>,
+        coupling_torque_nm: Array1<'py, f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let np = py.import("numpy")?;
-        let r2 = np.call_method1("asarray", (reference, "float64"))?;
+        let r2 = np
+            .call_method1("asarray", (reference, "float64"))
+            .map_err(|e| errors::for_argument("reference", e))?;
         let shape: Vec<usize> = r2.getattr("shape")?.extract()?;
         if shape.len() != 2 || shape[0] != 2 {
             return Err(input(format!(
@@ -311,8 +315,8 @@ impl Controller {
         &mut self,
         py: Python<'py>,
         reference: &Bound<'py, PyAny>,
-        encoder_rad: numpy::PyArrayLike2<'py, f64, AllowTypeChange>,
-        coupling_torque_nm: numpy::PyArrayLike2<'py, f64, AllowTypeChange>,
+        encoder_rad: Array2<'py, f64>,
+        coupling_torque_nm: Array2<'py, f64>,
     ) -> PyResult<Timings<'py>> {
         let r = references(reference)?;
         let (e, g) = (encoder_rad.as_array(), coupling_torque_nm.as_array());
@@ -413,7 +417,7 @@ pub(crate) fn outer_loop_analysis<'py>(
 #[pyo3(signature = (omegas, controller = None, plant = None))]
 pub(crate) fn open_loop_response<'py>(
     py: Python<'py>,
-    omegas: PyArrayLike1<'py, f64, AllowTypeChange>,
+    omegas: Array1<'py, f64>,
     controller: Option<&Bound<'py, PyDict>>,
     plant: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, numpy::PyArray1<numpy::Complex64>>> {
@@ -422,7 +426,7 @@ pub(crate) fn open_loop_response<'py>(
     limits::sized("omegas", omegas.as_array().len() as u128, 8 + 16)?;
     let w = omegas.as_array().to_vec();
     if w.iter().any(|x| !x.is_finite()) {
-        return Err(input("frequencies must be finite"));
+        return Err(input("omegas must be finite frequencies"));
     }
     let l: Vec<numpy::Complex64> = design::open_loop_response(&p, &c, &w)
         .into_iter()
@@ -460,8 +464,20 @@ pub(crate) fn design_eq7<'py>(
     plant: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = plant_from(plant)?;
-    let c =
-        design::design_eq7(&p, order, phase_margin_deg, crossover_rad_s).map_err(errors::design)?;
+    errors::finite("order", order)?;
+    if !(phase_margin_deg > 0.0 && phase_margin_deg < 180.0) {
+        return Err(input(format!(
+            "phase_margin_deg must be in (0, 180) degrees, got {phase_margin_deg}"
+        )));
+    }
+    errors::positive("crossover_rad_s", crossover_rad_s)?;
+    // What is left is a design no controller of eq. (7) meets: it names the three values.
+    let c = design::design_eq7(&p, order, phase_margin_deg, crossover_rad_s).map_err(|e| {
+        errors::for_argument(
+            "order, phase_margin_deg, crossover_rad_s",
+            errors::design(e),
+        )
+    })?;
     let d = lag_to_dict(py, &c)?;
     if let Some((rho, eta)) = c.eq7_parameters(crossover_rad_s) {
         d.set_item("rho", rho)?;
@@ -516,12 +532,15 @@ pub(crate) fn fractional_discretisation<'py>(
     memory: usize,
     band_low_rad_s: f64,
     band_high_rad_s: f64,
-    omegas: Option<PyArrayLike1<'py, f64, AllowTypeChange>>,
+    omegas: Option<Array1<'py, f64>>,
     time_samples: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
     let c = lag_from_dict(controller)?;
     let m = discretisation(method, memory)?;
-    let f = c.discretise(m, sample_time_s).map_err(errors::fractional)?;
+    errors::positive("sample_time_s", sample_time_s)?;
+    let f = c
+        .discretise(m, sample_time_s)
+        .map_err(|e| errors::for_argument("controller", errors::fractional(e)))?;
     if !(band_low_rad_s > 0.0 && band_high_rad_s > band_low_rad_s) {
         return Err(input("need 0 < band_low_rad_s < band_high_rad_s"));
     }
@@ -563,17 +582,41 @@ pub(crate) fn fractional_discretisation<'py>(
     Ok(d)
 }
 
+/// The continuous model num/den to discretise every `sample_time_s`, refused naming the
+/// argument at fault.
+fn model(num: &[f64], den: &[f64], sample_time_s: f64) -> PyResult<TransferFunction> {
+    for (name, c) in [("num", num), ("den", den)] {
+        if !c.iter().all(|x| x.is_finite()) {
+            return Err(input(format!(
+                "{name} must be finite coefficients, got {c:?}"
+            )));
+        }
+    }
+    errors::positive("sample_time_s", sample_time_s)?;
+    // What is left is the pair: an improper model, a zero denominator.
+    TransferFunction::continuous(num, den)
+        .map_err(|e| errors::for_argument("num, den", errors::lti(e)))
+}
+
 /// Tustin (bilinear) discretisation of num/den (highest power first): (num, den) in z.
 #[pyfunction]
 #[pyo3(signature = (num, den, sample_time_s, prewarp_rad_s = None))]
 pub(crate) fn tustin(
-    num: Vec<f64>,
-    den: Vec<f64>,
+    #[pyo3(from_py_with = crate::limits::coefficients)] num: Vec<f64>,
+    #[pyo3(from_py_with = crate::limits::coefficients)] den: Vec<f64>,
     sample_time_s: f64,
     prewarp_rad_s: Option<f64>,
 ) -> PyResult<(Vec<f64>, Vec<f64>)> {
-    let d = TransferFunction::continuous(&num, &den)
-        .and_then(|g| g.tustin(sample_time_s, prewarp_rad_s))
+    let g = model(&num, &den, sample_time_s)?;
+    if let Some(w) = prewarp_rad_s
+        && !(w.is_finite() && w > 0.0 && w < std::f64::consts::PI / sample_time_s)
+    {
+        return Err(input(format!(
+            "prewarp_rad_s must be in (0, pi / sample_time_s), got {w}"
+        )));
+    }
+    let d = g
+        .tustin(sample_time_s, prewarp_rad_s)
         .map_err(errors::lti)?;
     Ok((d.num, d.den))
 }
@@ -581,13 +624,15 @@ pub(crate) fn tustin(
 /// Zero-order-hold discretisation of num/den (highest power first): (num, den) in z.
 #[pyfunction]
 pub(crate) fn zoh(
-    num: Vec<f64>,
-    den: Vec<f64>,
+    #[pyo3(from_py_with = crate::limits::coefficients)] num: Vec<f64>,
+    #[pyo3(from_py_with = crate::limits::coefficients)] den: Vec<f64>,
     sample_time_s: f64,
 ) -> PyResult<(Vec<f64>, Vec<f64>)> {
-    let d = TransferFunction::continuous(&num, &den)
-        .and_then(|g| g.zoh(sample_time_s))
-        .map_err(errors::lti)?;
+    // A model that is fine may still not hold over a step this long (its exponential
+    // overflows): then the step is at fault.
+    let d = model(&num, &den, sample_time_s)?
+        .zoh(sample_time_s)
+        .map_err(|e| errors::for_argument("sample_time_s", errors::lti(e)))?;
     Ok((d.num, d.den))
 }
 
@@ -598,24 +643,24 @@ pub(crate) fn zoh(
 #[pyo3(signature = (start, end, duration, ticks, start_time_s = 0.0, tick_s = None))]
 pub(crate) fn joint_move<'py>(
     py: Python<'py>,
-    start: PyArrayLike1<'py, f64, AllowTypeChange>,
-    end: PyArrayLike1<'py, f64, AllowTypeChange>,
+    start: Array1<'py, f64>,
+    end: Array1<'py, f64>,
     duration: f64,
     ticks: usize,
     start_time_s: f64,
     tick_s: Option<f64>,
 ) -> PyResult<Bound<'py, numpy::PyArray3<f64>>> {
     let tick_s = tick_s.unwrap_or_else(|| CoreConfig::default().simulation.tick_s);
-    if !(tick_s.is_finite() && tick_s > 0.0) {
-        return Err(input("tick_s must be positive"));
-    }
+    errors::positive("tick_s", tick_s)?;
+    errors::positive("duration", duration)?;
+    errors::finite("start_time_s", start_time_s)?;
     let mv = JointMove::new(
         pair(start, "start")?,
         pair(end, "end")?,
         duration,
         start_time_s,
     )
-    .map_err(errors::trajectory)?;
+    .map_err(|e| errors::for_argument("start, end", errors::trajectory(e)))?;
     // The samples, then the array made of them.
     limits::sized("ticks", ticks as u128, 2 * 80)?;
     let data: Vec<f64> = mv

@@ -161,6 +161,48 @@ pub(crate) fn input(message: impl Into<String>) -> PyErr {
     new_err(Class::Input, message)
 }
 
+/// `e` with a note naming the argument it stems from, in the words pyo3 notes its own
+/// conversion errors with, for an error the engine words in its own terms.
+pub(crate) fn for_argument(argument: &str, e: PyErr) -> PyErr {
+    Python::attach(|py| {
+        let _ = e
+            .value(py)
+            .call_method1("add_note", (format!("while processing '{argument}'"),));
+    });
+    e
+}
+
+/// `value` if it is finite, else an InputError naming `argument`.
+pub(crate) fn finite(argument: &str, value: f64) -> PyResult<f64> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(input(format!("{argument} must be finite, got {value}")))
+    }
+}
+
+/// `value` if it is finite and positive, else an InputError naming `argument`.
+pub(crate) fn positive(argument: &str, value: f64) -> PyResult<f64> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(input(format!(
+            "{argument} must be positive and finite, got {value}"
+        )))
+    }
+}
+
+/// `plane` if it is one (0: azimuth, 1: attitude), else an InputError naming it.
+pub(crate) fn plane(plane: usize) -> PyResult<usize> {
+    if plane < 2 {
+        Ok(plane)
+    } else {
+        Err(input(format!(
+            "plane must be 0 (azimuth) or 1 (attitude), got {plane}"
+        )))
+    }
+}
+
 /// A configuration error, with its dotted key as `key`.
 pub(crate) fn config(e: CoreConfigError) -> PyErr {
     let err = new_err(Class::Config, e.to_string());

@@ -2,7 +2,9 @@
 
 use antenna_core::estimation::position::{BeamPositionEstimator as Core, DeflectionModel};
 use antenna_twin::calibration;
-use numpy::{AllowTypeChange, IntoPyArray, PyArrayLike2, PyArrayMethods};
+use numpy::{IntoPyArray, PyArrayMethods};
+
+use crate::limits::{Array1, Array2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -44,7 +46,7 @@ impl BeamPositionEstimator {
             }
         };
         let mu = match gravity_coefficient {
-            Some(mu) => mu,
+            Some(mu) => errors::finite("gravity_coefficient", mu)?,
             None if model == DeflectionModel::FirstMode => {
                 calibration::gravity_coefficient(&c).map_err(errors::twin)?
             }
@@ -84,8 +86,8 @@ impl BeamPositionEstimator {
         &self,
         py: Python<'py>,
         x: f64,
-        motor_angles_rad: PyArrayLike2<'py, f64, AllowTypeChange>,
-        coupling_torque_nm: PyArrayLike2<'py, f64, AllowTypeChange>,
+        motor_angles_rad: Array2<'py, f64>,
+        coupling_torque_nm: Array2<'py, f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let (a, g) = (motor_angles_rad.as_array(), coupling_torque_nm.as_array());
         if a.ncols() != 2 || g.shape() != a.shape() {
@@ -144,10 +146,10 @@ fn rows<const N: usize>(a: &numpy::ndarray::ArrayView2<'_, f64>, k: usize) -> [f
 
 /// Samples for the detectors from tick (n,), encoder (n, 2), torque and force (n, 3).
 fn detector_inputs(
-    tick: numpy::PyArrayLike1<'_, i64, AllowTypeChange>,
-    encoder_rad: PyArrayLike2<'_, f64, AllowTypeChange>,
-    torque_nm: PyArrayLike2<'_, f64, AllowTypeChange>,
-    force_n: PyArrayLike2<'_, f64, AllowTypeChange>,
+    tick: Array1<'_, i64>,
+    encoder_rad: Array2<'_, f64>,
+    torque_nm: Array2<'_, f64>,
+    force_n: Array2<'_, f64>,
 ) -> PyResult<Vec<DetectorInput>> {
     let (t, e, tq, f) = (
         tick.as_array(),
@@ -164,7 +166,7 @@ fn detector_inputs(
     // The samples, and the detectors' outputs made of them.
     crate::limits::sized("tick", n as u128, 72 + 72)?;
     if t.iter().any(|x| *x < 0) {
-        return Err(input("ticks must not be negative"));
+        return Err(input("tick must not be negative"));
     }
     Ok((0..n)
         .map(|k| DetectorInput {
@@ -224,10 +226,10 @@ impl ContactDetector {
         &mut self,
         py: Python<'py>,
         estimator: &BeamPositionEstimator,
-        tick: numpy::PyArrayLike1<'py, i64, AllowTypeChange>,
-        encoder_rad: PyArrayLike2<'py, f64, AllowTypeChange>,
-        torque_nm: PyArrayLike2<'py, f64, AllowTypeChange>,
-        force_n: PyArrayLike2<'py, f64, AllowTypeChange>,
+        tick: Array1<'py, i64>,
+        encoder_rad: Array2<'py, f64>,
+        torque_nm: Array2<'py, f64>,
+        force_n: Array2<'py, f64>,
     ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
         let inputs = detector_inputs(tick, encoder_rad, torque_nm, force_n)?;
         let n = inputs.len();
@@ -259,10 +261,10 @@ impl ContactDetector {
     fn run<'py>(
         &mut self,
         py: Python<'py>,
-        tick: numpy::PyArrayLike1<'py, i64, AllowTypeChange>,
-        encoder_rad: PyArrayLike2<'py, f64, AllowTypeChange>,
-        torque_nm: PyArrayLike2<'py, f64, AllowTypeChange>,
-        force_n: PyArrayLike2<'py, f64, AllowTypeChange>,
+        tick: Array1<'py, i64>,
+        encoder_rad: Array2<'py, f64>,
+        torque_nm: Array2<'py, f64>,
+        force_n: Array2<'py, f64>,
         start: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
         let inputs = detector_inputs(tick, encoder_rad, torque_nm, force_n)?;
@@ -308,9 +310,9 @@ impl ContactDetector {
     fn contact_point<'py>(
         &self,
         py: Python<'py>,
-        torque_nm: PyArrayLike2<'py, f64, AllowTypeChange>,
-        force_n: PyArrayLike2<'py, f64, AllowTypeChange>,
-        attitude_rad: numpy::PyArrayLike1<'py, f64, AllowTypeChange>,
+        torque_nm: Array2<'py, f64>,
+        force_n: Array2<'py, f64>,
+        attitude_rad: Array1<'py, f64>,
         min_force_n: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
         let (tq, f, a) = (

@@ -2,7 +2,9 @@
 
 use antenna_core::exploration::Phase;
 use antenna_core::exploration::profile::Profile;
-use numpy::{AllowTypeChange, IntoPyArray, PyArrayLike2};
+use numpy::IntoPyArray;
+
+use crate::limits::Array2;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
@@ -20,7 +22,7 @@ pub(crate) fn phase_names() -> Vec<&'static str> {
 #[pyfunction]
 pub(crate) fn profile<'py>(
     py: Python<'py>,
-    points_m: PyArrayLike2<'py, f64, AllowTypeChange>,
+    points_m: Array2<'py, f64>,
     sweep_direction: f64,
     min_depth_m: f64,
 ) -> PyResult<Bound<'py, PyDict>> {

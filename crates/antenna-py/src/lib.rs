@@ -22,11 +22,12 @@ use antenna_hw::session::{self, Drive, Settings};
 use antenna_twin::{
     Batch, Plant, Recording, SIGNALS_BOOL, SIGNALS_F64, SIGNALS_I64, Signals, TruthRecorder,
 };
-use numpy::{AllowTypeChange, IntoPyArray, PyArrayLike1, PyArrayLike2, PyArrayMethods};
+use numpy::{IntoPyArray, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use errors::{Class, input};
+use limits::{Array1, Array2};
 
 /// Convert plain Python data (dicts, lists, numbers, strings) to JSON, refusing non-finite
 /// numbers with the dotted key that holds them (JSON itself has no NaN to carry them), and
@@ -305,7 +306,7 @@ fn dict_or_stopped<'py>(
 /// copy, no fresh memory: a long run would otherwise spend a tenth of its time on it), else
 /// copied.
 fn rows2<'a>(
-    a: &'a PyArrayLike2<'_, f64, AllowTypeChange>,
+    a: &'a Array2<'_, f64>,
     name: &str,
     ticks: Option<usize>,
 ) -> PyResult<Cow<'a, [[f64; 2]]>> {
@@ -315,6 +316,14 @@ fn rows2<'a>(
             "{name} must have shape (ticks, 2), got {:?}",
             v.shape()
         )));
+    }
+    if let Some((k, _)) = v
+        .rows()
+        .into_iter()
+        .enumerate()
+        .find(|(_, r)| !r.iter().all(|x| x.is_finite()))
+    {
+        return Err(input(format!("{name}: row {k} is not finite")));
     }
     Ok(match a.as_slice() {
         Ok(flat) => Cow::Borrowed(bytemuck::cast_slice::<f64, [f64; 2]>(flat)),
@@ -333,7 +342,7 @@ fn signals(names: Option<Vec<String>>) -> PyResult<Signals> {
     }
 }
 
-fn points(a: Option<PyArrayLike1<'_, f64, AllowTypeChange>>) -> PyResult<Vec<f64>> {
+fn points(a: Option<Array1<'_, f64>>) -> PyResult<Vec<f64>> {
     if let Some(a) = &a {
         limits::sized("points", a.as_array().len() as u128, 8)?;
     }
@@ -420,9 +429,9 @@ impl Twin {
     fn run_voltages<'py>(
         &mut self,
         py: Python<'py>,
-        voltages: PyArrayLike2<'py, f64, AllowTypeChange>,
-        points: Option<PyArrayLike1<'py, f64, AllowTypeChange>>,
-        signals: Option<Vec<String>>,
+        voltages: Array2<'py, f64>,
+        points: Option<Array1<'py, f64>>,
+        #[pyo3(from_py_with = limits::optional_names)] signals: Option<Vec<String>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let v = rows2(&voltages, "voltages", None)?;
         let p = self::points(points)?;
@@ -442,11 +451,11 @@ impl Twin {
     fn run_prescribed<'py>(
         &mut self,
         py: Python<'py>,
-        theta: PyArrayLike2<'py, f64, AllowTypeChange>,
-        rate: Option<PyArrayLike2<'py, f64, AllowTypeChange>>,
-        accel: Option<PyArrayLike2<'py, f64, AllowTypeChange>>,
-        points: Option<PyArrayLike1<'py, f64, AllowTypeChange>>,
-        signals: Option<Vec<String>>,
+        theta: Array2<'py, f64>,
+        rate: Option<Array2<'py, f64>>,
+        accel: Option<Array2<'py, f64>>,
+        points: Option<Array1<'py, f64>>,
+        #[pyo3(from_py_with = limits::optional_names)] signals: Option<Vec<String>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let th = rows2(&theta, "theta", None)?;
         let t = th.len();
@@ -485,7 +494,11 @@ impl Twin {
         py: Python<'py>,
         s: f64,
     ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
-        let p = self.plant.point_position(s).map_err(errors::twin)?;
+        let s = errors::finite("s", s)?;
+        let p = self
+            .plant
+            .point_position(s)
+            .map_err(|e| errors::for_argument("s", errors::twin(e)))?;
         Ok(p.to_vec().into_pyarray(py))
     }
 
@@ -497,7 +510,7 @@ impl Twin {
         n: usize,
     ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
         if n < 2 {
-            return Err(input("beam_shape needs at least 2 points"));
+            return Err(input(format!("n must be at least 2 points, got {n}")));
         }
         limits::sized("n", n as u128, 24)?;
         let l = self.plant.config().beam.length_m;
@@ -516,11 +529,20 @@ impl Twin {
     fn set_deflection(
         &mut self,
         plane: usize,
-        q: PyArrayLike1<'_, f64, AllowTypeChange>,
-        qd: PyArrayLike1<'_, f64, AllowTypeChange>,
+        q: Array1<'_, f64>,
+        qd: Array1<'_, f64>,
     ) -> PyResult<()> {
-        limits::sized("q", q.as_array().len() as u128, 8)?;
-        limits::sized("qd", qd.as_array().len() as u128, 8)?;
+        let plane = errors::plane(plane)?;
+        let n = self.plant.dofs_per_plane();
+        for (name, a) in [("q", &q), ("qd", &qd)] {
+            let a = a.as_array();
+            if a.len() != n || !a.iter().all(|x| x.is_finite()) {
+                return Err(input(format!(
+                    "{name} must be {n} finite coordinates (dofs_per_plane), got {} values",
+                    a.len()
+                )));
+            }
+        }
         let (q, qd) = (q.as_array().to_vec(), qd.as_array().to_vec());
         self.plant
             .set_deflection(plane, &q, &qd)
@@ -534,6 +556,7 @@ impl Twin {
         plane: usize,
         force_n: f64,
     ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
+        let (plane, force_n) = (errors::plane(plane)?, errors::finite("force_n", force_n)?);
         let q = self
             .plant
             .tip_load_deflection(plane, force_n)
@@ -549,9 +572,13 @@ impl Twin {
     /// Strike the beam: a transverse impulse (N s) at `arc_length_m` in `plane` (0 azimuth,
     /// 1 attitude), taken with the base held; the motors are left at rest.
     fn apply_impulse(&mut self, plane: usize, arc_length_m: f64, impulse_n_s: f64) -> PyResult<()> {
+        let plane = errors::plane(plane)?;
+        let impulse_n_s = errors::finite("impulse_n_s", impulse_n_s)?;
+        let arc_length_m = errors::finite("arc_length_m", arc_length_m)?;
+        // What is left to refuse is where the impulse is.
         self.plant
             .apply_impulse(plane, arc_length_m, impulse_n_s)
-            .map_err(errors::twin)
+            .map_err(|e| errors::for_argument("arc_length_m", errors::twin(e)))
     }
 
     /// Run the engine on the twin, tick by tick, through the robot's runner on a simulated
@@ -574,10 +601,10 @@ impl Twin {
         seconds: Option<f64>,
         engine: Option<PyRefMut<'py, run::Engine>>,
         reference: Option<&Bound<'py, PyAny>>,
-        mode_switches: Option<Vec<(u64, String)>>,
+        #[pyo3(from_py_with = limits::mode_switches)] mode_switches: Option<Vec<(u64, String)>>,
         explore: bool,
-        points: Option<PyArrayLike1<'py, f64, AllowTypeChange>>,
-        truth: Option<Vec<String>>,
+        points: Option<Array1<'py, f64>>,
+        #[pyo3(from_py_with = limits::optional_names)] truth: Option<Vec<String>>,
         log: Option<PathBuf>,
         prefix: Option<String>,
     ) -> PyResult<run::Run> {
@@ -700,12 +727,13 @@ fn record_size(argument: &str, ticks: u64, signals: &Signals, points: usize) -> 
     let per_tick = antenna_hw::protocol::state::AntennaState::SIZE as u128
         + signals.bytes_per_tick() as u128
         + 24 * points as u128;
-    limits::sized(
-        &format!("{argument} ({ticks} ticks)"),
-        ticks as u128,
-        per_tick,
-    )
-    .map(|_| ())
+    // The record grows with the ticks and with the points: the error names both.
+    let what = if points > 0 {
+        format!("{argument} ({ticks} ticks) with points ({points})")
+    } else {
+        format!("{argument} ({ticks} ticks)")
+    };
+    limits::sized(&what, ticks as u128, per_tick).map(|_| ())
 }
 
 /// What can stop a run before it starts, inside the released GIL.
@@ -748,13 +776,18 @@ fn coupling_torques<'py>(
         // The float copy numpy may make, and the result.
         limits::sized("torque_nm", size, 8 + 8)?;
     }
-    let a = np.call_method1("asarray", (torque_nm, "float64"))?;
+    let a = np
+        .call_method1("asarray", (torque_nm, "float64"))
+        .map_err(|e| errors::for_argument("torque_nm", e))?;
     let single = a.getattr("ndim")?.extract::<usize>()? == 1;
+    if single && a.getattr("size")?.extract::<usize>()? != 3 {
+        return Err(input("torque_nm must have shape (n, 3) or (3,)"));
+    }
     let rows: numpy::PyReadonlyArray2<'_, f64> = a
         .call_method1("reshape", ((-1i64, 3i64),))
-        .map_err(|_| input("torques must have shape (n, 3) or (3,)"))?
+        .map_err(|_| input("torque_nm must have shape (n, 3) or (3,)"))?
         .extract()
-        .map_err(|_| input("torques must have shape (n, 3) or (3,)"))?;
+        .map_err(|_| input("torque_nm must have shape (n, 3) or (3,)"))?;
     let v = rows.as_array();
     let mut out = Vec::with_capacity(2 * v.nrows());
     for r in v.rows() {
@@ -770,13 +803,13 @@ fn coupling_torques<'py>(
 #[pyfunction]
 fn world_to_rotated<'py>(
     py: Python<'py>,
-    theta_rad: PyArrayLike2<'py, f64, AllowTypeChange>,
-    world: PyArrayLike2<'py, f64, AllowTypeChange>,
+    theta_rad: Array2<'py, f64>,
+    world: Array2<'py, f64>,
 ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
     let (theta, world) = (theta_rad.as_array(), world.as_array());
     if theta.ncols() != 2 || world.ncols() != 3 || theta.nrows() != world.nrows() {
         return Err(input(format!(
-            "angles must have shape (n, 2) and vectors (n, 3), got {:?} and {:?}",
+            "theta_rad must have shape (n, 2) and world (n, 3), got {:?} and {:?}",
             theta.shape(),
             world.shape()
         )));
@@ -833,7 +866,7 @@ fn point_to_point<'py>(
     start: f64,
     end: f64,
     duration: f64,
-    times: PyArrayLike1<'py, f64, AllowTypeChange>,
+    times: Array1<'py, f64>,
 ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
     let m = antenna_core::trajectory::PointToPoint::new(start, end, duration)
         .map_err(errors::trajectory)?;

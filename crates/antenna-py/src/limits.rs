@@ -3,7 +3,8 @@
 //! fails aborts the interpreter and a stack that overflows kills it: neither can be caught, so
 //! each size an argument sets is checked here first, naming the argument.
 
-use pyo3::PyResult;
+use numpy::{AllowTypeChange, Element, PyArray, PyArrayLike};
+use pyo3::prelude::*;
 
 use crate::errors::{self, Class, input};
 
@@ -21,6 +22,101 @@ pub(crate) const MAX_CONFIG_VALUES: usize = 1 << 20;
 
 /// The most samples a timing takes: ten seconds of the slowest filter, well past a median.
 pub(crate) const MAX_TIMED_SAMPLES: usize = 10_000_000;
+
+/// The most values an array argument is converted from (a list, or an array of another dtype):
+/// numpy's `PyArrayLike` copies a 1-D one through a `Vec` sized by its length, which aborts the
+/// interpreter when the allocation fails, and takes minutes for a billion Python floats. An
+/// array of the engine's dtype is used in place and not bounded here (what is made of it is).
+pub(crate) const MAX_CONVERTED_VALUES: u128 = 1 << 27;
+
+/// An array argument as numpy's `PyArrayLike` (any array-like, converted to `T` if need be),
+/// with the number of values to convert checked first: a `TooLargeError` past
+/// [`MAX_CONVERTED_VALUES`] (pyo3 notes the argument's name on it).
+pub(crate) struct ArrayArg<'py, T: Element, D: numpy::ndarray::Dimension>(
+    pub PyArrayLike<'py, T, D, AllowTypeChange>,
+);
+
+pub(crate) type Array1<'py, T> = ArrayArg<'py, T, numpy::Ix1>;
+pub(crate) type Array2<'py, T> = ArrayArg<'py, T, numpy::Ix2>;
+
+impl<'py, T: Element, D: numpy::ndarray::Dimension> std::ops::Deref for ArrayArg<'py, T, D> {
+    type Target = PyArrayLike<'py, T, D, AllowTypeChange>;
+
+    fn deref(&self) -> &Self::Target {
+        &self.0
+    }
+}
+
+impl<'a, 'py, T, D> FromPyObject<'a, 'py> for ArrayArg<'py, T, D>
+where
+    T: Element + 'py,
+    D: numpy::ndarray::Dimension + 'py,
+    Vec<T>: FromPyObject<'a, 'py>,
+{
+    type Error = PyErr;
+
+    fn extract(ob: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        if ob.cast::<PyArray<T, D>>().is_err() {
+            // An ndarray's values, else a sequence's length (a list of rows: its rows).
+            let values = ob
+                .getattr(pyo3::intern!(ob.py(), "size"))
+                .and_then(|s| s.extract::<u128>())
+                .or_else(|_| ob.len().map(|n| n as u128));
+            if let Ok(n) = values
+                && n > MAX_CONVERTED_VALUES
+            {
+                return Err(errors::new_err(
+                    Class::TooLarge,
+                    format!(
+                        "{n} values to convert (a list, or an array of another dtype): at most \
+                         {MAX_CONVERTED_VALUES} are; an array of {} is used as it is",
+                        std::any::type_name::<T>()
+                    ),
+                ));
+            }
+        }
+        PyArrayLike::extract(ob).map(Self)
+    }
+}
+
+/// The length of a list argument (a Python sequence), checked against `max` before pyo3
+/// allocates a `Vec` of the length the sequence claims.
+fn short_enough(value: &Bound<'_, PyAny>, max: usize) -> PyResult<()> {
+    match value.len() {
+        Ok(n) if n > max => Err(input(format!("{n} values; at most {max} are taken"))),
+        _ => Ok(()),
+    }
+}
+
+/// A polynomial's coefficients (`from_py_with`): no model in doubles has more.
+pub(crate) fn coefficients(value: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    short_enough(value, antenna_core::lti::MAX_DEGREE + 1)?;
+    value.extract()
+}
+
+/// A list of names (signals, truth fields; `from_py_with`): no recording has a thousand.
+pub(crate) fn names(value: &Bound<'_, PyAny>) -> PyResult<Vec<String>> {
+    short_enough(value, 1024)?;
+    value.extract()
+}
+
+/// [`names`], or None for None.
+pub(crate) fn optional_names(value: &Bound<'_, PyAny>) -> PyResult<Option<Vec<String>>> {
+    if value.is_none() {
+        return Ok(None);
+    }
+    names(value).map(Some)
+}
+
+/// A run's mode switches, (tick, mode) pairs (`from_py_with`), or None for None: one a tick of
+/// a day's run at most.
+pub(crate) fn mode_switches(value: &Bound<'_, PyAny>) -> PyResult<Option<Vec<(u64, String)>>> {
+    if value.is_none() {
+        return Ok(None);
+    }
+    short_enough(value, 1 << 27)?;
+    value.extract().map(Some)
+}
 
 /// `count` items of `bytes_each` bytes made for `argument`: `count` as a usize, or a
 /// TooLargeError naming the argument when they would take more than [`MAX_RESULT_BYTES`].
