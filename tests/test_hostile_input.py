@@ -133,3 +133,51 @@ def test_check_refuses_what_a_run_would_refuse_with_the_key() -> None:
         with pytest.raises(antenna.ConfigError) as e:
             antenna.Config().updated(overrides)
         assert e.value.key == key, (overrides, e.value)
+
+
+@pytest.mark.parametrize(
+    ("call", "argument"),
+    [
+        # numpy's PyArrayLike copied a 1-D argument of another dtype through a Vec of its length.
+        ("antenna.ContactDetector().run(np.broadcast_to(1.0, (10**12,)), *[np.zeros((1, 2))] * 3)", "tick"),
+        ("antenna.zoh(np.broadcast_to(1.0, (10**12,)), [1.0, 3.0], 1e-3)", "num"),
+        ("antenna.Twin().run(seconds=0.01, mode_switches=np.broadcast_to(1, (10**12,)))", "mode_switches"),
+    ],
+)
+def test_a_huge_argument_to_convert_is_refused_by_its_count_not_copied(call: str, argument: str) -> None:
+    done = _in_a_child(
+        call,
+        "antenna.AntennaError",
+        'print("refused:", type(e).__name__, " ".join(getattr(e, "__notes__", [])), e)',
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.startswith("refused:"), done.stdout
+    assert f"while processing '{argument}'" in done.stdout, done.stdout
+
+
+def test_a_refusal_names_the_argument_it_stems_from() -> None:
+    twin = antenna.Twin()
+    cases = [
+        (lambda: twin.point_position(float("nan")), "s"),
+        (lambda: twin.apply_impulse(0, 7.0, 1e-4), "arc_length_m"),
+        (lambda: twin.tip_load_deflection(3, 0.01), "plane"),
+        (lambda: antenna.design_eq7(0.55, float("inf"), 20.0), "phase_margin_deg"),
+        (lambda: antenna.tustin([1.0], [1.0, 3.0], 1e-3, prewarp_rad_s=1e9), "prewarp_rad_s"),
+        (lambda: antenna.tustin([1.0, 2.0, 3.0], [1.0, 3.0], 1e-3), "num, den"),
+        (lambda: antenna.coupling_torques(np.zeros(0)), "torque_nm"),
+        (lambda: antenna.joint_move([0, 0], [0.1, float("nan")], 1.0, ticks=3), "end"),
+        (lambda: twin.run_voltages(np.array([[0.0, 0.0], [np.nan, 0.0]])), "voltages"),
+    ]
+    for call, argument in cases:
+        with pytest.raises(antenna.InputError) as e:
+            call()
+        said = " ".join([str(e.value), *getattr(e.value, "__notes__", [])])
+        assert argument in said, (argument, said)
+
+
+def test_a_zero_order_hold_longer_than_its_exponential_takes_is_refused_not_looped() -> None:
+    done = _in_a_child(
+        "antenna.zoh([1.0], [1.0, 3.0], 2.5e41)", "antenna.InputError", 'print("refused:", e.__notes__, e)'
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "sample_time_s" in done.stdout and "too long" in done.stdout, done.stdout

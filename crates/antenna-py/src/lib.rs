@@ -279,11 +279,20 @@ fn recording_to_dict<'py>(py: Python<'py>, rec: Recording) -> PyResult<Bound<'py
 }
 
 /// The recording as a dict, or the run's error carrying the recording of the ticks before it.
+/// `rows`: the arguments the batch's rows came from, which a bad row's error notes.
 fn finish_run<'py>(
     py: Python<'py>,
     (rec, result): (Recording, Result<(), antenna_twin::TwinError>),
+    rows: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
-    dict_or_stopped(py, recording_to_dict(py, rec)?, result)
+    let bad_row = matches!(&result, Err(e) if errors::twin_class(e) == Class::Input);
+    dict_or_stopped(py, recording_to_dict(py, rec)?, result).map_err(|e| {
+        if bad_row {
+            errors::for_argument(rows, e)
+        } else {
+            e
+        }
+    })
 }
 
 /// `dict` when the run went through, else the run's error carrying `dict` as its recording.
@@ -308,22 +317,15 @@ fn dict_or_stopped<'py>(
 fn rows2<'a>(
     a: &'a Array2<'_, f64>,
     name: &str,
-    ticks: Option<usize>,
+    like_theta: Option<usize>,
 ) -> PyResult<Cow<'a, [[f64; 2]]>> {
     let v = a.as_array();
-    if v.ncols() != 2 || ticks.is_some_and(|t| t != v.nrows()) {
+    if v.ncols() != 2 || like_theta.is_some_and(|t| t != v.nrows()) {
+        let ticks = like_theta.map_or("ticks".into(), |t| format!("{t}, as theta"));
         return Err(input(format!(
-            "{name} must have shape (ticks, 2), got {:?}",
+            "{name} must have shape ({ticks}, 2), got {:?}",
             v.shape()
         )));
-    }
-    if let Some((k, _)) = v
-        .rows()
-        .into_iter()
-        .enumerate()
-        .find(|(_, r)| !r.iter().all(|x| x.is_finite()))
-    {
-        return Err(input(format!("{name}: row {k} is not finite")));
     }
     Ok(match a.as_slice() {
         Ok(flat) => Cow::Borrowed(bytemuck::cast_slice::<f64, [f64; 2]>(flat)),
@@ -439,7 +441,7 @@ impl Twin {
         record_size("voltages", v.len() as u64, &signals, p.len())?;
         let plant = &mut self.plant;
         let outcome = py.detach(|| plant.run(Batch::Voltages(&v), &p, signals));
-        finish_run(py, outcome)
+        finish_run(py, outcome, "voltages")
     }
 
     /// Run one tick per row with the motor motion imposed: angles (ticks, 2), and optionally
@@ -485,7 +487,7 @@ impl Twin {
             accel: &accel,
         };
         let outcome = py.detach(|| plant.run(batch, &p, signals));
-        finish_run(py, outcome)
+        finish_run(py, outcome, "theta, rate, accel")
     }
 
     /// World position of the point at arc length `s` (m, clamped to the beam).

@@ -90,8 +90,14 @@ fn short_enough(value: &Bound<'_, PyAny>, max: usize) -> PyResult<()> {
 
 /// A polynomial's coefficients (`from_py_with`): no model in doubles has more.
 pub(crate) fn coefficients(value: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
-    short_enough(value, antenna_core::lti::MAX_DEGREE + 1)?;
-    value.extract()
+    let max = antenna_core::lti::MAX_DEGREE;
+    match value.len() {
+        Ok(n) if n > max + 1 => Err(input(format!(
+            "{n} coefficients: degree {} exceeds the {max} a model in doubles keeps",
+            n - 1
+        ))),
+        _ => value.extract(),
+    }
 }
 
 /// A list of names (signals, truth fields; `from_py_with`): no recording has a thousand.
