@@ -49,14 +49,18 @@ def main() -> int:
         )
         declared = package.get("rust_version") or "0"
         if version_key(declared) != version_key(needed[0]):
-            problems.append(f"{name} declares rust-version {declared}; its dependencies need {needed[0]} ({needed[1][0]})")
+            problems.append(
+                f"{name} declares rust-version {declared}; its dependencies need {needed[0]} ({needed[1][0]})"
+            )
         for banned in ISOLATED.get(name, ()):
             if any(n == banned for n, _ in deps):
                 problems.append(f"{name} depends on {banned}, which belongs to antenna-hw")
     for p in problems:
         print(f"check_crates: {p}", file=sys.stderr)
     if not problems:
-        print(f"check_crates: {len(members)} crates: rust-version as their dependencies need; core and twin free of I/O")
+        print(
+            f"check_crates: {len(members)} crates: rust-version as their dependencies need; core and twin free of I/O"
+        )
     return 1 if problems else 0
 
 

@@ -62,9 +62,7 @@ def table(report: dict[str, Any]) -> str:
     ]
     for name, c in rows(report):
         lost = f"{c['states_lost']} (of {c['states_recoverable']:,})" if "states_lost" in c else ""
-        lines.append(
-            f"| {name} | {c['inputs']:,} | {c['crashes']} | {c['hangs']} | {c['unclear_errors']} | {lost} |"
-        )
+        lines.append(f"| {name} | {c['inputs']:,} | {c['crashes']} | {c['hangs']} | {c['unclear_errors']} | {lost} |")
     return "\n".join(lines)
 
 
@@ -85,7 +83,15 @@ def main(argv: list[str] | None = None) -> int:
         stale.unlink(missing_ok=True)
     seconds, seed_arg = str(args.seconds), str(seed)
     rust = subprocess.Popen(
-        [str(ROOT / "target/release/examples/fuzz"), "--seconds", seconds, "--seed", seed_arg, "--json", str(rust_json)],
+        [
+            str(ROOT / "target/release/examples/fuzz"),
+            "--seconds",
+            seconds,
+            "--seed",
+            seed_arg,
+            "--json",
+            str(rust_json),
+        ],
         stdout=subprocess.DEVNULL,
     )
     python = subprocess.Popen(

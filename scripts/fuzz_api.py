@@ -62,10 +62,35 @@ def _hostile_scalars() -> list[Any]:
     import numpy as np
 
     return [
-        None, 0, -1, -0.0, nan, math.inf, -math.inf, 1e300, -1e300, 1e-300, 2**63, 2**64,
-        -(2**63) - 1, 10**12, 2**62, True, "1", "", [], [1.0], {}, object(), b"\x00", 1 + 1j,
-        np.float32("nan"), np.int64(-1), np.uint64(2**64 - 1), np.float64(1e308) * 10,
-    ]  # fmt: skip
+        None,
+        0,
+        -1,
+        -0.0,
+        nan,
+        math.inf,
+        -math.inf,
+        1e300,
+        -1e300,
+        1e-300,
+        2**63,
+        2**64,
+        -(2**63) - 1,
+        10**12,
+        2**62,
+        True,
+        "1",
+        "",
+        [],
+        [1.0],
+        {},
+        object(),
+        b"\x00",
+        1 + 1j,
+        np.float32("nan"),
+        np.int64(-1),
+        np.uint64(2**64 - 1),
+        np.float64(1e308) * 10,
+    ]
 
 
 def _hostile_arrays(rng: random.Random, valid: Any) -> list[Any]:
@@ -76,11 +101,22 @@ def _hostile_arrays(rng: random.Random, valid: Any) -> list[Any]:
         a = a.reshape(1)
     huge = (10**9,) + a.shape[1:]
     out: list[Any] = [
-        a.T, a[..., None], a.reshape(-1), a[:0], np.full_like(a, np.nan), np.full_like(a, np.inf),
-        a.astype(object), a.astype(complex), a.astype(np.float32), a.astype(np.int8), a[::2],
-        np.zeros(a.shape + (2,)), np.zeros(()), np.array(["x"] * max(a.size, 1)),
+        a.T,
+        a[..., None],
+        a.reshape(-1),
+        a[:0],
+        np.full_like(a, np.nan),
+        np.full_like(a, np.inf),
+        a.astype(object),
+        a.astype(complex),
+        a.astype(np.float32),
+        a.astype(np.int8),
+        a[::2],
+        np.zeros(a.shape + (2,)),
+        np.zeros(()),
+        np.array(["x"] * max(a.size, 1)),
         np.broadcast_to(a.reshape(-1)[:1] if a.size else np.zeros(1), (10**12,)),
-    ]  # fmt: skip
+    ]
     if a.ndim >= 1 and a.size:
         out.append(np.broadcast_to(a[:1], huge))
         rows = a.tolist()
@@ -196,14 +232,27 @@ def _calls() -> list[Call]:
             lambda: {"start": 0.0, "end": 0.1, "duration": 1.0, "times": np.linspace(0, 1, 20)},
         ),
         Call("Twin", lambda a: antenna.Twin(**a), lambda: {"config": c()}),
-        Call("Twin.run_voltages", lambda a: antenna.Twin().run_voltages(**a), lambda: {
-            "voltages": volts(), "points": np.array([0.2, 0.5]), "signals": ["theta_rad", "coupling_torque_nm"]}),  # fmt: skip
-        Call("Twin.run_prescribed", lambda a: antenna.Twin().run_prescribed(**a), lambda: {
-            "theta": enc(), "rate": enc(), "accel": enc(), "points": np.array([0.5])}),  # fmt: skip
+        Call(
+            "Twin.run_voltages",
+            lambda a: antenna.Twin().run_voltages(**a),
+            lambda: {
+                "voltages": volts(),
+                "points": np.array([0.2, 0.5]),
+                "signals": ["theta_rad", "coupling_torque_nm"],
+            },
+        ),
+        Call(
+            "Twin.run_prescribed",
+            lambda a: antenna.Twin().run_prescribed(**a),
+            lambda: {"theta": enc(), "rate": enc(), "accel": enc(), "points": np.array([0.5])},
+        ),
         Call("Twin.point_position", lambda a: antenna.Twin().point_position(**a), lambda: {"s": 0.5}),
         Call("Twin.beam_shape", lambda a: antenna.Twin().beam_shape(**a), lambda: {"n": 20}),
-        Call("Twin.set_deflection", lambda a: antenna.Twin().set_deflection(**a), lambda: {
-            "plane": 0, "q": np.full(_dofs(), 1e-3), "qd": np.zeros(_dofs())}),  # fmt: skip
+        Call(
+            "Twin.set_deflection",
+            lambda a: antenna.Twin().set_deflection(**a),
+            lambda: {"plane": 0, "q": np.full(_dofs(), 1e-3), "qd": np.zeros(_dofs())},
+        ),
         Call(
             "Twin.tip_load_deflection",
             lambda a: antenna.Twin().tip_load_deflection(**a),
@@ -214,9 +263,16 @@ def _calls() -> list[Call]:
             lambda a: antenna.Twin().apply_impulse(**a),
             lambda: {"plane": 0, "arc_length_m": 0.5, "impulse_n_s": 1e-4},
         ),
-        Call("Twin.run", lambda a: antenna.Twin().run(**a), lambda: {
-            "reference": ref(), "mode_switches": [(5, "motor_only")], "points": np.array([0.5]),
-            "truth": ["theta_rad"]}),  # fmt: skip
+        Call(
+            "Twin.run",
+            lambda a: antenna.Twin().run(**a),
+            lambda: {
+                "reference": ref(),
+                "mode_switches": [(5, "motor_only")],
+                "points": np.array([0.5]),
+                "truth": ["theta_rad"],
+            },
+        ),
         Call("Twin.run(seconds)", lambda a: antenna.Twin().run(**a), lambda: {"seconds": 0.01}),
         Call("coupling_torques", lambda a: antenna.coupling_torques(**a), lambda: {"torque_nm": vec()}),
         Call(
@@ -225,52 +281,119 @@ def _calls() -> list[Call]:
             lambda: {"theta_rad": enc(), "world": vec()},
         ),
         Call("Controller", lambda a: antenna.Controller(**a), lambda: {"config": c()}),
-        Call("Controller.mode", lambda a: setattr(antenna.Controller(), "mode", a["mode"]), lambda: {
-            "mode": "motor_only"}),  # fmt: skip
-        Call("Controller.start_at", lambda a: antenna.Controller().start_at(**a), lambda: {
-            "theta": np.zeros(2)}),  # fmt: skip
-        Call("Controller.step", lambda a: antenna.Controller().step(**a), lambda: {
-            "reference": np.zeros((2, 3)), "encoder_rad": np.zeros(2), "coupling_torque_nm": np.zeros(2)}),  # fmt: skip
+        Call(
+            "Controller.mode",
+            lambda a: setattr(antenna.Controller(), "mode", a["mode"]),
+            lambda: {"mode": "motor_only"},
+        ),
+        Call("Controller.start_at", lambda a: antenna.Controller().start_at(**a), lambda: {"theta": np.zeros(2)}),
+        Call(
+            "Controller.step",
+            lambda a: antenna.Controller().step(**a),
+            lambda: {"reference": np.zeros((2, 3)), "encoder_rad": np.zeros(2), "coupling_torque_nm": np.zeros(2)},
+        ),
         Call("Controller.inner_gains", lambda a: antenna.Controller().inner_gains(**a), lambda: {"axis": 1}),
-        Call("Controller.inner_discrete", lambda a: antenna.Controller().inner_discrete(**a), lambda: {
-            "axis": 0}),  # fmt: skip
-        Call("Controller.time_ticks", lambda a: antenna.Controller().time_ticks(**a), lambda: {
-            "reference": ref(), "encoder_rad": enc(), "coupling_torque_nm": torque2()}),  # fmt: skip
+        Call("Controller.inner_discrete", lambda a: antenna.Controller().inner_discrete(**a), lambda: {"axis": 0}),
+        Call(
+            "Controller.time_ticks",
+            lambda a: antenna.Controller().time_ticks(**a),
+            lambda: {"reference": ref(), "encoder_rad": enc(), "coupling_torque_nm": torque2()},
+        ),
         Call("inner_loop_gains", lambda a: antenna.inner_loop_gains(**a), lambda: {"config": c(), "axis": 0}),
-        Call("outer_loop_analysis", lambda a: antenna.outer_loop_analysis(**a), lambda: {
-            "controller": dict(lag), "plant": "paper"}),  # fmt: skip
-        Call("open_loop_response", lambda a: antenna.open_loop_response(**a), lambda: {
-            "omegas": np.logspace(0, 3, 10), "controller": dict(lag)}),  # fmt: skip
-        Call("frequency_grid", lambda a: antenna.frequency_grid(**a), lambda: {
-            "low": 1.0, "high": 100.0, "points": 20}),  # fmt: skip
-        Call("design_eq7", lambda a: antenna.design_eq7(**a), lambda: {
-            "order": 0.55, "phase_margin_deg": 120.0, "crossover_rad_s": 20.0}),  # fmt: skip
+        Call(
+            "outer_loop_analysis",
+            lambda a: antenna.outer_loop_analysis(**a),
+            lambda: {"controller": dict(lag), "plant": "paper"},
+        ),
+        Call(
+            "open_loop_response",
+            lambda a: antenna.open_loop_response(**a),
+            lambda: {"omegas": np.logspace(0, 3, 10), "controller": dict(lag)},
+        ),
+        Call(
+            "frequency_grid", lambda a: antenna.frequency_grid(**a), lambda: {"low": 1.0, "high": 100.0, "points": 20}
+        ),
+        Call(
+            "design_eq7",
+            lambda a: antenna.design_eq7(**a),
+            lambda: {"order": 0.55, "phase_margin_deg": 120.0, "crossover_rad_s": 20.0},
+        ),
         Call("integer_equivalent", lambda a: antenna.integer_equivalent(**a), lambda: {"controller": dict(lag)}),
-        Call("fractional_discretisation", lambda a: antenna.fractional_discretisation(**a), lambda: {
-            "method": "oustaloup", "controller": dict(lag), "sample_time_s": 1e-3, "memory": 100,
-            "band_low_rad_s": 0.1, "band_high_rad_s": 300.0, "omegas": np.logspace(-1, 2, 5),
-            "time_samples": 0}),  # fmt: skip
-        Call("tustin", lambda a: antenna.tustin(**a), lambda: {
-            "num": [1.0, 2.0], "den": [1.0, 3.0], "sample_time_s": 1e-3, "prewarp_rad_s": 10.0}),  # fmt: skip
+        Call(
+            "fractional_discretisation",
+            lambda a: antenna.fractional_discretisation(**a),
+            lambda: {
+                "method": "oustaloup",
+                "controller": dict(lag),
+                "sample_time_s": 1e-3,
+                "memory": 100,
+                "band_low_rad_s": 0.1,
+                "band_high_rad_s": 300.0,
+                "omegas": np.logspace(-1, 2, 5),
+                "time_samples": 0,
+            },
+        ),
+        Call(
+            "tustin",
+            lambda a: antenna.tustin(**a),
+            lambda: {"num": [1.0, 2.0], "den": [1.0, 3.0], "sample_time_s": 1e-3, "prewarp_rad_s": 10.0},
+        ),
         Call("zoh", lambda a: antenna.zoh(**a), lambda: {"num": [1.0], "den": [1.0, 3.0], "sample_time_s": 1e-3}),
-        Call("joint_move", lambda a: antenna.joint_move(**a), lambda: {
-            "start": np.zeros(2), "end": np.full(2, 0.1), "duration": 0.01, "ticks": 20,
-            "start_time_s": 0.0, "tick_s": 1e-3}),  # fmt: skip
-        Call("BeamPositionEstimator", lambda a: antenna.BeamPositionEstimator(**a), lambda: {
-            "config": c(), "model": "first_mode", "gravity_coefficient": 0.5}),  # fmt: skip
-        Call("BeamPositionEstimator.estimate", lambda a: _estimator().estimate(**a), lambda: {
-            "x": 0.5, "motor_angles_rad": enc(), "coupling_torque_nm": torque2()}),  # fmt: skip
+        Call(
+            "joint_move",
+            lambda a: antenna.joint_move(**a),
+            lambda: {
+                "start": np.zeros(2),
+                "end": np.full(2, 0.1),
+                "duration": 0.01,
+                "ticks": 20,
+                "start_time_s": 0.0,
+                "tick_s": 1e-3,
+            },
+        ),
+        Call(
+            "BeamPositionEstimator",
+            lambda a: antenna.BeamPositionEstimator(**a),
+            lambda: {"config": c(), "model": "first_mode", "gravity_coefficient": 0.5},
+        ),
+        Call(
+            "BeamPositionEstimator.estimate",
+            lambda a: _estimator().estimate(**a),
+            lambda: {"x": 0.5, "motor_angles_rad": enc(), "coupling_torque_nm": torque2()},
+        ),
         Call("BeamPositionEstimator.shape_terms", lambda a: _estimator().shape_terms(**a), lambda: {"x": 0.5}),
-        Call("ContactDetector", lambda a: antenna.ContactDetector(**a), lambda: {
-            "config": c(), "thresholds": [1e-3, 1e-3, 1e-3, 1e-3]}),  # fmt: skip
-        Call("ContactDetector.run", lambda a: antenna.ContactDetector().run(**a), lambda: {
-            "tick": np.arange(ticks), "encoder_rad": enc(), "torque_nm": vec(), "force_n": vec(),
-            "start": True}),  # fmt: skip
-        Call("ContactDetector.contact_point", lambda a: antenna.ContactDetector().contact_point(**a), lambda: {
-            "torque_nm": vec(), "force_n": vec(), "attitude_rad": np.zeros(ticks), "min_force_n": 0.02}),  # fmt: skip
-        Call("ContactDetector.time_ticks", lambda a: antenna.ContactDetector().time_ticks(**a), lambda: {
-            "estimator": _estimator(), "tick": np.arange(ticks), "encoder_rad": enc(), "torque_nm": vec(),
-            "force_n": vec()}),  # fmt: skip
+        Call(
+            "ContactDetector",
+            lambda a: antenna.ContactDetector(**a),
+            lambda: {"config": c(), "thresholds": [1e-3, 1e-3, 1e-3, 1e-3]},
+        ),
+        Call(
+            "ContactDetector.run",
+            lambda a: antenna.ContactDetector().run(**a),
+            lambda: {
+                "tick": np.arange(ticks),
+                "encoder_rad": enc(),
+                "torque_nm": vec(),
+                "force_n": vec(),
+                "start": True,
+            },
+        ),
+        Call(
+            "ContactDetector.contact_point",
+            lambda a: antenna.ContactDetector().contact_point(**a),
+            lambda: {"torque_nm": vec(), "force_n": vec(), "attitude_rad": np.zeros(ticks), "min_force_n": 0.02},
+        ),
+        Call(
+            "ContactDetector.time_ticks",
+            lambda a: antenna.ContactDetector().time_ticks(**a),
+            lambda: {
+                "estimator": _estimator(),
+                "tick": np.arange(ticks),
+                "encoder_rad": enc(),
+                "torque_nm": vec(),
+                "force_n": vec(),
+            },
+        ),
     ]
 
 

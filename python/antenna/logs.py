@@ -20,8 +20,8 @@ from __future__ import annotations
 import ctypes
 import json
 import os
-import stat
 import re
+import stat
 import zlib
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
