@@ -4,9 +4,8 @@
 //! error and the statistics, with exit status 1; the motors at zero, or the run saying they
 //! could not be stopped.
 
-use std::ffi::CStr;
 use std::net::UdpSocket;
-use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
+use std::os::fd::AsRawFd;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread;
@@ -18,6 +17,9 @@ use antenna_hw::drivers::serial_board::{BoardCommand, BoardState};
 
 mod common;
 use common::antenna;
+#[path = "../../antenna-hw/tests/pty/mod.rs"]
+mod pty;
+use pty::pty_pair as pty;
 
 fn temp(name: &str) -> std::path::PathBuf {
     common::temp("devices", name)
@@ -35,40 +37,6 @@ enum Turn {
     Duplicates,
     /// The board stops reading; its line fills.
     BoardStopsReading,
-}
-
-/// A pseudo-terminal: the master (raw, non-blocking), the slave (kept open) and its path.
-fn pty() -> (OwnedFd, OwnedFd, String) {
-    let (mut master, mut slave) = (0, 0);
-    let mut name = [0 as libc::c_char; 128];
-    // SAFETY: openpty writes two descriptors and the slave's name into valid buffers.
-    let r = unsafe {
-        libc::openpty(
-            &mut master,
-            &mut slave,
-            name.as_mut_ptr(),
-            std::ptr::null(),
-            std::ptr::null(),
-        )
-    };
-    assert_eq!(r, 0, "openpty: {}", std::io::Error::last_os_error());
-    // SAFETY: both were just opened and are owned here alone.
-    let (master, slave) = unsafe { (OwnedFd::from_raw_fd(master), OwnedFd::from_raw_fd(slave)) };
-    // SAFETY: plain termios and fcntl calls on valid descriptors.
-    unsafe {
-        for fd in [master.as_raw_fd(), slave.as_raw_fd()] {
-            let mut t: libc::termios = std::mem::zeroed();
-            libc::tcgetattr(fd, &mut t);
-            libc::cfmakeraw(&mut t);
-            libc::tcsetattr(fd, libc::TCSANOW, &t);
-            libc::fcntl(fd, libc::F_SETFL, libc::O_NONBLOCK);
-        }
-    }
-    // SAFETY: name is NUL-terminated by openpty.
-    let path = unsafe { CStr::from_ptr(name.as_ptr()) }
-        .to_string_lossy()
-        .into_owned();
-    (master, slave, path)
 }
 
 /// Write zeros (which a decoder skips) toward the board until the line takes no more.

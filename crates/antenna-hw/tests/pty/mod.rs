@@ -8,6 +8,14 @@ use std::time::Duration;
 
 /// The master (raw, non-blocking) and the slave's path; the slave stays open for the test.
 pub fn pty() -> (OwnedFd, String) {
+    let (master, slave, path) = pty_pair();
+    // Open for the rest of the test: the line stays up whoever else opens or closes it.
+    std::mem::forget(slave);
+    (master, path)
+}
+
+/// The master and the slave (both raw and non-blocking) and the slave's path.
+pub fn pty_pair() -> (OwnedFd, OwnedFd, String) {
     let (mut master, mut slave) = (0, 0);
     let mut name = [0 as libc::c_char; 128];
     // SAFETY: openpty writes the two descriptors and the slave's name into valid buffers.
@@ -21,22 +29,23 @@ pub fn pty() -> (OwnedFd, String) {
         )
     };
     assert_eq!(r, 0, "openpty: {}", std::io::Error::last_os_error());
-    // SAFETY: the master was just opened and is owned here; the slave is left open on purpose.
-    let master = unsafe { OwnedFd::from_raw_fd(master) };
-    let _ = slave;
-    // SAFETY: plain termios and fcntl calls on a valid descriptor.
+    // SAFETY: both were just opened and are owned here alone.
+    let (master, slave) = unsafe { (OwnedFd::from_raw_fd(master), OwnedFd::from_raw_fd(slave)) };
+    // SAFETY: plain termios and fcntl calls on valid descriptors.
     unsafe {
-        let mut t: libc::termios = std::mem::zeroed();
-        libc::tcgetattr(master.as_raw_fd(), &mut t);
-        libc::cfmakeraw(&mut t);
-        libc::tcsetattr(master.as_raw_fd(), libc::TCSANOW, &t);
-        libc::fcntl(master.as_raw_fd(), libc::F_SETFL, libc::O_NONBLOCK);
+        for fd in [master.as_raw_fd(), slave.as_raw_fd()] {
+            let mut t: libc::termios = std::mem::zeroed();
+            libc::tcgetattr(fd, &mut t);
+            libc::cfmakeraw(&mut t);
+            libc::tcsetattr(fd, libc::TCSANOW, &t);
+            libc::fcntl(fd, libc::F_SETFL, libc::O_NONBLOCK);
+        }
     }
     // SAFETY: name is NUL-terminated by openpty.
     let path = unsafe { CStr::from_ptr(name.as_ptr()) }
         .to_string_lossy()
         .into_owned();
-    (master, path)
+    (master, slave, path)
 }
 
 /// Write all of `bytes`, waiting while the pty's buffer is full.
