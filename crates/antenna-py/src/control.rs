@@ -95,8 +95,8 @@ fn axis(axis: usize) -> PyResult<usize> {
 
 fn pair(a: Array1<'_, f64>, name: &str) -> PyResult<[f64; 2]> {
     let v = a.as_array();
-    if v.len() != 2 || !v.iter().all(|x| x.is_finite()) {
-        return Err(input(format!("{name} needs 2 finite values, got {v}")));
+    if v.len() != 2 {
+        return Err(input(format!("{name} needs 2 values, got {}", v.len())));
     }
     Ok([v[0], v[1]])
 }
@@ -654,9 +654,17 @@ pub(crate) fn joint_move<'py>(
     errors::positive("tick_s", tick_s)?;
     errors::positive("duration", duration)?;
     errors::finite("start_time_s", start_time_s)?;
+    // A sensor's NaN is the controller's to fault on; a move's end points must be numbers.
+    let finite_pair = |a, name: &str| {
+        let p = pair(a, name)?;
+        match p.iter().all(|x| x.is_finite()) {
+            true => Ok(p),
+            false => Err(input(format!("{name} must be 2 finite angles, got {p:?}"))),
+        }
+    };
     let mv = JointMove::new(
-        pair(start, "start")?,
-        pair(end, "end")?,
+        finite_pair(start, "start")?,
+        finite_pair(end, "end")?,
         duration,
         start_time_s,
     )
