@@ -304,6 +304,22 @@ def test_a_damaged_log_is_read_by_python_as_by_rust_and_keeps_every_intact_chunk
     assert damaged >= 30
 
 
+def test_a_chunk_whose_opcode_reads_as_a_footer_is_skipped_by_python_as_by_rust(
+    twelve_chunks: Path, tmp_path: Path
+) -> None:
+    data = bytearray(twelve_chunks.read_bytes())
+    spans = _chunk_spans(bytes(data))
+    data[spans[3][0] + 153] ^= 0x10  # a chunk damaged
+    data[spans[4][0]] ^= 0x04  # the next one's opcode, 0x06, now a footer's 0x02
+    data[spans[-1][1] + 40] ^= 0x01  # and the summary lost
+    path = tmp_path / "footer-opcode.mcap"
+    path.write_bytes(bytes(data))
+    log = _same_reading(path)
+    assert log is not None and "misplaced_footer" in [d.kind for d in log.damaged]
+    later = read_log_bytes(bytes(twelve_chunks.read_bytes()[: spans[-1][1]]), tmp_path).states
+    assert log.states[-1].tobytes() == later[-1].tobytes(), "the chunks after it are read"
+
+
 def test_a_chunk_claiming_an_impossible_size_is_skipped_not_allocated(twelve_chunks: Path, tmp_path: Path) -> None:
     data = bytearray(twelve_chunks.read_bytes())
     a, _ = _chunk_spans(bytes(data))[2]

@@ -65,6 +65,8 @@ class DamagedRecord:
         names = {CHUNK: "a chunk", METADATA: "a metadata record", SCHEMA: "a schema record"}
         names |= {CHANNEL: "a channel record", MESSAGE: "a message record", FOOTER: "the summary"}
         names |= {DATA_END: "the data section"}
+        if self.kind == "misplaced_footer":
+            names[FOOTER] = f"a record of opcode {FOOTER:#04x}"
         if self.opcode is None:
             what = "the magic" if self.offset == 0 else "the end of the file"
         else:
@@ -570,9 +572,16 @@ class Walk:
                     continue
                 self.data_end = (at, int(_U32.unpack_from(body)[0]))
                 self.pos = None
-            elif opcode == FOOTER:
+            elif opcode == FOOTER and nxt + len(MAGIC) == len(self.data):
+                # The file's footer where the data section should go on: it ended unclosed.
                 self.pos = None
                 self.truncated = "the file ends before its data-end record"
+            elif opcode == FOOTER:
+                # Anywhere else, a damaged record (a chunk's opcode with a flipped bit, say).
+                reason = "a footer where the data section goes on (the file's is at its end)"
+                item = self.damaged(at, opcode, "misplaced_footer", reason)
+                if item is not None:
+                    yield item
             elif opcode in (SCHEMA, CHANNEL, MESSAGE, METADATA):
                 try:
                     record = parse(opcode, body)

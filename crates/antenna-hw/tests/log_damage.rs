@@ -77,6 +77,27 @@ fn a_log_with_one_flipped_bit_keeps_every_intact_chunk() {
 }
 
 #[test]
+fn a_chunk_whose_opcode_reads_as_a_footer_is_skipped_and_the_reading_goes_on() {
+    // The fuzz's case: one chunk damaged, the next one's opcode (0x06) flipped to a footer's
+    // (0x02), and the summary lost; the reading once ended there, dropping every later chunk.
+    let w = written("footer-opcode.mcap");
+    let mut bytes = w.bytes.clone();
+    bytes[w.chunks[3].span.start + DATA + 100] ^= 0x10;
+    bytes[w.chunks[4].span.start] ^= 0x04;
+    let summary = w.chunks.last().unwrap().span.end + 40;
+    bytes[summary] ^= 0x01;
+    let c = read(&bytes);
+    assert_eq!(sequences(&c), all_but(&w, &[3, 4]));
+    let misplaced = c
+        .damaged
+        .iter()
+        .find(|d| d.offset as usize == w.chunks[4].span.start)
+        .expect("the footer-looking chunk is reported");
+    assert_eq!(misplaced.reason, Damage::MisplacedFooter);
+    assert_eq!(misplaced.resumed_at, Some(w.chunks[5].span.start as u64));
+}
+
+#[test]
 fn a_chunk_claiming_an_impossible_size_is_skipped_without_allocating_it() {
     let w = written("huge-claim.mcap");
     let at = w.chunks[2].span.start;

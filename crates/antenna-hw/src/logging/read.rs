@@ -117,6 +117,8 @@ pub enum Damage {
     BadSummary(RecordError),
     #[error("the file does not end in a footer and the MCAP magic")]
     NoFooter,
+    #[error("a footer where the data section goes on (the file's is at its end)")]
+    MisplacedFooter,
     #[error(
         "the data section's CRC is {saved:#010x} but its bytes' is {calculated:#010x} (damage outside the chunks)"
     )]
@@ -158,6 +160,7 @@ impl Damage {
             Damage::SummaryCrc { .. } => "summary_crc",
             Damage::BadSummary(_) => "bad_summary",
             Damage::NoFooter => "no_footer",
+            Damage::MisplacedFooter => "misplaced_footer",
             Damage::DataSectionCrc { .. } => "data_section_crc",
         }
     }
@@ -186,6 +189,9 @@ impl DamagedRecord {
             Some(op::SCHEMA) => "a schema record".into(),
             Some(op::CHANNEL) => "a channel record".into(),
             Some(op::MESSAGE) => "a message record".into(),
+            Some(op::FOOTER) if self.reason == Damage::MisplacedFooter => {
+                format!("a record of opcode {:#04x}", op::FOOTER)
+            }
             Some(op::FOOTER) => "the summary".into(),
             Some(op::DATA_END) => "the data section".into(),
             Some(o) => format!("a record of opcode {o:#04x}"),
@@ -926,11 +932,17 @@ impl<'a> Iterator for Walk<'a> {
                     self.pos = None;
                     return None;
                 }
-                // The summary's footer where the data section should go on: it ended unclosed.
-                op::FOOTER => {
+                // The file's footer where the data section should go on: it ended unclosed.
+                op::FOOTER if next + mcap::MAGIC.len() == bytes.len() => {
                     self.pos = None;
                     self.truncated = Some(Truncation::NoDataEnd);
                     return None;
+                }
+                // Anywhere else, a damaged record (a chunk's opcode with a flipped bit, say).
+                op::FOOTER => {
+                    if let Some(item) = self.damaged(at, Some(opcode), Damage::MisplacedFooter) {
+                        return Some(item);
+                    }
                 }
                 op::SCHEMA | op::CHANNEL | op::MESSAGE | op::METADATA => {
                     match parse(opcode, body) {
