@@ -533,12 +533,15 @@ fn netft_loopback(rng: &mut StdRng) -> Check {
             server.send_to(&bytes, peer).map_err(|e| e.to_string())?;
             sent.push(bytes);
         }
-        // Read all that was sent, the loopback's delivery waited out at this simulated time.
+        // Read all that was sent, the loopback's delivery waited out at this simulated time,
+        // unless a poll faults first: a loaded machine delivers late, and a fault is final (it
+        // is judged by what the driver had read when it answered).
         let now_s = tick as f64 * TICK_S;
         let wait = Instant::now();
         let answer = loop {
             let a = ft.poll(now_s);
-            if ft.counts().datagrams() >= sent.len() as u64 || wait.elapsed() > HANG / 2 {
+            let all = ft.counts().datagrams() >= sent.len() as u64;
+            if a.is_err() || all || wait.elapsed() > HANG / 2 {
                 break a;
             }
             std::thread::sleep(Duration::from_micros(20));
