@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -354,3 +356,25 @@ def test_a_device_or_a_fifo_is_refused_as_no_log_without_reading_or_blocking(tmp
             read_log(path)
         with pytest.raises(antenna.LogError, match="not a regular file"):
             antenna.describe_log(path)
+
+
+def test_a_run_whose_log_fails_keeps_its_results_and_says_why(tmp_path: Path) -> None:
+    # A disk that fills during the run: the file may not grow past 64 KiB (in a child, with
+    # SIGXFSZ ignored so that the write fails with EFBIG instead of killing it).
+    code = f"""
+import resource, signal, antenna
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+resource.setrlimit(resource.RLIMIT_FSIZE, (64 << 10, 64 << 10))
+try:
+    antenna.Twin().run(5.0, log={str(tmp_path / "full.mcap")!r})
+except antenna.StorageError as e:
+    print(len(e.run.states), e.run.log["error"], "|", e)
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    # The run went on to its end; the error carries it, and says where the log stopped and why.
+    states, said = done.stdout.split(" ", 1)
+    assert int(states) == 5000, done.stdout
+    log, error = said.split(" | ")
+    assert "the log stopped at tick" in error and "File too large" in error, error
+    assert log in error, (log, error)

@@ -205,7 +205,9 @@ class Run:
         """ "ticks", "states", "end", "fault", "fault_tick", "operator_stop", "motors_stopped",
         "task_finished", "missed", "stop_reason", "sweep_direction", "phase_names"."""
     @property
-    def log(self) -> dict[str, Any] | None: ...
+    def log(self) -> dict[str, Any] | None:
+        """The written log's summary; ``{"error": why}`` when writing it failed (the run then
+        raises a ``StorageError`` whose ``run`` is this one); None without a log."""
     def __len__(self) -> int: ...
 
 def state_dtype() -> np.dtype[Any]:

@@ -98,7 +98,8 @@ pub(crate) struct Run {
     /// How the run ended: ticks, end, fault, task figures.
     #[pyo3(get)]
     report: Py<PyAny>,
-    /// The summary of the MCAP log the run wrote, or None.
+    /// The summary of the MCAP log the run wrote; {"error": why} when writing it failed (the
+    /// run then raises a StorageError that carries it); None without a log.
     #[pyo3(get)]
     log: Py<PyAny>,
     ticks: usize,
@@ -262,7 +263,13 @@ pub(crate) fn run_of(
         Some(Ok(l)) => crate::logs::summary_to_dict(py, l.summary())?
             .into_any()
             .unbind(),
-        Some(Err(_)) | None => py.None(),
+        // The run's results stay; the log's failure is told beside them, with its cause.
+        Some(Err(e)) => {
+            let d = pyo3::types::PyDict::new(py);
+            d.set_item("error", e.to_string())?;
+            d.into_any().unbind()
+        }
+        None => py.None(),
     };
     let taps = PyList::empty(py);
     for t in &outcome.taps {
