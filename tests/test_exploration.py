@@ -82,13 +82,22 @@ def test_an_exploration_keeps_the_beam_within_its_linear_range(mode) -> None:
     d = _contact_deflection(t.run)
     assert _ticks_beyond_before(d, len(d), 0.1 * LENGTH_M) == 0
     # The task's bound is above the truth wherever the beam is loaded quasi-statically: in the
-    # holds, once the press's transient has faded (hold_settle_s).
-    phases = _phases(t.run)
-    hold = phases == PHASES.index("hold")
-    settled = hold & (np.convolve(hold, np.ones(1000), "full")[: len(hold)] >= 1000)
+    # holds, at the ticks whose contact force has varied by less than a tenth over the last
+    # 100 ms (a beam pinned on the object by a held motor rings at about 16 Hz for seconds, the
+    # force by +-40 %, and the bound's lags pass a sixth of that). There the bound is l^2 / (3 EI)
+    # times the base torque F a, the truth the tip deflection of a cantilever loaded at a,
+    # F a^2 (3 l - a) / (6 EI): their ratio is a (3 l - a) / (2 l^2).
+    force = np.linalg.norm(t.run.truth["contact_force_n"], axis=1)
+    last = np.lib.stride_tricks.sliding_window_view(force, 100)
+    steady = np.zeros(len(force), dtype=bool)
+    steady[99:] = (last.min(axis=1) > 0) & (np.ptp(last, axis=1) < 0.1 * last.mean(axis=1))
+    quasi_static = (_phases(t.run) == PHASES.index("hold")) & steady
     bound = t.run.states["deflection_bound_m"]
-    assert settled.sum() > 10_000
-    assert (bound[settled] >= d[settled]).all()
+    assert quasi_static.sum() > 100
+    assert (bound[quasi_static] >= d[quasi_static]).all()
+    a = t.run.truth["contact_arc_length_m"][quasi_static]
+    cantilever = a * (3 * LENGTH_M - a) / (2 * LENGTH_M**2)
+    np.testing.assert_allclose(d[quasi_static] / bound[quasi_static], cantilever, rtol=0.05)
 
 
 def test_an_overpress_is_stopped_at_the_deflection_limit_within_a_tick() -> None:

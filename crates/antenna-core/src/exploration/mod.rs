@@ -22,7 +22,8 @@
 //!   task goes on.
 //! - press: on a detection the control switches to the motor loops, whatever the mode (the
 //!   outer loop would read the contact's torque as vibration and back away from the object),
-//!   the reference jumps to where the tip is (a decelerating beam leads its motor: eq. 19) and
+//!   the reference jumps to where the tip touched (a decelerating beam leads its motor: eq. 19,
+//!   read before the contact as for the contacted point below) and
 //!   turns on at `press_rate_rad_s` until the contact's torque (the smoothed torque of the
 //!   deflection bound below) exceeds `press_torque_nm`, or eq. (18) on a window's mean wrench
 //!   implies a deflection at the contact above `press_max_deflection`. A press that turns `max_press_rad` without either has lost the object.
@@ -30,8 +31,9 @@
 //!   averaged (the sensor's noise of 0.015 N per sample is larger than a sample's worth of the
 //!   contact force of this slender beam); eq. (18) on the mean gives the contact's arc length
 //!   x_c. The contacted point is the beam's point at x_c as the position estimator (eq. 19
-//!   carried to x_c, eq. 14) saw it at the detection tick: where the beam was when it touched
-//!   (the attitude plane's torque averaged over the [`ATTITUDE_AVERAGE_TICKS`] before it).
+//!   carried to x_c, eq. 14) saw it [`DETECTION_LOOKBACK_S`] before the detection: where the
+//!   beam was when it touched, before the contact's torque reached the sample (the attitude
+//!   plane's torque averaged over the [`ATTITUDE_AVERAGE_TICKS`] up to it).
 //! - release: still on the motor loops, the tip turns back, as slowly as it pressed, to where
 //!   it touched: the beam unloads quasi-statically and leaves the contact with little energy
 //!   stored (a pressed beam let go at once springs off by as much as it was deflected).
@@ -81,6 +83,14 @@ pub const DEFLECTION_FILTER_S: f64 = 0.012;
 /// of deflection at x = 0.74 m, 16 samples a quarter of it, and the attitude plane's first mode
 /// (2.6 Hz) barely moves in 16 ms.
 pub const ATTITUDE_AVERAGE_TICKS: usize = 16;
+
+/// How far before a detection the beam is read for the contacted point (s). The detectors see
+/// the torque through F(s) = 1 / (1 + 0.004 s)^2, two 4 ms lags that delay a change by about
+/// 8 ms, and fire 5-8 ms after the contact (Table 9: 7 ms): at the detection the sample already
+/// holds the contact's torque, which eq. (19) would read as deflection (10 mN m is about 36 mm
+/// at the tip). 8 ms before it the beam was still free, at most a few milliseconds of the
+/// approach short of the contact.
+pub const DETECTION_LOOKBACK_S: f64 = 0.008;
 
 /// Where the task is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -398,9 +408,11 @@ pub struct ExplorationTask {
     press_start_rad: f64,
     window: WrenchMean,
     window_ticks: u64,
-    /// The last ATTITUDE_AVERAGE_TICKS attitude coupling torques, a ring.
-    attitude_torques: [f64; ATTITUDE_AVERAGE_TICKS],
-    attitude_torques_seen: usize,
+    /// The last samples' encoder angles and coupling torques, a ring sized at construction for
+    /// the lookback and the attitude average before it.
+    recent: Vec<([f64; 2], [f64; 2])>,
+    recent_seen: usize,
+    lookback_ticks: usize,
     points: Vec<ContactedPoint>,
     missed: Vec<usize>,
     stop_reason: Option<StopReason>,
@@ -422,6 +434,8 @@ impl ExplorationTask {
         );
         let plan = config.exploration;
         let tick_s = config.simulation.tick_s;
+        // The tick is validated (positive, at least a microsecond): the count is small.
+        let lookback_ticks = (DETECTION_LOOKBACK_S / tick_s).round() as usize;
         Ok(Self {
             mode: config.control.mode,
             beam: BeamNumbers {
@@ -447,8 +461,9 @@ impl ExplorationTask {
             press_start_rad: 0.0,
             window: WrenchMean::default(),
             window_ticks: ((plan.guard_window_s / tick_s).round() as u64).max(1),
-            attitude_torques: [0.0; ATTITUDE_AVERAGE_TICKS],
-            attitude_torques_seen: 0,
+            recent: vec![([0.0; 2], [0.0; 2]); lookback_ticks + ATTITUDE_AVERAGE_TICKS],
+            recent_seen: 0,
+            lookback_ticks,
             points: Vec::with_capacity(plan.points),
             missed: Vec::with_capacity(plan.points),
             stop_reason: None,
@@ -652,9 +667,9 @@ impl ExplorationTask {
             }
         }
         if finite {
-            self.attitude_torques[self.attitude_torques_seen % ATTITUDE_AVERAGE_TICKS] =
-                input.coupling_torque_nm[1];
-            self.attitude_torques_seen += 1;
+            let slot = self.recent_seen % self.recent.len();
+            self.recent[slot] = (input.encoder_rad, input.coupling_torque_nm);
+            self.recent_seen += 1;
         }
         if event.is_none() {
             event = self.advance(input);
@@ -694,21 +709,14 @@ impl ExplorationTask {
             }
             Phase::Approach => {
                 if input.detection.fired[p.detector.index()] {
-                    let n = self.attitude_torques_seen.clamp(1, ATTITUDE_AVERAGE_TICKS);
-                    let attitude_torque = self.attitude_torques[..n].iter().sum::<f64>() / n as f64;
-                    self.detection = Some((
-                        tick,
-                        input.encoder_rad,
-                        [input.coupling_torque_nm[0], attitude_torque],
-                    ));
-                    // Where the tip is: eq. (19) at l, the azimuthal deflection over l.
+                    let (angles, torques) = self.before_contact(input);
+                    self.detection = Some((tick, angles, torques));
+                    // Where the tip touched: eq. (19) at l before the contact, the azimuthal
+                    // deflection over l (now, the contact's torque would read as a lead of the
+                    // tip and put the press's start inside the object).
                     let l = self.beam.length_m;
-                    let w1 = self.estimator.deflection(
-                        l,
-                        input.encoder_rad[1],
-                        input.coupling_torque_nm,
-                    )[0];
-                    let tip = input.encoder_rad[0] + w1 / l;
+                    let w1 = self.estimator.deflection(l, angles[1], torques)[0];
+                    let tip = angles[0] + w1 / l;
                     self.press_start_rad = tip;
                     self.motion = Motion::Ramp {
                         start: [tip, self.attitude_rad],
@@ -783,6 +791,25 @@ impl ExplorationTask {
             _ => {}
         }
         None
+    }
+
+    /// The beam as it was just before the contact that was detected now: the encoder angles
+    /// and the azimuthal coupling torque `lookback_ticks` before this sample, with the attitude
+    /// plane's torque averaged over the [`ATTITUDE_AVERAGE_TICKS`] up to that one. Early in a
+    /// run, the oldest samples there are.
+    fn before_contact(&self, input: &TaskInput) -> ([f64; 2], [f64; 2]) {
+        let len = self.recent.len();
+        let seen = self.recent_seen;
+        if seen == 0 {
+            return (input.encoder_rad, input.coupling_torque_nm);
+        }
+        let oldest = seen.saturating_sub(len);
+        let at = (seen - 1).saturating_sub(self.lookback_ticks).max(oldest);
+        let first = (at + 1).saturating_sub(ATTITUDE_AVERAGE_TICKS).max(oldest);
+        let attitude =
+            (first..=at).map(|k| self.recent[k % len].1[1]).sum::<f64>() / (at + 1 - first) as f64;
+        let (angles, torques) = self.recent[at % len];
+        (angles, [torques[0], attitude])
     }
 
     /// Record the tap at the current detection.
