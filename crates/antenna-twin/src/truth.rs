@@ -78,6 +78,7 @@ impl<B: BeamModel> Twin<B> {
         let l = beam.length();
         let mass = self.config.beam.mass_kg();
         let grav = self.config.simulation.gravity_m_s2;
+        let r_beam = self.config.beam.radius_m;
         // Applied loads in the rotated frame: gravity, then the contact points.
         let mut f_ext = Vector3::new(-mass * grav * s2, 0.0, -mass * grav * c2);
         let mut moment = [0.0, -mass * grav * c2 * l / 2.0];
@@ -91,7 +92,14 @@ impl<B: BeamModel> Twin<B> {
                 f_ext += f;
                 moment[0] += pt.arc * f.y;
                 moment[1] += pt.arc * f.z;
-                torsion += pt.position.cross(&f).x;
+                // The sensor's torque about X' is the beam's twist at the base. A round rod
+                // loaded through its centre line carries none (an isotropic rod keeps its
+                // twisting moment constant along it, zero at the free tip), and in the linear
+                // planes the moments about X' of contact, gravity and inertia on the deflected
+                // beam cancel among themselves (q_y' K q_z = q_z' K q_y). Only friction, which
+                // acts on the surface one radius off the centre line, twists the beam.
+                let surface = -r_beam * pt.normal;
+                torsion += surface.cross(&(pt.friction_force * pt.tangent)).x;
                 if pt.force > best {
                     best = pt.force;
                     best_position = pt.position;

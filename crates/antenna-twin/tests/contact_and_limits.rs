@@ -7,42 +7,13 @@ use antenna_core::hardware::Divergence;
 use antenna_twin::{PrescribedMotion, TwinError};
 use common::*;
 
-/// Press the tip on the plane y = 0.05 (normal -Y), then drag it up and down with the attitude
-/// motor; returns (normal force, friction force along Z) per tick of the drag.
-fn drag(mu: f64) -> Vec<([f64; 3], f64)> {
-    let mut c = quiet_config();
-    c.contact.friction_coefficient = mu;
-    c.objects.push(plane([0.0, 0.05, 0.0], [0.0, -1.0, 0.0]));
-    let mut t = plant(c);
-    let press = (0.07f64 / 0.98).asin();
-    for k in 1..=1500 {
-        let mut m = quintic(0, press, 1.0, k as f64 * 1e-3);
-        m.theta_rad[1] = 0.0;
-        t.step_prescribed(m).unwrap();
-    }
-    let mut out = Vec::new();
-    let w = std::f64::consts::PI;
-    for k in 1..=2000 {
-        let x = k as f64 * 1e-3;
-        let m = PrescribedMotion {
-            theta_rad: [press, 0.05 * (w * x).sin()],
-            rate_rad_s: [0.0, 0.05 * w * (w * x).cos()],
-            accel_rad_s2: [0.0, -0.05 * w * w * (w * x).sin()],
-        };
-        t.step_prescribed(m).unwrap();
-        let truth = t.truth();
-        assert!(truth.contact.active, "the tip stays on the plane");
-        out.push((truth.contact.force_n, truth.theta_rate_rad_s[1]));
-    }
-    out
-}
-
 #[test]
 fn friction_opposes_the_slip_and_never_exceeds_mu_times_the_normal_force() {
     let mu = 0.3;
     let mut opposing = 0;
     let mut moving = 0;
-    for (force, rate) in drag(mu) {
+    for truth in drag(mu) {
+        let (force, rate) = (truth.contact.force_n, truth.theta_rate_rad_s[1]);
         let normal = force[1].abs();
         let tangential = force[2];
         assert!(
@@ -63,7 +34,8 @@ fn friction_opposes_the_slip_and_never_exceeds_mu_times_the_normal_force() {
         "{opposing} of {moving}"
     );
     // Without friction the force is normal to the plane.
-    for (force, _) in drag(0.0) {
+    for truth in drag(0.0) {
+        let force = truth.contact.force_n;
         assert!(force[2].abs() < 1e-9 && force[0].abs() < 1e-9);
     }
 }

@@ -1,6 +1,6 @@
 #![allow(dead_code)]
 use antenna_core::config::{Config, ObjectConfig, PlantKind};
-use antenna_twin::{Plant, PrescribedMotion};
+use antenna_twin::{GroundTruth, Plant, PrescribedMotion};
 
 /// The paper's antenna, noise-free.
 pub fn quiet_config() -> Config {
@@ -54,4 +54,34 @@ pub fn plane(point: [f64; 3], normal: [f64; 3]) -> ObjectConfig {
 
 pub fn norm(v: [f64; 3]) -> f64 {
     (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+/// Press the tip on the plane y = 0.05 (normal -Y), then drag it up and down with the attitude
+/// motor; returns the truth of each tick of the drag.
+pub fn drag(mu: f64) -> Vec<GroundTruth> {
+    let mut c = quiet_config();
+    c.contact.friction_coefficient = mu;
+    c.objects.push(plane([0.0, 0.05, 0.0], [0.0, -1.0, 0.0]));
+    let mut t = plant(c);
+    let press = (0.07f64 / 0.98).asin();
+    for k in 1..=1500 {
+        let mut m = quintic(0, press, 1.0, k as f64 * 1e-3);
+        m.theta_rad[1] = 0.0;
+        t.step_prescribed(m).unwrap();
+    }
+    let mut out = Vec::new();
+    let w = std::f64::consts::PI;
+    for k in 1..=2000 {
+        let x = k as f64 * 1e-3;
+        let m = PrescribedMotion {
+            theta_rad: [press, 0.05 * (w * x).sin()],
+            rate_rad_s: [0.0, 0.05 * w * (w * x).cos()],
+            accel_rad_s2: [0.0, -0.05 * w * w * (w * x).sin()],
+        };
+        t.step_prescribed(m).unwrap();
+        let truth = t.truth();
+        assert!(truth.contact.active, "the tip stays on the plane");
+        out.push(truth);
+    }
+    out
 }
