@@ -172,6 +172,38 @@ def test_fig7_residual_vibration_is_ten_times_smaller_under_complete_control() -
         assert complete.settling_s is not None and complete.settling_s < 0.5
 
 
+def test_fig7_held_after_a_blow_the_integer_loops_mode_2_grows_and_the_fractional_one_damps_it() -> None:
+    from antenna.reproduce import fig7
+
+    hold = fig7.long_hold(antenna.Config())
+    blow = hold["after_blow"]
+    integer, fractional = blow["integer_pp_mm_by_second"], blow["complete_pp_mm_by_second"]
+    # The integer-order loop's mode 2 grows from the blow's second second on until the safety
+    # cuts it at the deflection limit; the fractional loop's dies out.
+    assert all(b > a for a, b in zip(integer[1:], integer[2:], strict=False)), integer
+    assert blow["integer_fault"] is not None and "deflection" in blow["integer_fault"]
+    assert len(fractional) == 10 and fractional[4] < 0.25 * fractional[1], fractional
+    assert max(fractional[-3:]) < 1.0, fractional  # the floor the sensor's noise keeps
+    assert hold["ratio"] == blow["ratio"] >= 10
+    assert hold["ratio"] == pytest.approx(hold["integer_pp_mm"] / hold["complete_pp_mm"])
+
+
+def test_fig7_held_after_the_move_the_motors_stick_and_neither_loop_grows() -> None:
+    from antenna.reproduce import fig7
+
+    move = fig7.long_hold(antenna.Config())["after_move"]
+    assert move["integer_fault"] is None
+    assert max(move["integer_pp_mm_by_second"][-3:]) < 1.0
+    assert move["integer_pp_mm_by_second"][-1] < move["integer_pp_mm_by_second"][0]
+    # Why: the residual after the smooth move is too small to break the motor free, so the
+    # stuck motor leaves the outer loop open; after a blow the motor keeps moving.
+    held = control.move("azimuthal", "integer", antenna.Config(), hold_s=10.0)
+    late = held.run.truth["time_s"] >= held.end_s + 2.0
+    assert held.run.truth["motor_stuck"][late, 0].mean() > 0.7
+    blown, _, _ = control.blow_and_hold("integer", 0, antenna.Config(), seconds=5.0)
+    assert blown.truth["motor_stuck"][1000:, 0].mean() < 0.1
+
+
 def test_the_benchmark_baseline_commands_the_engines_voltages() -> None:
     for method in ("oustaloup", "grunwald_letnikov"):
         config = antenna.Config().updated({"control": {"fractional_method": method}})
@@ -201,6 +233,8 @@ def test_reproduce_table3_and_fig7_write_paper_and_ours(tmp_path) -> None:
     for movement in ("azimuthal", "attitude", "combined"):
         for mode in ("complete", "motor_only", "integer"):
             assert set(data[movement][mode]) == {"residual_pp_mm", "settling_s"}
+    assert {"seconds", "integer_pp_mm", "complete_pp_mm", "ratio"} <= set(data["long_hold"])
+    assert data["long_hold"]["ratio"] >= 10
     for mode in ("complete", "motor_only", "integer"):
         assert set(data["damping"][mode]) == {"zeta1", "zeta2"}
     assert (tmp_path / "fig7.png").exists() and "zeta1" in out.stdout

@@ -95,19 +95,28 @@ def move(
     )
 
 
+def blow_and_hold(
+    mode: str, plane: int = 0, config: antenna.Config | None = None, impulse_n_s: float = 4e-4, seconds: float = 4.0
+) -> tuple[antenna.Run, float, float]:
+    """A blow at the tip in ``plane`` after 0.2 s at rest, the engine holding the antenna still in
+    ``mode`` for ``seconds`` after it (one engine through the rest, the blow and the hold): the run
+    after the blow, the tip's deflection in ``plane`` at rest before it (m), and the tick (s)."""
+    config = (config or antenna.Config()).updated({"control": {"mode": mode}})
+    twin = antenna.Twin(config)
+    engine = antenna.Engine(config)
+    rest = float(twin.run(0.2, engine=engine).truth["tip_deflection_m"][-1, plane])
+    twin.apply_impulse(plane, config.to_dict()["beam"]["length_m"], impulse_n_s)
+    return twin.run(seconds, engine=engine), rest, twin.tick_s
+
+
 def free_decay(
     mode: str, plane: int = 0, config: antenna.Config | None = None, impulse_n_s: float = 4e-4, seconds: float = 4.0
 ) -> tuple[FloatArray, float]:
     """The tip deflection in ``plane`` (m, from rest) after a blow at the tip, the engine
     holding the antenna still in ``mode`` (one engine through the rest, the blow and the decay);
     and the tick."""
-    config = (config or antenna.Config()).updated({"control": {"mode": mode}})
-    twin = antenna.Twin(config)
-    engine = antenna.Engine(config)
-    rest = twin.run(0.2, engine=engine).truth["tip_deflection_m"][-1, plane]
-    twin.apply_impulse(plane, config.to_dict()["beam"]["length_m"], impulse_n_s)
-    run = twin.run(seconds, engine=engine)
-    return run.truth["tip_deflection_m"][:, plane] - rest, twin.tick_s
+    run, rest, tick_s = blow_and_hold(mode, plane, config, impulse_n_s, seconds)
+    return run.truth["tip_deflection_m"][:, plane] - rest, tick_s
 
 
 def free_decay_damping(mode: str, plane: int = 0, config: antenna.Config | None = None) -> dict[str, float]:

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 import antenna
 from antenna import control, plots
@@ -22,9 +23,59 @@ from antenna.logs import write_runs
 
 # Eq. (2)'s poles give the open-loop (motor only) damping; the paper gives no residual figures,
 # only the ratio "ten times lower" between the fractional and the integer-order controller.
-PAPER = {
+PAPER: dict[str, Any] = {
     "damping": {"motor_only": {"zeta1": 0.15 / 16.4, "zeta2": 0.4 / 104.0}},
+    "long_hold": {"ratio": 10.0},
 }
+LONG_HOLD_S = 10.0
+LONG_WINDOW_S = 2.0
+
+
+def _fault(run: antenna.Run) -> str | None:
+    fault = run.report["fault"]
+    return None if fault is None else str(fault["detail"])
+
+
+def _pp_by_second(x: npt.NDArray[np.float64], tick_s: float) -> list[float]:
+    per = int(round(1.0 / tick_s))
+    return [float(1e3 * np.ptp(x[k : k + per])) for k in range(0, len(x) - per + 1, per)]
+
+
+def long_hold(config: antenna.Config, seconds: float = LONG_HOLD_S) -> dict[str, Any]:
+    """The integer-order and the fractional loop held still for ``seconds``, twice: after the
+    azimuthal move of Fig. 7, and after a blow at the tip (the damping identification's,
+    4e-4 N s). Each gives the peak to peak of the tip's azimuthal deflection in each second and
+    over the last ``LONG_WINDOW_S`` both loops ran (a loop whose beam grows past the deflection
+    limit is cut there by the safety, which ends its record), and their ratio. The top-level keys
+    are the blow's: after the smooth move the motors stick (below)."""
+    after: dict[str, Any] = {}
+    moves = {mode: control.move("azimuthal", mode, config, hold_s=seconds) for mode in ("integer", "complete")}
+    blows = {mode: control.blow_and_hold(mode, 0, config, seconds=seconds) for mode in ("integer", "complete")}
+    tick_s = float(config.to_dict()["simulation"]["tick_s"])
+    tracks: dict[str, dict[str, tuple[npt.NDArray[np.float64], str | None]]] = {"move": {}, "blow": {}}
+    for mode, r in moves.items():
+        held = r.run.truth["time_s"] >= r.end_s
+        tracks["move"][mode] = (r.run.truth["tip_deflection_m"][held, 0], _fault(r.run))
+    for mode, (run, rest, _) in blows.items():
+        tracks["blow"][mode] = (run.truth["tip_deflection_m"][:, 0] - rest, _fault(run))
+    for name, by_mode in tracks.items():
+        ran = min(len(x) for x, _ in by_mode.values())
+        window = int(round(LONG_WINDOW_S / tick_s))
+        late = {mode: float(1e3 * np.ptp(x[max(0, ran - window) : ran])) for mode, (x, _) in by_mode.items()}
+        after[name] = {
+            "seconds": seconds,
+            "window_s": [max(0, ran - window) * tick_s, ran * tick_s],
+            "integer_pp_mm": late["integer"],
+            "complete_pp_mm": late["complete"],
+            "ratio": late["integer"] / late["complete"],
+            "integer_ran_s": len(by_mode["integer"][0]) * tick_s,
+            "integer_fault": by_mode["integer"][1],
+            "integer_pp_mm_by_second": _pp_by_second(by_mode["integer"][0], tick_s),
+            "complete_pp_mm_by_second": _pp_by_second(by_mode["complete"][0], tick_s),
+        }
+    result: dict[str, Any] = {k: after["blow"][k] for k in ("seconds", "integer_pp_mm", "complete_pp_mm", "ratio")}
+    result.update({"after_blow": after["blow"], "after_move": after["move"]})
+    return result
 
 
 def reproduce(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
@@ -48,6 +99,7 @@ def reproduce(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any
         }
         for mv in control.MOVEMENTS
     }
+    ours["long_hold"] = long_hold(config)
     result: dict[str, Any] = {"paper": PAPER, "ours": ours, "residual_ratios": ratios, "seed": seed}
     print("Fig. 7: 45 degree moves in 1.2 s; residual tip vibration 0.3-2 s after the move (peak to peak)")
     print(f"{'':>12}" + "".join(f"{m:>22}" for m in control.MODES))
@@ -66,15 +118,35 @@ def reproduce(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any
         print(f"{m:>12}: zeta1 {d['zeta1']:.4f}, zeta2 {d['zeta2']:.4f}")
     print(
         "(the paper: residual ten times lower with the fractional controller than with its integer"
-        " equivalent; these smooth moves hardly excite mode 2, so on the twin the difference shows"
-        " in zeta2 -- the integer-order loop leaves mode 2 slowly growing -- not in the 2 s residual)"
+        " equivalent; these smooth moves hardly excite mode 2, so in the 2 s after the move the two"
+        " look alike: the difference is zeta2, the integer-order loop leaving mode 2 slowly growing,"
+        " which the long hold below shows)"
     )
     p = PAPER["damping"]["motor_only"]
     print(f"{'paper':>12}: motor only (eq. 2's poles) zeta1 {p['zeta1']:.4f}, zeta2 {p['zeta2']:.4f}")
+    h = ours["long_hold"]
+    for name, label in (("after_move", "after the azimuthal move"), ("after_blow", "after a blow at the tip")):
+        e = h[name]
+        a, b = e["window_s"]
+        fault = e["integer_fault"]
+        end = "" if fault is None else f" (the safety cut it at {e['integer_ran_s']:.1f} s: {fault})"
+        print(
+            f"held {e['seconds']:.0f} s {label}: tip deflection peak to peak over {a:.1f}-{b:.1f} s, integer"
+            f" {e['integer_pp_mm']:.3f} mm{end}, fractional {e['complete_pp_mm']:.3f} mm, ratio {e['ratio']:.1f}"
+        )
+        for mode in ("integer", "complete"):
+            print(f"{mode:>12}, each second (mm): " + " ".join(f"{x:.2f}" for x in e[f"{mode}_pp_mm_by_second"]))
+    friction_v = config.to_dict()["motors"]["azimuth"]["coulomb_friction_v"]
+    print(
+        f"(the paper: {PAPER['long_hold']['ratio']:.0f}x, 'ten times lower'. After the smooth move the"
+        f" integer loop's mode 2 is too small to move the motor past its Coulomb friction ({friction_v} V): a"
+        " stuck motor leaves the outer loop open, and mode 2 decays at the beam's own damping. After a blow"
+        " the motors keep moving, the integer loop's mode 2 grows, and the safety cuts it at the deflection limit.)"
+    )
     if out is not None:
         runs = {f"{mv}_{mode}": r.run for mv, by_mode in moves.items() for mode, r in by_mode.items()}
         result["log"] = str(write_runs(Path(out) / "fig7.mcap", runs, config, "Fig. 7 / Table 4: the 45 degree moves"))
-        path = draw(moves["azimuthal"], Path(out) / "fig7.png")
+        path = draw(moves["azimuthal"], ours["long_hold"], Path(out) / "fig7.png")
         result["figure"] = str(path)
         print(f"figure: {path}")
     return result
@@ -84,8 +156,8 @@ def _seconds(s: float | None) -> str:
     return f"{s:>6.2f} s" if s is not None else "  never"
 
 
-def draw(runs: dict[str, control.MoveResult], path: Path) -> Path:
-    fig, axes = plots.new_figure(2, 1, size=(9, 7))
+def draw(runs: dict[str, control.MoveResult], long_hold: dict[str, Any], path: Path) -> Path:
+    fig, axes = plots.new_figure(3, 1, size=(9, 10))
     for mode, r in runs.items():
         t = r.run.truth["time_s"]
         tip = r.run.truth["tip_position_m"]
@@ -98,7 +170,15 @@ def draw(runs: dict[str, control.MoveResult], path: Path) -> Path:
     axes[0][0].set_title("A 45 degree azimuthal move in 1.2 s (Fig. 7)")
     axes[1][0].set_xlabel("time after the move (s)")
     axes[1][0].set_ylabel("tip Y - final (mm)")
-    for ax in (axes[0][0], axes[1][0]):
+    for name, style in (("after_blow", "-"), ("after_move", ":")):
+        for mode in ("integer", "complete"):
+            pp = long_hold[name][f"{mode}_pp_mm_by_second"]
+            label = f"{'fractional' if mode == 'complete' else 'integer order'}, {name.replace('_', ' ')}"
+            axes[2][0].semilogy(np.arange(len(pp)) + 0.5, pp, style, marker="o", label=label)
+    axes[2][0].set_xlabel("second of the hold")
+    axes[2][0].set_ylabel("tip deflection peak to peak (mm)")
+    axes[2][0].set_title("Held still: the integer-order loop's mode 2 grows once the motors move")
+    for ax in (axes[0][0], axes[1][0], axes[2][0]):
         ax.grid(True, alpha=0.3)
         ax.legend()
     return plots.save(fig, path)
