@@ -109,6 +109,22 @@ def test_no_false_detection_in_50_free_movements_on_seeds_kept_from_calibration(
     assert counts == {"r": 0, "dr": 0, "s": 0, "ds": 0}
 
 
+def test_free_movements_fire_no_detector_under_complete_control_and_vibrate_more_without_it() -> None:
+    from antenna.reproduce import contact_tables
+
+    ours = contact_tables.false_detections(trials=10)["ours"]
+    complete, motor_only = ours["complete"], ours["motor_only"]
+    assert complete["free_moves"] == motor_only["free_moves"] == 30
+    # The thresholds are complete control's largest free signal plus half of it, on other seeds.
+    assert complete["moves_with_any"] == 0 and max(complete["peak_over_threshold"].values()) < 1.0
+    # Undamped, the beam's vibration raises the residual and the sensor's torque.
+    for d in ("r", "s"):
+        assert motor_only["peak_over_threshold"][d] > 1.1 * complete["peak_over_threshold"][d], d
+    fired = motor_only["false_detections"]
+    assert motor_only["moves_with_any"] <= sum(fired.values())
+    assert all((n > 0) == (motor_only["peak_over_threshold"][d] > 1.0) for d, n in fired.items())
+
+
 def test_evaluation_on_calibration_seeds_is_refused(thresholds) -> None:
     from antenna import contact
 
@@ -180,6 +196,9 @@ def test_reproduce_and_bench_estimation_write_their_json(tmp_path) -> None:
     assert "estimated_cm" in t6["ours"]["60"]["56"]
     t9 = cli("reproduce", "table9")
     assert set(t9["ours"]) == {"r", "dr", "s", "ds"}
+    fd = cli("reproduce", "false_detections", "--trials", "2")
+    assert set(fd["ours"]) == set(fd["paper"]) == {"complete", "motor_only"}
+    assert fd["ours"]["motor_only"]["free_moves"] == 6
     bench = cli("bench", "estimation", "--quick")
     for key in ("tick_ns_p50", "numpy_tick_ns_p50", "ratio", "table5_wall_s"):
         assert bench[key] > 0

@@ -241,13 +241,22 @@ def check_evaluation_seeds(seeds: Iterable[int]) -> None:
         raise antenna.InputError(f"seeds {shared} are the threshold calibration's; evaluate on others")
 
 
-def false_detections(
-    thresholds: Sequence[float], seeds: Iterable[int], mode: str = "complete", config: antenna.Config | None = None
-) -> dict[str, int]:
-    """Free movements (no object) in which each detector fired, over every move and seed."""
+def free_movement_peaks(
+    seeds: Iterable[int], mode: str = "complete", config: antenna.Config | None = None
+) -> FloatArray:
+    """Each detector's largest signal (moves, 4) in the free movements (no object) of every
+    move of ``control.MOVEMENTS`` and seed, under ``mode``; the seeds are evaluation seeds."""
     seeds = list(seeds)
     check_evaluation_seeds(seeds)
     jobs = [(mv, s, mode, config) for s in seeds for mv in control.MOVEMENTS]
     with ThreadPoolExecutor() as pool:
-        peaks = np.array(list(pool.map(_peaks, jobs)))
+        peaks: FloatArray = np.array(list(pool.map(_peaks, jobs)), dtype=np.float64).reshape(-1, len(DETECTORS))
+    return peaks
+
+
+def false_detections(
+    thresholds: Sequence[float], seeds: Iterable[int], mode: str = "complete", config: antenna.Config | None = None
+) -> dict[str, int]:
+    """Free movements (no object) in which each detector fired, over every move and seed."""
+    peaks = free_movement_peaks(seeds, mode, config)
     return {name: int((peaks[:, i] > thresholds[i]).sum()) for i, name in enumerate(DETECTORS)}

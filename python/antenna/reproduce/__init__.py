@@ -23,6 +23,7 @@ REPRODUCTIONS: dict[str, Callable[..., dict[str, Any]]] = {
     "table5": contact_tables.table5,
     "table6": contact_tables.table6,
     "table9": contact_tables.table9,
+    "false_detections": contact_tables.false_detections,
     "table7": exploration_tables.table7,
     "table8": exploration_tables.table8,
 }

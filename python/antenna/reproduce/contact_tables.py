@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 import antenna
-from antenna import contact, plots
+from antenna import contact, control, plots
 from antenna.logs import write_runs
 
 ORIENTATIONS = (90, 75, 60, 45)
@@ -172,6 +172,50 @@ def table6(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
         runs = {f"hit_{r.orientation_deg}deg_{round(100 * r.arc_m)}cm": r.run for r in hits}
         result["log"] = str(write_runs(Path(out) / "table6.mcap", runs, antenna.Config(), "Table 6: the hits"))
     return result
+
+
+# Figs. 12b and 13b: under motor control only the residual of free movements crosses the
+# thresholds set under complete control; the paper gives no counts.
+PAPER_FALSE: dict[str, dict[str, Any]] = {
+    "complete": {"false_detections": 0},
+    "motor_only": {"false_detections": "some (Figs. 12b and 13b)"},
+}
+
+
+def false_detections(out: Path | None = None, seed: int = 0, trials: int = 10, **_: Any) -> dict[str, Any]:
+    """Free movements (the three 45 degree moves of Fig. 7, no object) under complete control
+    and under motor control only, on ``trials`` evaluation seeds, against the thresholds
+    calibrated under complete control: how many moves each detector fires in, and its largest
+    signal over its threshold."""
+    seeds = list(range(seed, seed + trials))
+    contact.check_evaluation_seeds(seeds)
+    thresholds = thresholds_and_print()
+    ours: dict[str, Any] = {}
+    for mode in ("complete", "motor_only"):
+        peaks = contact.free_movement_peaks(seeds, mode)
+        over = peaks / np.asarray(thresholds)
+        ours[mode] = {
+            "free_moves": len(peaks),
+            "false_detections": {d: int((over[:, i] > 1.0).sum()) for i, d in enumerate(contact.DETECTORS)},
+            "moves_with_any": int((over > 1.0).any(axis=1).sum()),
+            "peak_over_threshold": {d: float(over[:, i].max()) for i, d in enumerate(contact.DETECTORS)},
+        }
+    print(f"False detections in free movements ({len(seeds)} seeds x {len(control.MOVEMENTS)} moves, no object)")
+    for mode, row in ours.items():
+        counts = ", ".join(f"{d} {n}" for d, n in row["false_detections"].items())
+        largest = ", ".join(f"{d} {x:.2f}" for d, x in row["peak_over_threshold"].items())
+        paper = PAPER_FALSE[mode]["false_detections"]
+        print(
+            f"{mode:>11}: {row['moves_with_any']}/{row['free_moves']} moves fire ({counts}); largest signal"
+            f" over its threshold: {largest}   (paper: {paper})"
+        )
+    return {
+        "paper": PAPER_FALSE,
+        "ours": ours,
+        "seeds": seeds,
+        "calibration_seeds": list(contact.CALIBRATION_SEEDS),
+        "thresholds": dict(zip(contact.DETECTORS, thresholds, strict=True)),
+    }
 
 
 def table9(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
