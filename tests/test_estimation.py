@@ -194,6 +194,10 @@ def test_reproduce_and_bench_estimation_write_their_json(tmp_path) -> None:
     assert "false_detections" in t5["ours"]["motor_only"]["ds"]
     t6 = cli("reproduce", "table6")
     assert "estimated_cm" in t6["ours"]["60"]["56"]
+    for mu in ("mu_0", "mu_0_3"):
+        assert t6["friction"][mu]["mean_abs_err_cm"] >= 0 and set(t6["friction"][mu]["by_orientation_cm"]) == set(
+            t6["ours"]
+        )
     t9 = cli("reproduce", "table9")
     assert set(t9["ours"]) == {"r", "dr", "s", "ds"}
     fd = cli("reproduce", "false_detections", "--trials", "2")

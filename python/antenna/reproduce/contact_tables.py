@@ -46,23 +46,28 @@ def _trial_azimuth(seed: int, arc_m: float) -> float:
     return float(contact.CONTACT_AZIMUTH_RAD + rng.uniform(-0.005, 0.005) / arc_m)
 
 
-def _hit(args: tuple[int, float, str, int, list[float], bool]) -> contact.HitResult:
+def _hit(
+    args: tuple[int, float, str, int, list[float], bool], config: antenna.Config | None = None
+) -> contact.HitResult:
     orientation, arc, mode, seed, thresholds, estimate_point = args
     return contact.hit(
         orientation,
         arc,
         mode,
         seed,
+        config=config,
         thresholds=thresholds,
         contact_azimuth_rad=_trial_azimuth(seed, arc),
         estimate_point=estimate_point,
     )
 
 
-def _run_all(jobs: list[tuple[int, float, str, int, list[float], bool]], label: str) -> list[contact.HitResult]:
+def _run_all(
+    jobs: list[tuple[int, float, str, int, list[float], bool]], label: str, config: antenna.Config | None = None
+) -> list[contact.HitResult]:
     results: list[contact.HitResult] = []
     with ThreadPoolExecutor() as pool:
-        for i, r in enumerate(pool.map(_hit, jobs)):
+        for i, r in enumerate(pool.map(lambda job: _hit(job, config), jobs)):
             results.append(r)
             print(f"\r  {label}: {i + 1}/{len(jobs)} hits", end="", file=sys.stderr, flush=True)
     print(file=sys.stderr)
@@ -162,9 +167,34 @@ def table6(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
             true = c["true_cm"] if c["true_cm"] is not None else float("nan")
             cells += f"{PAPER6[str(o)][str(p)]:>8.1f} / {est:>5.1f} ({true:>5.1f})"
         print(f"{o:>5}d{cells}")
+    # The same taps with friction: the configuration's coefficient (0 by default) and 0.3.
+    with_friction = _run_all(jobs, "hits, mu 0.3", antenna.Config().updated({"contact": {"friction_coefficient": 0.3}}))
+    by_orientation = {
+        name: {str(o): _mean_abs_err_cm([r for r in rs if r.orientation_deg == o]) for o in ORIENTATIONS}
+        for name, rs in (("mu_0", hits), ("mu_0_3", with_friction))
+    }
+    friction: dict[str, dict[str, Any]] = {
+        name: {"mean_abs_err_cm": _mean_abs_err_cm(rs), "by_orientation_cm": by_orientation[name]}
+        for name, rs in (("mu_0", hits), ("mu_0_3", with_friction))
+    }
+    print(
+        "eq. (18)'s mean |error| over these taps: friction 0 "
+        + f"{_cm(friction['mu_0']['mean_abs_err_cm'])}, friction 0.3 {_cm(friction['mu_0_3']['mean_abs_err_cm'])}"
+    )
+    for name, label in (("mu_0", "friction 0  "), ("mu_0_3", "friction 0.3")):
+        cells = ", ".join(f"{o}d {_cm(by_orientation[name][str(o)])}" for o in ORIENTATIONS)
+        print(f"  {label}: {cells}")
+    print(
+        "(the paper's error is largest at 45 degrees. On this twin friction acts only within the beam's"
+        " cross-section, perpendicular to the beam like the contact's normal force, so the force stays"
+        " perpendicular to the lever arm and eq. (18)'s |torque| / |force| stays the arc length: friction"
+        " moves the errors only through the taps' dynamics, not as a bias. Friction along the rod, which"
+        " would bias it, is not modelled)"
+    )
     result: dict[str, Any] = {
         "paper": paper,
         "ours": ours,
+        "friction": friction,
         "seed": seed,
         "thresholds": dict(zip(contact.DETECTORS, thresholds, strict=True)),
     }
@@ -172,6 +202,20 @@ def table6(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
         runs = {f"hit_{r.orientation_deg}deg_{round(100 * r.arc_m)}cm": r.run for r in hits}
         result["log"] = str(write_runs(Path(out) / "table6.mcap", runs, antenna.Config(), "Table 6: the hits"))
     return result
+
+
+def _cm(x: float | None) -> str:
+    return "n/a" if x is None else f"{x:.2f} cm"
+
+
+def _mean_abs_err_cm(hits: list[contact.HitResult]) -> float | None:
+    """Eq. (18)'s mean |estimated - true| contact arc length over the hits that have both (cm)."""
+    errors = [
+        abs(r.contact_point_m - r.true_contact_point_m)
+        for r in hits
+        if r.contact_point_m is not None and r.true_contact_point_m is not None
+    ]
+    return float(100 * np.mean(errors)) if errors else None
 
 
 # Figs. 12b and 13b: under motor control only the residual of free movements crosses the
