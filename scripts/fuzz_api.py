@@ -99,6 +99,10 @@ def _hostile_arrays(rng: random.Random, valid: Any) -> list[Any]:
     a = np.asarray(valid, dtype=float)
     if a.ndim == 0:
         a = a.reshape(1)
+    if a.size > 10**5:
+        # A value that is already a hostile size (a broadcast view): its variants below would be
+        # made in full, by the fuzz itself, so they start from a few of its values.
+        a = np.ascontiguousarray(a.reshape(-1)[:16])
     huge = (10**9,) + a.shape[1:]
     out: list[Any] = [
         a.T,

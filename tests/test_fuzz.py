@@ -19,6 +19,7 @@ def _script(name: str) -> ModuleType:
     spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{name}.py")
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # its dataclasses look their module up there
     spec.loader.exec_module(module)
     return module
 
@@ -74,3 +75,16 @@ def test_the_runner_fails_on_any_fault_count_or_a_silent_suite() -> None:
     silent = _clean_report()
     del silent["python"]
     assert fuzz.failures(silent) == ["the python suite did not report"]
+
+
+def test_the_fuzz_mutates_a_value_of_a_hostile_size_without_making_it_in_full() -> None:
+    import random
+
+    import numpy as np
+
+    fuzz_api = _script("fuzz_api")
+    huge = np.broadcast_to(np.zeros(1), (10**12,))
+    # Its variants are views or small arrays: making any of them in full would take 8 TB.
+    variants = fuzz_api._hostile_arrays(random.Random(0), huge)
+    made = [v for v in variants if isinstance(v, np.ndarray) and v.base is None]
+    assert variants and all(v.nbytes < 10**7 for v in made)
