@@ -3,7 +3,115 @@
 
 use super::*;
 
+/// The contact points' stretch along the rod at the end of the last substep: (object, arc
+/// length, stretch), and their count.
+pub(super) type StretchAlongRod = ([(usize, f64, f64); MAX_CONTACT_POINTS], usize);
+
 impl<B: BeamModel> Twin<B> {
+    /// The stretch along the rod of the points in contact now (see [`Self::friction_along_rod`]).
+    pub(super) fn stretch_along_rod(&self) -> StretchAlongRod {
+        let mut set = [(0, 0.0, 0.0); MAX_CONTACT_POINTS];
+        for (dst, p) in set
+            .iter_mut()
+            .zip(&self.scratch.points[..self.active_points])
+        {
+            *dst = (p.object, p.arc, p.axial_stretch);
+        }
+        (set, self.active_points)
+    }
+
+    /// Coulomb friction along the rod, with stick and slip: the beam's material point at the
+    /// contact moves along the rod as the beam bends (its foreshortening) and turns, and the
+    /// object's friction resists that. Each contact is an elastic spring-slider along the rod
+    /// (Cundall and Strack's, as in discrete-element contact): its stretch grows with the
+    /// slip, its force is the tangential stiffness (Mindlin's ratio of the normal one) times
+    /// the stretch, and where that force would leave the Coulomb cone, whose part along the
+    /// rod is what the cross-section's friction leaves of mu N, the point slides and the stretch
+    /// is cut back to the cone. A point that stops slipping keeps its force (it sticks), which a
+    /// friction law of the slip speed alone would let fall to zero.
+    ///
+    /// Explicit, from the committed substep. The force acts along the beam's line at the point,
+    /// and the sensor reads it whole, with its moment about the base (`finish_tick`). Its work
+    /// on the bending is left out, as gravity's pull along the rod is: a force f along the line
+    /// at s loads the planes by f (v'(s) N(s) - int_0^s v' N'), an axial load on [0, s] whose
+    /// scale is f over the buckling load pi^2 EI / (4 s^2), 0.3 N at 0.74 m, against a
+    /// friction of about 0.01 N (mu 0.3 on a press of 0.03 N): 3 % of the segment's bending
+    /// stiffness, at the second order of the slopes. A point is the same contact as one of the
+    /// last substep when it touches the same object within a centimetre along the beam (as
+    /// `contact_set_matches`); a new contact starts unstretched.
+    pub(super) fn friction_along_rod(&mut self, h: f64, before: &StretchAlongRod) {
+        let c = &self.config.contact;
+        let (mu, k_t) = (
+            c.friction_coefficient,
+            c.tangential_stiffness_ratio * c.stiffness_n_per_m,
+        );
+        let (set, n) = before;
+        for pi in 0..self.active_points {
+            let pt = self.scratch.points[pi];
+            let previous = set[..*n]
+                .iter()
+                .find(|&&(o, s, _)| o == pt.object && (s - pt.arc).abs() < 0.01)
+                .map_or(0.0, |&(_, _, stretch)| stretch);
+            let (slip, direction) = self.axial_slip(pt.arc);
+            let mut stretch = previous + slip * h;
+            let cone = ((mu * pt.force).powi(2) - pt.friction_force.powi(2))
+                .max(0.0)
+                .sqrt();
+            let mut force = -k_t * stretch;
+            if force.abs() > cone {
+                force = cone.copysign(force);
+                stretch = -force / k_t;
+            }
+            let pt = &mut self.scratch.points[pi];
+            pt.axial_force = force;
+            pt.axial_stretch = stretch;
+            pt.axial_direction = direction;
+        }
+    }
+
+    /// The velocity along the rod (to second order in the slopes and rates) of the beam's
+    /// material point at arc length s, in the committed state, relative to a fixed object:
+    /// the foreshortening's rate up to s, the turn of the deflected point about the base, and
+    /// the lateral velocity's part along the sloped rod; zero for any rigid turn of a straight
+    /// beam, however it is deflected as a line. With the rod's direction there (unit).
+    pub(super) fn axial_slip(&mut self, s: f64) -> (f64, Vector3<f64>) {
+        let (_, c2) = self.attitude_sin_cos();
+        let [w1, w2] = self.theta_d;
+        let (qy, qz) = (&self.planes[0].q, &self.planes[1].q);
+        let (ry, rz) = (&self.planes[0].qd, &self.planes[1].qd);
+        // d/dt int_0^s (v'^2 + w'^2) / 2 = int_0^s (v' v'_t + w' w'_t), by trapezoids over the
+        // segment bounds as `update_bounds` integrates the shortening itself.
+        let mut rate = 0.0;
+        let (mut prev_f, mut prev_s) = (0.0, 0.0);
+        for (i, &b) in self.beam.segment_bounds().iter().enumerate() {
+            let (b, f) = if b < s {
+                let (_, sy) = self.beam.at_bound(i, qy);
+                let (_, sz) = self.beam.at_bound(i, qz);
+                let (_, dy) = self.beam.at_bound(i, ry);
+                let (_, dz) = self.beam.at_bound(i, rz);
+                (b, sy * dy + sz * dz)
+            } else {
+                let it = self.beam.interpolate(s);
+                (
+                    s,
+                    it.slope_of(qy) * it.slope_of(ry) + it.slope_of(qz) * it.slope_of(rz),
+                )
+            };
+            rate += 0.5 * (f + prev_f) * (b - prev_s);
+            (prev_f, prev_s) = (f, b);
+            if b >= s {
+                break;
+            }
+        }
+        let it = self.beam.interpolate(s);
+        let (v, w) = (it.deflection(qy), it.deflection(qz));
+        let (slope_v, slope_w) = (it.slope_of(qy), it.slope_of(qz));
+        // The point's velocity across the rod, to first order: its bending plus the turn.
+        let (across_v, across_w) = (it.deflection(ry) + w1 * c2 * s, it.deflection(rz) + w2 * s);
+        let slip = -rate - w2 * w - w1 * c2 * v + slope_v * across_v + slope_w * across_w;
+        (slip, Vector3::new(1.0, slope_v, slope_w).normalize())
+    }
+
     /// The points in contact: (object, arc length, normal force).
     pub(super) fn contact_set(&self) -> ([(usize, f64, f64); MAX_CONTACT_POINTS], usize) {
         let mut set = [(0, 0.0, 0.0); MAX_CONTACT_POINTS];

@@ -235,6 +235,12 @@ struct ContactPoint {
     tangent: Vector3<f64>,
     force: f64,
     friction_force: f64,
+    /// Friction along the rod (N, along the beam's line at the point), the elastic stretch of
+    /// the stuck contact that carries it (m), and that line's direction in the rotated frame
+    /// (unit): see `contact::friction_along_rod`.
+    axial_force: f64,
+    axial_stretch: f64,
+    axial_direction: Vector3<f64>,
 }
 
 /// A copy of the state, to take a tick back (allocated once).

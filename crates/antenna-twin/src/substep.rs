@@ -92,6 +92,12 @@ impl<B: BeamModel> Twin<B> {
             columns,
         } = &mut *buffers;
         self.beam_loads(base_rhs, e, q_gravity);
+        // The stretch of the points stuck along the rod, before the search replaces them.
+        let stuck_along_rod = if CONTACT {
+            self.stretch_along_rod()
+        } else {
+            Default::default()
+        };
         // Contact candidates at the predicted configuration.
         let points = if CONTACT {
             self.find_contacts(motors.theta_end)
@@ -121,6 +127,9 @@ impl<B: BeamModel> Twin<B> {
         }
         self.commit_substep(&loads, &motors, acc);
         self.contact_forces(&columns[..m], points, time);
+        if CONTACT && self.active_points > 0 && self.config.contact.friction_coefficient > 0.0 {
+            self.friction_along_rod(h, &stuck_along_rod);
+        }
         self.scratch.step = Some(buffers);
     }
 
@@ -611,8 +620,11 @@ impl<B: BeamModel> Twin<B> {
     fn contact_forces(&mut self, columns: &[Column], points: usize, time: f64) {
         let mut touching = 0;
         for pi in 0..points {
-            self.scratch.points[pi].force = 0.0;
-            self.scratch.points[pi].friction_force = 0.0;
+            let pt = &mut self.scratch.points[pi];
+            pt.force = 0.0;
+            pt.friction_force = 0.0;
+            pt.axial_force = 0.0;
+            pt.axial_stretch = 0.0;
         }
         for (j, c) in columns.iter().enumerate() {
             let pt = &mut self.scratch.points[c.point];

@@ -92,6 +92,14 @@ impl<B: BeamModel> Twin<B> {
                 f_ext += f;
                 moment[0] += pt.arc * f.y;
                 moment[1] += pt.arc * f.z;
+                // Friction along the rod: its whole moment, p x f. The lever of its part along
+                // X' is the deflection, and against the slope times the force across X' that
+                // is of the same order (for a straight beam turned as a line they cancel).
+                let axial = pt.axial_force * pt.axial_direction;
+                f_ext += axial;
+                let p = pt.position;
+                moment[0] += p.x * axial.y - p.y * axial.x;
+                moment[1] += p.x * axial.z - p.z * axial.x;
                 // The sensor's torque about X' is the beam's twist at the base. A round rod
                 // loaded through its centre line carries none (an isotropic rod keeps its
                 // twisting moment constant along it, zero at the free tip), and in the linear

@@ -12,7 +12,7 @@ fn friction_opposes_the_slip_and_never_exceeds_mu_times_the_normal_force() {
     let mu = 0.3;
     let mut opposing = 0;
     let mut moving = 0;
-    for truth in drag(mu) {
+    for (truth, _) in drag(mu) {
         let (force, rate) = (truth.contact.force_n, truth.theta_rate_rad_s[1]);
         let normal = force[1].abs();
         let tangential = force[2];
@@ -34,7 +34,7 @@ fn friction_opposes_the_slip_and_never_exceeds_mu_times_the_normal_force() {
         "{opposing} of {moving}"
     );
     // Without friction the force is normal to the plane.
-    for truth in drag(0.0) {
+    for (truth, _) in drag(0.0) {
         let force = truth.contact.force_n;
         assert!(force[2].abs() < 1e-9 && force[0].abs() < 1e-9);
     }
@@ -239,10 +239,29 @@ fn adaptive_contact_steps_agree_with_substepping_and_resolve_the_events() {
         .clone()
         .map(|k| diff(fast[k].2, fine[k].2))
         .fold(0.0, f64::max);
+    // The beam lies along X here: the contact's force across the rod is its Y and Z parts...
+    let across = |f: [f64; 3]| [0.0, f[1], f[2]];
     let force_worst = rubbing
         .clone()
-        .map(|k| diff(fast[k].1, fine[k].1))
+        .map(|k| diff(across(fast[k].1), across(fine[k].1)))
         .fold(0.0, f64::max);
+    // ...and along it, friction whose stuck stretch carries its history: where the rub turns,
+    // the cross-section's slip stops and the rod's part of the cone opens, and steps of 1 and
+    // 0.25 ms sample that history apart. Both runs keep it within the cone, mu N, and agree
+    // within the cone's width.
+    let mu = 0.3;
+    for k in rubbing.clone() {
+        for run in [&fast, &fine] {
+            let f = run[k].1;
+            assert!(f[0].abs() <= mu * norm(across(f)) * 1.05, "tick {k}: {f:?}");
+        }
+        assert!(
+            (fast[k].1[0] - fine[k].1[0]).abs() < mu * force_scale,
+            "tick {k}: along the rod {} and {}",
+            fast[k].1[0],
+            fine[k].1[0]
+        );
+    }
     eprintln!(
         "rubbing: torque {torque_worst:.2e} of {torque_scale:.2e}, force {force_worst:.2e} of {force_scale:.2e}"
     );

@@ -308,11 +308,16 @@ fn friction_on_the_surface_twists_the_beam_by_the_radius_times_the_friction_forc
     let mu = 0.3;
     let radius = quiet_config().beam.radius_m;
     let mut largest_twist: f64 = 0.0;
-    for truth in drag(mu) {
+    for (truth, rod) in drag(mu) {
         let twist = truth.wrench.torque_nm[0];
-        let couple = radius * truth.contact.force_n[2];
+        // The friction along the rod (through the centre line) twists nothing: the force's part
+        // across the rod.
+        let (force, rod) = (Vector3::from(truth.contact.force_n), Vector3::from(rod));
+        let couple = radius * (force - force.dot(&rod) * rod).z;
+        // (The rod's direction is taken from the shape around the point: half a percent of the
+        // whole force.)
         assert!(
-            (twist - couple).abs() <= 0.02 * couple.abs() + 1e-12,
+            (twist - couple).abs() <= 0.02 * couple.abs() + 0.005 * radius * force.norm(),
             "twist {twist}, R F_z {couple}"
         );
         // Below the sensor's resolution: the couple is at most mu N R.
@@ -323,7 +328,7 @@ fn friction_on_the_surface_twists_the_beam_by_the_radius_times_the_friction_forc
         largest_twist > 1e-6,
         "friction does twist the beam: {largest_twist}"
     );
-    for truth in drag(0.0) {
+    for (truth, _) in drag(0.0) {
         assert!(truth.wrench.torque_nm[0].abs() < 1e-12);
     }
 }

@@ -659,6 +659,9 @@ pub struct ContactConfig {
     pub friction_coefficient: f64,
     /// Slip speed below which friction is regularised (linear in speed).
     pub friction_regularisation_m_s: f64,
+    /// Tangential over normal contact stiffness: the elastic spring of a point stuck along
+    /// the rod (Mindlin: 2 (1 - nu) / (2 - nu), 0.82 for a Poisson ratio of 0.3).
+    pub tangential_stiffness_ratio: f64,
 }
 
 impl Default for ContactConfig {
@@ -668,6 +671,7 @@ impl Default for ContactConfig {
             damping_n_s_per_m: 1.0,
             friction_coefficient: 0.0,
             friction_regularisation_m_s: 1.0e-3,
+            tangential_stiffness_ratio: 2.0 * (1.0 - 0.3) / (2.0 - 0.3),
         }
     }
 }
@@ -1326,6 +1330,12 @@ impl ContactConfig {
             c.friction_regularisation_m_s,
             1.0,
             "a slip speed",
+        )?;
+        positive_up_to(
+            "contact.tangential_stiffness_ratio",
+            c.tangential_stiffness_ratio,
+            10.0,
+            "a ratio of tangential to normal stiffness",
         )?;
         Ok(())
     }

@@ -57,8 +57,9 @@ pub fn norm(v: [f64; 3]) -> f64 {
 }
 
 /// Press the tip on the plane y = 0.05 (normal -Y), then drag it up and down with the attitude
-/// motor; returns the truth of each tick of the drag.
-pub fn drag(mu: f64) -> Vec<GroundTruth> {
+/// motor; returns the truth of each tick of the drag, and the beam's direction at the contact
+/// (world frame, unit).
+pub fn drag(mu: f64) -> Vec<(GroundTruth, [f64; 3])> {
     let mut c = quiet_config();
     c.contact.friction_coefficient = mu;
     c.objects.push(plane([0.0, 0.05, 0.0], [0.0, -1.0, 0.0]));
@@ -81,7 +82,14 @@ pub fn drag(mu: f64) -> Vec<GroundTruth> {
         t.step_prescribed(m).unwrap();
         let truth = t.truth();
         assert!(truth.contact.active, "the tip stays on the plane");
-        out.push(truth);
+        let s = truth.contact.arc_length_m;
+        let (ahead, behind) = (
+            t.point_position(s).unwrap(),
+            t.point_position(s - 1e-4).unwrap(),
+        );
+        let rod = [0, 1, 2].map(|i| ahead[i] - behind[i]);
+        let length = norm(rod);
+        out.push((truth, rod.map(|x| x / length)));
     }
     out
 }
