@@ -1,7 +1,7 @@
 //! What the real sensors would report: quantised encoders, and a force/torque sensor with the
 //! Mini40's resolution and range, seeded white noise, optional band-limited noise and bias.
 
-use antenna_core::config::{EncoderConfig, ForceTorqueConfig};
+use antenna_core::config::{EncoderConfig, ForceTorqueConfig, MAX_SENSOR_DELAY_SAMPLES};
 use antenna_core::filters::{Biquad, butterworth_bandpass};
 use rand_chacha::ChaCha8Rng;
 use rand_core::SeedableRng;
@@ -21,6 +21,9 @@ pub struct SensorModel {
     encoder_counts_per_rad: f64,
     force_counts_per_n: [f64; 3],
     torque_counts_per_nm: [f64; 3],
+    /// The last readings, for a sensor read `delay_samples` late (a ring; unused at 0).
+    delayed: [(Wrench, bool); MAX_SENSOR_DELAY_SAMPLES + 1],
+    delayed_seen: usize,
 }
 
 /// Round to the nearest multiple of `step` (ties to even), given `per_step` = 1 / step.
@@ -50,6 +53,8 @@ impl SensorModel {
             encoder_counts_per_rad: 1.0 / encoder.resolution_rad,
             force_counts_per_n: ft.force_resolution_n.map(|r| 1.0 / r),
             torque_counts_per_nm: ft.torque_resolution_nm.map(|r| 1.0 / r),
+            delayed: [(Wrench::default(), false); MAX_SENSOR_DELAY_SAMPLES + 1],
+            delayed_seen: 0,
         }
     }
 
@@ -114,19 +119,72 @@ impl SensorModel {
                 self.torque_counts_per_nm[i],
             );
         }
-        (
+        let reading = (
             Wrench {
                 force_n: force,
                 torque_nm: torque,
             },
             saturated,
-        )
+        );
+        if ft.delay_samples == 0 {
+            return reading;
+        }
+        self.delay(reading)
+    }
+
+    /// The reading of `delay_samples` ago; before there is one, the first reading.
+    fn delay(&mut self, reading: (Wrench, bool)) -> (Wrench, bool) {
+        // Validated: at most MAX_SENSOR_DELAY_SAMPLES, so the ring holds it.
+        let d = self.ft.delay_samples.min(MAX_SENSOR_DELAY_SAMPLES);
+        let len = d + 1;
+        if self.delayed_seen == 0 {
+            self.delayed[..len].fill(reading);
+        }
+        self.delayed[self.delayed_seen % len] = reading;
+        self.delayed_seen += 1;
+        self.delayed[self.delayed_seen % len]
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_delayed_sensor_reads_the_wrench_of_delay_samples_ago() {
+        let ft = ForceTorqueConfig {
+            noise_enabled: false,
+            delay_samples: 3,
+            ..Default::default()
+        };
+        let mut sensor = SensorModel::new(&EncoderConfig::default(), &ft, 1e-3);
+        let wrench = |k: usize| Wrench {
+            force_n: [0.1 * k as f64, 0.0, 0.0],
+            torque_nm: [0.0, 0.0, 0.001 * k as f64],
+        };
+        for k in 0..10 {
+            let (read, _) = sensor.measure(&wrench(k));
+            // Before three samples have passed, the first one is all there is.
+            let expected = wrench(k.saturating_sub(3));
+            assert!(
+                (read.force_n[0] - expected.force_n[0]).abs() < 1e-12,
+                "sample {k}"
+            );
+            assert!(
+                (read.torque_nm[2] - expected.torque_nm[2]).abs() < 1e-12,
+                "sample {k}"
+            );
+        }
+        let mut prompt = SensorModel::new(
+            &EncoderConfig::default(),
+            &ForceTorqueConfig {
+                delay_samples: 0,
+                ..ft
+            },
+            1e-3,
+        );
+        assert!((prompt.measure(&wrench(7)).0.force_n[0] - 0.7).abs() < 1e-12);
+    }
 
     #[test]
     fn quantise_rounds_to_the_nearest_step() {

@@ -229,7 +229,13 @@ pub struct ForceTorqueConfig {
     pub torque_bias_nm: [f64; 3],
     /// Seed of the noise; the same seed gives bit-identical runs.
     pub seed: u64,
+    /// Samples between the wrench and its reading (the data acquisition's latency; at most
+    /// [`MAX_SENSOR_DELAY_SAMPLES`]).
+    pub delay_samples: usize,
 }
+
+/// The longest sensor latency a configuration may ask for (samples).
+pub const MAX_SENSOR_DELAY_SAMPLES: usize = 16;
 
 impl Default for ForceTorqueConfig {
     fn default() -> Self {
@@ -246,6 +252,7 @@ impl Default for ForceTorqueConfig {
             force_bias_n: [0.0; 3],
             torque_bias_nm: [0.0; 3],
             seed: 0,
+            delay_samples: 0,
         }
     }
 }
@@ -983,6 +990,15 @@ impl SensorsConfig {
             0.0..=widest,
             "noise within the range",
         )?;
+        if ft.delay_samples > MAX_SENSOR_DELAY_SAMPLES {
+            return Err(ConfigError::at(
+                "sensors.force_torque.delay_samples",
+                format!(
+                    "must be at most {MAX_SENSOR_DELAY_SAMPLES} samples, got {}",
+                    ft.delay_samples
+                ),
+            ));
+        }
         Ok(())
     }
 }
