@@ -105,3 +105,38 @@ def test_control_modes_and_methods_are_checked_by_name() -> None:
         "pole_time_constant_s": 0.05,
         "order": 1.0,
     }
+
+
+def test_the_laboratory_profile_is_the_file_and_every_value_in_it_has_its_source() -> None:
+    from pathlib import Path
+
+    import tomllib
+
+    path = Path(__file__).resolve().parent.parent / "config" / "paper-lab.toml"
+    text = path.read_text()
+    loaded = antenna.Config.load(path)
+    assert loaded == antenna.Config.paper_lab()
+    assert loaded != antenna.Config()
+    # Every value the file writes is the value the engine reads.
+    read = loaded.to_dict()
+
+    def walk(table: dict, into: dict, key: str) -> None:
+        for name, value in table.items():
+            here = f"{key}.{name}" if key else name
+            if isinstance(value, dict):
+                walk(value, into[name], here)
+            else:
+                assert into[name] == value, here
+
+    walk(tomllib.loads(text), read, "")
+    # Every key carries its source: a comment on its line, or the comment that opens the run of
+    # keys it belongs to (no blank line or section between).
+    lines = [line.strip() for line in text.splitlines()]
+    for i, line in enumerate(lines):
+        if not line or line.startswith(("#", "[")):
+            continue
+        assert "=" in line, line
+        above = i - 1
+        while above >= 0 and lines[above] and not lines[above].startswith(("#", "[")):
+            above -= 1
+        assert "#" in line or lines[above].startswith("#"), f"no source beside {line!r}"

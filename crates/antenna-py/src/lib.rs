@@ -171,6 +171,15 @@ impl Config {
         Self::new()
     }
 
+    /// The laboratory profile (`config/paper-lab.toml`): the paper's antenna with the bench's
+    /// physics that the ideal twin (the default, the paper's finite-element model) leaves out.
+    #[staticmethod]
+    fn paper_lab() -> Self {
+        Self {
+            inner: CoreConfig::paper_lab(),
+        }
+    }
+
     #[staticmethod]
     fn from_toml(text: &str) -> PyResult<Self> {
         CoreConfig::from_toml_str(text)

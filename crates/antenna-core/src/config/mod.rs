@@ -717,7 +717,17 @@ pub enum ObjectConfig {
     },
 }
 
+/// The laboratory profile, `config/paper-lab.toml`: the paper's antenna with the bench's
+/// physics that the ideal twin leaves out, each value with its source in the file.
+pub const PAPER_LAB_TOML: &str = include_str!("../../../../config/paper-lab.toml");
+
 impl Config {
+    /// The laboratory profile ([`PAPER_LAB_TOML`]); the default is the ideal one, the paper's
+    /// finite-element model.
+    pub fn paper_lab() -> Self {
+        Self::from_toml_str(PAPER_LAB_TOML).expect("the shipped laboratory profile is valid")
+    }
+
     /// Parse a TOML document and validate it.
     pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
         let table: toml::Table = toml::from_str(text)
@@ -1674,6 +1684,22 @@ mod tests {
                 "{text}"
             );
         }
+    }
+
+    #[test]
+    fn the_laboratory_profile_changes_only_the_contact_and_the_force_torque_sensor() {
+        let (lab, ideal) = (Config::paper_lab(), Config::default());
+        assert_ne!(lab.contact, ideal.contact);
+        assert_ne!(lab.sensors.force_torque, ideal.sensors.force_torque);
+        let mut same = lab.clone();
+        same.contact = ideal.contact.clone();
+        same.sensors.force_torque = ideal.sensors.force_torque.clone();
+        assert_eq!(same, ideal);
+        // What the bench adds: friction (along the rod too), the structure's band noise and
+        // the acquisition's sample of delay.
+        assert!(lab.contact.friction_coefficient > 0.0);
+        assert!(lab.sensors.force_torque.band_noise_std_nm > 0.0);
+        assert_eq!(lab.sensors.force_torque.delay_samples, 1);
     }
 
     #[test]
