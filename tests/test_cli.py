@@ -32,13 +32,22 @@ def test_reproduce_table7_writes_the_issues_json(tmp_path) -> None:
     path = tmp_path / "t7.json"
     run("reproduce", "table7", "--trials", "2", "--json", str(path), "--out", str(tmp_path))
     data = json.loads(path.read_text())
-    for mode in ("complete", "motor_only"):
-        entry = data["ours"]["20mm"][mode]
-        for key in ("z_mm", "ze_mm", "step_mean_mm", "step_std_mm", "abs_err_mean_mm", "abs_err_std_mm"):
-            assert key in entry, key
-        assert entry["trials"] == 2 and 0 <= entry["slot_found_trials"] <= 2
-        assert data["paper"]["20mm"][mode]["trials"] == 10
-    assert data["ours"]["20mm"]["complete"]["slot_found_trials"] == 2
+    for column in ("ours", "ours_careful"):
+        for mode in ("complete", "motor_only"):
+            entry = data[column]["20mm"][mode]
+            for key in ("z_mm", "ze_mm", "step_mean_mm", "step_std_mm", "abs_err_mean_mm", "abs_err_std_mm"):
+                assert key in entry, key
+            assert entry["trials"] == 2 and 0 <= entry["slot_found_trials"] <= 2
+            assert data["paper"]["20mm"][mode]["trials"] == 10
+    # The laboratory with the paper's protocol, and the ideal twin with the careful one.
+    assert data["columns"]["ours"]["profile"] == "lab" and data["columns"]["ours"]["protocol"] == "paper"
+    assert data["columns"]["ours_careful"] == {
+        "profile": "ideal",
+        "protocol": "careful",
+        "exploration": {},
+        "thresholds": data["columns"]["ours_careful"]["thresholds"],
+    }
+    assert data["ours_careful"]["20mm"]["complete"]["slot_found_trials"] == 2
     assert (tmp_path / "fig14.png").stat().st_size > 10_000
 
 

@@ -70,11 +70,16 @@ def _seeded(config: antenna.Config, seed: int, mode: str) -> antenna.Config:
 
 
 def hit_config(
-    config: antenna.Config | None, seed: int, mode: str, thresholds: Sequence[float] | None = None
+    config: antenna.Config | None,
+    seed: int,
+    mode: str,
+    thresholds: Sequence[float] | None = None,
+    protocol: dict[str, Any] | None = None,
 ) -> antenna.Config:
-    """The configuration of a hit: the task's settings of :data:`PRESS`, the seed, the mode and
-    the detectors' thresholds (the configuration's own when None)."""
-    overrides: dict[str, Any] = {"exploration": PRESS}
+    """The configuration of a hit: the task's settings of :data:`PRESS` (with ``protocol``'s
+    over them: :data:`antenna.exploration.PROTOCOLS`), the seed, the mode and the detectors'
+    thresholds (the configuration's own when None)."""
+    overrides: dict[str, Any] = {"exploration": {**PRESS, **(protocol or {})}}
     if thresholds is not None:
         overrides["detection"] = {"thresholds": [float(t) for t in thresholds]}
     return _seeded(config or antenna.Config(), seed, mode).updated(overrides)
@@ -143,11 +148,12 @@ def hit(
     seconds: float | None = None,
     contact_azimuth_rad: float | None = None,
     estimate_point: bool = True,
+    protocol: dict[str, Any] | None = None,
 ) -> HitResult:
     """One hit (see the module docs). Without ``estimate_point`` the run ends 0.4 s after the
     move would have (enough for the detectors), else when the task ends: after the press, the
     hold whose mean wrench eq. (18) reads, and the retract."""
-    config = hit_config(config, seed, mode, thresholds)
+    config = hit_config(config, seed, mode, thresholds, protocol)
     plan = config.to_dict()["exploration"]
     tick_s = config.tick_s
     if seconds is None and not estimate_point:

@@ -21,6 +21,7 @@ slot (57-67 mm) give or take ``SLOT_TOLERANCE_MM``.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -115,12 +116,103 @@ class Trial:
         return e[np.isfinite(e)]
 
 
-def config_for(step: str, mode: str, seed: int, base: antenna.Config | None = None) -> antenna.Config:
+# The first vibration mode's period (s): 2 pi / 16.4 rad/s (eq. 2).
+FIRST_MODE_PERIOD_S = 2.0 * np.pi / 16.4
+
+#: How a tap is made and read (the `exploration` section's keys over the configuration's own).
+#: - ``careful`` (the task's defaults): after the detection and the press, 1 s for the impact's
+#:   ringing to fade, then 3 s of wrench averaged for eq. (18); about 7 s a tap.
+#: - ``paper`` (section 6.4): the antenna taps, and eq. (18) reads the measurements around the
+#:   detected contact, here the press and the one period of the first mode right after it
+#:   (the ringing of that mode averages out over its period); then it retracts and jumps the
+#:   next height step. About 3.5 s a tap: a beam left ringing by a move keeps ringing into the
+#:   next approach, as on the bench.
+PROTOCOLS: dict[str, dict[str, Any]] = {
+    "careful": {},
+    "paper": {"hold_settle_s": 0.0, "hold_average_s": FIRST_MODE_PERIOD_S},
+}
+#: The twin's physics: ``ideal`` (the paper's finite-element model, the default configuration)
+#: and ``lab`` (``config/paper-lab.toml``: friction, Hertzian contact, the structure's band noise,
+#: the acquisition's delay; each value with its source in the file).
+PROFILES = ("ideal", "lab")
+
+
+def profile_config(profile: str) -> antenna.Config:
+    """The profile's configuration, with the detectors' thresholds calibrated on it as the paper
+    calibrated its own on its bench (:func:`antenna.contact.calibrate_thresholds`)."""
+    if profile not in PROFILES:
+        raise antenna.InputError(f"profile must be one of {PROFILES}, got {profile!r}")
+    return _calibrated(profile)
+
+
+@functools.cache
+def _calibrated(profile: str) -> antenna.Config:
+    from antenna import contact
+
+    base = antenna.Config.paper_lab() if profile == "lab" else antenna.Config()
+    return base.updated({"detection": {"thresholds": contact.calibrate_thresholds(base)}})
+
+
+def exploration_config(profile: str) -> antenna.Config:
+    """The configuration the explorations of ``profile`` run on. The laboratory's thresholds
+    are calibrated as the paper's were, on free movements under complete control plus half, but
+    on the free movements of this task: its approaches, retracts and steps with no object (the
+    approach sweeps faster than Fig. 7's moves, and the structure's noise rides on it). The
+    ideal twin keeps the configuration's thresholds, the paper's (its finite-element runs used
+    the experiments' own, section 6.3)."""
+    if profile not in PROFILES:
+        raise antenna.InputError(f"profile must be one of {PROFILES}, got {profile!r}")
+    return _exploration_calibrated(profile)
+
+
+@functools.cache
+def _exploration_calibrated(profile: str) -> antenna.Config:
+    if profile == "ideal":
+        return antenna.Config()
+    lab = antenna.Config.paper_lab()
+    return lab.updated({"detection": {"thresholds": calibrate_thresholds(lab)}})
+
+
+def free_approach_peaks(config: antenna.Config, step: str, seed: int, protocol: str = "paper") -> FloatArray:
+    """The detectors' largest signals over the approaches of an exploration under complete
+    control with no object: every approach sweeps to its end and times out."""
+    cfg = config_for(step, "complete", seed, config, protocol)
+    run = antenna.Twin(cfg).run(MAX_SECONDS, explore=True)
+    phase = run.states["task_phase"].astype(np.int64) - 1
+    approach = phase == run.report["phase_names"].index("approach")
+    peaks: FloatArray = np.asarray(run.states["detector_signals"][approach], dtype=np.float64).max(axis=0)
+    return peaks
+
+
+def calibrate_thresholds(
+    config: antenna.Config, seeds: tuple[int, ...] | None = None, margin: float = 0.5
+) -> list[float]:
+    """Thresholds from this task's free approaches (both height steps, complete control, the
+    calibration seeds that no evaluation uses): the largest signal plus ``margin``; ds takes dr's
+    threshold (section 6.3)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from antenna import contact
+
+    seeds = contact.CALIBRATION_SEEDS if seeds is None else seeds
+    jobs = [(step, s) for step in STEPS_MM for s in seeds]
+    with ThreadPoolExecutor() as pool:
+        peaks = np.array(list(pool.map(lambda j: free_approach_peaks(config, j[0], j[1]), jobs)))
+    thresholds = [float(x) for x in (1.0 + margin) * peaks.max(axis=0)]
+    thresholds[3] = thresholds[1]
+    return thresholds
+
+
+def config_for(
+    step: str, mode: str, seed: int, base: antenna.Config | None = None, protocol: str = "careful"
+) -> antenna.Config:
+    if protocol not in PROTOCOLS:
+        raise antenna.InputError(f"protocol must be one of {sorted(PROTOCOLS)}, got {protocol!r}")
     return (base or antenna.Config()).updated(
         {
             "control": {"mode": mode},
             "sensors": {"force_torque": {"seed": seed}},
-            "exploration": {"height_step_m": STEPS_MM[step] / 1e3, "points": POINTS[step]},
+            "exploration": {"height_step_m": STEPS_MM[step] / 1e3, "points": POINTS[step], **PROTOCOLS[protocol]},
         }
     )
 
@@ -138,12 +230,14 @@ def explore(
     config: antenna.Config | None = None,
     keep_run: bool = False,
     log: str | Path | None = None,
+    protocol: str = "careful",
 ) -> Trial:
-    """One exploration of the slotted cylinder (see the module's docs); with ``log``, every
+    """One exploration of the slotted cylinder (see the module's docs) on ``config`` (the ideal
+    profile when None), tapping as ``protocol`` says (:data:`PROTOCOLS`); with ``log``, every
     tick's state is written to that MCAP file (read it with :func:`antenna.read_log`)."""
     if step not in STEPS_MM:
         raise antenna.InputError(f"step must be one of {sorted(STEPS_MM)}, got {step!r}")
-    cfg = config_for(step, mode, seed, config)
+    cfg = config_for(step, mode, seed, config, protocol)
     ground = ground_height_m(cfg)
     twin = antenna.Twin(cfg)
     twin.add_object(slotted_cylinder(ground, trial_shift_m(seed)))

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 import antenna
-from antenna import contact, control, plots
+from antenna import contact, control, exploration, plots
 from antenna.logs import write_runs
 
 ORIENTATIONS = (90, 75, 60, 45)
@@ -47,7 +47,9 @@ def _trial_azimuth(seed: int, arc_m: float) -> float:
 
 
 def _hit(
-    args: tuple[int, float, str, int, list[float], bool], config: antenna.Config | None = None
+    args: tuple[int, float, str, int, list[float], bool],
+    config: antenna.Config | None = None,
+    protocol: dict[str, Any] | None = None,
 ) -> contact.HitResult:
     orientation, arc, mode, seed, thresholds, estimate_point = args
     return contact.hit(
@@ -59,37 +61,43 @@ def _hit(
         thresholds=thresholds,
         contact_azimuth_rad=_trial_azimuth(seed, arc),
         estimate_point=estimate_point,
+        protocol=protocol,
     )
 
 
 def _run_all(
-    jobs: list[tuple[int, float, str, int, list[float], bool]], label: str, config: antenna.Config | None = None
+    jobs: list[tuple[int, float, str, int, list[float], bool]],
+    label: str,
+    config: antenna.Config | None = None,
+    protocol: dict[str, Any] | None = None,
 ) -> list[contact.HitResult]:
     results: list[contact.HitResult] = []
     with ThreadPoolExecutor() as pool:
-        for i, r in enumerate(pool.map(lambda job: _hit(job, config), jobs)):
+        for i, r in enumerate(pool.map(lambda job: _hit(job, config, protocol), jobs)):
             results.append(r)
             print(f"\r  {label}: {i + 1}/{len(jobs)} hits", end="", file=sys.stderr, flush=True)
     print(file=sys.stderr)
     return results
 
 
-def thresholds_and_print() -> list[float]:
-    thresholds = contact.calibrate_thresholds()
+def thresholds_and_print(profile: str = "ideal") -> list[float]:
+    thresholds = list(exploration.profile_config(profile).to_dict()["detection"]["thresholds"])
     names = ", ".join(f"{n} {t:.4g}" for n, t in zip(contact.DETECTORS, thresholds, strict=True))
-    print(f"thresholds (free movements, complete control, seeds 1000-1009, +50 %; ds = dr): {names}")
+    print(f"thresholds, {profile} profile (free movements, complete control, seeds 1000-1009, +50 %; ds = dr): {names}")
     print("(the paper's: r 0.0045 N m, dr and ds 0.25 N m/s)")
     return thresholds
 
 
 def table5(out: Path | None = None, seed: int = 0, trials: int = 10, **_: Any) -> dict[str, Any]:
+    """The paper's experiments (Table 5), on the laboratory profile."""
     seeds = list(range(seed, seed + trials))
     contact.check_evaluation_seeds(seeds)
-    thresholds = thresholds_and_print()
+    lab = exploration.profile_config("lab")
+    thresholds = thresholds_and_print("lab")
     jobs = [(o, TABLE5_ARC_M, "complete", s, thresholds, False) for o in ORIENTATIONS for s in seeds]
-    complete = _run_all(jobs, "complete control")
+    complete = _run_all(jobs, "complete control", lab)
     motor_jobs = [(o, TABLE5_ARC_M, "motor_only", s, thresholds, False) for o in ORIENTATIONS for s in seeds]
-    motor = _run_all(motor_jobs, "motor control only")
+    motor = _run_all(motor_jobs, "motor control only", lab)
     ours: dict[str, Any] = {}
     for d in contact.DETECTORS:
         ours[d] = {}
@@ -115,9 +123,13 @@ def table5(out: Path | None = None, seed: int = 0, trials: int = 10, **_: Any) -
         "seeds": seeds,
         "calibration_seeds": list(contact.CALIBRATION_SEEDS),
         "arc_m": TABLE5_ARC_M,
-        "config": antenna.Config().to_dict(),
+        "profile": "lab",
+        "config": lab.to_dict(),
     }
-    print(f"Table 5: detection delays, {trials} hits per orientation at {100 * TABLE5_ARC_M:.0f} cm, complete control")
+    print(
+        f"Table 5: detection delays, {trials} hits per orientation at {100 * TABLE5_ARC_M:.0f} cm, complete control,"
+        " laboratory profile"
+    )
     print(f"{'':>6}" + "".join(f"{o:>22}" for o in ORIENTATIONS))
     for d in contact.DETECTORS:
         cells = ""
@@ -137,7 +149,7 @@ def table5(out: Path | None = None, seed: int = 0, trials: int = 10, **_: Any) -
     )
     if out is not None:
         runs = {"complete_first": complete[0].run, "motor_only_first": motor[0].run}
-        result["log"] = str(write_runs(Path(out) / "table5.mcap", runs, antenna.Config(), "Table 5: first trials"))
+        result["log"] = str(write_runs(Path(out) / "table5.mcap", runs, lab, "Table 5: first trials"))
         paths = draw_hits(complete[0], motor[0], Path(out), thresholds)
         result["figures"] = [str(p) for p in paths]
         print(f"figures: {', '.join(result['figures'])}")
@@ -167,29 +179,48 @@ def table6(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
             true = c["true_cm"] if c["true_cm"] is not None else float("nan")
             cells += f"{PAPER6[str(o)][str(p)]:>8.1f} / {est:>5.1f} ({true:>5.1f})"
         print(f"{o:>5}d{cells}")
-    # The same taps with friction: the configuration's coefficient (0 by default) and 0.3.
-    with_friction = _run_all(jobs, "hits, mu 0.3", antenna.Config().updated({"contact": {"friction_coefficient": 0.3}}))
-    by_orientation = {
-        name: {str(o): _mean_abs_err_cm([r for r in rs if r.orientation_deg == o]) for o in ORIENTATIONS}
-        for name, rs in (("mu_0", hits), ("mu_0_3", with_friction))
+    # The same taps with friction: the configuration's coefficient (0 by default) and 0.3; and
+    # both again with the paper's protocol (eq. 18 read over the press and one first-mode period).
+    rough = antenna.Config().updated({"contact": {"friction_coefficient": 0.3}})
+    with_friction = _run_all(jobs, "hits, mu 0.3", rough)
+    quick = exploration.PROTOCOLS["paper"]
+    by_friction = {
+        "mu_0": (hits, _run_all(jobs, "hits, paper's protocol", None, quick)),
+        "mu_0_3": (with_friction, _run_all(jobs, "hits, mu 0.3, paper's protocol", rough, quick)),
     }
+
+    def by_orientation(rs: list[contact.HitResult]) -> dict[str, float | None]:
+        return {str(o): _mean_abs_err_cm([r for r in rs if r.orientation_deg == o]) for o in ORIENTATIONS}
+
     friction: dict[str, dict[str, Any]] = {
-        name: {"mean_abs_err_cm": _mean_abs_err_cm(rs), "by_orientation_cm": by_orientation[name]}
-        for name, rs in (("mu_0", hits), ("mu_0_3", with_friction))
+        name: {
+            "mean_abs_err_cm": _mean_abs_err_cm(careful),
+            "by_orientation_cm": by_orientation(careful),
+            "paper_protocol": {"mean_abs_err_cm": _mean_abs_err_cm(paper), "by_orientation_cm": by_orientation(paper)},
+        }
+        for name, (careful, paper) in by_friction.items()
     }
+    for protocol in ("careful", "paper"):
+
+        def entry(name: str, protocol: str = protocol) -> dict[str, Any]:
+            return friction[name] if protocol == "careful" else friction[name]["paper_protocol"]
+
+        print(
+            f"eq. (18)'s mean |error| over these taps, {protocol} protocol: friction 0 "
+            + f"{_cm(entry('mu_0')['mean_abs_err_cm'])}, friction 0.3 {_cm(entry('mu_0_3')['mean_abs_err_cm'])}"
+        )
+        for name, label in (("mu_0", "friction 0  "), ("mu_0_3", "friction 0.3")):
+            cells = ", ".join(f"{o}d {_cm(entry(name)['by_orientation_cm'][str(o)])}" for o in ORIENTATIONS)
+            print(f"  {label}: {cells}")
     print(
-        "eq. (18)'s mean |error| over these taps: friction 0 "
-        + f"{_cm(friction['mu_0']['mean_abs_err_cm'])}, friction 0.3 {_cm(friction['mu_0_3']['mean_abs_err_cm'])}"
-    )
-    for name, label in (("mu_0", "friction 0  "), ("mu_0_3", "friction 0.3")):
-        cells = ", ".join(f"{o}d {_cm(by_orientation[name][str(o)])}" for o in ORIENTATIONS)
-        print(f"  {label}: {cells}")
-    print(
-        "(the paper's error is largest at 45 degrees. On this twin friction acts only within the beam's"
-        " cross-section, perpendicular to the beam like the contact's normal force, so the force stays"
-        " perpendicular to the lever arm and eq. (18)'s |torque| / |force| stays the arc length: friction"
-        " moves the errors only through the taps' dynamics, not as a bias. Friction along the rod, which"
-        " would bias it, is not modelled)"
+        "(the paper's error is largest at 45 degrees. Friction within the beam's cross-section acts"
+        " perpendicular to the beam like the normal force and cannot bias eq. (18); friction along the"
+        " rod pulls the beam's point as the beam bends over the object, adds force without torque and"
+        " shortens x_c by up to 1 / sqrt(1 + mu^2) while the contact slides. In the careful hold the"
+        " beam's ringing slides the stuck point back and forth and relaxes that pull; in the paper's"
+        " quicker reading the beam's own ringing moves x_c by more than the pull's 4 %. Either way"
+        " eq. (18)'s error barely moves with friction, and nothing makes it grow toward 45 degrees:"
+        " this physics does not reproduce the paper's trend)"
     )
     result: dict[str, Any] = {
         "paper": paper,
@@ -233,10 +264,11 @@ def false_detections(out: Path | None = None, seed: int = 0, trials: int = 10, *
     signal over its threshold."""
     seeds = list(range(seed, seed + trials))
     contact.check_evaluation_seeds(seeds)
-    thresholds = thresholds_and_print()
+    lab = exploration.profile_config("lab")
+    thresholds = thresholds_and_print("lab")
     ours: dict[str, Any] = {}
     for mode in ("complete", "motor_only"):
-        peaks = contact.free_movement_peaks(seeds, mode)
+        peaks = contact.free_movement_peaks(seeds, mode, lab)
         over = peaks / np.asarray(thresholds)
         ours[mode] = {
             "free_moves": len(peaks),
@@ -244,7 +276,10 @@ def false_detections(out: Path | None = None, seed: int = 0, trials: int = 10, *
             "moves_with_any": int((over > 1.0).any(axis=1).sum()),
             "peak_over_threshold": {d: float(over[:, i].max()) for i, d in enumerate(contact.DETECTORS)},
         }
-    print(f"False detections in free movements ({len(seeds)} seeds x {len(control.MOVEMENTS)} moves, no object)")
+    print(
+        f"False detections in free movements ({len(seeds)} seeds x {len(control.MOVEMENTS)} moves, no object),"
+        " laboratory profile"
+    )
     for mode, row in ours.items():
         counts = ", ".join(f"{d} {n}" for d, n in row["false_detections"].items())
         largest = ", ".join(f"{d} {x:.2f}" for d, x in row["peak_over_threshold"].items())
@@ -256,6 +291,7 @@ def false_detections(out: Path | None = None, seed: int = 0, trials: int = 10, *
     return {
         "paper": PAPER_FALSE,
         "ours": ours,
+        "profile": "lab",
         "seeds": seeds,
         "calibration_seeds": list(contact.CALIBRATION_SEEDS),
         "thresholds": dict(zip(contact.DETECTORS, thresholds, strict=True)),
@@ -263,26 +299,48 @@ def false_detections(out: Path | None = None, seed: int = 0, trials: int = 10, *
 
 
 def table9(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
+    """Table 9: one hit under complete control, on the laboratory profile (``ours``, the paper's
+    experimental column) and on the ideal one (``ours_ideal``, its finite-element column), each
+    with the thresholds calibrated on it."""
     contact.check_evaluation_seeds([seed])
-    thresholds = thresholds_and_print()
-    r = contact.hit(90, TABLE5_ARC_M, "complete", seed, thresholds=thresholds, estimate_point=False)
-    ours = {d: {"delay_ms": r.delays_ms[d]} for d in contact.DETECTORS}
-    print("Table 9: delays of the four detectors in one simulated hit under complete control (ms)")
+    hits: dict[str, contact.HitResult] = {}
+    thresholds: dict[str, list[float]] = {}
+    for key, profile in (("ours", "lab"), ("ours_ideal", "ideal")):
+        thresholds[key] = thresholds_and_print(profile)
+        hits[key] = contact.hit(
+            90,
+            TABLE5_ARC_M,
+            "complete",
+            seed,
+            config=exploration.profile_config(profile),
+            thresholds=thresholds[key],
+            estimate_point=False,
+        )
+    columns = {key: {d: {"delay_ms": r.delays_ms[d]} for d in contact.DETECTORS} for key, r in hits.items()}
+    print("Table 9: delays of the four detectors in one hit under complete control (ms)")
+    print("      paper (exp. = sim.)   ours, lab   ours, ideal")
+
+    def ms(x: float | None) -> str:
+        return f"{x if x is not None else float('nan'):5.1f}"
+
     for d in contact.DETECTORS:
-        value = ours[d]["delay_ms"]
-        print(f"{d:>4}: paper {PAPER9[d]:5.1f}   ours {value if value is not None else float('nan'):5.1f}")
+        lab, ideal = columns["ours"][d]["delay_ms"], columns["ours_ideal"][d]["delay_ms"]
+        print(f"{d:>4}: {PAPER9[d]:5.1f}                 {ms(lab)}        {ms(ideal)}")
     result: dict[str, Any] = {
         "paper": {d: {"delay_ms": v} for d, v in PAPER9.items()},
-        "ours": ours,
-        "approach_rate_rad_s": r.approach_rate_rad_s,
+        "ours": columns["ours"],
+        "ours_ideal": columns["ours_ideal"],
+        "approach_rate_rad_s": hits["ours"].approach_rate_rad_s,
         "calibration_seeds": list(contact.CALIBRATION_SEEDS),
-        "config": antenna.Config().to_dict(),
+        "config": exploration.profile_config("lab").to_dict(),
         "seed": seed,
-        "thresholds": dict(zip(contact.DETECTORS, thresholds, strict=True)),
+        "thresholds": {k: dict(zip(contact.DETECTORS, t, strict=True)) for k, t in thresholds.items()},
     }
     if out is not None:
-        result["log"] = str(write_runs(Path(out) / "table9.mcap", {"hit": r.run}, antenna.Config(), "Table 9"))
-        path = draw_signals({"complete control": r}, Path(out) / "fig16.png", thresholds, "Simulated hit (Fig. 16)")
+        runs = {"lab": hits["ours"].run, "ideal": hits["ours_ideal"].run}
+        result["log"] = str(write_runs(Path(out) / "table9.mcap", runs, antenna.Config(), "Table 9"))
+        shown = {"laboratory profile": hits["ours"], "ideal profile": hits["ours_ideal"]}
+        path = draw_signals(shown, Path(out) / "fig16.png", thresholds["ours"], "Hits (Fig. 16)")
         result["figure"] = str(path)
         print(f"figure: {path}")
     return result

@@ -2,7 +2,10 @@
 
 Each table runs :func:`antenna.exploration.explore` with one height step (20 mm, 5 taps:
 Table 7; 10 mm, 10 taps: Table 8) under complete control and under motor control only,
-``trials`` times each with different seeds, and prints beside the paper's values the first
+``trials`` times each with different seeds: ``ours`` on the laboratory profile with the paper's
+protocol (quick taps, eq. (18) read around the detection), ``ours_careful`` on the ideal profile
+with the careful protocol (1 s to settle and 3 s averaged at every tap), each with the
+detectors' thresholds calibrated on its profile. It prints beside the paper's values the first
 trial's contacted heights z (the twin's truth, where the paper used its optical tracker) and z^e
 (the engine's estimate, eqs. 18-19), then over all trials the mean of the differences between
 consecutive contacted points, their standard deviation about the nominal step (the paper's
@@ -64,13 +67,22 @@ def paper_entry(step: str, mode: str) -> dict[str, Any]:
 
 
 def run_trials(
-    step: str, mode: str, seeds: list[int], label: str = "", first_log: Path | None = None
+    step: str,
+    mode: str,
+    seeds: list[int],
+    label: str = "",
+    first_log: Path | None = None,
+    profile: str = "ideal",
+    protocol: str = "careful",
 ) -> list[exploration.Trial]:
-    """The explorations of ``seeds``; with ``first_log``, the first one's run is written there as MCAP."""
+    """The explorations of ``seeds`` on ``profile`` with ``protocol``; with ``first_log``, the
+    first one's run is written there as MCAP."""
     trials: list[exploration.Trial] = []
+    config = column_config(profile)
 
     def one(seed: int) -> exploration.Trial:
-        return exploration.explore(step, mode, seed, log=first_log if seed == seeds[0] else None)
+        log = first_log if seed == seeds[0] else None
+        return exploration.explore(step, mode, seed, config=config, log=log, protocol=protocol)
 
     with ThreadPoolExecutor() as pool:
         for i, t in enumerate(pool.map(one, seeds)):
@@ -122,26 +134,40 @@ def draw(step: str, firsts: dict[str, exploration.Trial], path: Path) -> Path:
     return plots.save(fig, path)
 
 
-def _table(step: str, figure: str, out: Path | None, seed: int, trials: int) -> dict[str, Any]:
-    seeds = list(range(seed, seed + trials))
-    ours: dict[str, dict[str, Any]] = {}
+# What each column of ours is: the profile, the protocol.
+COLUMNS = {"ours": ("lab", "paper"), "ours_careful": ("ideal", "careful")}
+
+
+def column_config(profile: str) -> antenna.Config:
+    """The profile with the thresholds its explorations use (:func:`exploration.exploration_config`)."""
+    return exploration.exploration_config(profile)
+
+
+def _column(step: str, seeds: list[int], profile: str, protocol: str, log_prefix: Path | None) -> dict[str, Any]:
+    summary: dict[str, dict[str, Any]] = {}
     firsts: dict[str, exploration.Trial] = {}
     stops: dict[str, list[str]] = {}
     for mode in exploration.MODES:
-        log = out / f"table{'7' if step == '20mm' else '8'}-{mode}.mcap" if out else None
-        ts = run_trials(step, mode, seeds, f"{step}, {mode}", first_log=log)
-        ours[mode] = exploration.summarise(ts)
+        log = Path(f"{log_prefix}-{mode}.mcap") if log_prefix else None
+        ts = run_trials(step, mode, seeds, f"{step}, {profile}, {protocol}, {mode}", log, profile, protocol)
+        summary[mode] = exploration.summarise(ts)
         firsts[mode] = ts[0]
         stops[mode] = [f"seed {t.seed}: {t.stop_reason}" for t in ts if t.stop_reason]
-    paper = {mode: paper_entry(step, mode) for mode in exploration.MODES}
-    print(f"Table {'7' if step == '20mm' else '8'}: contacted heights, {step} steps (first trial, mm; paper / ours)")
+    return {"summary": summary, "firsts": firsts, "stops": stops}
+
+
+def _print(step: str, name: str, paper: dict[str, Any], ours: dict[str, Any], stops: dict[str, list[str]]) -> None:
+    profile, protocol = COLUMNS[name]
+    table = "7" if step == "20mm" else "8"
+    print(f"Table {table}, {name} ({profile} profile, {protocol} protocol): first trial's heights (mm; paper / ours)")
     for mode in exploration.MODES:
-        for key, name in (("z_mm", "z"), ("ze_mm", "z^e")):
+        for key, label in (("z_mm", "z"), ("ze_mm", "z^e")):
             cells = "".join(
                 f"{p:>7.1f}/{o:<6.1f}" for p, o in zip(paper[mode][key], ours[mode][key] + [np.nan] * 10, strict=False)
             )
-            print(f"  {name:>3} {mode:>10}: {cells}")
-    print(f"over {trials} trials (paper / ours):")
+            print(f"  {label:>3} {mode:>10}: {cells}")
+    trials = ours[exploration.MODES[0]]["trials"]
+    print(f"  over {trials} trials (paper / ours):")
     for mode in exploration.MODES:
         p, o = paper[mode], ours[mode]
 
@@ -157,20 +183,38 @@ def _table(step: str, figure: str, out: Path | None, seed: int, trials: int) -> 
         )
         if stops[mode]:
             print(f"    stopped early: {', '.join(stops[mode])}")
-    result: dict[str, Any] = {
-        "paper": {step: paper},
-        "ours": {step: ours},
-        "seeds": seeds,
-        "stopped": stops,
-        "setup": {
-            "contact_arc_m": exploration.CONTACT_ARC_M,
-            "contact_azimuth_rad": exploration.CONTACT_AZIMUTH_RAD,
-            "slot_mm": list(exploration.SLOT_MM),
-            "slot_tolerance_mm": exploration.SLOT_TOLERANCE_MM,
-            "step_std_about": "the nominal step, as the paper",
-        },
-        "config": exploration.config_for(step, "complete", seed).to_dict(),
+
+
+def _table(step: str, figure: str, out: Path | None, seed: int, trials: int) -> dict[str, Any]:
+    seeds = list(range(seed, seed + trials))
+    table = "7" if step == "20mm" else "8"
+    paper = {mode: paper_entry(step, mode) for mode in exploration.MODES}
+    result: dict[str, Any] = {"paper": {step: paper}, "seeds": seeds, "stopped": {}, "columns": {}}
+    firsts: dict[str, exploration.Trial] = {}
+    for name, (profile, protocol) in COLUMNS.items():
+        prefix = out / f"table{table}-{name}" if out else None
+        column = _column(step, seeds, profile, protocol, prefix)
+        result[name] = {step: column["summary"]}
+        result["stopped"][name] = column["stops"]
+        result["columns"][name] = {
+            "profile": profile,
+            "protocol": protocol,
+            "exploration": exploration.PROTOCOLS[protocol],
+            "thresholds": column_config(profile).to_dict()["detection"]["thresholds"],
+        }
+        _print(step, name, paper, column["summary"], column["stops"])
+        if name == "ours":
+            firsts = column["firsts"]
+    result["setup"] = {
+        "contact_arc_m": exploration.CONTACT_ARC_M,
+        "contact_azimuth_rad": exploration.CONTACT_AZIMUTH_RAD,
+        "slot_mm": list(exploration.SLOT_MM),
+        "slot_tolerance_mm": exploration.SLOT_TOLERANCE_MM,
+        "step_std_about": "the nominal step, as the paper",
     }
+    result["config"] = exploration.config_for(
+        step, "complete", seed, exploration.profile_config("lab"), "paper"
+    ).to_dict()
     if out is not None:
         path = draw(step, firsts, Path(out) / f"{figure}.png")
         print(f"wrote {path}")

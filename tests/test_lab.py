@@ -1,0 +1,111 @@
+"""The laboratory profile (``config/paper-lab.toml``) and the paper's protocol (issue 17): the
+paper's experiments on the twin with the bench's physics, each figure asserted where that
+physics reproduces it (what it does not reproduce is said in the README and the reproductions'
+output)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import antenna
+from antenna import contact, exploration
+from antenna.reproduce import contact_tables
+
+PAPER_TABLE9_R_MS = 17.0
+
+
+@pytest.fixture(scope="module")
+def lab() -> antenna.Config:
+    return exploration.profile_config("lab")
+
+
+def test_the_laboratorys_thresholds_are_calibrated_on_its_own_free_movements(lab) -> None:
+    ideal = exploration.profile_config("ideal")
+    lab_th = lab.to_dict()["detection"]["thresholds"]
+    ideal_th = ideal.to_dict()["detection"]["thresholds"]
+    # The structure's 50-80 Hz noise raises the derivative detectors' free-movement peaks, and
+    # with them their thresholds; ds keeps dr's (section 6.3).
+    assert lab_th[1] > 1.2 * ideal_th[1] and lab_th[3] == lab_th[1]
+    assert lab_th == pytest.approx(contact.calibrate_thresholds(antenna.Config.paper_lab()))
+
+
+def test_on_the_laboratory_one_hit_gives_table_9s_delays(lab) -> None:
+    thresholds = lab.to_dict()["detection"]["thresholds"]
+    hit = contact.hit(90, 0.74, "complete", seed=0, config=lab, thresholds=thresholds, estimate_point=False)
+    d = hit.delays_ms
+    assert all(d[k] is not None for k in contact.DETECTORS), d
+    for k in ("dr", "ds"):
+        assert 3.0 <= d[k] <= 12.0, d
+    assert PAPER_TABLE9_R_MS / 1.5 <= d["r"] <= 1.5 * PAPER_TABLE9_R_MS, d
+    assert d["s"] > d["r"], d
+    assert all(n == 0 for n in hit.false_detections.values())
+
+
+def test_on_the_laboratory_the_derivative_detectors_fire_within_3_to_12_ms_at_every_orientation(lab) -> None:
+    thresholds = lab.to_dict()["detection"]["thresholds"]
+    jobs = [(o, 0.74, "complete", s, thresholds, False) for o in contact_tables.ORIENTATIONS for s in range(4)]
+    hits = contact_tables._run_all(jobs, "lab table5 test", lab)
+    for o in contact_tables.ORIENTATIONS:
+        rs = [h for h in hits if h.orientation_deg == o]
+        for k in ("dr", "ds"):
+            delays = [h.delays_ms[k] for h in rs]
+            assert all(x is not None for x in delays), (o, k)
+            assert 3.0 <= np.mean(delays) <= 12.0, (o, k, delays)
+        # The residual's own magnitude is slower than its derivative, and the sensor's torque
+        # (s, whose threshold must clear the free movement's torques) slower still.
+        assert np.mean([h.delays_ms["r"] for h in rs]) > np.mean([h.delays_ms["dr"] for h in rs])
+        assert np.mean([h.delays_ms["s"] for h in rs]) > np.mean([h.delays_ms["r"] for h in rs])
+        assert all(n == 0 for h in rs for n in h.false_detections.values())
+
+
+@pytest.fixture(scope="module")
+def explorations() -> dict[tuple[str, str], list[exploration.Trial]]:
+    from concurrent.futures import ThreadPoolExecutor
+
+    config = exploration.exploration_config("lab")
+    jobs = [(step, mode, s) for step in exploration.STEPS_MM for mode in exploration.MODES for s in range(10)]
+    with ThreadPoolExecutor() as pool:
+        done = list(pool.map(lambda j: exploration.explore(*j, config=config, protocol="paper"), jobs))
+    out: dict[tuple[str, str], list[exploration.Trial]] = {}
+    for (step, mode, _), t in zip(jobs, done, strict=True):
+        out.setdefault((step, mode), []).append(t)
+    return out
+
+
+def test_the_explorations_thresholds_are_calibrated_on_the_tasks_own_free_approaches() -> None:
+    lab = exploration.exploration_config("lab").to_dict()["detection"]["thresholds"]
+    assert lab == pytest.approx(exploration.calibrate_thresholds(antenna.Config.paper_lab()))
+    # The approach sweeps faster than Fig. 7's moves: its derivative detectors see more.
+    assert lab[3] > exploration.profile_config("lab").to_dict()["detection"]["thresholds"][3]
+    assert exploration.exploration_config("ideal") == antenna.Config()
+
+
+def test_on_the_laboratory_with_the_papers_protocol_motor_control_only_loses_the_slot(explorations) -> None:
+    m = exploration.summarise(explorations[("20mm", "motor_only")])
+    # Table 7's done-when: the vibration the outer loop would damp scatters the heights.
+    assert m["slot_found_trials"] <= 2
+    assert m["step_std_mm"] >= 5.0
+    assert exploration.summarise(explorations[("10mm", "motor_only")])["slot_found_trials"] <= 2
+
+
+@pytest.mark.parametrize("step", ["20mm", "10mm"])
+def test_on_the_laboratory_with_the_papers_protocol_complete_control_taps_better(explorations, step) -> None:
+    c = exploration.summarise(explorations[(step, "complete")])
+    m = exploration.summarise(explorations[(step, "motor_only")])
+    # Where the beam touched, the estimate is at the paper's accuracy (Tables 7-8: 0.7-0.9 mm)...
+    assert c["abs_err_mean_mm"] <= 1.0
+    # ...and the damped beam scatters its taps less and finds the slot more often.
+    assert c["step_std_mm"] < m["step_std_mm"]
+    assert c["slot_found_trials"] > m["slot_found_trials"]
+    assert abs(c["step_mean_mm"] - exploration.STEPS_MM[step]) < 1.0
+
+
+def test_the_papers_protocol_taps_faster_and_reads_one_first_mode_period() -> None:
+    paper = exploration.PROTOCOLS["paper"]
+    assert paper["hold_settle_s"] == 0.0
+    assert paper["hold_average_s"] == pytest.approx(2 * np.pi / 16.4)
+    with pytest.raises(antenna.InputError, match="protocol"):
+        exploration.config_for("20mm", "complete", 0, protocol="hasty")
+    with pytest.raises(antenna.InputError, match="profile"):
+        exploration.profile_config("space")
