@@ -15,7 +15,8 @@ def test_bench_twin_writes_its_figures_and_the_baselines(tmp_path) -> None:
     path = tmp_path / "bench.json"
     out = run("bench", "twin", "--quick", "--json", str(path))
     data = json.loads(path.read_text())
-    for key in ("rtf_no_contact", "rtf_contact", "scipy_rtf_no_contact", "ratio_vs_scipy", "rtf_modal"):
+    keys = ("rtf_no_contact", "rtf_contact", "rtf_lab_sliding_contact", "scipy_rtf_no_contact", "ratio_vs_scipy")
+    for key in (*keys, "rtf_modal"):
         assert data[key] > 0, key
         assert key in out.stdout
     assert data["ratio_vs_scipy"] == data["rtf_no_contact"] / data["scipy_rtf_no_contact"]

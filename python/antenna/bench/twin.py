@@ -55,7 +55,8 @@ def rtf_engine(config: antenna.Config, seconds: float, signals: tuple[str, ...] 
 
 
 def rtf_contact(config: antenna.Config, seconds: float) -> tuple[float, float]:
-    """The tip pressed on a plane and rubbed along it: every tick has an active contact."""
+    """The tip pressed on a plane and rubbed along it: every tick has an active contact, sliding
+    with friction 0.3 (the laboratory profile's own coefficient)."""
     config = config.updated({"contact": {"friction_coefficient": 0.3}})
     twin = antenna.Twin(config)
     twin.add_object(objects.plane([0.0, 0.05, 0.0], [0.0, -1.0, 0.0]))
@@ -109,24 +110,29 @@ def _bench(quick: bool, rounds: int) -> dict[str, Any]:
     config = antenna.Config()
     modal_config = config.updated({"simulation": {"plant": "modal"}})
     seconds = 2.0 if quick else 10.0
-    keys = ("fem", "contact", "scipy", "modal", "modal_all", "fraction")
+    lab = antenna.Config.paper_lab()
+    keys = ("fem", "contact", "lab_contact", "scipy", "modal", "modal_all", "fraction", "lab_fraction")
     samples: dict[str, list[float]] = {k: [] for k in keys}
     for _ in range(1 if quick else rounds):
         samples["fem"].append(rtf_engine(config, seconds))
         contact, fraction = rtf_contact(config, seconds / 2)
         samples["contact"].append(contact)
         samples["fraction"].append(fraction)
+        lab_contact, lab_fraction = rtf_contact(lab, seconds / 2)
+        samples["lab_contact"].append(lab_contact)
+        samples["lab_fraction"].append(lab_fraction)
         samples["scipy"].append(rtf_scipy(config, 0.5 if quick else 1.0))
         for _ in range(MODAL_RUNS_PER_ROUND):
             samples["modal"].append(rtf_engine(modal_config, 10 * seconds, SWEEP_SIGNALS))
             samples["modal_all"].append(rtf_engine(modal_config, 10 * seconds))
-    rtf, contact, scipy_rtf, modal, modal_all = (
-        statistics.median(samples[k]) for k in ("fem", "contact", "scipy", "modal", "modal_all")
+    rtf, contact, lab_contact, scipy_rtf, modal, modal_all = (
+        statistics.median(samples[k]) for k in ("fem", "contact", "lab_contact", "scipy", "modal", "modal_all")
     )
-    fraction = min(samples["fraction"])
+    fraction = min(samples["fraction"] + samples["lab_fraction"])
     result = {
         "rtf_no_contact": rtf,
         "rtf_contact": contact,
+        "rtf_lab_sliding_contact": lab_contact,
         "contact_fraction": fraction,
         "scipy_rtf_no_contact": scipy_rtf,
         "ratio_vs_scipy": rtf / scipy_rtf,
@@ -135,9 +141,15 @@ def _bench(quick: bool, rounds: int) -> dict[str, Any]:
         "modal_signals": list(SWEEP_SIGNALS),
         "blas_threads": 1,
         "rounds": len(samples["fem"]),
-        "samples": {k: v for k, v in samples.items() if k != "fraction"},
+        "samples": {k: v for k, v in samples.items() if not k.endswith("fraction")},
         "elements": config.to_dict()["simulation"]["elements"],
-        "goals": {"rtf_no_contact": 200, "rtf_contact": 50, "ratio_vs_scipy": 20, "rtf_modal": 10_000},
+        "goals": {
+            "rtf_no_contact": 200,
+            "rtf_contact": 50,
+            "rtf_lab_sliding_contact": 100,
+            "ratio_vs_scipy": 20,
+            "rtf_modal": 10_000,
+        },
     }
     print("Twin real-time factor (simulated s per wall s, one thread, 100 elements, both planes,")
     print(f"every signal recorded; median of {result['rounds']} interleaved rounds; the modal plant")
@@ -147,5 +159,6 @@ def _bench(quick: bool, rounds: int) -> dict[str, Any]:
         print(f"  {key:<22}{value:>12.1f}   goal >= {goal}   {'ok' if value >= goal else 'BELOW GOAL'}")
     print(f"  {'scipy_rtf_no_contact':<22}{scipy_rtf:>12.2f}   (baseline, same model, measured in this run)")
     print(f"  {'rtf_modal_all_signals':<22}{modal_all:>12.1f}   (the modal plant recording every signal)")
-    print(f"  contact active in {100 * fraction:.0f} % of the contact run's ticks")
+    print(f"  contact active in {100 * fraction:.0f} % of the contact runs' ticks (rtf_lab_sliding_contact: the")
+    print("  laboratory profile's physics, config/paper-lab.toml, the tip sliding on the plane with friction)")
     return result
