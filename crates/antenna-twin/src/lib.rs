@@ -154,7 +154,9 @@ pub struct ContactTruth {
     pub point_m: [f64; 3],
     /// Total force of the objects on the beam, world frame (N).
     pub force_n: [f64; 3],
-    /// Tick and time at which the current contact began (the first substep with force).
+    /// Tick and time at which the current contact began (the first substep with force). With
+    /// `active` false: a contact that began and ended within this tick (a bounce shorter than
+    /// a tick), whose object, arc length and point are then the ones above.
     pub onset_tick: Option<u64>,
     pub onset_time_s: Option<f64>,
 }
@@ -243,6 +245,17 @@ struct ContactPoint {
     axial_direction: Vector3<f64>,
 }
 
+/// When and where a contact began: the first substep with force, and its point of largest
+/// force (object, arc length, position in the rotated frame).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct Onset {
+    tick: u64,
+    time_s: f64,
+    object: usize,
+    arc: f64,
+    position: Vector3<f64>,
+}
+
 /// A copy of the state, to take a tick back (allocated once).
 #[derive(Debug, Clone, Default)]
 struct Backup<V> {
@@ -251,7 +264,7 @@ struct Backup<V> {
     planes: [PlaneState<V>; 2],
     points: [ContactPoint; MAX_CONTACT_POINTS],
     active_points: usize,
-    contact_onset: Option<(u64, f64)>,
+    contact_onset: Option<Onset>,
 }
 
 impl<V: Storage> Backup<V> {
@@ -337,8 +350,9 @@ pub struct Twin<B: BeamModel> {
     frame: SensorFrame,
     /// Contact points active at the end of the last substep.
     active_points: usize,
-    /// Tick and time at which the current contact began.
-    contact_onset: Option<(u64, f64)>,
+    /// When and where the current contact began (or, at a tick's end with no contact, one
+    /// that began and ended within the tick: a bounce shorter than a tick).
+    contact_onset: Option<Onset>,
     /// Why the twin stopped, and at which tick, if it did.
     fault: Option<(u64, Divergence)>,
     /// The motor voltages last commanded through `Hardware` (zero after `stop_motors`).

@@ -641,7 +641,18 @@ impl<B: BeamModel> Twin<B> {
             }
         }
         if touching > 0 && self.active_points == 0 && self.contact_onset.is_none() {
-            self.contact_onset = Some((self.tick + 1, time));
+            let first = self.scratch.points[..touching]
+                .iter()
+                .max_by(|a, b| a.force.total_cmp(&b.force))
+                .copied()
+                .unwrap_or_default();
+            self.contact_onset = Some(Onset {
+                tick: self.tick + 1,
+                time_s: time,
+                object: first.object,
+                arc: first.arc,
+                position: first.position,
+            });
         }
         self.active_points = touching;
     }

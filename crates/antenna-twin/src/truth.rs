@@ -123,12 +123,27 @@ impl<B: BeamModel> Twin<B> {
             contact.points = self.active_points;
             contact.points_dropped = self.scratch.points_dropped;
             contact.force_n = [fw.x, fw.y, fw.z];
-            contact.onset_tick = self.contact_onset.map(|o| o.0);
-            contact.onset_time_s = self.contact_onset.map(|o| o.1);
+            contact.onset_tick = self.contact_onset.map(|o| o.tick);
+            contact.onset_time_s = self.contact_onset.map(|o| o.time_s);
             Some(contact)
         } else {
+            // A contact that began and ended within this tick (a bounce shorter than a tick,
+            // on an edge, say) leaves no point at the tick's end, but the sensor felt it: the
+            // truth keeps its onset and where it was, inactive.
+            let brief = self.contact_onset.filter(|o| o.tick == self.tick).map(|o| {
+                let r = frames::rotated_to_world_trig(self.theta[0].sin_cos(), (s2, c2));
+                let pw = r * o.position;
+                ContactTruth {
+                    object: o.object as i64,
+                    arc_length_m: o.arc,
+                    point_m: [pw.x, pw.y, pw.z],
+                    onset_tick: Some(o.tick),
+                    onset_time_s: Some(o.time_s),
+                    ..NO_CONTACT
+                }
+            });
             self.contact_onset = None;
-            None
+            brief
         };
         let (mr, mt) = (beam.rigid_coupling(), beam.translation_coupling());
         let (jb, s1) = (beam.rigid_inertia(), beam.first_moment());

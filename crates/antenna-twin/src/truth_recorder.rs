@@ -95,7 +95,8 @@ impl Hardware for TruthRecorder<'_> {
     fn read_sensors(&mut self) -> Result<SensorFrame, HardwareError> {
         self.plant.record(&mut self.run.recording);
         let c = self.plant.contact_truth();
-        if c.active && c.onset_tick != self.last_onset_tick {
+        // An inactive contact with an onset began and ended within the tick: a contact too.
+        if c.onset_tick.is_some() && c.onset_tick != self.last_onset_tick {
             self.last_onset_tick = c.onset_tick;
             if let Some(t) = c.onset_tick {
                 self.run.contacts.push(TrueContact {

@@ -276,3 +276,50 @@ fn adaptive_contact_steps_agree_with_substepping_and_resolve_the_events() {
         "force differs by {force_worst} of {force_scale}"
     );
 }
+
+#[test]
+fn a_bounce_shorter_than_a_tick_is_kept_in_the_truth_with_its_point() {
+    // The beam swung hard into a vertical post at up to about 2 rad/s, on a contact as stiff as
+    // Hertz's for the rod on steel: its bounces last a fraction of a millisecond, some begin
+    // and end within one tick.
+    let mut c = quiet_config();
+    c.contact.stiffness_n_per_m = 4e5;
+    let (post_radius, reach, azimuth): (f64, f64, f64) = (0.02, 0.74, 0.3);
+    c.objects.push(ObjectConfig::Cylinder {
+        base_m: [reach * azimuth.cos(), reach * azimuth.sin(), -0.5],
+        axis: [0.0, 0.0, 1.0],
+        radius_m: post_radius,
+        length_m: 1.0,
+    });
+    let mut t = plant(c.clone());
+    let mut brief = Vec::new();
+    let mut lasting = 0;
+    for k in 1..=800 {
+        t.step_prescribed(quintic(0, 0.45, 0.4, k as f64 * 1e-3))
+            .unwrap();
+        let truth = t.truth();
+        let contact = truth.contact;
+        if contact.active {
+            lasting += 1;
+        } else if let Some(onset) = contact.onset_tick {
+            // Only a contact that began in this very tick is reported inactive.
+            assert_eq!(onset, truth.tick, "{contact:?}");
+            brief.push(contact);
+        }
+    }
+    assert!(lasting > 0, "the beam rests on the post in the end");
+    assert!(!brief.is_empty(), "the impact bounces within a tick");
+    for contact in &brief {
+        assert_eq!(contact.object, 0);
+        assert_eq!(contact.force_n, [0.0; 3]);
+        // The point is on the post's surface, one beam radius out (the beam's centre line).
+        let p = contact.point_m;
+        let (dx, dy) = (p[0] - reach * azimuth.cos(), p[1] - reach * azimuth.sin());
+        let from_axis = dx.hypot(dy);
+        let expected = post_radius + c.beam.radius_m;
+        assert!(
+            (from_axis - expected).abs() < 1e-3,
+            "{from_axis} for {expected}"
+        );
+    }
+}
