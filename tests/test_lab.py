@@ -93,8 +93,10 @@ def test_on_the_laboratory_with_the_papers_protocol_motor_control_only_loses_the
 def test_on_the_laboratory_with_the_papers_protocol_complete_control_taps_better(explorations, step) -> None:
     c = exploration.summarise(explorations[(step, "complete")])
     m = exploration.summarise(explorations[(step, "motor_only")])
-    # Where the beam touched, the estimate is at the paper's accuracy (Tables 7-8: 0.7-0.9 mm)...
+    # Where the beam touched, the estimate and the steps are at the paper's accuracy (Tables
+    # 7-8: |z - z^e| 0.7-0.9 mm, steps within 0.8-1.2 mm)...
     assert c["abs_err_mean_mm"] <= 1.0
+    assert c["step_std_mm"] <= 1.5
     # ...and the damped beam scatters its taps less and finds the slot more often.
     assert c["step_std_mm"] < m["step_std_mm"]
     assert c["slot_found_trials"] > m["slot_found_trials"]
