@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import pytest
 
@@ -140,3 +141,18 @@ def test_the_laboratory_profile_is_the_file_and_every_value_in_it_has_its_source
         while above >= 0 and lines[above] and not lines[above].startswith(("#", "[")):
             above -= 1
         assert "#" in line or lines[above].startswith("#"), f"no source beside {line!r}"
+
+
+@pytest.mark.parametrize(
+    ("overrides", "key", "why"),
+    [
+        ({"sensors": {"force_torque": {"delay_samples": 17}}}, "sensors.force_torque.delay_samples", "at most 16"),
+        ({"sensors": {"force_torque": {"delay_samples": -1}}}, "sensors.force_torque.delay_samples", "usize"),
+        ({"contact": {"tangential_stiffness_ratio": -1.0}}, "contact.tangential_stiffness_ratio", "positive"),
+        ({"contact": {"tangential_stiffness_ratio": float("nan")}}, "contact.tangential_stiffness_ratio", "finite"),
+        ({"contact": {"tangential_stiffness_ratio": 1e9}}, "contact.tangential_stiffness_ratio", r"\(0, 10\]"),
+    ],
+)
+def test_the_laboratory_physics_keys_refuse_what_is_not_physical(overrides, key, why) -> None:
+    with pytest.raises(antenna.ConfigError, match=re.escape(key) + ".*" + why):
+        antenna.Config().updated(overrides)
