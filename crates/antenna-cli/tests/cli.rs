@@ -306,7 +306,11 @@ fn sigterm_stops_the_run_with_the_motors_at_zero() {
 #[test]
 fn a_panic_on_the_tick_path_stops_the_motors_and_is_reported() {
     let path = temp("panic.json");
+    // Without a backtrace: symbolising one in a debug build, on a loaded machine, can hold the
+    // tick thread past the stuck-tick watchdog (0.5 s), which then ends the run first (safe: the
+    // devices close, but the panic goes unreported, which is what this test checks).
     let out = antenna()
+        .env("RUST_BACKTRACE", "0")
         .args([
             "run",
             "--prefix",
