@@ -235,7 +235,13 @@ def calibrate_thresholds(
     jobs = [(mv, s, "complete", config) for s in seeds for mv in control.MOVEMENTS]
     with ThreadPoolExecutor() as pool:
         peaks = np.array(list(pool.map(_peaks, jobs)))
-    thresholds = [float(x) for x in (1.0 + margin) * peaks.max(axis=0)]
+    return thresholds_from_peaks(peaks, margin)
+
+
+def thresholds_from_peaks(peaks: FloatArray, margin: float) -> list[float]:
+    """The paper's rule on free movements' peaks (movements x 4 detectors): the largest of each
+    detector plus ``margin``; ds takes dr's threshold (section 6.3)."""
+    thresholds = [float(x) for x in (1.0 + margin) * np.asarray(peaks).max(axis=0)]
     thresholds[3] = thresholds[1]
     return thresholds
 

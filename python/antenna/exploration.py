@@ -140,9 +140,13 @@ PROFILES = ("ideal", "lab")
 def profile_config(profile: str) -> antenna.Config:
     """The profile's configuration, with the detectors' thresholds calibrated on it as the paper
     calibrated its own on its bench (:func:`antenna.contact.calibrate_thresholds`)."""
+    _check_profile(profile)
+    return _calibrated(profile)
+
+
+def _check_profile(profile: str) -> None:
     if profile not in PROFILES:
         raise antenna.InputError(f"profile must be one of {PROFILES}, got {profile!r}")
-    return _calibrated(profile)
 
 
 @functools.cache
@@ -160,8 +164,7 @@ def exploration_config(profile: str) -> antenna.Config:
     approach sweeps faster than Fig. 7's moves, and the structure's noise rides on it). The
     ideal twin keeps the configuration's thresholds, the paper's (its finite-element runs used
     the experiments' own, section 6.3)."""
-    if profile not in PROFILES:
-        raise antenna.InputError(f"profile must be one of {PROFILES}, got {profile!r}")
+    _check_profile(profile)
     return _exploration_calibrated(profile)
 
 
@@ -198,9 +201,7 @@ def calibrate_thresholds(
     jobs = [(step, s) for step in STEPS_MM for s in seeds]
     with ThreadPoolExecutor() as pool:
         peaks = np.array(list(pool.map(lambda j: free_approach_peaks(config, j[0], j[1]), jobs)))
-    thresholds = [float(x) for x in (1.0 + margin) * peaks.max(axis=0)]
-    thresholds[3] = thresholds[1]
-    return thresholds
+    return contact.thresholds_from_peaks(peaks, margin)
 
 
 def config_for(

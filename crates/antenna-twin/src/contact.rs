@@ -3,6 +3,12 @@
 
 use super::*;
 
+/// Two points (object, arc length) are the same contact from one step to the next when they
+/// touch the same object within a centimetre along the beam.
+fn same_contact(a: (usize, f64), b: (usize, f64)) -> bool {
+    a.0 == b.0 && (a.1 - b.1).abs() < 0.01
+}
+
 /// The contact points' stretch along the rod at the end of the last substep: (object, arc
 /// length, stretch), and their count.
 pub(super) type StretchAlongRod = ([(usize, f64, f64); MAX_CONTACT_POINTS], usize);
@@ -37,8 +43,8 @@ impl<B: BeamModel> Twin<B> {
     /// scale is f over the buckling load pi^2 EI / (4 s^2), 0.3 N at 0.74 m, against a
     /// friction of about 0.01 N (mu 0.3 on a press of 0.03 N): 3 % of the segment's bending
     /// stiffness, at the second order of the slopes. A point is the same contact as one of the
-    /// last substep when it touches the same object within a centimetre along the beam (as
-    /// `contact_set_matches`); a new contact starts unstretched.
+    /// last substep by [`same_contact`] (as in `contact_set_matches`); a new contact starts
+    /// unstretched.
     pub(super) fn friction_along_rod(&mut self, h: f64, before: &StretchAlongRod) {
         let c = &self.config.contact;
         let (mu, k_t) = (
@@ -50,7 +56,7 @@ impl<B: BeamModel> Twin<B> {
             let pt = self.scratch.points[pi];
             let previous = set[..*n]
                 .iter()
-                .find(|&&(o, s, _)| o == pt.object && (s - pt.arc).abs() < 0.01)
+                .find(|&&(o, s, _)| same_contact((o, s), (pt.object, pt.arc)))
                 .map_or(0.0, |&(_, _, stretch)| stretch);
             let (slip, direction) = self.axial_slip(pt.arc);
             let mut stretch = previous + slip * h;
@@ -135,8 +141,7 @@ impl<B: BeamModel> Twin<B> {
         *n == self.active_points
             && self.scratch.points[..self.active_points].iter().all(|p| {
                 set[..*n].iter().any(|&(o, s, f)| {
-                    o == p.object
-                        && (s - p.arc).abs() < 0.01
+                    same_contact((o, s), (p.object, p.arc))
                         && (f - p.force).abs() <= 0.1 * f.max(p.force) + 1e-5
                 })
             })

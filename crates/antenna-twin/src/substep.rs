@@ -93,7 +93,8 @@ impl<B: BeamModel> Twin<B> {
         } = &mut *buffers;
         self.beam_loads(base_rhs, e, q_gravity);
         // The stretch of the points stuck along the rod, before the search replaces them.
-        let stuck_along_rod = if CONTACT {
+        let rod_friction = CONTACT && self.config.contact.friction_coefficient > 0.0;
+        let stuck_along_rod = if rod_friction {
             self.stretch_along_rod()
         } else {
             Default::default()
@@ -127,7 +128,7 @@ impl<B: BeamModel> Twin<B> {
         }
         self.commit_substep(&loads, &motors, acc);
         self.contact_forces(&columns[..m], points, time);
-        if CONTACT && self.active_points > 0 && self.config.contact.friction_coefficient > 0.0 {
+        if rod_friction && self.active_points > 0 {
             self.friction_along_rod(h, &stuck_along_rod);
         }
         self.scratch.step = Some(buffers);
