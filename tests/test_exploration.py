@@ -125,6 +125,31 @@ def test_an_overpress_is_stopped_at_the_deflection_limit_within_a_tick() -> None
     assert run.report["fault"]["name"] == "deflection" and run.report["end"] == "source_done"
 
 
+@pytest.fixture(scope="module")
+def lab_run() -> antenna.Run:
+    """One exploration on the laboratory profile with the paper's protocol, whose short readings
+    scatter x_c by centimetres from tap to tap."""
+    lab = exploration.exploration_config("lab")
+    t = exploration.explore("10mm", "complete", seed=3, config=lab, keep_run=True, protocol="paper")
+    assert t.run is not None
+    return t.run
+
+
+def test_a_press_that_is_enough_holds_the_motor_where_it_is(lab_run) -> None:
+    run = lab_run
+    phases = _phases(run)
+    holds = np.flatnonzero(np.diff((phases == PHASES.index("hold")).astype(int)) == 1) + 1
+    assert len(holds) >= 5
+    azimuth = run.states["encoder_rad"][:, 0]
+    for start in holds:
+        end = start + np.flatnonzero(phases[start:] != PHASES.index("hold"))[0]
+        # The reference stops on the encoder's angle at the decision, and the motor brakes within
+        # about a milliradian; the ramp's reference led the motor by its tracking lag, about
+        # 6.6 mrad at 0.2 rad/s, which a hold there would have pressed on by.
+        assert run.states["reference_rad"][start, 0] == pytest.approx(azimuth[start], abs=2e-5)
+        assert np.ptp(azimuth[start:end]) < 2e-3, start
+
+
 def test_an_approach_that_never_touches_ends_in_a_clean_time_out() -> None:
     config = exploration.config_for("20mm", "complete", 0)
     run = antenna.Twin(config).run(explore=True)

@@ -750,7 +750,10 @@ impl ExplorationTask {
                 }
                 let turned = (self.last_reference[0].position - self.press_start_rad).abs();
                 if enough {
-                    let here = [self.last_reference[0].position, self.attitude_rad];
+                    // Held where the motor is, not where the ramp's reference has run ahead to:
+                    // the loop's tracking lag (some mrad at the press's rate) would otherwise go
+                    // on pressing after the press is enough, past the press's limits.
+                    let here = [input.encoder_rad[0], self.attitude_rad];
                     self.motion = Motion::still(here, now);
                     self.window = WrenchMean::default();
                     self.enter(Phase::Hold, tick);
