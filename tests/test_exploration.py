@@ -135,6 +135,29 @@ def lab_run() -> antenna.Run:
     return t.run
 
 
+def test_each_approach_is_aimed_from_the_first_height_with_the_mean_x_c_so_far(lab_run) -> None:
+    run, h = lab_run, 0.01
+    phases = _phases(run)
+    starts = np.flatnonzero(np.diff((phases == PHASES.index("approach")).astype(int)) == 1) + 1
+    attitudes = run.states["reference_rad"][starts, 1]
+    first = attitudes[0]
+    read: list[float] = []
+    last_rule = [first]
+    for k, tap in enumerate(run.taps):
+        if k:
+            mean = float(np.mean(read)) if read else LENGTH_M
+            aimed = np.arcsin(np.sin(first) + k * h / mean)
+            assert attitudes[k] == pytest.approx(aimed, abs=1e-12), k
+            last = read[-1] if read else LENGTH_M
+            last_rule.append(last_rule[-1] + h / (last * np.cos(last_rule[-1])))
+        if tap["outcome"] == "touched" and tap["confident"]:
+            read.append(tap["arc_length_m"])
+    # The readings do scatter, so stepping from each last one would have aimed elsewhere (by
+    # about 0.1 mrad, 0.06 mm at the contact: the rule matters little on a vertical surface).
+    assert np.ptp(read) > 0.03
+    assert np.max(np.abs(np.array(last_rule) - attitudes[: len(last_rule)])) > 3e-5
+
+
 def test_a_press_that_is_enough_holds_the_motor_where_it_is(lab_run) -> None:
     run = lab_run
     phases = _phases(run)

@@ -38,9 +38,12 @@
 //!   it touched: the beam unloads quasi-statically and leaves the contact with little energy
 //!   stored (a pressed beam let go at once springs off by as much as it was deflected).
 //! - retract: back to the start azimuth under the configured mode.
-//! - step up: an attitude move of `height_step_m / (x_c cos theta2)`, with the last confident
-//!   x_c (the beam's length before there is one), so the next tap lands a height step higher at
-//!   the contact.
+//! - step up: to the attitude where the contact, at the mean x_c of the confident taps so far
+//!   (the beam's length before there is one), lies `k height_step_m` above the first tap's:
+//!   sin theta2_k = sin theta2_0 + k height_step_m / x_c. The mean, and aimed from the first
+//!   height rather than stepped from the last: a short reading's x_c carries the noise of its
+//!   few samples (centimetres), which stepping from each last reading would add up over the
+//!   taps, and the surface's distance along the beam changes far less than that.
 //!
 //! Safety, every tick: the deflection that the contact and the motion cause (gravity's static
 //! sag, known and corrected by eq. 13, is not counted) is bounded from above by the coupling
@@ -316,6 +319,15 @@ impl Motion {
     }
 }
 
+/// The attitude at which the point `arc_m` along a straight beam lies `index` height steps above
+/// where it lay at `first_rad`: sin theta_k = sin theta_0 + k h / x. Aimed from the first height
+/// with the current mean x_c, not stepped from the last tap, so that the early readings' errors
+/// do not add up over the taps. Kept below 80 degrees.
+pub fn aimed_attitude_rad(first_rad: f64, index: usize, height_step_m: f64, arc_m: f64) -> f64 {
+    let rise = index as f64 * height_step_m / arc_m;
+    (first_rad.sin() + rise).clamp(-0.98, 0.98).asin()
+}
+
 /// The task's conservative, smoothed bound of the deflection that contact and motion cause
 /// (see the module's docs); the runtime's safety monitor uses the same one.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -397,8 +409,10 @@ pub struct ExplorationTask {
     /// Plan position: the current height's index and its attitude.
     index: usize,
     attitude_rad: f64,
-    /// Last confident x_c (m), for the step up.
+    /// The mean of the confident x_c so far (m), for the step up, and the sum and count of them.
     arc_reference_m: f64,
+    arc_sum_m: f64,
+    arc_count: u32,
     /// The detection being measured.
     detection: Option<(u64, [f64; 2], [f64; 2])>,
     /// A stop was decided while in contact: the release ends in the abort's retract.
@@ -454,6 +468,8 @@ impl ExplorationTask {
             index: 0,
             attitude_rad: plan.first_attitude_rad,
             arc_reference_m: l,
+            arc_sum_m: 0.0,
+            arc_count: 0,
             detection: None,
             aborting: false,
             resync_requested: false,
@@ -613,8 +629,12 @@ impl ExplorationTask {
             self.enter(Phase::Done, tick);
             return Some(TaskEvent::Done);
         }
-        let c2 = self.attitude_rad.cos().max(0.2);
-        self.attitude_rad += self.plan.height_step_m / (self.arc_reference_m * c2);
+        self.attitude_rad = aimed_attitude_rad(
+            self.plan.first_attitude_rad,
+            self.index,
+            self.plan.height_step_m,
+            self.arc_reference_m,
+        );
         self.enter(Phase::StepUp, tick);
         let target = [self.plan.start_azimuth_rad, self.attitude_rad];
         self.move_to(target, self.plan.step_duration_s, tick);
@@ -831,7 +851,9 @@ impl ExplorationTask {
             .map(|e| e.position_m)
             .unwrap_or([f64::NAN; 3]);
         if outcome == TapOutcome::Touched && contact.confident {
-            self.arc_reference_m = contact.arc_length_m;
+            self.arc_sum_m += contact.arc_length_m;
+            self.arc_count += 1;
+            self.arc_reference_m = self.arc_sum_m / f64::from(self.arc_count);
         }
         let point = ContactedPoint {
             index: self.index,
@@ -845,5 +867,24 @@ impl ExplorationTask {
             self.points.push(point);
         }
         point
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_aimed_attitude_lifts_the_point_by_its_count_of_height_steps() {
+        let (x, h, first) = (0.74, 0.01, 0.05);
+        let height = |theta: f64| x * theta.sin();
+        for k in 0..10 {
+            let theta = aimed_attitude_rad(first, k, h, x);
+            let rise = height(theta) - height(first);
+            assert!((rise - k as f64 * h).abs() < 1e-12, "k {k}: {rise}");
+        }
+        // A far reach is held below the vertical rather than made NaN.
+        let steep = aimed_attitude_rad(first, 1000, h, x);
+        assert!(steep.is_finite() && steep < 1.4);
     }
 }
