@@ -207,3 +207,27 @@ def test_a_bad_exploration_configuration_names_its_key() -> None:
         antenna.Config().updated({"exploration": {"height_step_m": 0.2, "points": 10}})
     with pytest.raises(antenna.ConfigError, match="exploration.end_azimuth_rad"):
         antenna.Config().updated({"exploration": {"end_azimuth_rad": 0.0}})
+
+
+def test_a_lost_tap_between_two_others_leaves_two_steps_out_not_one_double_step() -> None:
+    empty = np.zeros(0)
+    trial = exploration.Trial(
+        step="10mm",
+        mode="complete",
+        seed=0,
+        z_mm=np.array([0.0, 10.2, np.nan, 29.9, 40.0]),
+        ze_mm=empty,
+        arc_m=empty,
+        true_arc_m=empty,
+        points_m=empty,
+        true_points_m=empty,
+        missed=[],
+        stop_reason=None,
+        finished=True,
+        simulated_s=0.0,
+        grooves_mm=[],
+        slot_found=False,
+        tip_m=empty,
+        ground_m=0.0,
+    )
+    np.testing.assert_allclose(trial.step_differences_mm, [10.2, 10.1])

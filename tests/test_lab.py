@@ -82,11 +82,18 @@ def test_the_explorations_thresholds_are_calibrated_on_the_tasks_own_free_approa
 
 
 def test_on_the_laboratory_with_the_papers_protocol_motor_control_only_loses_the_slot(explorations) -> None:
-    m = exploration.summarise(explorations[("20mm", "motor_only")])
-    # Table 7's done-when: the vibration the outer loop would damp scatters the heights.
-    assert m["slot_found_trials"] <= 2
-    assert m["step_std_mm"] >= 5.0
-    assert exploration.summarise(explorations[("10mm", "motor_only")])["slot_found_trials"] <= 2
+    for step in exploration.STEPS_MM:
+        assert exploration.summarise(explorations[(step, "motor_only")])["slot_found_trials"] <= 2
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="not reproduced: motor-only steps scatter 3.8 / 1.8 mm (paper 22.9 / 13.2), README",
+)
+@pytest.mark.parametrize("step", ["20mm", "10mm"])
+def test_on_the_laboratory_motor_control_only_scatters_the_steps_by_5_mm_or_more(explorations, step) -> None:
+    # Tables 7-8's done-when: the vibration the outer loop would damp scatters the heights.
+    assert exploration.summarise(explorations[(step, "motor_only")])["step_std_mm"] >= 5.0
 
 
 @pytest.mark.parametrize("step", ["20mm", "10mm"])

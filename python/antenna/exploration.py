@@ -107,8 +107,10 @@ class Trial:
 
     @property
     def step_differences_mm(self) -> FloatArray:
-        z = self.z_mm[np.isfinite(self.z_mm)]
-        return np.diff(z)
+        """Height differences of consecutive taps that both touched (a lost or missed tap
+        between two others leaves two steps, not one step of twice the size)."""
+        d = np.diff(self.z_mm)
+        return d[np.isfinite(d)]
 
     @property
     def abs_errors_mm(self) -> FloatArray:
