@@ -42,10 +42,40 @@ def test_on_the_laboratory_one_hit_gives_table_9s_delays(lab) -> None:
     assert all(n == 0 for n in hit.false_detections.values())
 
 
-def test_on_the_laboratory_the_derivative_detectors_fire_within_3_to_12_ms_at_every_orientation(lab) -> None:
+@pytest.fixture(scope="module")
+def table5_hits(lab) -> list[contact.HitResult]:
     thresholds = lab.to_dict()["detection"]["thresholds"]
     jobs = [(o, 0.74, "complete", s, thresholds, False) for o in contact_tables.ORIENTATIONS for s in range(4)]
-    hits = contact_tables._run_all(jobs, "lab table5 test", lab)
+    return contact_tables._run_all(jobs, "lab table5 test", lab)
+
+
+def test_a_hit_that_times_the_detectors_moves_on_until_the_slowest_fires(table5_hits) -> None:
+    for h in table5_hits:
+        phases = h.run.states["task_phase"].astype(np.int64) - 1
+        names = h.run.report["phase_names"]
+        ticks = h.run.states["tick"]
+        for k in ("r", "dr", "ds"):
+            at = int(np.flatnonzero(ticks == h.fired_ticks[k][0])[0])
+            assert names[phases[at]] == "approach", (h.orientation_deg, h.seed, k)
+        # s ends the approach: the press begins at its detection.
+        at = int(np.flatnonzero(ticks == h.fired_ticks["s"][0])[0])
+        assert names[phases[at + 1]] == "press", (h.orientation_deg, h.seed)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="not reproduced: r is 22 ms at every orientation (paper 21-46 ms), README",
+)
+def test_on_the_laboratory_r_is_within_1_5x_of_table_5_at_every_orientation(table5_hits) -> None:
+    for o, (paper, _) in contact_tables.PAPER5["r"].items():
+        r = np.mean([h.delays_ms["r"] for h in table5_hits if h.orientation_deg == int(o)])
+        assert paper / 1.5 <= r <= 1.5 * paper, (o, r, paper)
+
+
+def test_on_the_laboratory_the_derivative_detectors_fire_within_3_to_12_ms_at_every_orientation(
+    table5_hits,
+) -> None:
+    hits = table5_hits
     for o in contact_tables.ORIENTATIONS:
         rs = [h for h in hits if h.orientation_deg == o]
         for k in ("dr", "ds"):

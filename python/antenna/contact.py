@@ -7,7 +7,9 @@
   the first ``dr`` detection the move stops, the control switches to the motor loops and the
   antenna presses a little further; in the quasi-static hold that follows, eq. (18) reads where
   along the beam the contact is from the mean wrench; then the task backs away and ends. The
-  four detectors run on the sensor stream throughout, as on the robot.
+  four detectors run on the sensor stream throughout, as on the robot. A hit that only times
+  the detectors (``estimate_point=False``, Tables 5 and 9) is stopped by
+  :data:`DELAY_STOP_DETECTOR` instead, so that every detector is timed on the same move.
 - :func:`calibrate_thresholds`: the paper's rule, the largest value of each detector's signal
   in free movements under complete control plus 50 %, on seeds kept for calibration.
 - :func:`free_movement_signals`: a free movement's detector signals, for the calibration and
@@ -38,6 +40,10 @@ CALIBRATION_SEEDS = tuple(range(1000, 1010))
 # stays within a few milliseconds.
 CONTACT_AZIMUTH_RAD = np.radians(40.0)
 CYLINDER_RADIUS_M = 0.02
+# The detector that stops a hit timing the detectors: the slowest, so that r, dr and ds fire on
+# the move itself (as the paper's hits moved on through the contact), not on the slow press that
+# a first detection would start; s then stops the move at its own detection.
+DELAY_STOP_DETECTOR = "s"
 # The task's settings for a hit (the `exploration` section of the configuration): one tap, the
 # approach being the 45 degree move in 1.2 s, stopped at the first dr detection. After the
 # detection the antenna presses on at 0.1 rad/s until the contact's torque exceeds the task's
@@ -153,6 +159,8 @@ def hit(
     """One hit (see the module docs). Without ``estimate_point`` the run ends 0.4 s after the
     move would have (enough for the detectors), else when the task ends: after the press, the
     hold whose mean wrench eq. (18) reads, and the retract."""
+    if not estimate_point:
+        protocol = {"detector": DELAY_STOP_DETECTOR, **(protocol or {})}
     config = hit_config(config, seed, mode, thresholds, protocol)
     plan = config.to_dict()["exploration"]
     tick_s = config.tick_s
