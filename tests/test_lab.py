@@ -5,6 +5,8 @@ output)."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -148,3 +150,20 @@ def test_the_papers_protocol_taps_faster_and_reads_one_first_mode_period() -> No
         exploration.config_for("20mm", "complete", 0, protocol="hasty")
     with pytest.raises(antenna.InputError, match="profile"):
         exploration.profile_config("space")
+
+
+def test_tables_7_8_say_what_they_do_not_reproduce_from_the_figures_of_the_run() -> None:
+    from antenna.reproduce import exploration_tables
+
+    def column(slot: int, motor_std: float) -> dict[str, dict[str, Any]]:
+        return {
+            "complete": {"slot_found_trials": slot, "trials": 10, "step_std_mm": 0.5},
+            "motor_only": {"slot_found_trials": 0, "trials": 10, "step_std_mm": motor_std},
+        }
+
+    assert exploration_tables.not_reproduced(column(10, 13.2)) == []
+    assert exploration_tables.not_reproduced(column(9, 5.0)) == []
+    (slot,) = exploration_tables.not_reproduced(column(6, 7.0))
+    assert "6/10" in slot
+    (scatter,) = exploration_tables.not_reproduced(column(9, 3.8))
+    assert "3.8 mm" in scatter

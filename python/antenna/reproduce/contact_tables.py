@@ -80,6 +80,10 @@ def _run_all(
     return results
 
 
+def _within(ours: float | None, paper: float, factor: float) -> bool:
+    return ours is not None and paper / factor <= ours <= paper * factor
+
+
 def thresholds_and_print(profile: str = "ideal") -> list[float]:
     thresholds = list(exploration.profile_config(profile).to_dict()["detection"]["thresholds"])
     names = ", ".join(f"{n} {t:.4g}" for n, t in zip(contact.DETECTORS, thresholds, strict=True))
@@ -147,6 +151,19 @@ def table5(out: Path | None = None, seed: int = 0, trials: int = 10, **_: Any) -
         + "; motor only "
         + ", ".join(f"{d} {ours['motor_only'][d]['false_detections']}" for d in contact.DETECTORS)
     )
+    off = [o for o in ORIENTATIONS if not _within(ours["r"][str(o)]["mean_ms"], PAPER5["r"][str(o)][0], 1.5)]
+    result["not_reproduced"] = (
+        [
+            f"r within 1.5 times the paper's at {', '.join(f'{o}' for o in off)} degrees: on this twin r"
+            " crosses its threshold on the flank of the impact's first torque hump at the base, whose timing"
+            " the orientation barely moves (it scales the hump); the paper's growth, 21 to 41 ms from 90 to 75"
+            " degrees where the push's normal component falls by 3 %, is not what that component would do"
+        ]
+        if off
+        else []
+    )
+    for note in result["not_reproduced"]:
+        print(f"not reproduced: {note}")
     if out is not None:
         runs = {"complete_first": complete[0].run, "motor_only_first": motor[0].run}
         result["log"] = str(write_runs(Path(out) / "table5.mcap", runs, lab, "Table 5: first trials"))
@@ -288,7 +305,17 @@ def false_detections(out: Path | None = None, seed: int = 0, trials: int = 10, *
             f"{mode:>11}: {row['moves_with_any']}/{row['free_moves']} moves fire ({counts}); largest signal"
             f" over its threshold: {largest}   (paper: {paper})"
         )
+    notes = []
+    if ours["motor_only"]["moves_with_any"] == 0:
+        notes.append(
+            "false detections under motor control only: the structure's noise, which sets the derivative"
+            " detectors' thresholds, is the same under either control, and r's first-mode observer follows the"
+            " undamped beam's first mode, so the larger vibration stays below thresholds with a 50 % margin"
+        )
+    for note in notes:
+        print(f"not reproduced: {note}")
     return {
+        "not_reproduced": notes,
         "paper": PAPER_FALSE,
         "ours": ours,
         "profile": "lab",

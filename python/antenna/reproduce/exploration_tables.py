@@ -185,6 +185,27 @@ def _print(step: str, name: str, paper: dict[str, Any], ours: dict[str, Any], st
             print(f"    stopped early: {', '.join(stops[mode])}")
 
 
+def not_reproduced(ours: dict[str, dict[str, Any]]) -> list[str]:
+    """What of the issue's figures for the laboratory with the paper's protocol this run does not
+    reach, each with the cause measured (README, Tables 7-8)."""
+    notes = []
+    c, m = ours["complete"], ours["motor_only"]
+    if c["slot_found_trials"] < 0.9 * c["trials"]:
+        notes.append(
+            f"complete control finds the slot in {c['slot_found_trials']}/{c['trials']} (paper 10/10): the"
+            " vibration each quick tap leaves in the beam (the pinned beam's ring near 100 rad/s, which the"
+            " motor loops of the press and release do not damp) scatters the points' depth, read by eq. (19)"
+            " as the beam meets the object, by about 2 mm against the profile's 4 mm groove test"
+        )
+    if m["step_std_mm"] is not None and m["step_std_mm"] < 5.0:
+        notes.append(
+            f"motor control only scatters the steps by {m['step_std_mm']:.1f} mm (paper 22.9 and 13.2 mm):"
+            " the task's smooth steps and approaches leave a few millimetres of vibration at the contact,"
+            " and the paper does not give its own moves"
+        )
+    return notes
+
+
 def _table(step: str, figure: str, out: Path | None, seed: int, trials: int) -> dict[str, Any]:
     seeds = list(range(seed, seed + trials))
     table = "7" if step == "20mm" else "8"
@@ -205,6 +226,9 @@ def _table(step: str, figure: str, out: Path | None, seed: int, trials: int) -> 
         _print(step, name, paper, column["summary"], column["stops"])
         if name == "ours":
             firsts = column["firsts"]
+            result["not_reproduced"] = not_reproduced(column["summary"])
+            for note in result["not_reproduced"]:
+                print(f"  not reproduced: {note}")
     result["setup"] = {
         "contact_arc_m": exploration.CONTACT_ARC_M,
         "contact_azimuth_rad": exploration.CONTACT_AZIMUTH_RAD,
