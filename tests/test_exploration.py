@@ -127,12 +127,26 @@ def test_an_overpress_is_stopped_at_the_deflection_limit_within_a_tick() -> None
 
 @pytest.fixture(scope="module")
 def lab_run() -> antenna.Run:
-    """One exploration on the laboratory profile with the paper's protocol, whose short readings
-    scatter x_c by centimetres from tap to tap."""
-    lab = exploration.exploration_config("lab")
-    t = exploration.explore("10mm", "complete", seed=3, config=lab, keep_run=True, protocol="paper")
+    """One exploration on the laboratory profile with the paper's short readings, whose x_c
+    scatters by centimetres from tap to tap, aimed with those readings (no measured distance)."""
+    quick = {k: v for k, v in exploration.PROTOCOLS["paper"].items() if k != "aim_arc_m"}
+    lab = exploration.exploration_config("lab").updated({"exploration": quick})
+    t = exploration.explore("10mm", "complete", seed=3, config=lab, keep_run=True, protocol="careful")
     assert t.run is not None
     return t.run
+
+
+def test_the_papers_protocol_aims_the_jumps_with_the_measured_distance() -> None:
+    lab = exploration.exploration_config("lab")
+    t = exploration.explore("20mm", "complete", seed=3, config=lab, keep_run=True, protocol="paper")
+    assert t.run is not None
+    phases = _phases(t.run)
+    starts = np.flatnonzero(np.diff((phases == PHASES.index("approach")).astype(int)) == 1) + 1
+    attitudes = t.run.states["reference_rad"][starts, 1]
+    aimed = np.arcsin(np.arange(len(attitudes)) * 0.02 / exploration.CONTACT_ARC_M)
+    np.testing.assert_allclose(attitudes, aimed, atol=1e-12)
+    # And the jumps are regular at the contact, as the paper's (0.8 mm about 20 mm).
+    assert np.all(np.abs(t.step_differences_mm - 20.0) < 1.0), t.z_mm
 
 
 def test_each_approach_is_aimed_from_the_first_height_with_the_mean_x_c_so_far(lab_run) -> None:
@@ -203,6 +217,9 @@ def test_the_profile_refuses_bad_points() -> None:
 def test_a_bad_exploration_configuration_names_its_key() -> None:
     with pytest.raises(antenna.ConfigError, match="exploration.press_max_deflection"):
         antenna.Config().updated({"exploration": {"press_max_deflection": 0.9}})
+    for arc in (0.0, -0.5, 2.0, float("nan")):
+        with pytest.raises(antenna.ConfigError, match="exploration.aim_arc_m"):
+            antenna.Config().updated({"exploration": {"aim_arc_m": arc}})
     with pytest.raises(antenna.ConfigError, match="exploration.height_step_m"):
         antenna.Config().updated({"exploration": {"height_step_m": 0.2, "points": 10}})
     with pytest.raises(antenna.ConfigError, match="exploration.end_azimuth_rad"):

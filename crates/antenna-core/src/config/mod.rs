@@ -439,6 +439,11 @@ pub struct ExplorationConfig {
     pub height_step_m: f64,
     /// Taps (heights) to explore.
     pub points: usize,
+    /// The object's distance along the beam, measured before the experiment (m), as the
+    /// paper's setup was (section 6.4), to aim the taps' heights with. When absent the task aims
+    /// with the mean x_c of its confident taps so far.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub aim_arc_m: Option<f64>,
     /// Duration of the attitude move between heights (s).
     pub step_duration_s: f64,
     /// Duration of the retract from a contact back to the start azimuth (s).
@@ -482,6 +487,7 @@ impl Default for ExplorationConfig {
             first_attitude_rad: 0.0,
             height_step_m: 0.01,
             points: 10,
+            aim_arc_m: None,
             step_duration_s: 0.3,
             retract_duration_s: 1.2,
             settle_s: 0.5,
@@ -1446,6 +1452,9 @@ impl ExplorationConfig {
             1e5,
             "a force a sensor reads",
         )?;
+        if let Some(arc) = self.aim_arc_m {
+            positive_up_to(&k("aim_arc_m"), arc, length_m, "a point of the beam")?;
+        }
         positive_up_to(
             &k("slot_min_depth_m"),
             self.slot_min_depth_m,

@@ -38,8 +38,9 @@
 //!   it touched: the beam unloads quasi-statically and leaves the contact with little energy
 //!   stored (a pressed beam let go at once springs off by as much as it was deflected).
 //! - retract: back to the start azimuth under the configured mode.
-//! - step up: to the attitude where the contact, at the mean x_c of the confident taps so far
-//!   (the beam's length before there is one), lies `k height_step_m` above the first tap's:
+//! - step up: to the attitude where the contact, at `aim_arc_m` when the object's distance was
+//!   measured before, else at the mean x_c of the confident taps so far (the beam's length
+//!   before there is one), lies `k height_step_m` above the first tap's:
 //!   sin theta2_k = sin theta2_0 + k height_step_m / x_c. The mean, and aimed from the first
 //!   height rather than stepped from the last: a short reading's x_c carries the noise of its
 //!   few samples (centimetres), which stepping from each last reading would add up over the
@@ -633,7 +634,7 @@ impl ExplorationTask {
             self.plan.first_attitude_rad,
             self.index,
             self.plan.height_step_m,
-            self.arc_reference_m,
+            self.plan.aim_arc_m.unwrap_or(self.arc_reference_m),
         );
         self.enter(Phase::StepUp, tick);
         let target = [self.plan.start_azimuth_rad, self.attitude_rad];
