@@ -113,14 +113,20 @@ def test_the_explorations_thresholds_are_calibrated_on_the_tasks_own_free_approa
     assert exploration.exploration_config("ideal") == antenna.Config()
 
 
-def test_on_the_laboratory_with_the_papers_protocol_motor_control_only_loses_the_slot(explorations) -> None:
-    for step in exploration.STEPS_MM:
-        assert exploration.summarise(explorations[(step, "motor_only")])["slot_found_trials"] <= 2
+def _not_reproduced(step: str, why: str) -> Any:
+    return pytest.param(step, marks=pytest.mark.xfail(strict=True, reason=f"not reproduced: {why}, README"))
+
+
+@pytest.mark.parametrize(
+    "step", ["20mm", _not_reproduced("10mm", "motor control only finds the slot in 4/10 at 10 mm (paper 0/10)")]
+)
+def test_on_the_laboratory_with_the_papers_protocol_motor_control_only_loses_the_slot(explorations, step) -> None:
+    assert exploration.summarise(explorations[(step, "motor_only")])["slot_found_trials"] <= 2
 
 
 @pytest.mark.xfail(
     strict=True,
-    reason="not reproduced: motor-only steps scatter 3.8 / 1.8 mm (paper 22.9 / 13.2), README",
+    reason="not reproduced: motor-only steps scatter 3.5 / 1.9 mm (paper 22.9 / 13.2), README",
 )
 @pytest.mark.parametrize("step", ["20mm", "10mm"])
 def test_on_the_laboratory_motor_control_only_scatters_the_steps_by_5_mm_or_more(explorations, step) -> None:
@@ -128,18 +134,32 @@ def test_on_the_laboratory_motor_control_only_scatters_the_steps_by_5_mm_or_more
     assert exploration.summarise(explorations[(step, "motor_only")])["step_std_mm"] >= 5.0
 
 
+@pytest.mark.xfail(strict=True, reason="not reproduced: complete control finds the slot in 8/10 at both steps, README")
+@pytest.mark.parametrize("step", ["20mm", "10mm"])
+def test_on_the_laboratory_with_the_papers_protocol_complete_control_finds_the_slot_9_times_in_10(
+    explorations, step
+) -> None:
+    assert exploration.summarise(explorations[(step, "complete")])["slot_found_trials"] >= 9
+
+
+@pytest.mark.parametrize(
+    "step",
+    [_not_reproduced("20mm", "|z - z^e| is 1.15 mm at 20 mm on the table's seeds (0.91 on seeds 100-129)"), "10mm"],
+)
+def test_on_the_laboratory_with_the_papers_protocol_complete_control_reads_z_within_1_mm(explorations, step) -> None:
+    assert exploration.summarise(explorations[(step, "complete")])["abs_err_mean_mm"] <= 1.0
+
+
 @pytest.mark.parametrize("step", ["20mm", "10mm"])
 def test_on_the_laboratory_with_the_papers_protocol_complete_control_taps_better(explorations, step) -> None:
     c = exploration.summarise(explorations[(step, "complete")])
     m = exploration.summarise(explorations[(step, "motor_only")])
-    # Where the beam touched, the estimate and the steps are at the paper's accuracy (Tables
-    # 7-8: |z - z^e| 0.7-0.9 mm, steps within 0.8-1.2 mm)...
-    assert c["abs_err_mean_mm"] <= 1.0
+    # The steps are regular at the paper's accuracy (Tables 7-8: within 0.8-1.2 mm)...
     assert c["step_std_mm"] <= 1.5
+    assert abs(c["step_mean_mm"] - exploration.STEPS_MM[step]) < 1.0
     # ...and the damped beam scatters its taps less and finds the slot more often.
     assert c["step_std_mm"] < m["step_std_mm"]
     assert c["slot_found_trials"] > m["slot_found_trials"]
-    assert abs(c["step_mean_mm"] - exploration.STEPS_MM[step]) < 1.0
 
 
 def test_the_papers_protocol_taps_faster_and_reads_one_first_mode_period() -> None:

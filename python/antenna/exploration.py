@@ -128,10 +128,14 @@ FIRST_MODE_PERIOD_S = 2.0 * np.pi / 16.4
 #:   detected contact, here the press and the one period of the first mode right after it
 #:   (the ringing of that mode averages out over its period); then it retracts and jumps the
 #:   next height step. About 3.5 s a tap: a beam left ringing by a move keeps ringing into the
-#:   next approach, as on the bench.
+#:   next approach, as on the bench. The jumps are aimed with the object's distance measured
+#:   before the experiment, as the paper measured its setup ("the ground of the object, the
+#:   position of the slot and its thickness are measured before doing the experiments"): eq.
+#:   (18) from one period scatters by centimetres (the paper: "about 2 cm"), and jumps aimed with
+#:   its readings drift by some per cent of their rise, where the paper's stayed regular.
 PROTOCOLS: dict[str, dict[str, Any]] = {
     "careful": {},
-    "paper": {"hold_settle_s": 0.0, "hold_average_s": FIRST_MODE_PERIOD_S},
+    "paper": {"hold_settle_s": 0.0, "hold_average_s": FIRST_MODE_PERIOD_S, "aim_arc_m": CONTACT_ARC_M},
 }
 #: The twin's physics: ``ideal`` (the paper's finite-element model, the default configuration)
 #: and ``lab`` (``config/paper-lab.toml``: friction, Hertzian contact, the structure's band noise,

@@ -195,7 +195,8 @@ def not_reproduced(ours: dict[str, dict[str, Any]]) -> list[str]:
             f"complete control finds the slot in {c['slot_found_trials']}/{c['trials']} (paper 10/10): the"
             " vibration each quick tap leaves in the beam (the pinned beam's ring near 100 rad/s, which the"
             " motor loops of the press and release do not damp) scatters the points' depth, read by eq. (19)"
-            " as the beam meets the object, by about 2 mm against the profile's 4 mm groove test"
+            " as the beam meets the object, by about 2 mm against the profile's 4 mm groove test, and now and"
+            " then fires ds in an approach before the contact"
         )
     if m["step_std_mm"] is not None and m["step_std_mm"] < 5.0:
         notes.append(
