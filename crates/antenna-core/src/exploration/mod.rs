@@ -321,9 +321,8 @@ impl Motion {
 }
 
 /// The attitude at which the point `arc_m` along a straight beam lies `index` height steps above
-/// where it lay at `first_rad`: sin theta_k = sin theta_0 + k h / x. Aimed from the first height
-/// with the current mean x_c, not stepped from the last tap, so that the early readings' errors
-/// do not add up over the taps. Kept below 80 degrees.
+/// where it lay at `first_rad`: sin theta_k = sin theta_0 + k h / x (the step up of the module's
+/// docs). Kept below 80 degrees.
 pub fn aimed_attitude_rad(first_rad: f64, index: usize, height_step_m: f64, arc_m: f64) -> f64 {
     let rise = index as f64 * height_step_m / arc_m;
     (first_rad.sin() + rise).clamp(-0.98, 0.98).asin()
@@ -410,8 +409,7 @@ pub struct ExplorationTask {
     /// Plan position: the current height's index and its attitude.
     index: usize,
     attitude_rad: f64,
-    /// The mean of the confident x_c so far (m), for the step up, and the sum and count of them.
-    arc_reference_m: f64,
+    /// The sum and count of the confident x_c so far (m), whose mean aims the step up.
     arc_sum_m: f64,
     arc_count: u32,
     /// The detection being measured.
@@ -468,7 +466,6 @@ impl ExplorationTask {
             direction: (plan.end_azimuth_rad - plan.start_azimuth_rad).signum(),
             index: 0,
             attitude_rad: plan.first_attitude_rad,
-            arc_reference_m: l,
             arc_sum_m: 0.0,
             arc_count: 0,
             detection: None,
@@ -624,6 +621,15 @@ impl ExplorationTask {
         self.move_to(target, self.plan.retract_duration_s, tick);
     }
 
+    /// The mean of the confident x_c so far; the beam's length before there is one.
+    fn mean_arc_m(&self) -> f64 {
+        if self.arc_count == 0 {
+            self.beam.length_m
+        } else {
+            self.arc_sum_m / f64::from(self.arc_count)
+        }
+    }
+
     fn next_height_or_done(&mut self, tick: u64) -> Option<TaskEvent> {
         self.index += 1;
         if self.index >= self.plan.points {
@@ -634,7 +640,7 @@ impl ExplorationTask {
             self.plan.first_attitude_rad,
             self.index,
             self.plan.height_step_m,
-            self.plan.aim_arc_m.unwrap_or(self.arc_reference_m),
+            self.plan.aim_arc_m.unwrap_or(self.mean_arc_m()),
         );
         self.enter(Phase::StepUp, tick);
         let target = [self.plan.start_azimuth_rad, self.attitude_rad];
@@ -854,7 +860,6 @@ impl ExplorationTask {
         if outcome == TapOutcome::Touched && contact.confident {
             self.arc_sum_m += contact.arc_length_m;
             self.arc_count += 1;
-            self.arc_reference_m = self.arc_sum_m / f64::from(self.arc_count);
         }
         let point = ContactedPoint {
             index: self.index,
