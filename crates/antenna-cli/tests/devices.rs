@@ -39,12 +39,32 @@ enum Turn {
     BoardStopsReading,
 }
 
-/// Write zeros (which a decoder skips) toward the board until the line takes no more.
-fn top_up(fd: i32) {
+/// Write zeros (which a decoder skips) toward the board until the line takes no more; returns
+/// how many bytes it took.
+fn top_up(fd: i32) -> usize {
     let zeros = [0u8; 512];
+    let mut taken = 0;
     for chunk in [512, 1] {
-        // SAFETY: zeros is a valid buffer of at least `chunk` bytes.
-        while unsafe { libc::write(fd, zeros.as_ptr().cast(), chunk) } > 0 {}
+        loop {
+            // SAFETY: zeros is a valid buffer of at least `chunk` bytes.
+            let n = unsafe { libc::write(fd, zeros.as_ptr().cast(), chunk) };
+            if n <= 0 {
+                break;
+            }
+            taken += n as usize;
+        }
+    }
+    taken
+}
+
+/// Fill the line until it stays full: the kernel moves what a pty's writer left in its buffer
+/// into the reader's asynchronously, which frees room again some time after a top-up (later on
+/// a loaded machine, when that room let the run's stop command through).
+fn fill_for_good(fd: i32) {
+    let mut full_rounds = 0;
+    while full_rounds < 3 {
+        full_rounds = if top_up(fd) == 0 { full_rounds + 1 } else { 0 };
+        thread::sleep(Duration::from_millis(2));
     }
 }
 
@@ -87,6 +107,7 @@ fn run_robot(turn: Turn) -> Ran {
         let (mut decoder, mut commands) = (FrameDecoder::new(), Vec::new());
         let (mut buf, mut frame) = ([0u8; 4096], [0u8; MAX_FRAME]);
         let mut seq = 0u8;
+        let mut filled = false;
         let mut read = |commands: &mut Vec<BoardCommand>| {
             // SAFETY: buf is a valid buffer; fd is open.
             let n = unsafe { libc::read(fd, buf.as_mut_ptr().cast(), buf.len()) };
@@ -110,6 +131,10 @@ fn run_robot(turn: Turn) -> Ran {
             // SAFETY: frame[..n] is valid; fd is open.
             unsafe { libc::write(fd, frame.as_ptr().cast(), n) };
             if turn == Turn::BoardStopsReading && commands.len() as u64 >= GOOD {
+                if !filled {
+                    fill_for_good(line);
+                    filled = true;
+                }
                 top_up(line);
             } else {
                 read(&mut commands);
