@@ -52,7 +52,7 @@ fn a_process_killed_while_publishing_does_not_stop_the_next_run() {
     drop(subscriber);
     child.kill().unwrap(); // SIGKILL: no destructor runs.
     child.wait().unwrap();
-    let stats = std::env::temp_dir().join(format!("{p}.json"));
+    let stats = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("{p}.json"));
     succeeds(
         antenna()
             .args(["run", "--duration", "1", "--prefix", &p, "--stats-json"])
@@ -69,7 +69,8 @@ fn a_process_killed_while_publishing_does_not_stop_the_next_run() {
 #[test]
 fn antenna_record_attaches_to_a_running_engine_and_records_it_to_its_end() {
     let p = prefix("record");
-    let dir = std::env::temp_dir().join(format!("antenna-record-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("antenna-record-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let log = dir.join("attached.mcap");
     let mut engine = antenna()

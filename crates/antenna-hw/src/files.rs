@@ -75,6 +75,14 @@ mod tests {
         dir.join(name)
     }
 
+    /// Remove a test's file, and the process's directory once no other test has a file there.
+    fn cleaned(path: &Path) {
+        let _ = std::fs::remove_file(path);
+        if let Some(dir) = path.parent() {
+            let _ = std::fs::remove_dir(dir);
+        }
+    }
+
     #[test]
     fn a_device_a_pipe_and_a_directory_are_refused_without_being_read() {
         for path in [Path::new("/dev/zero"), Path::new("/dev/null")] {
@@ -97,6 +105,7 @@ mod tests {
             read_config_text(&std::env::temp_dir()),
             Err(FileError::NotAFile { .. })
         ));
+        cleaned(&fifo);
     }
 
     #[test]
@@ -117,5 +126,6 @@ mod tests {
         );
         std::fs::write(&path, [0xff, 0xfe]).unwrap();
         assert!(matches!(read_config_text(&path), Err(FileError::Io { .. })));
+        cleaned(&path);
     }
 }

@@ -20,7 +20,8 @@ const UNCOMPRESSED_SIZE: usize = 25;
 const DATA: usize = 53;
 
 fn temp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("antenna-log-damage-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("antenna-log-damage-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     dir.join(name)
 }

@@ -13,7 +13,8 @@ use antenna_hw::session::{self, Drive, LogOutcome, Settings};
 use antenna_twin::Plant;
 
 fn temp(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("antenna-logging-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("antenna-logging-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     dir.join(name)
 }

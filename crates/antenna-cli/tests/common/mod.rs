@@ -11,7 +11,8 @@ pub fn antenna() -> Command {
 
 /// A path in a directory of this test process alone (`suite` keeps the test binaries apart).
 pub fn temp(suite: &str, name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("antenna-cli-{suite}-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("antenna-cli-{suite}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     dir.join(name)
 }
