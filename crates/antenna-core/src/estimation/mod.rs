@@ -3,6 +3,9 @@
 //!
 //! - [`position`]: where every point of the beam is (eqs. 11-14, 19; eq. 20 for comparison).
 //! - [`contact`]: the instant of contact (eqs. 15-17, section 6.3) and its point (eq. 18).
+//! - [`observer`]: a Kalman filter on the modes of both planes (the paper's future work): every
+//!   point of the beam and its velocity, during fast moves and in contact.
 
 pub mod contact;
+pub mod observer;
 pub mod position;
