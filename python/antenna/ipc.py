@@ -37,7 +37,7 @@ __all__ = [
     "COMMAND_VERSION",
 ]
 
-STATE_VERSION = 2
+STATE_VERSION = 3
 # Subscribers one engine's state serves (antenna-hw's `MAX_SUBSCRIBERS`).
 MAX_SUBSCRIBERS = 16
 COMMAND_VERSION = 1
@@ -74,6 +74,9 @@ class AntennaState(ctypes.Structure):
         ("tip_angles_rad", ctypes.c_double * 2),
         ("tip_position_m", ctypes.c_double * 3),
         ("tip_deflection_m", ctypes.c_double * 2),
+        ("observed_tip_position_m", ctypes.c_double * 3),
+        ("observed_tip_velocity_m_s", ctypes.c_double * 3),
+        ("observed_tip_deflection_m", ctypes.c_double * 2),
         ("deflection_bound_m", ctypes.c_double),
         ("detector_signals", ctypes.c_double * 4),
         ("detector_fired", ctypes.c_uint32),

@@ -13,6 +13,9 @@ use crate::control::{ControlError, ControlInput, ControlOutput, Controller};
 use crate::estimation::contact::{
     ContactDetector, DetectorError, DetectorInput, DetectorOutput, DetectorSettings,
 };
+use crate::estimation::observer::{
+    BeamObserver, ObservedPoint, ObserverError, ObserverInput, ObserverOutput,
+};
 use crate::estimation::position::{BeamEstimate, BeamPositionEstimator, EstimatorError};
 use crate::exploration::{
     DeflectionBound, ExplorationError, ExplorationTask, TaskInput, TaskOutput,
@@ -31,6 +34,8 @@ pub enum EngineError {
     Estimator(#[from] EstimatorError),
     #[error("engine: {0}")]
     Task(#[from] ExplorationError),
+    #[error("engine: {0}")]
+    Observer(#[from] ObserverError),
 }
 
 impl EngineError {
@@ -58,6 +63,9 @@ impl EngineError {
             EngineError::Controller(e) => at("control", &e),
             EngineError::Detector(e) => at("detection", &e),
             EngineError::Estimator(e) | EngineError::Task(ExplorationError::Estimator(e)) => {
+                at("estimation", &e)
+            }
+            EngineError::Observer(e) | EngineError::Task(ExplorationError::Observer(e)) => {
                 at("estimation", &e)
             }
         }
@@ -107,8 +115,11 @@ pub struct EngineOutput {
     pub voltage_v: [f64; 2],
     pub control: ControlOutput,
     pub detection: DetectorOutput,
-    /// The estimated tip (None for a sample that is not finite).
+    /// The estimated tip by eq. (19) (None for a sample that is not finite).
     pub tip: Option<BeamEstimate>,
+    /// The dynamic observer's state, and its tip with the tip's velocity.
+    pub observed: ObserverOutput,
+    pub observed_tip: Option<ObservedPoint>,
     /// The tip reference and the mode the controller got, and where the reference came from.
     pub reference: [ReferenceSample; 2],
     pub mode: ControlMode,
@@ -169,6 +180,9 @@ pub struct Engine {
     controller: Controller,
     detector: ContactDetector,
     estimator: BeamPositionEstimator,
+    observer: BeamObserver,
+    /// The voltages of the last tick, the observer's input at the next.
+    last_voltage_v: [f64; 2],
     task: Option<ExplorationTask>,
     bound: DeflectionBound,
     hold: [f64; 2],
@@ -200,10 +214,13 @@ impl Engine {
         let controller = Controller::new(config)?;
         let detector = ContactDetector::new(DetectorSettings::from_config(config))?;
         let estimator = BeamPositionEstimator::from_config(config)?;
+        let observer = BeamObserver::new(config)?;
         Ok(Self {
             controller,
             detector,
             estimator,
+            observer,
+            last_voltage_v: [0.0; 2],
             task: None,
             bound: DeflectionBound::new(config),
             hold: config.simulation.initial_theta_rad,
@@ -360,6 +377,18 @@ impl Engine {
             .estimator
             .estimate(self.length_m, input.encoder_rad, coupling);
         let deflection_bound_m = self.bound.update(input.encoder_rad[1], coupling);
+        // The observer's model changes while the beam touches: while the task presses, holds or
+        // releases a contact it detected, at the task's best knowledge of where. A latched
+        // detector alone is not taken for a contact: under motor control only the ringing beam
+        // fires them (the paper's Figs. 12b and 13b), and a pinned shape would then be wrong.
+        let contact_arc_m = self.task.as_ref().and_then(ExplorationTask::contact_arc_m);
+        let observed = self.observer.step(&ObserverInput {
+            encoder_rad: input.encoder_rad,
+            voltage_v: self.last_voltage_v,
+            coupling_torque_nm: coupling,
+            contact_arc_m,
+        });
+        let observed_tip = self.observer.point(self.length_m);
         let (reference, source, mode, task) = match self.task.as_mut() {
             Some(task) => {
                 if self.controller.fault().is_some() {
@@ -373,6 +402,7 @@ impl Engine {
                     force_n: input.force_n,
                     detection,
                     deflection_bound_m,
+                    observed,
                 });
                 if out.resync_detector {
                     self.detector.start_at(&detector_input);
@@ -412,11 +442,14 @@ impl Engine {
             encoder_rad: input.encoder_rad,
             coupling_torque_nm: coupling,
         });
+        self.last_voltage_v = control.voltage_v;
         EngineOutput {
             voltage_v: control.voltage_v,
             control,
             detection,
             tip,
+            observed,
+            observed_tip,
             reference,
             mode,
             reference_source: source,

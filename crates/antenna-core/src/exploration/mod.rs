@@ -62,6 +62,7 @@ pub mod profile;
 use crate::config::ConfigError;
 use crate::config::{Config, ControlMode, ExplorationConfig};
 use crate::estimation::contact::{ContactPoint, DetectorOutput, contact_point};
+use crate::estimation::observer::{ObserverError, ObserverOutput};
 use crate::estimation::position::{BeamPositionEstimator, EstimatorError};
 use crate::trajectory::{JointMove, ReferenceSample};
 
@@ -72,6 +73,8 @@ pub enum ExplorationError {
     Config(#[from] ConfigError),
     #[error("exploration task: {0}")]
     Estimator(#[from] EstimatorError),
+    #[error("exploration task: {0}")]
+    Observer(#[from] ObserverError),
 }
 
 /// Time constant of each of the two lags that smooth the deflection bound (s). The bound's
@@ -236,6 +239,8 @@ pub struct TaskInput {
     pub detection: DetectorOutput,
     /// The [`DeflectionBound`] at this tick (m), computed once by the engine.
     pub deflection_bound_m: f64,
+    /// The dynamic observer at this tick.
+    pub observed: ObserverOutput,
 }
 
 /// What the task commands at one tick.
@@ -414,6 +419,8 @@ pub struct ExplorationTask {
     arc_count: u32,
     /// The detection being measured.
     detection: Option<(u64, [f64; 2], [f64; 2])>,
+    /// The latest confident x_c of the contact being pressed (m).
+    contact_reading_m: Option<f64>,
     /// A stop was decided while in contact: the release ends in the abort's retract.
     aborting: bool,
     resync_requested: bool,
@@ -469,6 +476,7 @@ impl ExplorationTask {
             arc_sum_m: 0.0,
             arc_count: 0,
             detection: None,
+            contact_reading_m: None,
             aborting: false,
             resync_requested: false,
             last_deflection_bound_m: 0.0,
@@ -511,6 +519,17 @@ impl ExplorationTask {
     /// The sweep's direction: +1 toward larger azimuths, -1 toward smaller.
     pub fn sweep_direction(&self) -> f64 {
         self.direction
+    }
+
+    /// Where along the beam the contact being pressed is (m), while the task presses, holds or
+    /// releases one: the latest confident reading of this contact, else the object's measured
+    /// distance (`aim_arc_m`), else the mean of the taps so far (the beam's length before any).
+    pub fn contact_arc_m(&self) -> Option<f64> {
+        matches!(self.phase, Phase::Press | Phase::Hold | Phase::Release).then(|| {
+            self.contact_reading_m
+                .or(self.plan.aim_arc_m)
+                .unwrap_or(self.mean_arc_m())
+        })
     }
 
     /// An operator's stop: at the next tick the task backs away and ends.
@@ -751,6 +770,7 @@ impl ExplorationTask {
                         start_s: now,
                     };
                     self.window = WrenchMean::default();
+                    self.contact_reading_m = None;
                     self.enter(Phase::Press, tick);
                 } else if moved
                     && self.elapsed_s(tick) >= p.approach_duration_s + p.approach_timeout_s
@@ -770,6 +790,9 @@ impl ExplorationTask {
                 if self.window.samples >= self.window_ticks {
                     let read = self.read_contact(&self.window);
                     self.window = WrenchMean::default();
+                    if let Some(c) = read.filter(|c| c.confident) {
+                        self.contact_reading_m = Some(c.arc_length_m);
+                    }
                     enough |= read.is_some_and(|c| {
                         c.deflection_m.is_finite()
                             && c.deflection_m > p.press_max_deflection * self.beam.length_m
@@ -797,6 +820,9 @@ impl ExplorationTask {
                 }
                 if t >= p.hold_settle_s + p.hold_average_s {
                     let read = self.read_contact(&self.window);
+                    if let Some(c) = read.filter(|c| c.confident) {
+                        self.contact_reading_m = Some(c.arc_length_m);
+                    }
                     let point = self.tap(TapOutcome::Touched, read);
                     self.start_release(tick);
                     return Some(TaskEvent::Tapped(point));

@@ -23,7 +23,7 @@ use super::command::AntennaCommand;
 /// The iceoryx2 type name of [`AntennaState`] (Python's ctypes structure says the same).
 pub const STATE_TYPE_NAME: &str = "antenna::AntennaState";
 /// Bumped with every change of [`AntennaState`]'s fields.
-pub const STATE_VERSION: u32 = 2;
+pub const STATE_VERSION: u32 = 3;
 /// The ROS 2 message name of the recorded schema.
 pub const STATE_SCHEMA_NAME: &str = "antenna_msgs/msg/AntennaState";
 /// "No tick" in the tick fields.
@@ -158,6 +158,10 @@ state_payload! {
         tip_angles_rad: f64[2],
         tip_position_m: f64[3],
         tip_deflection_m: f64[2],
+        /// The dynamic observer's tip: world position, velocity and deflections.
+        observed_tip_position_m: f64[3],
+        observed_tip_velocity_m_s: f64[3],
+        observed_tip_deflection_m: f64[2],
         deflection_bound_m: f64[1],
         /// |r^f|, d|r^f|/dt, |s^f|, d|s^f|/dt.
         detector_signals: f64[4],
@@ -224,6 +228,9 @@ impl Default for AntennaState {
         s.tip_angles_rad = [f64::NAN; 2];
         s.tip_position_m = [f64::NAN; 3];
         s.tip_deflection_m = [f64::NAN; 2];
+        s.observed_tip_position_m = [f64::NAN; 3];
+        s.observed_tip_velocity_m_s = [f64::NAN; 3];
+        s.observed_tip_deflection_m = [f64::NAN; 2];
         s.contact_arc_length_m = [f64::NAN];
         s.contact_point_m = [f64::NAN; 3];
         s.contact_tick = [NO_TICK];
@@ -404,6 +411,11 @@ impl StateBuilder {
             s.tip_angles_rad = [phi1, phi2];
             s.tip_position_m = tip.position_m;
             s.tip_deflection_m = tip.deflection_m;
+        }
+        if let Some(tip) = out.observed_tip {
+            s.observed_tip_position_m = tip.position_m;
+            s.observed_tip_velocity_m_s = tip.velocity_m_s;
+            s.observed_tip_deflection_m = tip.deflection_m;
         }
         s.deflection_bound_m = [out.deflection_bound_m];
         s.detector_signals = out.detection.signals;
