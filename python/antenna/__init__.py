@@ -12,6 +12,7 @@ array([ 16.4...,  103.2...,  289.1...])
 from antenna import objects
 from antenna._engine import (
     AntennaError,
+    BeamObserver,
     BeamPositionEstimator,
     Config,
     ConfigError,
@@ -56,6 +57,7 @@ __all__ = [
     "recover_log",
     "replay_log",
     "AntennaError",
+    "BeamObserver",
     "BeamPositionEstimator",
     "Config",
     "ContactDetector",

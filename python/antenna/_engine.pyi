@@ -36,6 +36,7 @@ __all__ = [
     "tustin",
     "zoh",
     "joint_move",
+    "BeamObserver",
     "BeamPositionEstimator",
     "ContactDetector",
     "calibrate_gravity_coefficient",
@@ -312,6 +313,29 @@ class BeamPositionEstimator:
     def shape_terms(self, x: float) -> tuple[float, float, float]: ...
     def estimate(self, x: float, motor_angles_rad: npt.ArrayLike, coupling_torque_nm: npt.ArrayLike) -> dict[str, Any]:
         """{"deflection_m": (ticks, 2), "position_m": (ticks, 3), "valid": (ticks,)}."""
+    def time_ticks(
+        self, motor_angles_rad: npt.ArrayLike, coupling_torque_nm: npt.ArrayLike
+    ) -> npt.NDArray[np.float64]: ...
+
+@final
+class BeamObserver:
+    """The dynamic observer: a Kalman filter on three modes of each plane (estimation::observer)."""
+
+    def __new__(cls, config: Config | None = None) -> Self: ...
+    def gains(self) -> npt.NDArray[np.float64]: ...
+    def run(
+        self,
+        encoder_rad: npt.ArrayLike,
+        voltage_v: npt.ArrayLike,
+        coupling_torque_nm: npt.ArrayLike,
+        points: list[float],
+        contact_arc_m: npt.ArrayLike | None = None,
+    ) -> dict[str, npt.NDArray[np.float64]]:
+        """From rest over recorded samples: positions, velocities, deflections at ``points``."""
+
+    def time_ticks(
+        self, encoder_rad: npt.ArrayLike, voltage_v: npt.ArrayLike, coupling_torque_nm: npt.ArrayLike
+    ) -> npt.NDArray[np.float64]: ...
 
 @final
 class ContactDetector:

@@ -79,6 +79,38 @@ impl BeamPositionEstimator {
         (a, b, self.inner.tip_coefficient())
     }
 
+    /// The nanoseconds of each estimate of the tip over recorded samples, measured in Rust
+    /// (beside the observer's [`BeamObserver::time_ticks`]).
+    fn time_ticks<'py>(
+        &self,
+        py: Python<'py>,
+        motor_angles_rad: Array2<'py, f64>,
+        coupling_torque_nm: Array2<'py, f64>,
+    ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
+        let (a, g) = (motor_angles_rad.as_array(), coupling_torque_nm.as_array());
+        if a.ncols() != 2 || g.shape() != a.shape() {
+            return Err(input(
+                "motor_angles_rad and coupling_torque_nm must both have shape (ticks, 2)",
+            ));
+        }
+        let n = crate::limits::timed("motor_angles_rad", a.nrows())?;
+        let samples: Vec<([f64; 2], [f64; 2])> =
+            (0..n).map(|k| (rows(&a, k), rows(&g, k))).collect();
+        let est = &self.inner;
+        let l = est.tip_length_m();
+        let times = py.detach(|| {
+            samples
+                .iter()
+                .map(|(angles, torque)| {
+                    let start = std::time::Instant::now();
+                    std::hint::black_box(est.estimate(l, *angles, *torque));
+                    start.elapsed().as_nanos() as f64
+                })
+                .collect::<Vec<f64>>()
+        });
+        Ok(times.into_pyarray(py))
+    }
+
     /// Estimates at arc length `x` for every row of `motor_angles_rad` and `coupling_torque_nm`
     /// (shape (ticks, 2)): {"deflection_m": (ticks, 2), "position_m": (ticks, 3), "valid":
     /// (ticks,)}; a row with a non-finite input is NaN and not valid.
@@ -355,5 +387,171 @@ impl ContactDetector {
         d.set_item("force_n", fm.into_pyarray(py))?;
         d.set_item("deflection_m", dm.into_pyarray(py))?;
         Ok(d)
+    }
+}
+
+use antenna_core::estimation::observer::{BeamObserver as CoreObserver, ObserverInput};
+
+pub(crate) fn observer(e: antenna_core::estimation::observer::ObserverError) -> PyErr {
+    input(e.to_string())
+}
+
+/// The dynamic observer of the beam (a Kalman filter on three modes of each plane), run over
+/// recorded samples.
+#[pyclass(module = "antenna._engine")]
+pub(crate) struct BeamObserver {
+    inner: CoreObserver,
+}
+
+/// Rows of the observer's inputs: encoders, voltages applied since the previous row (the row
+/// before's command), coupling torques, and the contact's arc length (NaN: free).
+fn observer_inputs(
+    encoder_rad: Array2<'_, f64>,
+    voltage_v: Array2<'_, f64>,
+    coupling_torque_nm: Array2<'_, f64>,
+    contact_arc_m: Option<Array1<'_, f64>>,
+) -> PyResult<Vec<ObserverInput>> {
+    let (e, v, g) = (
+        encoder_rad.as_array(),
+        voltage_v.as_array(),
+        coupling_torque_nm.as_array(),
+    );
+    let n = e.nrows();
+    if e.ncols() != 2 || v.shape() != e.shape() || g.shape() != e.shape() || n == 0 {
+        return Err(input(
+            "encoder_rad, voltage_v and coupling_torque_nm must all have shape (ticks, 2), \
+             ticks > 0",
+        ));
+    }
+    let contact = contact_arc_m.map(|c| c.as_array().to_vec());
+    if contact.as_ref().is_some_and(|c| c.len() != n) {
+        return Err(input("contact_arc_m must have shape (ticks,)"));
+    }
+    Ok((0..n)
+        .map(|k| ObserverInput {
+            encoder_rad: rows(&e, k),
+            voltage_v: if k == 0 { [0.0; 2] } else { rows(&v, k - 1) },
+            coupling_torque_nm: rows(&g, k),
+            contact_arc_m: contact.as_ref().map(|c| c[k]).filter(|a| !a.is_nan()),
+        })
+        .collect())
+}
+
+#[pymethods]
+impl BeamObserver {
+    #[new]
+    #[pyo3(signature = (config = None))]
+    fn new(config: Option<&Config>) -> PyResult<Self> {
+        let c = config.map(|c| c.inner.clone()).unwrap_or_default();
+        CoreObserver::new(&c)
+            .map(|inner| Self { inner })
+            .map_err(observer)
+    }
+
+    /// The steady-state Kalman gains, (2 planes, 6 states) per N m of innovation.
+    fn gains<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+        let g = self.inner.gains();
+        let flat: Vec<f64> = g.iter().flatten().copied().collect();
+        flat.into_pyarray(py).reshape([2, g[0].len()])
+    }
+
+    /// Run from rest over recorded samples, as the engine does: `encoder_rad`, `voltage_v`
+    /// (each row's command, applied until the next row), `coupling_torque_nm` (ticks, 2), and
+    /// `contact_arc_m` (ticks,), NaN where the beam is free. Returns, at the arc lengths
+    /// `points`: {"position_m", "velocity_m_s": (ticks, points, 3), "deflection_m",
+    /// "deflection_rate_m_s": (ticks, points, 2), "modal_torque_nm": (ticks, 2, 3)}; NaN where
+    /// a sample was not finite.
+    #[pyo3(signature = (encoder_rad, voltage_v, coupling_torque_nm, points, contact_arc_m = None))]
+    fn run<'py>(
+        &mut self,
+        py: Python<'py>,
+        encoder_rad: Array2<'py, f64>,
+        voltage_v: Array2<'py, f64>,
+        coupling_torque_nm: Array2<'py, f64>,
+        points: Vec<f64>,
+        contact_arc_m: Option<Array1<'py, f64>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let inputs = observer_inputs(encoder_rad, voltage_v, coupling_torque_nm, contact_arc_m)?;
+        let n = inputs.len();
+        let p = points.len();
+        crate::limits::sized("points", (n as u128) * (p as u128).max(1), 10 * 8)?;
+        if let Some(x) = points.iter().find(|x| !x.is_finite()) {
+            return Err(input(format!("points must be finite, got {x}")));
+        }
+        let observer = &mut self.inner;
+        let (pos, vel, defl, rate, modal) = py.detach(|| {
+            let mut pos = Vec::with_capacity(3 * n * p);
+            let mut vel = Vec::with_capacity(3 * n * p);
+            let mut defl = Vec::with_capacity(2 * n * p);
+            let mut rate = Vec::with_capacity(2 * n * p);
+            let mut modal = Vec::with_capacity(6 * n);
+            if let Some(first) = inputs.first() {
+                observer.start_at(first.encoder_rad);
+            }
+            for i in &inputs {
+                let out = observer.step(i);
+                for &x in &points {
+                    match observer.point(x).filter(|_| !out.fault) {
+                        Some(q) => {
+                            pos.extend_from_slice(&q.position_m);
+                            vel.extend_from_slice(&q.velocity_m_s);
+                            defl.extend_from_slice(&q.deflection_m);
+                            rate.extend_from_slice(&q.deflection_rate_m_s);
+                        }
+                        None => {
+                            pos.extend_from_slice(&[f64::NAN; 3]);
+                            vel.extend_from_slice(&[f64::NAN; 3]);
+                            defl.extend_from_slice(&[f64::NAN; 2]);
+                            rate.extend_from_slice(&[f64::NAN; 2]);
+                        }
+                    }
+                }
+                for plane in out.modal_torque_nm {
+                    modal.extend_from_slice(&plane);
+                }
+            }
+            (pos, vel, defl, rate, modal)
+        });
+        let d = PyDict::new(py);
+        d.set_item("position_m", pos.into_pyarray(py).reshape([n, p, 3])?)?;
+        d.set_item("velocity_m_s", vel.into_pyarray(py).reshape([n, p, 3])?)?;
+        d.set_item("deflection_m", defl.into_pyarray(py).reshape([n, p, 2])?)?;
+        d.set_item(
+            "deflection_rate_m_s",
+            rate.into_pyarray(py).reshape([n, p, 2])?,
+        )?;
+        d.set_item(
+            "modal_torque_nm",
+            modal.into_pyarray(py).reshape([n, 2, 3])?,
+        )?;
+        Ok(d)
+    }
+
+    /// The nanoseconds of each observer tick (the filter and its tip with the tip's velocity)
+    /// over recorded samples, measured in Rust; from rest on the first sample.
+    fn time_ticks<'py>(
+        &mut self,
+        py: Python<'py>,
+        encoder_rad: Array2<'py, f64>,
+        voltage_v: Array2<'py, f64>,
+        coupling_torque_nm: Array2<'py, f64>,
+    ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
+        let inputs = observer_inputs(encoder_rad, voltage_v, coupling_torque_nm, None)?;
+        crate::limits::timed("encoder_rad", inputs.len())?;
+        let observer = &mut self.inner;
+        let times = py.detach(|| {
+            observer.start_at(inputs[0].encoder_rad);
+            let l = observer.shapes().length_m();
+            let mut out = Vec::with_capacity(inputs.len());
+            for i in &inputs {
+                let start = std::time::Instant::now();
+                let o = observer.step(std::hint::black_box(i));
+                let tip = observer.point(l);
+                std::hint::black_box((o, tip));
+                out.push(start.elapsed().as_nanos() as f64);
+            }
+            out
+        });
+        Ok(times.into_pyarray(py))
     }
 }

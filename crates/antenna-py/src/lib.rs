@@ -903,6 +903,7 @@ fn _engine(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<control::Controller>()?;
     m.add_class::<estimation::BeamPositionEstimator>()?;
     m.add_class::<estimation::ContactDetector>()?;
+    m.add_class::<estimation::BeamObserver>()?;
     m.add_function(wrap_pyfunction!(
         estimation::calibrate_gravity_coefficient,
         m

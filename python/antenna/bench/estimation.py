@@ -14,7 +14,7 @@ from scipy import signal
 
 import antenna
 from antenna import control
-from antenna._engine import BeamPositionEstimator, ContactDetector
+from antenna._engine import BeamObserver, BeamPositionEstimator, ContactDetector
 
 
 class _Sections:
@@ -105,6 +105,12 @@ def bench(quick: bool = False) -> dict[str, Any]:
         start = time.perf_counter_ns()
         baseline.step(run["encoder_rad"][k], run["torque_nm"][k])
         numpy_ns[k - 1] = time.perf_counter_ns() - start
+    # The observer's tick (filter, tip and tip velocity) beside eq. (19)'s at the tip, in Rust.
+    gamma = run["coupling_torque_nm"]
+    observer_ns = np.concatenate(
+        [BeamObserver(config).time_ticks(run["encoder_rad"], run["voltage_v"], gamma) for _ in range(repeats)]
+    )
+    eq19_ns = np.concatenate([estimator.time_ticks(run["encoder_rad"], gamma) for _ in range(repeats)])
     from antenna.reproduce import contact_tables
 
     start_s = time.perf_counter()
@@ -114,6 +120,9 @@ def bench(quick: bool = False) -> dict[str, Any]:
         "tick_ns_p50": float(np.percentile(rust, 50)),
         "tick_ns_p999": float(np.percentile(rust, 99.9)),
         "numpy_tick_ns_p50": float(np.percentile(numpy_ns, 50)),
+        "observer_tick_ns_p50": float(np.percentile(observer_ns, 50)),
+        "observer_tick_ns_p999": float(np.percentile(observer_ns, 99.9)),
+        "eq19_tip_ns_p50": float(np.percentile(eq19_ns, 50)),
         "table5_wall_s": table5_wall,
         "table5_trials": 2 if quick else 10,
     }
@@ -122,6 +131,12 @@ def bench(quick: bool = False) -> dict[str, Any]:
     print(f"  engine:      p50 {result['tick_ns_p50']:8.0f} ns, p99.9 {result['tick_ns_p999']:8.0f} ns")
     print(f"  NumPy/SciPy: p50 {result['numpy_tick_ns_p50']:8.0f} ns")
     print(f"  ratio NumPy / engine: {result['ratio']:.0f}x")
+    print(
+        f"  the observer's tick: p50 {result['observer_tick_ns_p50']:8.0f} ns, p99.9"
+        f" {result['observer_tick_ns_p999']:8.0f} ns (goal: at most 5000 ns median); eq. (19) at the tip:"
+        f" p50 {result['eq19_tip_ns_p50']:.0f} ns,"
+        f" ratio {result['observer_tick_ns_p50'] / result['eq19_tip_ns_p50']:.0f}x"
+    )
     print(
         f"  reproduce table5 with {result['table5_trials']} trials: {table5_wall:.1f} s (goal: under 30 s on 2 cores)"
     )

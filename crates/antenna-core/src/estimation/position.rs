@@ -240,6 +240,11 @@ impl BeamPositionEstimator {
         ]
     }
 
+    /// The beam's length l (m).
+    pub fn tip_length_m(&self) -> f64 {
+        self.beam.length
+    }
+
     /// c(l) (m/(N m)).
     pub fn tip_coefficient(&self) -> f64 {
         self.tip_coefficient
