@@ -353,6 +353,17 @@ class ContactDetector:
         force_n: npt.ArrayLike,
         start: bool = True,
     ) -> dict[str, npt.NDArray[Any]]: ...
+    def locate_contact(
+        self,
+        torque_nm: npt.ArrayLike,
+        force_n: npt.ArrayLike,
+        attitude_rad: npt.ArrayLike,
+        samples: int = 1,
+        min_force_n: float = 0.005,
+        max_arc_std_m: float = 0.02,
+    ) -> dict[str, Any]:
+        """The contact from the whole wrench and the beam's deflection (estimation::wrench_contact)."""
+
     def contact_point(
         self, torque_nm: npt.ArrayLike, force_n: npt.ArrayLike, attitude_rad: npt.ArrayLike, min_force_n: float = 0.02
     ) -> dict[str, npt.NDArray[Any]]: ...

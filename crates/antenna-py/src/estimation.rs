@@ -161,6 +161,7 @@ impl BeamPositionEstimator {
 use antenna_core::estimation::contact::{
     ContactDetector as CoreDetector, DetectorInput, DetectorSettings, contact_point,
 };
+use antenna_core::estimation::wrench_contact::{BeamForWrench, WrenchNoise, locate_contact};
 
 /// The four contact detectors of section 4.2 (r, dr, s, ds), run over a stream of samples.
 #[pyclass(module = "antenna._engine")]
@@ -170,6 +171,7 @@ pub(crate) struct ContactDetector {
     length_m: f64,
     flexural_rigidity_nm2: f64,
     gravity_m_s2: f64,
+    noise: WrenchNoise,
 }
 
 fn rows<const N: usize>(a: &numpy::ndarray::ArrayView2<'_, f64>, k: usize) -> [f64; N] {
@@ -230,6 +232,7 @@ impl ContactDetector {
                 length_m: l,
                 flexural_rigidity_nm2: c.beam.flexural_rigidity(),
                 gravity_m_s2: g,
+                noise: WrenchNoise::per_sample(&c),
             })
             .map_err(errors::detector)
     }
@@ -331,6 +334,88 @@ impl ContactDetector {
         d.set_item("fired", fired.into_pyarray(py).reshape([n, 4])?)?;
         d.set_item("latched_tick", latched.into_pyarray(py).reshape([n, 4])?)?;
         d.set_item("fault", fault.into_pyarray(py))?;
+        Ok(d)
+    }
+
+    /// The contact from the whole wrench and the beam's deflection, robust to friction along
+    /// the rod (`estimation::wrench_contact`), for each row of `torque_nm`, `force_n` (n, 3)
+    /// and `attitude_rad` (n,), each the mean of `samples` readings of the configuration's
+    /// sensor. Returns {"arc_length_m", "arc_std_m", "normal_force_n" (magnitude),
+    /// "friction_force_n", "residual_nm", "confident": (n,), "point_m": (n, 3),
+    /// "cannot_tell": list of None or the reason's name}.
+    #[pyo3(signature = (torque_nm, force_n, attitude_rad, samples = 1, min_force_n = 0.005, max_arc_std_m = 0.02))]
+    #[allow(clippy::too_many_arguments)]
+    fn locate_contact<'py>(
+        &self,
+        py: Python<'py>,
+        torque_nm: Array2<'py, f64>,
+        force_n: Array2<'py, f64>,
+        attitude_rad: Array1<'py, f64>,
+        samples: u64,
+        min_force_n: f64,
+        max_arc_std_m: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let (tq, f, a) = (
+            torque_nm.as_array(),
+            force_n.as_array(),
+            attitude_rad.as_array(),
+        );
+        let n = a.len();
+        if tq.shape() != [n, 3] || f.shape() != [n, 3] {
+            return Err(input(
+                "need torque_nm (n, 3), force_n (n, 3), attitude_rad (n,)",
+            ));
+        }
+        crate::limits::sized("attitude_rad", n as u128, 120)?;
+        let beam = BeamForWrench {
+            mass_kg: self.mass_kg,
+            length_m: self.length_m,
+            flexural_rigidity_nm2: self.flexural_rigidity_nm2,
+            gravity_m_s2: self.gravity_m_s2,
+        };
+        let noise = self.noise.averaged(samples);
+        let mut cols: [Vec<f64>; 6] = Default::default();
+        let (mut ok, mut point, mut why) = (Vec::new(), Vec::new(), Vec::new());
+        for k in 0..n {
+            let c = locate_contact(
+                rows(&tq, k),
+                rows(&f, k),
+                a[k],
+                beam,
+                noise,
+                min_force_n,
+                max_arc_std_m,
+            );
+            let values = c.map_or([f64::NAN; 6], |c| {
+                [
+                    c.arc_length_m,
+                    c.arc_std_m,
+                    c.normal_force_magnitude_n,
+                    c.friction_force_n,
+                    c.residual_nm,
+                    0.0,
+                ]
+            });
+            for (col, v) in cols.iter_mut().zip(values) {
+                col.push(v);
+            }
+            ok.push(c.is_some_and(|c| c.confident()));
+            point.extend_from_slice(&c.map_or([f64::NAN; 3], |c| c.point_m));
+            why.push(match c {
+                None => Some("not_finite"),
+                Some(c) => c.cannot_tell.map(|r| r.name()),
+            });
+        }
+        let d = PyDict::new(py);
+        let [arc, std, normal, friction, residual, _] = cols;
+        d.set_item("arc_length_m", arc.into_pyarray(py))?;
+        d.set_item("arc_std_m", std.into_pyarray(py))?;
+        d.set_item("normal_force_n", normal.into_pyarray(py))?;
+        d.set_item("friction_force_n", friction.into_pyarray(py))?;
+        d.set_item("residual_nm", residual.into_pyarray(py))?;
+        d.set_item("confident", ok.into_pyarray(py))?;
+        d.set_item("point_m", point.into_pyarray(py).reshape([n, 3])?)?;
+        d.set_item("cannot_tell", why)?;
         Ok(d)
     }
 

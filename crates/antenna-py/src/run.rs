@@ -198,6 +198,21 @@ fn tap_dict<'py>(
     d.set_item("deflection_m", t.contact.deflection_m)?;
     d.set_item("force_obliquity_rad", t.contact.force_obliquity_rad)?;
     d.set_item("position_m", t.position_m.to_vec())?;
+    match t.located {
+        Some(c) => {
+            let ld = PyDict::new(py);
+            ld.set_item("arc_length_m", c.arc_length_m)?;
+            ld.set_item("arc_std_m", c.arc_std_m)?;
+            ld.set_item("confident", c.confident())?;
+            ld.set_item("cannot_tell", c.cannot_tell.map(|r| r.name()))?;
+            ld.set_item("normal_force_n", c.normal_force_magnitude_n)?;
+            ld.set_item("friction_force_n", c.friction_force_n)?;
+            ld.set_item("residual_nm", c.residual_nm)?;
+            ld.set_item("point_m", c.point_m.to_vec())?;
+            d.set_item("located", ld)?;
+        }
+        None => d.set_item("located", py.None())?,
+    }
     match truth.and_then(|r| r.contact_before(t.detection_tick)) {
         Some(c) => {
             let td = PyDict::new(py);

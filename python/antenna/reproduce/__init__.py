@@ -12,7 +12,17 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from antenna.reproduce import contact_tables, exploration_tables, fig4, fig6, fig7, observer, table3, table4
+from antenna.reproduce import (
+    contact_tables,
+    exploration_tables,
+    fig4,
+    fig6,
+    fig7,
+    friction_contact,
+    observer,
+    table3,
+    table4,
+)
 
 REPRODUCTIONS: dict[str, Callable[..., dict[str, Any]]] = {
     "fig4": fig4.reproduce,
@@ -27,6 +37,7 @@ REPRODUCTIONS: dict[str, Callable[..., dict[str, Any]]] = {
     "table7": exploration_tables.table7,
     "table8": exploration_tables.table8,
     "observer": observer.reproduce,
+    "friction_contact": friction_contact.reproduce,
 }
 
 

@@ -9,3 +9,4 @@
 pub mod contact;
 pub mod observer;
 pub mod position;
+pub mod wrench_contact;

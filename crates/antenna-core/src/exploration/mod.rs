@@ -64,6 +64,9 @@ use crate::config::{Config, ControlMode, ExplorationConfig};
 use crate::estimation::contact::{ContactPoint, DetectorOutput, contact_point};
 use crate::estimation::observer::{ObserverError, ObserverOutput};
 use crate::estimation::position::{BeamPositionEstimator, EstimatorError};
+use crate::estimation::wrench_contact::{
+    BeamForWrench, WrenchContact, WrenchNoise, locate_contact,
+};
 use crate::trajectory::{JointMove, ReferenceSample};
 
 /// Why the exploration task could not be built.
@@ -76,6 +79,10 @@ pub enum ExplorationError {
     #[error("exploration task: {0}")]
     Observer(#[from] ObserverError),
 }
+
+/// The located contact is confident when its arc length's standard deviation is below this
+/// fraction of the beam's length (2 cm on the paper's beam; the 3 s hold gives about 1 cm).
+pub const LOCATED_MAX_STD_FRACTION: f64 = 0.02;
 
 /// Time constant of each of the two lags that smooth the deflection bound (s). The bound's
 /// coefficient holds for static loads and the first mode; an impact rings the higher modes,
@@ -207,6 +214,9 @@ pub struct ContactedPoint {
     pub motor_angles_rad: [f64; 2],
     /// Eq. (18) on the hold's mean wrench (NaN when the force was too small to read).
     pub contact: ContactPoint,
+    /// The same mean wrench read with the beam's deflection, robust to friction along the rod
+    /// (`estimation::wrench_contact`); None for a tap without a hold.
+    pub located: Option<WrenchContact>,
     /// The contacted point in the world frame (m): the estimated beam point at x_c at the
     /// detection tick (NaN without a readable x_c on the beam).
     pub position_m: [f64; 3],
@@ -405,6 +415,8 @@ pub struct ExplorationTask {
     mode: ControlMode,
     beam: BeamNumbers,
     estimator: BeamPositionEstimator,
+    /// The sensor's noise per sample, for the located contact's confidence.
+    wrench_noise: WrenchNoise,
     tick_s: f64,
     phase: Phase,
     phase_start_tick: u64,
@@ -466,6 +478,7 @@ impl ExplorationTask {
                 gravity_m_s2: g,
             },
             estimator,
+            wrench_noise: WrenchNoise::per_sample(config),
             tick_s,
             phase: Phase::Position,
             phase_start_tick: 0,
@@ -616,6 +629,27 @@ impl ExplorationTask {
                 b.gravity_m_s2,
             ),
             self.plan.min_force_n,
+        )
+    }
+
+    /// The window's mean wrench read with the beam's deflection
+    /// ([`crate::estimation::wrench_contact`]), confident within 2 % of the length.
+    fn locate(&self, window: &WrenchMean) -> Option<WrenchContact> {
+        let (t, f, attitude) = window.mean();
+        let b = &self.beam;
+        locate_contact(
+            t,
+            f,
+            attitude,
+            BeamForWrench {
+                mass_kg: b.mass_kg,
+                length_m: b.length_m,
+                flexural_rigidity_nm2: b.flexural_rigidity_nm2,
+                gravity_m_s2: b.gravity_m_s2,
+            },
+            self.wrench_noise.averaged(window.samples),
+            self.plan.min_force_n,
+            LOCATED_MAX_STD_FRACTION * b.length_m,
         )
     }
 
@@ -808,7 +842,7 @@ impl ExplorationTask {
                     self.window = WrenchMean::default();
                     self.enter(Phase::Hold, tick);
                 } else if turned >= p.max_press_rad {
-                    let point = self.tap(TapOutcome::Lost, None);
+                    let point = self.tap(TapOutcome::Lost, None, None);
                     self.start_release(tick);
                     return Some(TaskEvent::Tapped(point));
                 }
@@ -823,7 +857,8 @@ impl ExplorationTask {
                     if let Some(c) = read.filter(|c| c.confident) {
                         self.contact_reading_m = Some(c.arc_length_m);
                     }
-                    let point = self.tap(TapOutcome::Touched, read);
+                    let located = self.locate(&self.window);
+                    let point = self.tap(TapOutcome::Touched, read, located);
                     self.start_release(tick);
                     return Some(TaskEvent::Tapped(point));
                 }
@@ -869,7 +904,12 @@ impl ExplorationTask {
     }
 
     /// Record the tap at the current detection.
-    fn tap(&mut self, outcome: TapOutcome, read: Option<ContactPoint>) -> ContactedPoint {
+    fn tap(
+        &mut self,
+        outcome: TapOutcome,
+        read: Option<ContactPoint>,
+        located: Option<WrenchContact>,
+    ) -> ContactedPoint {
         let (tick, angles, torques) = self.detection.unwrap_or_default();
         let contact = read.unwrap_or(ContactPoint {
             arc_length_m: f64::NAN,
@@ -893,6 +933,7 @@ impl ExplorationTask {
             detection_tick: tick,
             motor_angles_rad: angles,
             contact,
+            located,
             position_m,
         };
         if self.points.len() < self.points.capacity() {
