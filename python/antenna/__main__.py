@@ -33,6 +33,9 @@ def main(argv: list[str] | None = None) -> int:
     bench.add_argument("--json", dest="json_path", help="write the figures as JSON")
     bench.add_argument("--quick", action="store_true", help="shorter runs (noisier figures)")
     bench.add_argument("--minutes", type=float, default=10.0, help="bench runtime: minutes per case")
+    bench.add_argument(
+        "--fast", action="store_true", help="bench exploration: the fast touch taps on the laboratory profile"
+    )
 
     view = sub.add_parser("view", help="show a running engine's state live (iceoryx2)")
     view.add_argument("--prefix", default="antenna", help="the engine's iceoryx2 prefix (default antenna)")
@@ -77,6 +80,8 @@ def main(argv: list[str] | None = None) -> int:
         }
         if args.name == "runtime":
             result = runtime.bench(quick=args.quick, minutes=args.minutes)
+        elif args.name == "exploration" and args.fast:
+            result = exploration.bench_fast(quick=args.quick)
         else:
             result = benches[args.name](quick=args.quick)
         if args.json_path:

@@ -133,9 +133,24 @@ FIRST_MODE_PERIOD_S = 2.0 * np.pi / 16.4
 #:   position of the slot and its thickness are measured before doing the experiments"): eq.
 #:   (18) from one period scatters by centimetres (the paper: "about 2 cm"), and jumps aimed with
 #:   its readings drift by some per cent of their rise, where the paper's stayed regular.
+#: - ``fast`` (beyond the paper): touch taps (the task's ``tapping = "touch"``): the point is read
+#:   from the dynamic observer during the brief contact, at the object's measured distance, and
+#:   the antenna retracts at once, stepping to the next height in the same move. The sweep starts
+#:   0.2 rad short of the object and meets it two thirds into a 0.5 s sweep (about 1 rad/s, as
+#:   the paper's approach); the retract takes 0.35 s; the next approach waits only for the
+#:   detector to re-arm, so the rate is what the beam's damping allows.
 PROTOCOLS: dict[str, dict[str, Any]] = {
     "careful": {},
     "paper": {"hold_settle_s": 0.0, "hold_average_s": FIRST_MODE_PERIOD_S, "aim_arc_m": CONTACT_ARC_M},
+    "fast": {
+        "tapping": "touch",
+        "aim_arc_m": CONTACT_ARC_M,
+        "start_azimuth_rad": CONTACT_AZIMUTH_RAD - 0.2,
+        "end_azimuth_rad": CONTACT_AZIMUTH_RAD + 0.1,
+        "approach_duration_s": 0.5,
+        "retract_duration_s": 0.35,
+        "settle_s": 0.3,
+    },
 }
 #: The twin's physics: ``ideal`` (the paper's finite-element model, the default configuration)
 #: and ``lab`` (``config/paper-lab.toml``: friction, Hertzian contact, the structure's band noise,
@@ -163,23 +178,27 @@ def _calibrated(profile: str) -> antenna.Config:
     return base.updated({"detection": {"thresholds": contact.calibrate_thresholds(base)}})
 
 
-def exploration_config(profile: str) -> antenna.Config:
+def exploration_config(profile: str, protocol: str = "paper") -> antenna.Config:
     """The configuration the explorations of ``profile`` run on. The laboratory's thresholds
     are calibrated as the paper's were, on free movements under complete control plus half, but
     on the free movements of this task: its approaches, retracts and steps with no object (the
     approach sweeps faster than Fig. 7's moves, and the structure's noise rides on it). The
     ideal twin keeps the configuration's thresholds, the paper's (its finite-element runs used
-    the experiments' own, section 6.3)."""
+    the experiments' own, section 6.3). The thresholds are calibrated on the approaches of
+    ``protocol`` (:data:`PROTOCOLS`): the fast taps sweep faster and leave more ringing."""
     _check_profile(profile)
-    return _exploration_calibrated(profile)
+    if protocol not in PROTOCOLS:
+        raise antenna.InputError(f"protocol must be one of {sorted(PROTOCOLS)}, got {protocol!r}")
+    # The careful and the paper's protocols sweep alike: both take the paper's calibration.
+    return _exploration_calibrated(profile, "fast" if protocol == "fast" else "paper")
 
 
 @functools.cache
-def _exploration_calibrated(profile: str) -> antenna.Config:
-    if profile == "ideal":
+def _exploration_calibrated(profile: str, protocol: str) -> antenna.Config:
+    if profile == "ideal" and protocol != "fast":
         return antenna.Config()
-    lab = antenna.Config.paper_lab()
-    return lab.updated({"detection": {"thresholds": calibrate_thresholds(lab)}})
+    base = antenna.Config.paper_lab() if profile == "lab" else antenna.Config()
+    return base.updated({"detection": {"thresholds": calibrate_thresholds(base, protocol=protocol)}})
 
 
 def free_approach_peaks(config: antenna.Config, step: str, seed: int, protocol: str = "paper") -> FloatArray:
@@ -194,7 +213,7 @@ def free_approach_peaks(config: antenna.Config, step: str, seed: int, protocol: 
 
 
 def calibrate_thresholds(
-    config: antenna.Config, seeds: tuple[int, ...] | None = None, margin: float = 0.5
+    config: antenna.Config, seeds: tuple[int, ...] | None = None, margin: float = 0.5, protocol: str = "paper"
 ) -> list[float]:
     """Thresholds from this task's free approaches (both height steps, complete control, the
     calibration seeds that no evaluation uses): the largest signal plus ``margin``; ds takes dr's
@@ -206,7 +225,7 @@ def calibrate_thresholds(
     seeds = contact.CALIBRATION_SEEDS if seeds is None else seeds
     jobs = [(step, s) for step in STEPS_MM for s in seeds]
     with ThreadPoolExecutor() as pool:
-        peaks = np.array(list(pool.map(lambda j: free_approach_peaks(config, j[0], j[1]), jobs)))
+        peaks = np.array(list(pool.map(lambda j: free_approach_peaks(config, j[0], j[1], protocol), jobs)))
     return contact.thresholds_from_peaks(peaks, margin)
 
 

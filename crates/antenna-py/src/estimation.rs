@@ -564,12 +564,13 @@ impl BeamObserver {
             return Err(input(format!("points must be finite, got {x}")));
         }
         let observer = &mut self.inner;
-        let (pos, vel, defl, rate, modal) = py.detach(|| {
+        let (pos, vel, defl, rate, modal, chi, ratio) = py.detach(|| {
             let mut pos = Vec::with_capacity(3 * n * p);
             let mut vel = Vec::with_capacity(3 * n * p);
             let mut defl = Vec::with_capacity(2 * n * p);
             let mut rate = Vec::with_capacity(2 * n * p);
             let mut modal = Vec::with_capacity(6 * n);
+            let (mut chi, mut ratio) = (Vec::with_capacity(n), Vec::with_capacity(n));
             if let Some(first) = inputs.first() {
                 observer.start_at(first.encoder_rad);
             }
@@ -594,8 +595,10 @@ impl BeamObserver {
                 for plane in out.modal_torque_nm {
                     modal.extend_from_slice(&plane);
                 }
+                chi.push(out.innovation_chi_square());
+                ratio.push(out.uncertainty_ratio);
             }
-            (pos, vel, defl, rate, modal)
+            (pos, vel, defl, rate, modal, chi, ratio)
         });
         let d = PyDict::new(py);
         d.set_item("position_m", pos.into_pyarray(py).reshape([n, p, 3])?)?;
@@ -609,6 +612,8 @@ impl BeamObserver {
             "modal_torque_nm",
             modal.into_pyarray(py).reshape([n, 2, 3])?,
         )?;
+        d.set_item("innovation_chi_square", chi.into_pyarray(py))?;
+        d.set_item("uncertainty_ratio", ratio.into_pyarray(py))?;
         Ok(d)
     }
 

@@ -11,6 +11,11 @@ runner on a simulated clock, the engine's own task).
   ``motor_only_step_std_mm / step_std_mm``.
 - ``demo_wall_s``: the wall time of the main demo (both explorations and the report), with the
   real-time factor of the twin and the engine together.
+
+``bench exploration --fast`` (:func:`bench_fast`): the fast touch taps (``PROTOCOLS["fast"]``) of
+the 10 mm exploration on the laboratory profile, 10 trials per mode: taps per simulated second
+(the whole exploration, positioning included), |z - z^e| and the slot's count; under motor control
+only the same, reported (the paper's experiment fails without the outer loop, and so does this).
 """
 
 from __future__ import annotations
@@ -57,4 +62,44 @@ def bench(quick: bool = False) -> dict[str, Any]:
         f"{m['step_std_mm']:.2f} mm: {result['step_std_ratio']:.1f}x the step irregularity"
     )
     print(f"  main demo: {demo_wall:.1f} s wall ({result['demo_real_time_factor']:.0f}x real time)")
+    return result
+
+
+def fast_trials(mode: str, trials: int, step: str = "10mm") -> list[exploration.Trial]:
+    """The fast touch taps on the laboratory profile (thresholds calibrated on their own free
+    approaches), seeds 0 to ``trials`` - 1."""
+    config = exploration.exploration_config("lab", "fast")
+    return [exploration.explore(step, mode, s, config, protocol="fast") for s in range(trials)]
+
+
+def fast_summary(trials: list[exploration.Trial]) -> dict[str, Any]:
+    s = exploration.summarise(trials)
+    taps = sum(len(t.z_mm) for t in trials)
+    simulated = sum(t.simulated_s for t in trials)
+    return {
+        "taps_per_sim_s": taps / simulated,
+        "abs_err_mean_mm": s["abs_err_mean_mm"],
+        "step_std_mm": s["step_std_mm"],
+        "slot_found_trials": s["slot_found_trials"],
+        "trials": s["trials"],
+        "stop_reasons": sorted({t.stop_reason for t in trials if t.stop_reason}),
+    }
+
+
+def bench_fast(quick: bool = False) -> dict[str, Any]:
+    trials = 3 if quick else 10
+    result = fast_summary(fast_trials("complete", trials))
+    result["motor_only"] = fast_summary(fast_trials("motor_only", trials))
+    print(f"bench exploration --fast: touch taps of the slotted cylinder, 10 mm steps, laboratory, {trials} trials")
+
+    def line(name: str, r: dict[str, Any]) -> str:
+        err = "n/a" if r["abs_err_mean_mm"] is None else f"{r['abs_err_mean_mm']:.2f} mm"
+        stops = f", stopped: {', '.join(r['stop_reasons'])}" if r["stop_reasons"] else ""
+        return (
+            f"  {name}: {r['taps_per_sim_s']:.2f} taps per simulated s, |z - z^e| {err}, slot found"
+            f" {r['slot_found_trials']}/{r['trials']}{stops}"
+        )
+
+    print(line("complete control", result))
+    print(line("motor control only", result["motor_only"]))
     return result

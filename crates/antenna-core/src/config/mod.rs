@@ -475,6 +475,20 @@ pub struct ExplorationConfig {
     pub max_deflection: f64,
     /// The profile reports a groove where contacts lie this much deeper than the surface (m).
     pub slot_min_depth_m: f64,
+    /// How a tap is made: pressed and held for eq. (18) (the paper's), or touched and left.
+    pub tapping: Tapping,
+}
+
+/// How the exploration task taps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Tapping {
+    /// Detect, press, hold, read eq. (18) from the averaged wrench, release (section 6.4).
+    #[default]
+    Press,
+    /// Detect, read the contacted point from the dynamic observer during the brief contact
+    /// (at `aim_arc_m`), and retract at once toward the next height: no press, no hold.
+    Touch,
 }
 
 impl Default for ExplorationConfig {
@@ -503,6 +517,7 @@ impl Default for ExplorationConfig {
             min_force_n: 0.005,
             max_deflection: 0.1,
             slot_min_depth_m: 0.004,
+            tapping: Tapping::Press,
         }
     }
 }

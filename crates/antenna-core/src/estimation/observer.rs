@@ -25,11 +25,14 @@
 //! **Noise from the sensors' models.** The measurement noise is the force/torque sensor's:
 //! its white and band-limited noise and its quantisation (`sensors.force_torque`). The process
 //! noise is the encoders' quantisation (`sensors.encoder.resolution_rad`) as an error of the
-//! rate input, `2 q^2 / 12 / T^2` per tick. The gains are the steady-state Kalman gains,
-//! computed once from the discrete Riccati equation: a step costs a few hundred flops and
-//! allocates nothing. The sensor's latency (`sensors.force_torque.delay_samples`) is handled
-//! exactly: the filter corrects the state of the tick a reading belongs to and predicts it to
-//! the present with the rates measured since.
+//! rate input, `2 q^2 / 12 / T^2` per tick. The filter starts at its steady state (the gains
+//! and covariance of the discrete Riccati equation, solved once) and carries its covariance
+//! from tick to tick, so that it stays there until a contact's end makes the state uncertain:
+//! a step costs some thousand flops and allocates nothing. Its innovations (measured minus
+//! predicted torque) with their standard deviations are an output: what the free beam's model
+//! cannot explain, a contact above all (the fast taps detect with them). The sensor's latency
+//! (`sensors.force_torque.delay_samples`) is handled exactly: the filter corrects the state of
+//! the tick a reading belongs to and predicts it to the present with the rates measured since.
 //!
 //! **Contact.** A contact pins the beam and makes the free modes the wrong model. The engine
 //! tells the observer ([`ObserverInput::contact_arc_m`]) while its task acts on a contact it
@@ -40,7 +43,11 @@
 //! `w(x) = -Gamma x^2 (3a - x) / (6 EI a)` up to a and straight beyond, from the measured
 //! torque; the modal filter stops. When the contact ends, the modes restart from that shape
 //! at rest relative to the base, its torque split over the modes as a static point load's
-//! (`Gamma_k / Gamma = -2 psi_k(a) / ((beta_k l)^2 a / l)`, which sums to 1 over all modes).
+//! (`Gamma_k / Gamma = -2 psi_k(a) / ((beta_k l)^2 a / l)`, which sums to 1 over all modes),
+//! each mode's states as uncertain as three times the contact's torque would make them: the
+//! filter's gain then grows and the readings settle the modes within a few hundred ticks. The
+//! pinned shape misses the beam's ringing in contact (an impact rings the overhang and the
+//! pinned beam's own modes): at the tip it is some millimetres off during a press.
 //!
 //! The motors: eq. (1) of each motor (Table 2), the Coulomb friction's sign from the estimated
 //! rate (or from the voltage at rest), corrected by the encoder; its process noise is the
@@ -102,8 +109,27 @@ pub struct ObserverOutput {
     /// Motor angles and rates (beam side), from the motor filters.
     pub motor_rad: [f64; 2],
     pub motor_rate_rad_s: [f64; 2],
+    /// The latest torque innovations (measured minus predicted, N m) and their standard
+    /// deviations in steady state: what the free beam's model cannot explain, a contact above
+    /// all (zero in contact, where the filter stops).
+    pub innovation_nm: [f64; 2],
+    pub innovation_std_nm: [f64; 2],
+    /// The state's uncertainty against its steady state's: the larger over the planes of the
+    /// covariances' traces' ratio (1 in steady state; large just after a contact's end).
+    pub uncertainty_ratio: f64,
     /// A sample was not finite: the observer kept its last state.
     pub fault: bool,
+}
+
+impl ObserverOutput {
+    /// The innovations' chi-square over both planes (2 degrees of freedom).
+    pub fn innovation_chi_square(&self) -> f64 {
+        (0..2)
+            .map(|i| {
+                (self.innovation_nm[i] / self.innovation_std_nm[i].max(f64::MIN_POSITIVE)).powi(2)
+            })
+            .sum()
+    }
 }
 
 /// A point of the observed beam.
@@ -298,7 +324,7 @@ impl MotorFilter {
         let q = input * input.transpose() / (gain * gain) * friction_accel * friction_accel;
         let c = SMatrix::<f64, 1, 2>::new(1.0, 0.0);
         let r = resolution_rad * resolution_rad / 12.0;
-        let gain_vector = steady_state_gain(&transition, &c, &q, r, "motor")?;
+        let (gain_vector, _, _) = steady_state_gain(&transition, &c, &q, r, "motor")?;
         Ok(Self {
             transition,
             input,
@@ -340,6 +366,18 @@ pub struct BeamObserver {
     /// Gamma = output . state.
     output: SMatrix<f64, 1, STATES>,
     gain: [State; 2],
+    /// The innovation's standard deviation, per plane (N m): in steady state, and now.
+    innovation_std: [f64; 2],
+    innovation_std_now: [f64; 2],
+    /// The process noise, the measurement's variance per plane, and the corrected state's
+    /// covariance: in steady state, and of the lagged state now (a contact's end makes the
+    /// state uncertain, and the filter's gain grows until the readings have settled it).
+    process: Transition,
+    measurement_variance: [f64; 2],
+    steady: [Transition; 2],
+    covariance: [Transition; 2],
+    /// The latest innovations (N m).
+    innovation: [f64; 2],
     delay: usize,
     tick_s: f64,
     /// The state of the tick the latest reading belongs to, per plane.
@@ -396,6 +434,9 @@ impl BeamObserver {
         let rate_variance = 2.0 * encoder * encoder / 12.0 / (tick_s * tick_s);
         let q = input * input.transpose() * rate_variance;
         let mut gain = [State::zeros(); 2];
+        let mut innovation_std = [0.0; 2];
+        let mut measurement_variance = [0.0; 2];
+        let mut steady = [Transition::zeros(); 2];
         // Plane 1 reads -torque z', plane 2 torque y' (frames::coupling_torques).
         for (plane, axis) in [(0, 2), (1, 1)] {
             let white = if ft.noise_enabled {
@@ -405,7 +446,12 @@ impl BeamObserver {
             };
             let r = white + ft.torque_resolution_nm[axis].powi(2) / 12.0;
             positive("torque noise variance", r)?;
-            gain[plane] = steady_state_gain(&transition, &output, &q, r, "beam")?;
+            let (k, s, prior) = steady_state_gain(&transition, &output, &q, r, "beam")?;
+            gain[plane] = k;
+            innovation_std[plane] = s.sqrt();
+            measurement_variance[plane] = r;
+            // The corrected state's covariance in steady state, where the filter starts.
+            steady[plane] = prior - k * (output * prior);
         }
         let motors = [
             MotorFilter::new(&config.motors.azimuth, tick_s, encoder)?,
@@ -418,6 +464,13 @@ impl BeamObserver {
             input,
             output,
             gain,
+            innovation_std,
+            innovation_std_now: innovation_std,
+            process: q,
+            measurement_variance,
+            steady,
+            covariance: steady,
+            innovation: [0.0; 2],
             delay: ft.delay_samples.min(MAX_SENSOR_DELAY_SAMPLES),
             tick_s,
             lagged: [State::zeros(); 2],
@@ -450,6 +503,8 @@ impl BeamObserver {
 
     /// Rest at `encoder_rad`, the beam still relative to the base.
     pub fn start_at(&mut self, encoder_rad: [f64; 2]) {
+        self.covariance = self.steady;
+        self.innovation_std_now = self.innovation_std;
         self.lagged = [State::zeros(); 2];
         self.current = [State::zeros(); 2];
         self.history = [([0.0; 2], encoder_rad[1]); MAX_SENSOR_DELAY_SAMPLES + 1];
@@ -521,8 +576,19 @@ impl BeamObserver {
                     } else {
                         input.coupling_torque_nm[1] - gravity * self.attitude_at(t).cos()
                     };
+                    // The time-varying filter (it stays at the steady-state gain until a
+                    // contact's end inflates the covariance).
+                    let f = &self.transition;
+                    let prior = f * self.covariance[plane] * f.transpose() + self.process;
+                    let ph = prior * self.output.transpose();
+                    let s = (self.output * ph)[0] + self.measurement_variance[plane];
+                    let k = ph / s;
                     let innovation = measured - (self.output * x)[0];
-                    x += self.gain[plane] * innovation;
+                    self.innovation[plane] = innovation;
+                    self.innovation_std_now[plane] = s.sqrt();
+                    x += k * innovation;
+                    let posterior = prior - k * ph.transpose();
+                    self.covariance[plane] = 0.5 * (posterior + posterior.transpose());
                     self.lagged[plane] = x;
                 }
                 // And on to now with the rates measured since.
@@ -598,6 +664,19 @@ impl BeamObserver {
             }
             self.current[plane] = x;
             self.lagged[plane] = x;
+            // How the contact left the modes is known only to within its own torque: each
+            // mode's states as uncertain as the whole torque would make them.
+            let spread = 3.0
+                * self.contact_torque[plane]
+                    .abs()
+                    .max(self.innovation_std[plane]);
+            let mut p = self.steady[plane];
+            for (k, m) in self.modes.iter().enumerate() {
+                let variance = (spread / m.residue).powi(2);
+                p[(2 * k, 2 * k)] += variance;
+                p[(2 * k + 1, 2 * k + 1)] += variance;
+            }
+            self.covariance[plane] = p;
         }
     }
 
@@ -611,6 +690,15 @@ impl BeamObserver {
             },
             motor_rad: [self.motors[0].state[0], self.motors[1].state[0]],
             motor_rate_rad_s: [self.motors[0].state[1], self.motors[1].state[1]],
+            innovation_nm: if self.contact.is_some() {
+                [0.0; 2]
+            } else {
+                self.innovation
+            },
+            innovation_std_nm: self.innovation_std_now,
+            uncertainty_ratio: (0..2)
+                .map(|i| self.covariance[i].trace() / self.steady[i].trace())
+                .fold(0.0, f64::max),
             ..Default::default()
         };
         for plane in 0..2 {
@@ -658,7 +746,8 @@ fn zero_order_hold<const N: usize>(
     (transition, input)
 }
 
-/// The steady-state Kalman gain (on the predicted state) of x+ = F x + w, y = H x + v with
+/// The steady-state Kalman gain (on the predicted state), the innovation's variance H P H' + r
+/// and the predicted state's covariance P, of x+ = F x + w, y = H x + v with
 /// cov(w) = Q, var(v) = r, by the structure-preserving doubling algorithm on the filter's
 /// discrete Riccati equation P = F P (I + H' H P / r)^-1 F' + Q (nalgebra has no Riccati
 /// solver; doubling converges quadratically, in some tens of iterations where the plain
@@ -669,7 +758,7 @@ pub(crate) fn steady_state_gain<const N: usize>(
     q: &SMatrix<f64, N, N>,
     r: f64,
     filter: &'static str,
-) -> Result<SVector<f64, N>, ObserverError> {
+) -> Result<(SVector<f64, N>, f64, SMatrix<f64, N, N>), ObserverError> {
     let identity = SMatrix::<f64, N, N>::identity();
     let mut a = f.transpose();
     let mut g = h.transpose() * h / r;
@@ -688,8 +777,8 @@ pub(crate) fn steady_state_gain<const N: usize>(
         if change <= 1e-13 * p.norm() {
             let s = (h * p * h.transpose())[0] + r;
             let k = p * h.transpose() / s;
-            return if k.iter().all(|v| v.is_finite()) {
-                Ok(k)
+            return if k.iter().all(|v| v.is_finite()) && s.is_finite() {
+                Ok((k, s, p))
             } else {
                 Err(ObserverError::Riccati { filter })
             };

@@ -46,6 +46,16 @@
 //!   few samples (centimetres), which stepping from each last reading would add up over the
 //!   taps, and the surface's distance along the beam changes far less than that.
 //!
+//! Touch taps (`tapping = "touch"`, fast tapping): no press, hold or release. The approach
+//! stops when the dynamic observer's innovations (what its free beam cannot explain) exceed
+//! [`TOUCH_CHI_SQUARE`] on [`TOUCH_CONFIRM_TICKS`] ticks in a row; the contacted point is the
+//! observer's beam at `aim_arc_m` (the object's measured distance; the tip without one, not
+//! confident) [`DETECTION_LOOKBACK_S`] before the detection; the retract starts at once and
+//! steps to the next height in the same move, the observer holding the pinned shape until the
+//! beam is [`TOUCH_CLEAR_RAD`] clear of the object; the next approach waits until the
+//! observer has settled ([`SETTLED_UNCERTAINTY_RATIO`]) and its innovations have been quiet for
+//! [`QUIET_S`]: the rate is what the beam's damping and the observer's recovery allow.
+//!
 //! Safety, every tick: the deflection that the contact and the motion cause (gravity's static
 //! sag, known and corrected by eq. 13, is not counted) is bounded from above by the coupling
 //! torques, gravity's removed, through the lumped coefficient l^2 / (3 EI): no single static
@@ -60,9 +70,9 @@
 pub mod profile;
 
 use crate::config::ConfigError;
-use crate::config::{Config, ControlMode, ExplorationConfig};
+use crate::config::{Config, ControlMode, ExplorationConfig, Tapping};
 use crate::estimation::contact::{ContactPoint, DetectorOutput, contact_point};
-use crate::estimation::observer::{ObserverError, ObserverOutput};
+use crate::estimation::observer::{ModalShapes, ObserverError, ObserverOutput};
 use crate::estimation::position::{BeamPositionEstimator, EstimatorError};
 use crate::estimation::wrench_contact::{
     BeamForWrench, WrenchContact, WrenchNoise, locate_contact,
@@ -79,6 +89,30 @@ pub enum ExplorationError {
     #[error("exploration task: {0}")]
     Observer(#[from] ObserverError),
 }
+
+/// A touch tap is detected when the observer's innovations (what the free beam's model cannot
+/// explain) exceed this chi-square over both planes on [`TOUCH_CONFIRM_TICKS`] ticks in a row.
+/// Calibrated by the paper's rule for its thresholds (section 5.2: the largest value over free
+/// movements under complete control, plus 50 %), on the normalised innovation: over the fast
+/// taps' free approaches on the laboratory profile (3 runs, 24,000 ticks) its largest value was
+/// 4.8 standard deviations (chi-square 23.5; its mean is 2.0, the filter is consistent), plus
+/// 50 % is 7.3. A contact at 1 rad/s, 0.74 m out, reaches it within a few milliseconds of where
+/// 3.7 would (its torque grows by 0.3 N m/s).
+pub const TOUCH_CHI_SQUARE: f64 = 7.3 * 7.3;
+pub const TOUCH_CONFIRM_TICKS: u64 = 3;
+
+/// After a touch the beam is taken to touch until the retract is this far behind where the
+/// contact began (rad; 7 mm at 0.74 m): the observer holds the pinned shape meanwhile, and its
+/// modes restart, uncertain, once the beam is clear.
+pub const TOUCH_CLEAR_RAD: f64 = 0.01;
+
+/// A touch tap's next approach waits until the innovations have stayed under the touch
+/// threshold, and the observer's uncertainty within [`SETTLED_UNCERTAINTY_RATIO`] of its steady
+/// state's, this long (s): two periods of the third mode (289 rad/s).
+pub const QUIET_S: f64 = 0.045;
+/// The observer has settled after a contact when its covariance's trace is within this factor
+/// of its steady state's (the contact's end multiplies it by thousands).
+pub const SETTLED_UNCERTAINTY_RATIO: f64 = 2.0;
 
 /// The located contact is confident when its arc length's standard deviation is below this
 /// fraction of the beam's length (2 cm on the paper's beam; the 3 s hold gives about 1 cm).
@@ -417,6 +451,12 @@ pub struct ExplorationTask {
     estimator: BeamPositionEstimator,
     /// The sensor's noise per sample, for the located contact's confidence.
     wrench_noise: WrenchNoise,
+    /// The ticks the observer has been quiet in an arm, and has not explained the beam in an
+    /// approach (touch taps).
+    quiet_ticks: u64,
+    touch_ticks: u64,
+    /// The observer's shapes, to read a touched point from its state.
+    shapes: ModalShapes,
     tick_s: f64,
     phase: Phase,
     phase_start_tick: u64,
@@ -433,6 +473,9 @@ pub struct ExplorationTask {
     detection: Option<(u64, [f64; 2], [f64; 2])>,
     /// The latest confident x_c of the contact being pressed (m).
     contact_reading_m: Option<f64>,
+    /// After a touch: the azimuth the retract must pass for the beam to be clear of the object
+    /// (the contact's start, less [`TOUCH_CLEAR_RAD`]).
+    touch_clear_rad: Option<f64>,
     /// A stop was decided while in contact: the release ends in the abort's retract.
     aborting: bool,
     resync_requested: bool,
@@ -443,6 +486,8 @@ pub struct ExplorationTask {
     /// The last samples' encoder angles and coupling torques, a ring sized at construction for
     /// the lookback and the attitude average before it.
     recent: Vec<([f64; 2], [f64; 2])>,
+    /// The observer's outputs of the same ticks.
+    recent_observed: Vec<ObserverOutput>,
     recent_seen: usize,
     lookback_ticks: usize,
     points: Vec<ContactedPoint>,
@@ -479,6 +524,9 @@ impl ExplorationTask {
             },
             estimator,
             wrench_noise: WrenchNoise::per_sample(config),
+            quiet_ticks: 0,
+            touch_ticks: 0,
+            shapes: ModalShapes::new(config)?,
             tick_s,
             phase: Phase::Position,
             phase_start_tick: 0,
@@ -490,6 +538,7 @@ impl ExplorationTask {
             arc_count: 0,
             detection: None,
             contact_reading_m: None,
+            touch_clear_rad: None,
             aborting: false,
             resync_requested: false,
             last_deflection_bound_m: 0.0,
@@ -497,6 +546,10 @@ impl ExplorationTask {
             window: WrenchMean::default(),
             window_ticks: ((plan.guard_window_s / tick_s).round() as u64).max(1),
             recent: vec![([0.0; 2], [0.0; 2]); lookback_ticks + ATTITUDE_AVERAGE_TICKS],
+            recent_observed: vec![
+                ObserverOutput::default();
+                lookback_ticks + ATTITUDE_AVERAGE_TICKS
+            ],
             recent_seen: 0,
             lookback_ticks,
             points: Vec::with_capacity(plan.points),
@@ -538,6 +591,9 @@ impl ExplorationTask {
     /// releases one: the latest confident reading of this contact, else the object's measured
     /// distance (`aim_arc_m`), else the mean of the taps so far (the beam's length before any).
     pub fn contact_arc_m(&self) -> Option<f64> {
+        if self.touch_clear_rad.is_some() {
+            return Some(self.plan.aim_arc_m.unwrap_or(self.beam.length_m));
+        }
         matches!(self.phase, Phase::Press | Phase::Hold | Phase::Release).then(|| {
             self.contact_reading_m
                 .or(self.plan.aim_arc_m)
@@ -655,6 +711,9 @@ impl ExplorationTask {
 
     fn enter_arm(&mut self, tick: u64) {
         self.enter(Phase::Arm, tick);
+        self.touch_clear_rad = None;
+        self.quiet_ticks = 0;
+        self.touch_ticks = 0;
         self.resync_requested = true;
     }
 
@@ -746,9 +805,15 @@ impl ExplorationTask {
                 }
             }
         }
+        if let Some(clear) = self.touch_clear_rad
+            && (input.encoder_rad[0] - clear) * self.direction <= 0.0
+        {
+            self.touch_clear_rad = None;
+        }
         if finite {
             let slot = self.recent_seen % self.recent.len();
             self.recent[slot] = (input.encoder_rad, input.coupling_torque_nm);
+            self.recent_observed[slot] = input.observed;
             self.recent_seen += 1;
         }
         if event.is_none() {
@@ -779,7 +844,25 @@ impl ExplorationTask {
             Phase::Position if moved => self.enter(Phase::Settle, tick),
             Phase::Settle if self.elapsed_s(tick) >= p.settle_s => self.enter_arm(tick),
             Phase::Arm if tick > self.phase_start_tick => {
-                if input.detection.latched_tick[p.detector.index()].is_none() {
+                let watched = p.detector.index();
+                // A touch tap's approach waits until the observer explains the beam again: its
+                // innovations under the touch threshold for QUIET_S (the last contact's ringing
+                // is the model's, but the filter took in the contact's torque as its own).
+                let ready = match p.tapping {
+                    Tapping::Press => input.detection.latched_tick[watched].is_none(),
+                    Tapping::Touch => {
+                        let o = &input.observed;
+                        if o.innovation_chi_square() < TOUCH_CHI_SQUARE
+                            && o.uncertainty_ratio < SETTLED_UNCERTAINTY_RATIO
+                        {
+                            self.quiet_ticks += 1;
+                        } else {
+                            self.quiet_ticks = 0;
+                        }
+                        self.quiet_ticks as f64 * self.tick_s >= QUIET_S
+                    }
+                };
+                if ready {
                     self.enter(Phase::Approach, tick);
                     let target = [p.end_azimuth_rad, self.attitude_rad];
                     self.move_to(target, p.approach_duration_s, tick);
@@ -788,7 +871,19 @@ impl ExplorationTask {
                 }
             }
             Phase::Approach => {
-                if input.detection.fired[p.detector.index()] {
+                let touch = p.tapping == Tapping::Touch && {
+                    if input.observed.innovation_chi_square() > TOUCH_CHI_SQUARE {
+                        self.touch_ticks += 1;
+                    } else {
+                        self.touch_ticks = 0;
+                    }
+                    self.touch_ticks >= TOUCH_CONFIRM_TICKS
+                };
+                if touch {
+                    let point = self.touched(tick, input);
+                    self.retract_to_next_height(tick);
+                    return Some(TaskEvent::Tapped(point));
+                } else if p.tapping == Tapping::Press && input.detection.fired[p.detector.index()] {
                     let (angles, torques) = self.before_contact(input);
                     self.detection = Some((tick, angles, torques));
                     // Where the tip touched: eq. (19) at l before the contact, the azimuthal
@@ -811,7 +906,11 @@ impl ExplorationTask {
                 {
                     self.missed.push(self.index);
                     let index = self.index;
-                    self.start_retract(tick);
+                    if p.tapping == Tapping::Touch {
+                        self.retract_to_next_height(tick);
+                    } else {
+                        self.start_retract(tick);
+                    }
                     return Some(TaskEvent::Missed { index });
                 }
             }
@@ -875,6 +974,15 @@ impl ExplorationTask {
             }
             Phase::Retract if moved => {
                 self.detection = None;
+                if p.tapping == Tapping::Touch {
+                    // The retract also stepped to the next height (or ended the plan).
+                    if self.index >= p.points {
+                        self.enter(Phase::Done, tick);
+                        return Some(TaskEvent::Done);
+                    }
+                    self.enter_arm(tick);
+                    return None;
+                }
                 return self.next_height_or_done(tick);
             }
             Phase::StepUp if moved => self.enter_arm(tick),
@@ -901,6 +1009,67 @@ impl ExplorationTask {
             (first..=at).map(|k| self.recent[k % len].1[1]).sum::<f64>() / (at + 1 - first) as f64;
         let (angles, torques) = self.recent[at % len];
         (angles, [torques[0], attitude])
+    }
+
+    /// A touch tap at this detection: the point at the object's distance (`aim_arc_m`, else
+    /// the beam's length) where the dynamic observer saw the beam [`DETECTION_LOOKBACK_S`]
+    /// before the detection, still free.
+    fn touched(&mut self, tick: u64, input: &TaskInput) -> ContactedPoint {
+        let len = self.recent.len();
+        let seen = self.recent_seen.max(1);
+        let at = (seen - 1)
+            .saturating_sub(self.lookback_ticks)
+            .max(seen.saturating_sub(len));
+        let observed = self.recent_observed[at % len];
+        let angles = if self.recent_seen == 0 {
+            input.encoder_rad
+        } else {
+            self.recent[at % len].0
+        };
+        let arc = self.plan.aim_arc_m.unwrap_or(self.beam.length_m);
+        self.touch_clear_rad = Some(angles[0] - self.direction * TOUCH_CLEAR_RAD);
+        let position_m = self
+            .shapes
+            .point(&observed, arc)
+            .map(|q| q.position_m)
+            .unwrap_or([f64::NAN; 3]);
+        let point = ContactedPoint {
+            index: self.index,
+            outcome: TapOutcome::Touched,
+            detection_tick: tick,
+            motor_angles_rad: angles,
+            contact: ContactPoint {
+                arc_length_m: arc,
+                // The distance was measured before; without it the tip is a guess.
+                confident: self.plan.aim_arc_m.is_some() && position_m[0].is_finite(),
+                deflection_m: f64::NAN,
+                force_obliquity_rad: f64::NAN,
+                force_n: f64::NAN,
+            },
+            located: None,
+            position_m,
+        };
+        if self.points.len() < self.points.capacity() {
+            self.points.push(point);
+        }
+        point
+    }
+
+    /// Back to the start azimuth and, in the same move, to the next height's attitude (the
+    /// touch taps' cycle); the plan's end retracts at the current attitude.
+    fn retract_to_next_height(&mut self, tick: u64) {
+        self.index += 1;
+        if self.index < self.plan.points {
+            self.attitude_rad = aimed_attitude_rad(
+                self.plan.first_attitude_rad,
+                self.index,
+                self.plan.height_step_m,
+                self.plan.aim_arc_m.unwrap_or(self.mean_arc_m()),
+            );
+        }
+        self.enter(Phase::Retract, tick);
+        let target = [self.plan.start_azimuth_rad, self.attitude_rad];
+        self.move_to(target, self.plan.retract_duration_s, tick);
     }
 
     /// Record the tap at the current detection.
