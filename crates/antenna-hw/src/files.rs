@@ -69,13 +69,14 @@ pub fn read_config_text(path: &Path) -> Result<String, FileError> {
 mod tests {
     use super::*;
 
-    fn temp(name: &str) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!("antenna-files-{}", std::process::id()));
+    /// A path in a directory of this test alone (tests run in parallel; each removes its own).
+    fn temp(test: &str, name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("antenna-files-{}-{test}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         dir.join(name)
     }
 
-    /// Remove a test's file, and the process's directory once no other test has a file there.
+    /// Remove a test's file and its directory.
     fn cleaned(path: &Path) {
         let _ = std::fs::remove_file(path);
         if let Some(dir) = path.parent() {
@@ -91,7 +92,7 @@ mod tests {
                 Err(FileError::NotAFile { .. })
             ));
         }
-        let fifo = temp("config.fifo");
+        let fifo = temp("fifo", "config.fifo");
         let _ = std::fs::remove_file(&fifo);
         let name = std::ffi::CString::new(fifo.as_os_str().as_encoded_bytes()).unwrap();
         // SAFETY: a valid NUL-terminated path; mkfifo only creates the node.
@@ -110,7 +111,7 @@ mod tests {
 
     #[test]
     fn a_file_past_the_limit_is_refused_and_one_at_it_is_read() {
-        let path = temp("big.toml");
+        let path = temp("limit", "big.toml");
         std::fs::write(&path, vec![b'#'; MAX_CONFIG_BYTES as usize + 1]).unwrap();
         assert!(matches!(
             read_config_text(&path),
