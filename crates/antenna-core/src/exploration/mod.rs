@@ -742,18 +742,23 @@ impl ExplorationTask {
         }
     }
 
-    fn next_height_or_done(&mut self, tick: u64) -> Option<TaskEvent> {
-        self.index += 1;
-        if self.index >= self.plan.points {
-            self.enter(Phase::Done, tick);
-            return Some(TaskEvent::Done);
-        }
+    /// The attitude of the current height, aimed from the first (see the module's docs).
+    fn aim_current_height(&mut self) {
         self.attitude_rad = aimed_attitude_rad(
             self.plan.first_attitude_rad,
             self.index,
             self.plan.height_step_m,
             self.plan.aim_arc_m.unwrap_or(self.mean_arc_m()),
         );
+    }
+
+    fn next_height_or_done(&mut self, tick: u64) -> Option<TaskEvent> {
+        self.index += 1;
+        if self.index >= self.plan.points {
+            self.enter(Phase::Done, tick);
+            return Some(TaskEvent::Done);
+        }
+        self.aim_current_height();
         self.enter(Phase::StepUp, tick);
         let target = [self.plan.start_azimuth_rad, self.attitude_rad];
         self.move_to(target, self.plan.step_duration_s, tick);
@@ -1060,12 +1065,7 @@ impl ExplorationTask {
     fn retract_to_next_height(&mut self, tick: u64) {
         self.index += 1;
         if self.index < self.plan.points {
-            self.attitude_rad = aimed_attitude_rad(
-                self.plan.first_attitude_rad,
-                self.index,
-                self.plan.height_step_m,
-                self.plan.aim_arc_m.unwrap_or(self.mean_arc_m()),
-            );
+            self.aim_current_height();
         }
         self.enter(Phase::Retract, tick);
         let target = [self.plan.start_azimuth_rad, self.attitude_rad];
