@@ -178,6 +178,23 @@ fn rows<const N: usize>(a: &numpy::ndarray::ArrayView2<'_, f64>, k: usize) -> [f
     std::array::from_fn(|j| a[[k, j]])
 }
 
+/// The rows of a wrench's arguments, torque and force (n, 3) and attitude (n,), checked, with
+/// the result's size (`bytes_each` a row) within the limits.
+fn wrench_rows(
+    torque: &numpy::ndarray::ArrayView2<'_, f64>,
+    force: &numpy::ndarray::ArrayView2<'_, f64>,
+    attitude: &numpy::ndarray::ArrayView1<'_, f64>,
+    bytes_each: u128,
+) -> PyResult<usize> {
+    let n = attitude.len();
+    if torque.shape() != [n, 3] || force.shape() != [n, 3] {
+        return Err(input(
+            "need torque_nm (n, 3), force_n (n, 3), attitude_rad (n,)",
+        ));
+    }
+    crate::limits::sized("attitude_rad", n as u128, bytes_each)
+}
+
 /// Samples for the detectors from tick (n,), encoder (n, 2), torque and force (n, 3).
 fn detector_inputs(
     tick: Array1<'_, i64>,
@@ -360,13 +377,7 @@ impl ContactDetector {
             force_n.as_array(),
             attitude_rad.as_array(),
         );
-        let n = a.len();
-        if tq.shape() != [n, 3] || f.shape() != [n, 3] {
-            return Err(input(
-                "need torque_nm (n, 3), force_n (n, 3), attitude_rad (n,)",
-            ));
-        }
-        crate::limits::sized("attitude_rad", n as u128, 120)?;
+        let n = wrench_rows(&tq, &f, &a, 120)?;
         let beam = BeamForWrench {
             mass_kg: self.mass_kg,
             length_m: self.length_m,
@@ -437,13 +448,7 @@ impl ContactDetector {
             force_n.as_array(),
             attitude_rad.as_array(),
         );
-        let n = a.len();
-        if tq.shape() != [n, 3] || f.shape() != [n, 3] {
-            return Err(input(
-                "need torque_nm (n, 3), force_n (n, 3), attitude_rad (n,)",
-            ));
-        }
-        crate::limits::sized("attitude_rad", n as u128, 40)?;
+        let n = wrench_rows(&tq, &f, &a, 40)?;
         let (mut x, mut ok, mut ob, mut fm) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         let mut dm = Vec::new();
         for k in 0..n {

@@ -383,16 +383,14 @@ pub fn contact_point(
     {
         return None;
     }
-    let (s2, c2) = attitude_rad.sin_cos();
-    let mg = mass_kg * gravity_m_s2;
-    // The sensor's reading of the beam's weight: force (-m g s2, 0, -m g c2), torque
-    // (0, m g l c2 / 2, 0) (frames).
-    let f = [force_n[0] + mg * s2, force_n[1], force_n[2] + mg * c2];
-    let t = [
-        torque_nm[0],
-        torque_nm[1] - 0.5 * mg * length_m * c2,
-        torque_nm[2],
-    ];
+    let (t, f) = crate::estimation::wrench_contact::gravity_free_wrench(
+        torque_nm,
+        force_n,
+        attitude_rad,
+        mass_kg,
+        length_m,
+        gravity_m_s2,
+    );
     let fm = norm(&f);
     let tm = norm(&t);
     if fm < min_force_n {
