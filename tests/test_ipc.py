@@ -18,7 +18,7 @@ from antenna import ipc, live
 def test_the_ctypes_structures_match_the_rust_layouts() -> None:
     ipc.check_layouts()
     rust = antenna._engine.layouts()["AntennaState"]
-    assert rust["size"] == ctypes.sizeof(ipc.AntennaState) == 504
+    assert rust["size"] == ctypes.sizeof(ipc.AntennaState) == 568
     assert rust["type_name"] == "antenna::AntennaState"
 
 
