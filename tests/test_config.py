@@ -58,8 +58,8 @@ def test_unknown_keys_and_nan_are_refused() -> None:
         antenna.Config.from_toml("[beam]\nlenght_m = 1.0\n")
     with pytest.raises(antenna.ConfigError):
         antenna.Config().updated({"beam": {"radius_m": math.nan}})
-    with pytest.raises(antenna.ConfigError, match="unknown variant `sphere`"):
-        antenna.Config().updated({"objects": [{"kind": "sphere", "radius_m": 1.0}]})
+    with pytest.raises(antenna.ConfigError, match="unknown variant `torus`"):
+        antenna.Config().updated({"objects": [{"kind": "torus", "radius_m": 1.0}]})
     assert issubclass(antenna.ConfigError, ValueError)
 
 

@@ -53,6 +53,11 @@ def slotted_cylinder(
     }
 
 
+def sphere(center_m: Vec3, radius_m: float) -> dict[str, Any]:
+    """A solid sphere."""
+    return {"kind": "sphere", "center_m": _v(center_m), "radius_m": float(radius_m)}
+
+
 def box(center_m: Vec3, half_extents_m: Vec3, yaw_rad: float = 0.0, pitch_rad: float = 0.0) -> dict[str, Any]:
     """A box, turned by ``yaw_rad`` about Z then ``pitch_rad`` about its own Y."""
     return {

@@ -12,6 +12,7 @@
 //! - [`trajectory`]: smooth point-to-point references with analytic derivatives.
 //! - [`control`], [`estimation`]: the controllers and the estimators of sections 3-4.
 //! - [`exploration`]: the tapping task of section 6.4 and the profile it maps.
+//! - [`perception`]: surface normals, the approach planner, shape fitting and recognition.
 //! - [`engine`]: all of them stepped together, one tick at a time.
 //! - [`hardware`]: the [`hardware::Hardware`] trait between the engine's runner and what it
 //!   drives (the robot's drivers, the digital twin, a replayed log), and its data types.
@@ -32,6 +33,7 @@ pub mod hardware;
 pub mod lti;
 pub mod numeric;
 pub mod paper;
+pub mod perception;
 pub mod trajectory;
 
 pub use config::{Config, ConfigError};

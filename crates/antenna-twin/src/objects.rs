@@ -32,6 +32,10 @@ pub enum Object {
         half: Vector3<f64>,
         to_world: Matrix3<f64>,
     },
+    Sphere {
+        center: Vector3<f64>,
+        radius: f64,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -81,6 +85,10 @@ impl Object {
                 slot_top: *slot_top_m,
                 slot_radius: radius_m - slot_depth_m,
             },
+            ObjectConfig::Sphere { center_m, radius_m } => Object::Sphere {
+                center: v(center_m),
+                radius: *radius_m,
+            },
             ObjectConfig::Box {
                 center_m,
                 half_extents_m,
@@ -129,6 +137,14 @@ impl Object {
                     }
                 } else {
                     solid
+                }
+            }
+            Object::Sphere { center, radius } => {
+                let d = p - center;
+                let r = d.norm();
+                SurfaceDistance {
+                    distance: r - radius,
+                    normal: d.try_normalize(1e-15).unwrap_or(Vector3::z()),
                 }
             }
             Object::Box {
@@ -279,5 +295,16 @@ mod tests {
             normal: [0.0, -2.0, 0.0],
         });
         assert!((plane.distance(&Vector3::zeros()).distance - 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_sphere_is_its_radius_away_from_its_centre() {
+        let s = Object::from_config(&ObjectConfig::Sphere {
+            center_m: [0.6, 0.1, 0.0],
+            radius_m: 0.04,
+        });
+        assert!((s.distance(&Vector3::new(0.5, 0.1, 0.0)).distance - 0.06).abs() < 1e-12);
+        assert!((s.distance(&Vector3::new(0.6, 0.1, 0.0)).distance + 0.04).abs() < 1e-12);
+        check_gradient(&s, Vector3::new(0.55, 0.13, 0.02));
     }
 }

@@ -41,6 +41,7 @@ pub struct Config {
     pub estimation: EstimationConfig,
     pub detection: DetectionConfig,
     pub exploration: ExplorationConfig,
+    pub recognition: RecognitionConfig,
     pub runtime: RuntimeConfig,
     pub hardware: HardwareConfig,
     /// Rigid objects placed in the world frame (used by the twin).
@@ -477,6 +478,176 @@ pub struct ExplorationConfig {
     pub slot_min_depth_m: f64,
     /// How a tap is made: pressed and held for eq. (18) (the paper's), or touched and left.
     pub tapping: Tapping,
+    /// What the task is for: the paper's profile at regular heights, or recognising the
+    /// object (`[recognition]` plans the approaches).
+    pub goal: Goal,
+}
+
+/// What the exploration task is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Goal {
+    /// Tap at `points` regular heights along one sweep and map the profile (section 6.4).
+    #[default]
+    Profile,
+    /// Find the object, tap it where the recogniser chooses, and stop when its class and
+    /// dimensions are known to the tolerances of `[recognition]`.
+    Recognize,
+}
+
+/// How the recogniser chooses its taps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum RecognitionStrategy {
+    /// Where it most reduces the uncertainty, along the surface's normal.
+    #[default]
+    Active,
+    /// Horizontal sweeps at regular heights from alternate sides (today's tapping).
+    Uniform,
+}
+
+/// The recogniser and its planner (`exploration.goal = "recognize"`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RecognitionConfig {
+    pub strategy: RecognitionStrategy,
+    /// The joint limits the planner keeps to (rad), within the motors' limits.
+    pub workspace_azimuth_rad: [f64; 2],
+    pub workspace_attitude_rad: [f64; 2],
+    /// Crossing to the object's other side goes over it at this attitude (rad).
+    pub transit_attitude_rad: f64,
+    /// The search's sweeps before anything is found are this far apart (rad).
+    pub search_step_rad: f64,
+    /// The taps' grid: this many levels within this much either side of the first contact,
+    /// in attitude for sweeps across, in azimuth for sweeps down (rad).
+    pub levels: usize,
+    pub attitude_band_rad: f64,
+    pub azimuth_band_rad: f64,
+    /// Approaches, transits and retracts move at this joint speed (rad/s).
+    pub speed_rad_s: f64,
+    /// The most taps before it stops, converged or not.
+    pub max_taps: usize,
+    /// The class's weight (Schwarz's posterior) it must reach...
+    pub confidence: f64,
+    /// ...and the tolerances two standard deviations of each dimension must be within.
+    pub radius_tolerance_m: f64,
+    pub axis_tolerance_deg: f64,
+    pub normal_tolerance_deg: f64,
+    pub slot_tolerance_m: f64,
+    /// The taps' uncertainty across the beam, and the least of their arc lengths' (m). On the
+    /// laboratory profile, over calibration poses of cylinders (not the evaluation's; `python -m
+    /// antenna reproduce recognition` prints them), the dynamic observer's beam before the
+    /// detection lay 0.24 mm (mean) beyond the beam's radius from the surface with a spread of
+    /// 0.19 mm, and the short hold's x_c was off by 2.2 cm (standard deviation).
+    pub lateral_std_m: f64,
+    pub arc_std_m: f64,
+}
+
+impl Default for RecognitionConfig {
+    fn default() -> Self {
+        Self {
+            strategy: RecognitionStrategy::Active,
+            workspace_azimuth_rad: [-0.5, 0.5],
+            workspace_attitude_rad: [-0.45, 0.5],
+            transit_attitude_rad: 0.45,
+            search_step_rad: 0.1,
+            levels: 9,
+            attitude_band_rad: 0.12,
+            azimuth_band_rad: 0.35,
+            speed_rad_s: 0.25,
+            max_taps: 40,
+            confidence: 0.99,
+            radius_tolerance_m: 0.002,
+            axis_tolerance_deg: 3.0,
+            normal_tolerance_deg: 2.0,
+            slot_tolerance_m: 0.003,
+            lateral_std_m: 0.0003,
+            arc_std_m: 0.022,
+        }
+    }
+}
+
+impl RecognitionConfig {
+    /// The recogniser's keys: a workspace within the motors' travel (when the task recognises:
+    /// a robot with narrower motors need not narrow a workspace it does not use), bands and
+    /// tolerances that are positive, a tap count the recogniser holds.
+    fn validate(&self, motors: &MotorsConfig, goal: Goal) -> Result<(), ConfigError> {
+        let k = |f: &str| format!("recognition.{f}");
+        for (key, v, m) in [
+            (
+                "workspace_azimuth_rad",
+                self.workspace_azimuth_rad,
+                &motors.azimuth,
+            ),
+            (
+                "workspace_attitude_rad",
+                self.workspace_attitude_rad,
+                &motors.attitude,
+            ),
+        ] {
+            finite(&k(key), v[0])?;
+            finite(&k(key), v[1])?;
+            let within_motor = v[0] >= m.limit_min_rad && v[1] <= m.limit_max_rad;
+            if !(v[0] < v[1] && (within_motor || goal != Goal::Recognize)) {
+                return Err(ConfigError::at(
+                    k(key),
+                    format!(
+                        "must be an increasing pair within the motor's limits [{}, {}], got {v:?}",
+                        m.limit_min_rad, m.limit_max_rad
+                    ),
+                ));
+            }
+        }
+        let [lo, hi] = self.workspace_attitude_rad;
+        within(
+            &k("transit_attitude_rad"),
+            self.transit_attitude_rad,
+            lo..=hi,
+            "within the workspace",
+        )?;
+        for (key, v, max) in [
+            ("search_step_rad", self.search_step_rad, 1.0),
+            ("attitude_band_rad", self.attitude_band_rad, 1.0),
+            ("azimuth_band_rad", self.azimuth_band_rad, 1.0),
+            ("speed_rad_s", self.speed_rad_s, 10.0),
+            ("radius_tolerance_m", self.radius_tolerance_m, 1.0),
+            ("slot_tolerance_m", self.slot_tolerance_m, 1.0),
+            ("lateral_std_m", self.lateral_std_m, 1.0),
+            ("arc_std_m", self.arc_std_m, 1.0),
+            ("axis_tolerance_deg", self.axis_tolerance_deg, 90.0),
+            ("normal_tolerance_deg", self.normal_tolerance_deg, 90.0),
+        ] {
+            positive_up_to(&k(key), v, max, "a small positive value")?;
+        }
+        if !(2..=crate::perception::MAX_LEVELS).contains(&self.levels) {
+            return Err(ConfigError::at(
+                k("levels"),
+                format!(
+                    "must be in 2..={}, got {}",
+                    crate::perception::MAX_LEVELS,
+                    self.levels
+                ),
+            ));
+        }
+        if !(crate::perception::MIN_TAPS..=crate::perception::MAX_TAPS).contains(&self.max_taps) {
+            return Err(ConfigError::at(
+                k("max_taps"),
+                format!(
+                    "must be in {}..={}, got {}",
+                    crate::perception::MIN_TAPS,
+                    crate::perception::MAX_TAPS,
+                    self.max_taps
+                ),
+            ));
+        }
+        if !(self.confidence > 0.0 && self.confidence < 1.0) {
+            return Err(ConfigError::at(
+                k("confidence"),
+                format!("must be a probability in (0, 1), got {}", self.confidence),
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// How the exploration task taps.
@@ -518,6 +689,7 @@ impl Default for ExplorationConfig {
             max_deflection: 0.1,
             slot_min_depth_m: 0.004,
             tapping: Tapping::Press,
+            goal: Goal::Profile,
         }
     }
 }
@@ -728,6 +900,8 @@ pub enum ObjectConfig {
         slot_top_m: f64,
         slot_depth_m: f64,
     },
+    /// A solid sphere: centre and radius.
+    Sphere { center_m: [f64; 3], radius_m: f64 },
     /// A box: centre, half extents along its own axes, and its yaw (about Z) then pitch (about
     /// the new Y) in rad.
     Box {
@@ -814,6 +988,8 @@ impl Config {
         self.estimation.validate()?;
         self.detection.validate()?;
         self.exploration.validate(self.beam.length_m, tick_s)?;
+        self.recognition
+            .validate(&self.motors, self.exploration.goal)?;
         self.runtime.validate(tick_s)?;
         self.hardware.validate(&self.runtime, tick_s)?;
         self.simulation
@@ -1553,6 +1729,10 @@ impl ObjectConfig {
                     ));
                 }
                 Ok(())
+            }
+            ObjectConfig::Sphere { center_m, radius_m } => {
+                place(&k("center_m"), center_m)?;
+                size("radius_m", *radius_m)
             }
             ObjectConfig::Box {
                 center_m,

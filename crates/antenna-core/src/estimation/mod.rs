@@ -5,6 +5,7 @@
 //! - [`contact`]: the instant of contact (eqs. 15-17, section 6.3) and its point (eq. 18).
 //! - [`observer`]: a Kalman filter on the modes of both planes (the paper's future work): every
 //!   point of the beam and its velocity, during fast moves and in contact.
+//! - [`wrench_contact`]: the contact point from the mean wrench, robust to friction.
 
 pub mod contact;
 pub mod observer;

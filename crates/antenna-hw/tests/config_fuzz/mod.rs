@@ -60,6 +60,7 @@ impl Corpus {
              "radius_m": 0.02, "length_m": 1.0},
             {"kind": "box", "center_m": [0.3, -0.2, 0.0], "half_extents_m": [0.05, 0.05, 0.05],
              "yaw_rad": 0.1, "pitch_rad": 0.0},
+            {"kind": "sphere", "center_m": [0.6, 0.3, 0.0], "radius_m": 0.05},
         ]);
         let mut value: Value = serde_json::to_value(&with_objects).expect("a config serialises");
         value["objects"] = objects;
