@@ -185,3 +185,38 @@ fn an_engine_tick_with_its_exploration_task_does_not_allocate() {
     let seen = phases.iter().filter(|&&p| p).count();
     assert!(seen >= 9, "phases seen: {phases:?}");
 }
+
+#[test]
+fn an_engine_tick_that_recognises_an_object_does_not_allocate() {
+    use antenna_core::config::{Config, Goal, ObjectConfig};
+    use antenna_core::engine::Engine;
+    use antenna_core::exploration::Phase;
+    let mut config = Config::default();
+    config.exploration.goal = Goal::Recognize;
+    config.exploration.hold_average_s = 0.38;
+    config.exploration.hold_settle_s = 0.0;
+    config.exploration.settle_s = 0.3;
+    config.objects.push(ObjectConfig::Cylinder {
+        base_m: [0.55, 0.2, -0.2],
+        axis: [0.0, 0.0, 1.0],
+        radius_m: 0.03,
+        length_m: 0.4,
+    });
+    let mut engine = Engine::new(&config).unwrap();
+    let mut t = plant(config);
+    let before = allocations();
+    let mut phases = [false; Phase::ALL.len()];
+    for _ in 0..25_000 {
+        let f = *t.frame();
+        let out = engine.step(&f.engine_input());
+        phases[out.task.unwrap().phase.code() as usize] = true;
+        t.step_voltage(out.voltage_v).unwrap();
+    }
+    let after = allocations();
+    assert_eq!(after - before, 0, "allocations during engine ticks");
+    // The recogniser fitted and planned between taps: it found the object and moved on.
+    let task = engine.task().unwrap();
+    let r = task.recognizer().unwrap();
+    assert!(r.recognition().taps >= 2, "{:?}", r.recognition());
+    assert!(phases[Phase::Transit.code() as usize] && phases[Phase::Press.code() as usize]);
+}

@@ -70,13 +70,15 @@
 pub mod profile;
 
 use crate::config::ConfigError;
-use crate::config::{Config, ControlMode, ExplorationConfig, Tapping};
+use crate::config::{Config, ControlMode, ExplorationConfig, Goal, Tapping};
 use crate::estimation::contact::{ContactPoint, DetectorOutput, contact_point};
 use crate::estimation::observer::{ModalShapes, ObserverError, ObserverOutput};
 use crate::estimation::position::{BeamPositionEstimator, EstimatorError};
 use crate::estimation::wrench_contact::{
-    BeamForWrench, WrenchContact, WrenchNoise, locate_contact,
+    BeamForWrench, CannotTell, WrenchContact, WrenchNoise, locate_contact,
 };
+use crate::perception::recognizer::transit;
+use crate::perception::{Approach, Recognizer, TapGeometry};
 use crate::trajectory::{JointMove, ReferenceSample};
 
 /// Why the exploration task could not be built.
@@ -157,6 +159,8 @@ pub enum Phase {
     Abort,
     Done,
     Stopped,
+    /// Moving to the next approach's start (recognition: over the object to its other side).
+    Transit,
 }
 
 impl Phase {
@@ -178,10 +182,11 @@ impl Phase {
             Phase::Abort => "abort",
             Phase::Done => "done",
             Phase::Stopped => "stopped",
+            Phase::Transit => "transit",
         }
     }
     /// Every phase, in code order.
-    pub const ALL: [Phase; 12] = [
+    pub const ALL: [Phase; 13] = [
         Phase::Position,
         Phase::Settle,
         Phase::Arm,
@@ -194,6 +199,7 @@ impl Phase {
         Phase::Abort,
         Phase::Done,
         Phase::Stopped,
+        Phase::Transit,
     ];
 }
 
@@ -254,9 +260,14 @@ pub struct ContactedPoint {
     /// The contacted point in the world frame (m): the estimated beam point at x_c at the
     /// detection tick (NaN without a readable x_c on the beam).
     pub position_m: [f64; 3],
+    /// The approach that made the tap (joint space).
+    pub approach: Approach,
 }
 
 /// What happened at a tick, besides the reference.
+// A tap is the large variant (its approach and readings); boxing it would allocate on the
+// tick path, and the event is copied once a tick at most.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum TaskEvent {
     Tapped(ContactedPoint),
@@ -335,7 +346,7 @@ enum Motion {
     Move(JointMove),
     Ramp {
         start: [f64; 2],
-        rate: f64,
+        rate: [f64; 2],
         start_s: f64,
     },
 }
@@ -350,17 +361,11 @@ impl Motion {
                 start_s,
             } => {
                 let dt = (t - start_s).max(0.0);
-                [
-                    ReferenceSample {
-                        position: start[0] + rate * dt,
-                        velocity: rate,
-                        ..Default::default()
-                    },
-                    ReferenceSample {
-                        position: start[1],
-                        ..Default::default()
-                    },
-                ]
+                [0, 1].map(|i| ReferenceSample {
+                    position: start[i] + rate[i] * dt,
+                    velocity: rate[i],
+                    ..Default::default()
+                })
             }
         }
     }
@@ -463,6 +468,20 @@ pub struct ExplorationTask {
     motion: Motion,
     /// The sweep's sign: +1 toward larger azimuths.
     direction: f64,
+    /// The approach being made (the profile's: across at the current height's attitude).
+    approach: Approach,
+    /// The recogniser (`exploration.goal = "recognize"`), which plans the approaches.
+    recognizer: Option<Box<Recognizer>>,
+    /// The legs of a transit and the one being moved.
+    transit: [Option<Approach>; 3],
+    transit_leg: usize,
+    /// The dynamic observer's beam at the detection's lookback (the recogniser's tap line).
+    detection_observed: Option<ObserverOutput>,
+    /// Overloads a recognition backed off from ([`Self::overloads`]).
+    overloads: u32,
+    /// The largest contact torque of the current press (N m).
+    press_peak_torque_nm: f64,
+
     /// Plan position: the current height's index and its attitude.
     index: usize,
     attitude_rad: f64,
@@ -480,7 +499,7 @@ pub struct ExplorationTask {
     aborting: bool,
     resync_requested: bool,
     last_deflection_bound_m: f64,
-    press_start_rad: f64,
+    press_start: [f64; 2],
     window: WrenchMean,
     window_ticks: u64,
     /// The last samples' encoder angles and coupling torques, a ring sized at construction for
@@ -513,6 +532,24 @@ impl ExplorationTask {
         let tick_s = config.simulation.tick_s;
         // The tick is validated (positive, at least a microsecond): the count is small.
         let lookback_ticks = (DETECTION_LOOKBACK_S / tick_s).round() as usize;
+        let recognizer = match plan.goal {
+            Goal::Profile => None,
+            Goal::Recognize => Some(Box::new(Recognizer::new(config)?)),
+        };
+        let approach = match &recognizer {
+            Some(r) => r.next_approach().unwrap_or(Approach {
+                start: [plan.start_azimuth_rad, plan.first_attitude_rad],
+                end: [plan.end_azimuth_rad, plan.first_attitude_rad],
+            }),
+            None => Approach {
+                start: [plan.start_azimuth_rad, plan.first_attitude_rad],
+                end: [plan.end_azimuth_rad, plan.first_attitude_rad],
+            },
+        };
+        let points = match plan.goal {
+            Goal::Profile => plan.points,
+            Goal::Recognize => config.recognition.max_taps + 64,
+        };
         Ok(Self {
             mode: config.control.mode,
             beam: BeamNumbers {
@@ -530,8 +567,16 @@ impl ExplorationTask {
             tick_s,
             phase: Phase::Position,
             phase_start_tick: 0,
-            motion: Motion::still([plan.start_azimuth_rad, plan.first_attitude_rad], 0.0),
-            direction: (plan.end_azimuth_rad - plan.start_azimuth_rad).signum(),
+            motion: Motion::still(approach.start, 0.0),
+            direction: (approach.end[0] - approach.start[0]).signum(),
+            approach,
+            recognizer,
+            transit: [None; 3],
+            transit_leg: 0,
+            detection_observed: None,
+            overloads: 0,
+            press_peak_torque_nm: 0.0,
+
             index: 0,
             attitude_rad: plan.first_attitude_rad,
             arc_sum_m: 0.0,
@@ -542,7 +587,7 @@ impl ExplorationTask {
             aborting: false,
             resync_requested: false,
             last_deflection_bound_m: 0.0,
-            press_start_rad: 0.0,
+            press_start: [0.0; 2],
             window: WrenchMean::default(),
             window_ticks: ((plan.guard_window_s / tick_s).round() as u64).max(1),
             recent: vec![([0.0; 2], [0.0; 2]); lookback_ticks + ATTITUDE_AVERAGE_TICKS],
@@ -552,8 +597,8 @@ impl ExplorationTask {
             ],
             recent_seen: 0,
             lookback_ticks,
-            points: Vec::with_capacity(plan.points),
-            missed: Vec::with_capacity(plan.points),
+            points: Vec::with_capacity(points),
+            missed: Vec::with_capacity(points),
             stop_reason: None,
             stop_requested: None,
             started: false,
@@ -585,6 +630,14 @@ impl ExplorationTask {
     /// The sweep's direction: +1 toward larger azimuths, -1 toward smaller.
     pub fn sweep_direction(&self) -> f64 {
         self.direction
+    }
+    /// The recogniser, when the task's goal is to recognise the object.
+    pub fn recognizer(&self) -> Option<&Recognizer> {
+        self.recognizer.as_deref()
+    }
+    /// The approach being made.
+    pub fn approach(&self) -> Approach {
+        self.approach
     }
 
     /// Where along the beam the contact being pressed is (m), while the task presses, holds or
@@ -653,6 +706,32 @@ impl ExplorationTask {
             .all(|x| x.is_finite())
     }
 
+    /// A recognition's overload in an approach, a press or a hold: the beam is taken off the
+    /// object (released, or retracted along the approach it came by) and the recognition goes on
+    /// with its next approach, the tap counted as lost. Anywhere else it stops the task.
+    fn can_back_off(&self) -> bool {
+        matches!(self.phase, Phase::Approach | Phase::Press | Phase::Hold)
+    }
+
+    fn back_off(&mut self, tick: u64) -> Option<TaskEvent> {
+        self.overloads += 1;
+        let index = self.index;
+        if let Some(r) = self.recognizer.as_mut() {
+            r.record(self.approach, None);
+        }
+        if matches!(self.phase, Phase::Press | Phase::Hold) {
+            self.start_release(tick);
+        } else {
+            self.start_retract(tick);
+        }
+        Some(TaskEvent::Missed { index })
+    }
+
+    /// Overloads a recognition backed off from.
+    pub fn overloads(&self) -> u32 {
+        self.overloads
+    }
+
     fn begin_abort(&mut self, reason: StopReason, tick: u64) -> Option<TaskEvent> {
         self.stop_reason = Some(reason);
         if matches!(self.phase, Phase::Press | Phase::Hold) {
@@ -665,9 +744,53 @@ impl ExplorationTask {
             return Some(TaskEvent::Stopped(reason));
         }
         self.enter(Phase::Abort, tick);
-        let pose = [self.plan.start_azimuth_rad, self.last_reference[1].position];
+        let pose = self.abort_pose();
         self.move_to(pose, self.plan.retract_duration_s, tick);
         Some(TaskEvent::Stopped(reason))
+    }
+
+    /// Where a stop backs away to: the profile's start azimuth at the attitude the beam is at,
+    /// or the recognition's current approach's start (free: the beam came from there).
+    fn abort_pose(&self) -> [f64; 2] {
+        match self.recognizer {
+            Some(_) => self.approach.start,
+            None => [self.plan.start_azimuth_rad, self.last_reference[1].position],
+        }
+    }
+
+    /// A move's duration: the profile's configured one, or the recognition's speed over the
+    /// move's length (at least `floor_s`).
+    fn duration_s(&self, configured_s: f64, from: [f64; 2], to: [f64; 2], floor_s: f64) -> f64 {
+        match &self.recognizer {
+            None => configured_s,
+            Some(r) => {
+                let length = (to[0] - from[0]).hypot(to[1] - from[1]);
+                (length / r.config().speed_rad_s).max(floor_s)
+            }
+        }
+    }
+
+    /// The approach's duration: the profile's, or the recognition's speed over its length.
+    fn approach_duration_s(&self) -> f64 {
+        let a = self.approach;
+        self.duration_s(self.plan.approach_duration_s, a.start, a.end, 0.2)
+    }
+
+    /// `pose` moved onto the approach's line (the press runs along it); exact on an axis the
+    /// line does not move along.
+    fn on_line(&self, pose: [f64; 2]) -> [f64; 2] {
+        let d = self.approach.direction();
+        let a = self.approach.start;
+        let s = (pose[0] - a[0]) * d[0] + (pose[1] - a[1]) * d[1];
+        [0, 1].map(|i| {
+            if d[i] == 0.0 {
+                a[i]
+            } else if d[1 - i] == 0.0 {
+                pose[i]
+            } else {
+                a[i] + s * d[i]
+            }
+        })
     }
 
     /// The contact's torque and implied deflection from a window's mean wrench.
@@ -720,17 +843,53 @@ impl ExplorationTask {
     /// Turn back to where the tip touched, at about the press's rate.
     fn start_release(&mut self, tick: u64) {
         self.enter(Phase::Release, tick);
-        let turned = (self.last_reference[0].position - self.press_start_rad).abs();
+        let turned = (self.last_reference[0].position - self.press_start[0])
+            .hypot(self.last_reference[1].position - self.press_start[1]);
         // A degree-9 move's mean rate is half its peak: twice the press's time keeps the peak
         // near the press's rate.
         let duration = (2.0 * turned / self.plan.press_rate_rad_s).max(0.05);
-        self.move_to([self.press_start_rad, self.attitude_rad], duration, tick);
+        self.move_to(self.press_start, duration, tick);
     }
 
     fn start_retract(&mut self, tick: u64) {
         self.enter(Phase::Retract, tick);
-        let target = [self.plan.start_azimuth_rad, self.attitude_rad];
-        self.move_to(target, self.plan.retract_duration_s, tick);
+        let target = self.approach.start;
+        let here = [
+            self.last_reference[0].position,
+            self.last_reference[1].position,
+        ];
+        let duration = self.duration_s(self.plan.retract_duration_s, here, target, 0.2);
+        self.move_to(target, duration, tick);
+    }
+
+    /// After a recognition's retract, once the recogniser has chosen: the transit to the next
+    /// approach's start, or the end.
+    fn next_approach_or_done(&mut self, tick: u64) -> Option<TaskEvent> {
+        let r = self.recognizer.as_ref()?;
+        if !r.is_ready() {
+            return None;
+        }
+        let Some(next) = r.next_approach() else {
+            self.enter(Phase::Done, tick);
+            return Some(TaskEvent::Done);
+        };
+        let anchor = r.anchor_azimuth_rad();
+        let transit_rad = r.config().transit_attitude_rad;
+        self.transit = transit(self.approach.start, next.start, anchor, transit_rad);
+        self.transit_leg = 0;
+        self.approach = next;
+        self.direction = (next.end[0] - next.start[0]).signum();
+        self.index += 1;
+        self.enter(Phase::Transit, tick);
+        self.start_transit_leg(tick);
+        None
+    }
+
+    fn start_transit_leg(&mut self, tick: u64) {
+        if let Some(leg) = self.transit.get(self.transit_leg).copied().flatten() {
+            let duration = self.duration_s(1.0, leg.start, leg.end, 0.2);
+            self.move_to(leg.end, duration, tick);
+        }
     }
 
     /// The mean of the confident x_c so far; the beam's length before there is one.
@@ -750,6 +909,10 @@ impl ExplorationTask {
             self.plan.height_step_m,
             self.plan.aim_arc_m.unwrap_or(self.mean_arc_m()),
         );
+        self.approach = Approach {
+            start: [self.plan.start_azimuth_rad, self.attitude_rad],
+            end: [self.plan.end_azimuth_rad, self.attitude_rad],
+        };
     }
 
     fn next_height_or_done(&mut self, tick: u64) -> Option<TaskEvent> {
@@ -760,7 +923,7 @@ impl ExplorationTask {
         }
         self.aim_current_height();
         self.enter(Phase::StepUp, tick);
-        let target = [self.plan.start_azimuth_rad, self.attitude_rad];
+        let target = self.approach.start;
         self.move_to(target, self.plan.step_duration_s, tick);
         None
     }
@@ -779,8 +942,9 @@ impl ExplorationTask {
             };
             self.last_reference = Motion::still(here, 0.0).sample(0.0);
             self.enter(Phase::Position, tick);
-            let start = [self.plan.start_azimuth_rad, self.plan.first_attitude_rad];
-            self.move_to(start, self.plan.retract_duration_s, tick);
+            let start = self.approach.start;
+            let duration = self.duration_s(self.plan.retract_duration_s, here, start, 0.5);
+            self.move_to(start, duration, tick);
         }
         let finite = Self::input_is_finite(input);
         let deflection = if finite {
@@ -803,7 +967,10 @@ impl ExplorationTask {
                 self.enter(Phase::Stopped, tick);
                 event = Some(TaskEvent::Stopped(StopReason::SensorFault));
             } else if self.phase != Phase::Abort && !self.aborting {
-                if deflection > self.plan.max_deflection * self.beam.length_m {
+                let overloaded = deflection > self.plan.max_deflection * self.beam.length_m;
+                if overloaded && self.recognizer.is_some() && self.can_back_off() {
+                    event = self.back_off(tick);
+                } else if overloaded {
                     event = self.begin_abort(StopReason::DeflectionLimit, tick);
                 } else if let Some(reason) = self.stop_requested {
                     event = self.begin_abort(reason, tick);
@@ -814,6 +981,10 @@ impl ExplorationTask {
             && (input.encoder_rad[0] - clear) * self.direction <= 0.0
         {
             self.touch_clear_rad = None;
+        }
+        // The recogniser thinks a bounded step a tick, whatever the phase.
+        if let Some(r) = self.recognizer.as_mut() {
+            r.work();
         }
         if finite {
             let slot = self.recent_seen % self.recent.len();
@@ -869,8 +1040,9 @@ impl ExplorationTask {
                 };
                 if ready {
                     self.enter(Phase::Approach, tick);
-                    let target = [p.end_azimuth_rad, self.attitude_rad];
-                    self.move_to(target, p.approach_duration_s, tick);
+                    let target = self.approach.end;
+                    let duration = self.approach_duration_s();
+                    self.move_to(target, duration, tick);
                 } else if self.elapsed_s(tick) > p.arm_timeout_s {
                     return self.begin_abort(StopReason::DetectorNotArmed, tick);
                 }
@@ -891,26 +1063,34 @@ impl ExplorationTask {
                 } else if p.tapping == Tapping::Press && input.detection.fired[p.detector.index()] {
                     let (angles, torques) = self.before_contact(input);
                     self.detection = Some((tick, angles, torques));
+                    self.detection_observed = self.observed_before_contact();
                     // Where the tip touched: eq. (19) at l before the contact, the azimuthal
                     // deflection over l (now, the contact's torque would read as a lead of the
                     // tip and put the press's start inside the object).
                     let l = self.beam.length_m;
                     let w1 = self.estimator.deflection(l, angles[1], torques)[0];
-                    let tip = angles[0] + w1 / l;
-                    self.press_start_rad = tip;
+                    let tip = self.on_line([angles[0] + w1 / l, angles[1]]);
+                    self.press_start = tip;
+                    let d = self.approach.direction();
                     self.motion = Motion::Ramp {
-                        start: [tip, self.attitude_rad],
-                        rate: self.direction * p.press_rate_rad_s,
+                        start: tip,
+                        rate: [d[0] * p.press_rate_rad_s, d[1] * p.press_rate_rad_s],
                         start_s: now,
                     };
                     self.window = WrenchMean::default();
                     self.contact_reading_m = None;
+                    self.press_peak_torque_nm = 0.0;
                     self.enter(Phase::Press, tick);
                 } else if moved
-                    && self.elapsed_s(tick) >= p.approach_duration_s + p.approach_timeout_s
+                    && self.elapsed_s(tick) >= self.approach_duration_s() + p.approach_timeout_s
                 {
-                    self.missed.push(self.index);
+                    if self.missed.len() < self.missed.capacity() {
+                        self.missed.push(self.index);
+                    }
                     let index = self.index;
+                    if let Some(r) = self.recognizer.as_mut() {
+                        r.record(self.approach, None);
+                    }
                     if p.tapping == Tapping::Touch {
                         self.retract_to_next_height(tick);
                     } else {
@@ -923,8 +1103,10 @@ impl ExplorationTask {
                 // Every tick: the contact's torque, from the (smoothed) torque behind the
                 // deflection bound; every window: eq. (18)'s implied deflection.
                 let torque = self.last_deflection_bound_m / self.beam.lumped_coefficient;
+                self.press_peak_torque_nm = self.press_peak_torque_nm.max(torque);
                 let mut enough = torque > p.press_torque_nm;
                 self.window.add(input);
+
                 if self.window.samples >= self.window_ticks {
                     let read = self.read_contact(&self.window);
                     self.window = WrenchMean::default();
@@ -936,12 +1118,13 @@ impl ExplorationTask {
                             && c.deflection_m > p.press_max_deflection * self.beam.length_m
                     });
                 }
-                let turned = (self.last_reference[0].position - self.press_start_rad).abs();
+                let turned = (self.last_reference[0].position - self.press_start[0])
+                    .hypot(self.last_reference[1].position - self.press_start[1]);
                 if enough {
                     // Held where the motor is, not where the ramp's reference has run ahead to:
                     // the loop's tracking lag (some mrad at the press's rate) would otherwise go
                     // on pressing after the press is enough, past the press's limits.
-                    let here = [input.encoder_rad[0], self.attitude_rad];
+                    let here = self.on_line(input.encoder_rad);
                     self.motion = Motion::still(here, now);
                     self.window = WrenchMean::default();
                     self.enter(Phase::Hold, tick);
@@ -971,10 +1154,33 @@ impl ExplorationTask {
                 self.detection = None;
                 if self.aborting {
                     self.enter(Phase::Abort, tick);
-                    let pose = [p.start_azimuth_rad, self.attitude_rad];
+                    let pose = match self.recognizer {
+                        Some(_) => self.approach.start,
+                        None => [p.start_azimuth_rad, self.attitude_rad],
+                    };
                     self.move_to(pose, p.retract_duration_s, tick);
                 } else {
                     self.start_retract(tick);
+                }
+            }
+            Phase::Retract if moved && self.recognizer.is_some() => {
+                self.detection = None;
+                return self.next_approach_or_done(tick);
+            }
+            Phase::Transit if moved => {
+                self.transit_leg += 1;
+                if self
+                    .transit
+                    .get(self.transit_leg)
+                    .copied()
+                    .flatten()
+                    .is_some()
+                {
+                    self.start_transit_leg(tick);
+                } else {
+                    // The transit's ringing fades (under the configured mode) before the arm:
+                    // an approach that starts ringing fires the detectors falsely.
+                    self.enter(Phase::Settle, tick);
                 }
             }
             Phase::Retract if moved => {
@@ -1016,6 +1222,19 @@ impl ExplorationTask {
         (angles, [torques[0], attitude])
     }
 
+    /// The observer's output [`DETECTION_LOOKBACK_S`] before this sample (None before any).
+    fn observed_before_contact(&self) -> Option<ObserverOutput> {
+        let len = self.recent.len();
+        let seen = self.recent_seen;
+        if seen == 0 {
+            return None;
+        }
+        let at = (seen - 1)
+            .saturating_sub(self.lookback_ticks)
+            .max(seen.saturating_sub(len));
+        Some(self.recent_observed[at % len])
+    }
+
     /// A touch tap at this detection: the point at the object's distance (`aim_arc_m`, else
     /// the beam's length) where the dynamic observer saw the beam [`DETECTION_LOOKBACK_S`]
     /// before the detection, still free.
@@ -1053,6 +1272,7 @@ impl ExplorationTask {
             },
             located: None,
             position_m,
+            approach: self.approach,
         };
         if self.points.len() < self.points.capacity() {
             self.points.push(point);
@@ -1104,11 +1324,109 @@ impl ExplorationTask {
             contact,
             located,
             position_m,
+            approach: self.approach,
         };
         if self.points.len() < self.points.capacity() {
             self.points.push(point);
         }
+        if self.recognizer.is_some() {
+            let geometry = self.tap_geometry(&point, angles, torques);
+            if let Some(r) = self.recognizer.as_mut() {
+                r.record(self.approach, geometry);
+            }
+        }
         point
+    }
+
+    /// What the recogniser reads of a tap: the beam's direction to the contacted point, with
+    /// the contact's arc length from the hold's mean wrench (the friction-robust reading when
+    /// it is confident, else eq. 18's) and its uncertainty. None for a tap that lost the object
+    /// or could not read its arc length.
+    fn tap_geometry(
+        &self,
+        point: &ContactedPoint,
+        angles: [f64; 2],
+        torques: [f64; 2],
+    ) -> Option<TapGeometry> {
+        let recognizer = self.recognizer.as_ref()?;
+        let config = recognizer.config();
+        let l = self.beam.length_m;
+        if point.outcome == TapOutcome::Lost {
+            // A press that slid off (a surface met off its normal) had touched: its contact
+            // torque rose past a quarter of the press's before it was lost. Its line is a tap's;
+            // its arc length is unknown (the whole beam's spread). A false detection pressed
+            // nothing and is no tap.
+            let touched = self.press_peak_torque_nm > 0.25 * self.plan.press_torque_nm;
+            return touched
+                .then(|| self.tap_line(0.5 * l, 0.5 * l, angles, torques, config.lateral_std_m))
+                .flatten()
+                .map(|mut t| {
+                    t.beam_radius_m = recognizer.beam_radius_m();
+                    t
+                });
+        }
+        // A reading at (or, eq. 18's, beyond) the beam's end is a touch by the tip.
+        let tip = |arc: f64| arc.is_finite() && arc >= l * (1.0 - LOCATED_MAX_STD_FRACTION);
+        let (arc, std) = match point.located {
+            Some(c) if c.confident() => (c.arc_length_m, c.arc_std_m.max(config.arc_std_m)),
+            Some(c) if c.cannot_tell == Some(CannotTell::OffTheBeam) && tip(c.arc_length_m) => {
+                (l, config.arc_std_m)
+            }
+            _ if point.contact.confident => (point.contact.arc_length_m, config.arc_std_m),
+            _ if tip(point.contact.arc_length_m) && point.contact.force_n.is_finite() => {
+                (l, config.arc_std_m)
+            }
+            _ => return None,
+        };
+        let mut t = self.tap_line(arc.min(l), std, angles, torques, config.lateral_std_m)?;
+        t.beam_radius_m = recognizer.beam_radius_m();
+        // The contact force across the beam, from the sensor's frame to the world's.
+        t.force_direction = point.located.and_then(|c| {
+            let f = crate::frames::rotated_to_world(angles[0], angles[1])
+                * nalgebra::Vector3::from(c.normal_force_n);
+            f.try_normalize(1e-12).map(Into::into)
+        });
+        Some(t)
+    }
+
+    /// The line of a tap with arc length `arc` (standard deviation `std`): the beam's tangent
+    /// there, from its points 1 cm either side (within the beam) as the dynamic observer saw
+    /// them before the contact (its modes carry the sensor's latency and the frame's motion,
+    /// which eq. 19 at a lagging sample does not), else as eq. (19) did.
+    fn tap_line(
+        &self,
+        arc: f64,
+        std: f64,
+        angles: [f64; 2],
+        torques: [f64; 2],
+        lateral_std_m: f64,
+    ) -> Option<TapGeometry> {
+        let l = self.beam.length_m;
+        let h = 0.01_f64.min(0.5 * arc);
+        let observed = self.detection_observed;
+        let at = |x: f64| match &observed {
+            Some(o) => self.shapes.point(o, x).map(|q| q.position_m),
+            None => self
+                .estimator
+                .estimate(x, angles, torques)
+                .map(|e| e.position_m),
+        };
+        let (p, p_lo, p_hi) = (at(arc)?, at(arc - h)?, at((arc + h).min(l))?);
+        let t: [f64; 3] = core::array::from_fn(|i| p_hi[i] - p_lo[i]);
+        let n = (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt();
+        if !(n > 0.0 && n.is_finite()) {
+            return None;
+        }
+        let t = t.map(|x| x / n);
+        Some(TapGeometry {
+            direction: t,
+            origin_m: core::array::from_fn(|i| p[i] - arc * t[i]),
+            arc_m: arc,
+            arc_std_m: std,
+            lateral_std_m,
+            beam_radius_m: 0.0,
+            force_direction: None,
+        })
     }
 }
 
