@@ -1,4 +1,4 @@
-"""Command line: ``python -m antenna {demo,move,reproduce,bench,view,info} ...``."""
+"""Command line: ``python -m antenna {demo,move,recognize,reproduce,bench,view,info} ...``."""
 
 from __future__ import annotations
 
@@ -19,14 +19,31 @@ def main(argv: list[str] | None = None) -> int:
     move.add_argument("--out", default="out/move", help="output folder (default out/move)")
     move.add_argument("--plant", choices=["finite_element", "modal"], default="finite_element")
 
-    from antenna.reproduce import REPRODUCTIONS, write_json
+    recognize = sub.add_parser(
+        "recognize", help="explore one object by touch and say what it is, where, and how it is turned"
+    )
+    what = recognize.add_mutually_exclusive_group(required=True)
+    what.add_argument(
+        "--object",
+        choices=["plane", "sphere", "cylinder", "box", "slotted_cylinder"],
+        help="a random pose of a library class",
+    )
+    what.add_argument("--config", help="a configuration file whose single [[objects]] entry to recognise")
+    recognize.add_argument("--seed", type=int, default=0, help="the pose's and the sensor noise's seed")
+    recognize.add_argument("--strategy", choices=["active", "uniform"], default="active")
+    recognize.add_argument("--json", dest="json_path", help="write what was found and the truth as JSON")
+    recognize.add_argument("--out", default="out/recognize", help="folder for the figure")
+
+    from antenna.reproduce import DEFAULT_TRIALS, REPRODUCTIONS, write_json
 
     rep = sub.add_parser("reproduce", help="reproduce a figure or table of the paper")
     rep.add_argument("name", choices=sorted(REPRODUCTIONS))
     rep.add_argument("--json", dest="json_path", help="write the paper's values and ours as JSON")
     rep.add_argument("--out", default="out/reproduce", help="folder for the figure")
     rep.add_argument("--seed", type=int, default=0, help="sensor noise seed (the first, with --trials)")
-    rep.add_argument("--trials", type=int, default=10, help="trials per case, where the reproduction has trials")
+    rep.add_argument(
+        "--trials", type=int, default=None, help="trials per case, where the reproduction has trials (default 10)"
+    )
 
     bench = sub.add_parser("bench", help="run a benchmark against its baseline")
     bench.add_argument("name", choices=["twin", "control", "estimation", "exploration", "runtime", "ipc"])
@@ -55,8 +72,13 @@ def main(argv: list[str] | None = None) -> int:
         from antenna import move as move_module
 
         move_module.main(args.out, args.plant)
+    elif args.command == "recognize":
+        from antenna import recognition
+
+        return recognition.main(args.object, args.config, args.seed, args.strategy, args.json_path, Path(args.out))
     elif args.command == "reproduce":
-        result = REPRODUCTIONS[args.name](out=Path(args.out), seed=args.seed, trials=args.trials)
+        trials = args.trials if args.trials is not None else DEFAULT_TRIALS.get(args.name, 10)
+        result = REPRODUCTIONS[args.name](out=Path(args.out), seed=args.seed, trials=trials)
         if args.json_path:
             write_json(result, args.json_path)
             print(f"wrote {args.json_path}")

@@ -5,6 +5,8 @@ The engine's exploration task runs on the twin at 1 kHz, taps the object every 1
 and the demo writes a folder with the report: ``report.md`` (a table like Table 8 and what each
 run found), ``report.json`` (the same figures), ``fig15.png`` (the tip's trajectories and the
 contacted points over the true profile) and ``taps.csv`` (every tap, estimated and true).
+Then the recogniser (``antenna.recognition``) explores the same object on its own, on the
+laboratory profile, and the report gains the shape it recognised beside the truth.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from typing import Any
 import numpy as np
 
 import antenna
-from antenna import exploration
+from antenna import exploration, recognition
 from antenna.reproduce import exploration_tables
 
 STEP = "10mm"
@@ -56,6 +58,24 @@ def report_markdown(trials: dict[str, exploration.Trial], summary: dict[str, Any
             f"slot {'found' if t.slot_found else 'not found'}"
             + (f"; stopped: {t.stop_reason}" if t.stop_reason else "")
         )
+    r = summary.get("recognition")
+    if r:
+        lines += [
+            "",
+            "## Recognised by touch",
+            "",
+            f"The recogniser (laboratory profile, active) explored the same object on its own: it found a "
+            f"**{r['class']}** (truth: {r['truth_class']}) after {r['taps']} taps in {r['approaches']} approaches "
+            f"({r['sim_s']:.0f} s simulated, {'converged' if r['converged'] else 'not converged'}).",
+            "",
+            "| quantity | found | truth |",
+            "|---|---|---|",
+        ]
+        for key, scale, unit in [("radius_m", 1e3, "mm"), ("slot_width_m", 1e3, "mm"), ("slot_depth_m", 1e3, "mm")]:
+            f, t = r["parameters"].get(key, float("nan")), r["truth_parameters"].get(key, float("nan"))
+            lines.append(f"| {key[:-2]} ({unit}) | {scale * f:.1f} | {scale * t:.1f} |")
+        lines.append("")
+        lines.append("Errors: " + ", ".join(f"{k} {v:.2f}" for k, v in r["errors"].items()))
     return "\n".join(lines) + "\n"
 
 
@@ -79,6 +99,14 @@ def main(out: str | Path = "out/demo", seed: int = 0) -> dict[str, Any]:
             "simulated_s": t.simulated_s,
             "wall_s": wall,
         }
+    print("  recognising it ...", end="", flush=True, file=sys.stderr)
+    t0 = time.perf_counter()
+    shape = exploration.slotted_cylinder(exploration.ground_height_m(), exploration.trial_shift_m(seed))
+    recognised = recognition.recognize(shape, recognition.truth_of(shape), "active", seed)
+    print(f" {recognised.cls} after {recognised.taps} taps ({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
+    summary["recognition"] = {
+        k: v for k, v in recognised.to_json().items() if k not in ("tapped_points_m", "incidence_deg", "eq18_error_m")
+    }
     summary["wall_s"] = time.perf_counter() - start
     summary["paper"] = {m: exploration_tables.paper_entry(STEP, m) for m in exploration.MODES}
     figure = exploration_tables.draw(STEP, trials, out / "fig15.png")

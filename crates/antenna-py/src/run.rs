@@ -6,6 +6,9 @@
 use antenna_core::config::Config as CoreConfig;
 use antenna_core::engine::Engine as CoreEngine;
 use antenna_core::exploration::{ContactedPoint, TapOutcome};
+use antenna_core::perception::planner::point_motion;
+use antenna_core::perception::recognizer::tested_quantities;
+use antenna_core::perception::{Fit, Recognizer, ShapeClass};
 use antenna_hw::protocol::state::{AntennaState, FieldType, STATE_FIELDS};
 use antenna_hw::runtime::{RunReport, SafetyFault};
 use antenna_hw::session::Outcome;
@@ -213,6 +216,13 @@ fn tap_dict<'py>(
         }
         None => d.set_item("located", py.None())?,
     }
+    // The beam's motion at the detection, in the world (unit): the approach's joint direction
+    // through the planner's kinematics.
+    let motion = point_motion(t.motor_angles_rad, t.approach.direction());
+    let motion = motion.try_normalize(1e-12).unwrap_or(motion);
+    d.set_item("motion_direction", vec![motion.x, motion.y, motion.z])?;
+    d.set_item("approach_start_rad", t.approach.start.to_vec())?;
+    d.set_item("approach_end_rad", t.approach.end.to_vec())?;
     match truth.and_then(|r| r.contact_before(t.detection_tick)) {
         Some(c) => {
             let td = PyDict::new(py);
@@ -256,14 +266,109 @@ fn report_dict<'py>(
             d.set_item("missed", task.missed().to_vec())?;
             d.set_item("stop_reason", task.stop_reason().map(|r| r.name()))?;
             d.set_item("sweep_direction", task.sweep_direction())?;
+            match task.recognizer() {
+                Some(r) => d.set_item("recognition", recognition_dict(py, r)?)?,
+                None => d.set_item("recognition", py.None())?,
+            }
         }
         None => {
+            d.set_item("recognition", py.None())?;
             d.set_item("missed", Vec::<usize>::new())?;
             d.set_item("stop_reason", py.None())?;
             d.set_item("sweep_direction", py.None())?;
         }
     }
     d.set_item("phase_names", phase_names())?;
+    Ok(d)
+}
+
+fn description_dict<'py>(py: Python<'py>, f: &Fit) -> PyResult<Bound<'py, PyDict>> {
+    let x = f.describe();
+    let d = PyDict::new(py);
+    d.set_item("class", x.class.name())?;
+    d.set_item("point_m", x.point_m.to_vec())?;
+    d.set_item("direction", x.direction.to_vec())?;
+    d.set_item("direction_std_rad", x.direction_std_rad)?;
+    d.set_item("radius_m", x.radius_m)?;
+    d.set_item("radius_std_m", x.radius_std_m)?;
+    d.set_item("half_widths_m", x.half_widths_m.to_vec())?;
+    d.set_item("half_widths_std_m", x.half_widths_std_m.to_vec())?;
+    d.set_item("width_axis", x.width_axis.to_vec())?;
+    d.set_item("slot_center_m", x.slot_center_m.to_vec())?;
+    d.set_item("slot_center_std_m", x.slot_center_std_m)?;
+    d.set_item("slot_width_m", x.slot_width_m)?;
+    d.set_item("slot_width_std_m", x.slot_width_std_m)?;
+    d.set_item("slot_depth_m", x.slot_depth_m)?;
+    d.set_item("cost", f.cost)?;
+    d.set_item("bic", f.bic())?;
+    Ok(d)
+}
+
+/// What the recogniser concluded, every class's fit, and the approaches it made.
+fn recognition_dict<'py>(py: Python<'py>, r: &Recognizer) -> PyResult<Bound<'py, PyDict>> {
+    let rec = r.recognition();
+    let d = PyDict::new(py);
+    d.set_item("class", rec.class.name())?;
+    d.set_item("converged", rec.converged)?;
+    d.set_item("taps", rec.taps)?;
+    d.set_item("approaches", rec.approaches)?;
+    let weights = PyDict::new(py);
+    let fits = PyDict::new(py);
+    for (i, c) in ShapeClass::ALL.iter().enumerate() {
+        weights.set_item(c.name(), rec.weights[i])?;
+        match &r.fits()[i] {
+            Some(f) => fits.set_item(c.name(), description_dict(py, f)?)?,
+            None => fits.set_item(c.name(), py.None())?,
+        }
+    }
+    d.set_item("weights", weights)?;
+    d.set_item("fits", fits)?;
+    match &rec.fit {
+        Some(f) => {
+            d.set_item("shape", description_dict(py, f)?)?;
+            // The standard deviations the stopping rule tests, by quantity.
+            let tested = PyDict::new(py);
+            let quantities = tested_quantities(rec.class, r.config());
+            for (q, s) in quantities.iter().zip(r.tested_stds(rec.class, f)) {
+                if let Some(q) = q {
+                    tested.set_item(q.name, s)?;
+                }
+            }
+            d.set_item("tested_std", tested)?;
+        }
+        None => {
+            d.set_item("shape", py.None())?;
+            d.set_item("tested_std", py.None())?;
+        }
+    }
+    let records = PyList::empty(py);
+    for rec in r.records() {
+        let a = PyDict::new(py);
+        a.set_item("start_rad", rec.approach.start.to_vec())?;
+        a.set_item("end_rad", rec.approach.end.to_vec())?;
+        match rec.tap {
+            Some(t) => {
+                a.set_item("touched", true)?;
+                a.set_item("direction", t.direction.to_vec())?;
+                a.set_item("origin_m", t.origin_m.to_vec())?;
+                a.set_item("arc_m", t.arc_m)?;
+                a.set_item("arc_std_m", t.arc_std_m)?;
+            }
+            None => a.set_item("touched", false)?,
+        }
+        match rec.normal {
+            Some(n) => {
+                a.set_item("normal", n.normal.to_vec())?;
+                a.set_item("normal_std_rad", n.std_rad)?;
+            }
+            None => {
+                a.set_item("normal", py.None())?;
+                a.set_item("normal_std_rad", py.None())?;
+            }
+        }
+        records.append(a)?;
+    }
+    d.set_item("approaches_made", records)?;
     Ok(d)
 }
 

@@ -20,6 +20,7 @@ from antenna.reproduce import (
     fig7,
     friction_contact,
     observer,
+    recognition,
     table3,
     table4,
 )
@@ -38,7 +39,11 @@ REPRODUCTIONS: dict[str, Callable[..., dict[str, Any]]] = {
     "table8": exploration_tables.table8,
     "observer": observer.reproduce,
     "friction_contact": friction_contact.reproduce,
+    "recognition": recognition.reproduce,
 }
+
+#: Trials per case where a reproduction's own default differs from the command's (10).
+DEFAULT_TRIALS: dict[str, int] = {"recognition": recognition.DEFAULT_POSES}
 
 
 def write_json(result: dict[str, Any], path: str | Path) -> None:
