@@ -303,3 +303,27 @@ def test_the_local_surface_normal_of_each_tap_is_within_its_stated_uncertainty()
     assert len(errors) >= 10
     assert np.degrees(np.median(errors)) < 1.0, np.degrees(errors)
     assert np.mean(np.asarray(errors) <= 3.0 * np.asarray(sigmas)) >= 0.9, (np.degrees(errors), np.degrees(sigmas))
+
+
+def test_the_command_reports_an_unwritable_output_without_a_traceback(tmp_path: Path) -> None:
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "antenna",
+            "recognize",
+            "--object",
+            "plane",
+            "--seed",
+            "3",
+            "--json",
+            "/proc/forbidden/r.json",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=300,
+    )
+    assert done.returncode == 2 and "cannot write" in done.stdout and "Traceback" not in done.stderr, done.stderr

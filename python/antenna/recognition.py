@@ -441,11 +441,15 @@ def main(
     print("  " + _describe("truth", result.truth_parameters))
     print("  errors: " + ", ".join(f"{k} {v:.2f}" for k, v in result.errors.items()))
     points = [list(p) for p in result.tapped_points_m]
-    figure = draw(result, points, Path(out) / f"recognize-{truth.kind}-{seed}.png")
-    print(f"wrote {figure}")
-    if json_path:
-        from antenna.reproduce import write_json
+    try:
+        figure = draw(result, points, Path(out) / f"recognize-{truth.kind}-{seed}.png")
+        print(f"wrote {figure}")
+        if json_path:
+            from antenna.reproduce import write_json
 
-        write_json(result.to_json(), json_path)
-        print(f"wrote {json_path}")
+            write_json(result.to_json(), json_path)
+            print(f"wrote {json_path}")
+    except OSError as e:
+        print(f"recognize: cannot write the results: {e}")
+        return 2
     return 0
