@@ -37,6 +37,13 @@ def _closest_to_axis(m: dict[str, Any], truth: rec.Truth) -> tuple[Any, float]:
     return o + t * b, t
 
 
+def _recognize(*args: str) -> subprocess.CompletedProcess[str]:
+    """``python -m antenna recognize ARGS`` in a child process, its output captured."""
+    return subprocess.run(
+        [sys.executable, "-m", "antenna", "recognize", *args], capture_output=True, text=True, check=False, timeout=300
+    )
+
+
 def _runs(poses: dict[str, Any], kind: str, strategy: str = "active") -> list[dict[str, Any]]:
     runs: list[dict[str, Any]] = poses["runs"][f"{kind}/{strategy}"]
     return runs
@@ -194,26 +201,7 @@ def test_a_workspace_beyond_the_motors_is_refused_only_where_the_task_recognises
 
 def test_the_command_recognises_an_object_and_writes_what_it_found_beside_the_truth(tmp_path: Path) -> None:
     out = tmp_path / "r.json"
-    done = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "antenna",
-            "recognize",
-            "--object",
-            "plane",
-            "--seed",
-            "3",
-            "--json",
-            str(out),
-            "--out",
-            str(tmp_path),
-        ],
-        capture_output=True,
-        text=True,
-        check=False,
-        timeout=300,
-    )
+    done = _recognize("--object", "plane", "--seed", "3", "--json", str(out), "--out", str(tmp_path))
     assert done.returncode == 0, done.stderr
     d = json.loads(out.read_text())
     for key in ("class", "truth_class", "parameters", "truth_parameters", "errors", "taps", "sim_s"):
@@ -231,24 +219,7 @@ def test_the_command_reads_the_single_object_of_a_configuration_file(tmp_path: P
         f"base_m = {obj['base_m']}\naxis = {obj['axis']}\nradius_m = {obj['radius_m']}\nlength_m = {obj['length_m']}\n"
     )
     out = tmp_path / "r.json"
-    done = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "antenna",
-            "recognize",
-            "--config",
-            str(path),
-            "--json",
-            str(out),
-            "--out",
-            str(tmp_path),
-        ],
-        capture_output=True,
-        text=True,
-        check=False,
-        timeout=300,
-    )
+    done = _recognize("--config", str(path), "--json", str(out), "--out", str(tmp_path))
     assert done.returncode == 0, done.stderr
     d = json.loads(out.read_text())
     assert d["truth_class"] == "cylinder" and d["class"] == "cylinder", d["weights"]
@@ -270,13 +241,7 @@ def test_the_command_refuses_a_file_without_a_single_valid_object_without_a_trac
 ) -> None:
     path = tmp_path / "bad.toml"
     path.write_text(text)
-    done = subprocess.run(
-        [sys.executable, "-m", "antenna", "recognize", "--config", str(path), "--out", str(tmp_path)],
-        capture_output=True,
-        text=True,
-        check=False,
-        timeout=120,
-    )
+    done = _recognize("--config", str(path), "--out", str(tmp_path))
     assert done.returncode == 2 and message in done.stdout and "Traceback" not in done.stderr, (
         done.stdout,
         done.stderr,
@@ -306,24 +271,5 @@ def test_the_local_surface_normal_of_each_tap_is_within_its_stated_uncertainty()
 
 
 def test_the_command_reports_an_unwritable_output_without_a_traceback(tmp_path: Path) -> None:
-    done = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "antenna",
-            "recognize",
-            "--object",
-            "plane",
-            "--seed",
-            "3",
-            "--json",
-            "/proc/forbidden/r.json",
-            "--out",
-            str(tmp_path),
-        ],
-        capture_output=True,
-        text=True,
-        check=False,
-        timeout=300,
-    )
+    done = _recognize("--object", "plane", "--seed", "3", "--json", "/proc/forbidden/r.json", "--out", str(tmp_path))
     assert done.returncode == 2 and "cannot write" in done.stdout and "Traceback" not in done.stderr, done.stderr
