@@ -3,6 +3,7 @@
 
 use antenna_core::Config;
 use antenna_core::perception::planner::beam_direction;
+use antenna_core::perception::recognizer::transit;
 use antenna_core::perception::shapes::{MAX_PARAMETERS, frame_with_z};
 use antenna_core::perception::{Approach, Recognizer, Shape, ShapeClass, TapGeometry};
 use nalgebra::{Matrix3, Vector3};
@@ -49,6 +50,17 @@ fn touch(truth: &Shape, a: &Approach) -> Option<([f64; 2], f64)> {
 }
 
 fn explore(truth: &Shape, config: &Config, seed: u64) -> (Recognizer, usize) {
+    explore_losing(truth, config, seed, |_| false)
+}
+
+/// [`explore`], the taps whose contact point `lost` holds reported as misses (a press that
+/// slid off the object).
+fn explore_losing(
+    truth: &Shape,
+    config: &Config,
+    seed: u64,
+    lost: impl Fn(&Vector3<f64>) -> bool,
+) -> (Recognizer, usize) {
     let mut noise = Noise(seed);
     let mut r = Recognizer::new(config).unwrap();
     let lateral = config.recognition.lateral_std_m;
@@ -57,7 +69,8 @@ fn explore(truth: &Shape, config: &Config, seed: u64) -> (Recognizer, usize) {
     while let Some(a) = r.next_approach() {
         approaches += 1;
         assert!(approaches < 200, "the recogniser does not stop");
-        let tap = touch(truth, &a).map(|(pose, arc)| {
+        let contact = touch(truth, &a).filter(|(pose, arc)| !lost(&(*arc * beam_direction(*pose))));
+        let tap = contact.map(|(pose, arc)| {
             // Noise across the beam (a tilt of the direction) and along it.
             let b = beam_direction(pose);
             let across = b.cross(&Vector3::z()).normalize();
@@ -149,4 +162,52 @@ fn a_sphere_and_a_plane_are_told_from_the_other_classes() {
             truth.class, rec.weights
         );
     }
+}
+
+/// Whether a straight beam anywhere on the way between two approaches' starts (the legs the
+/// task moves along) or at the next start enters `truth`.
+fn way_enters(truth: &Shape, from: [f64; 2], to: [f64; 2], r: &Recognizer) -> bool {
+    let legs = transit(
+        from,
+        to,
+        r.anchor_azimuth_rad(),
+        r.config().transit_attitude_rad,
+    );
+    legs.iter().flatten().any(|leg| {
+        (0..=50).any(|k| {
+            let pose = leg.at(k as f64 / 50.0);
+            truth.segment_contact(&beam_direction(pose), LENGTH_M).0 < BEAM_RADIUS_M
+        })
+    })
+}
+
+#[test]
+fn a_sphere_that_loses_low_presses_is_recognised_without_resweeping_misses_or_crossing_it() {
+    let config = Config::default();
+    // Off to one side at the beam's height: the grid's lowest levels pass below it.
+    let truth = shape(
+        ShapeClass::Sphere,
+        Matrix3::identity(),
+        Vector3::zeros(),
+        &[0.6, -0.17, 0.0, 0.064],
+    );
+    // Presses below its equator slide off, as on the twin: those approaches read as misses.
+    let centre_z = truth.parameters[2];
+    let (r, _) = explore_losing(&truth, &config, 3, |p| p.z < centre_z - 0.02);
+    let records = r.records();
+    let misses: Vec<_> = records.iter().filter(|x| x.tap.is_none()).collect();
+    for (i, a) in misses.iter().enumerate() {
+        for b in &misses[i + 1..] {
+            assert_ne!(a.approach, b.approach, "a missed sweep made again");
+        }
+    }
+    for pair in records.windows(2) {
+        assert!(
+            !way_enters(&truth, pair[0].approach.start, pair[1].approach.start, &r),
+            "the way from {:?} to {:?} enters the sphere",
+            pair[0].approach,
+            pair[1].approach
+        );
+    }
+    assert_eq!(r.recognition().class, ShapeClass::Sphere);
 }

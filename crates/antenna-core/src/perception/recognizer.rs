@@ -156,6 +156,10 @@ pub struct Recognizer {
     candidates: Vec<(Approach, bool)>,
     scores: Vec<f64>,
     used: Vec<(usize, i8)>,
+    /// Cells whose approach missed: a miss has no noise to average, so it is not repeated.
+    missed: Vec<(usize, i8)>,
+    /// The cell of the approach being made.
+    pending_key: Option<(usize, i8)>,
     candidate_keys: Vec<(usize, i8)>,
     next: Option<Approach>,
     search_index: usize,
@@ -193,6 +197,8 @@ impl Recognizer {
             candidates: Vec::with_capacity(MAX_CANDIDATES),
             scores: Vec::with_capacity(MAX_CANDIDATES),
             used: Vec::with_capacity(MAX_APPROACHES_PER_TAP * MAX_TAPS),
+            missed: Vec::with_capacity(MAX_APPROACHES_PER_TAP * MAX_TAPS),
+            pending_key: None,
             candidate_keys: Vec::with_capacity(MAX_CANDIDATES),
             next: None,
             search_index: 0,
@@ -370,6 +376,12 @@ impl Recognizer {
             if self.free.len() < self.free.capacity() && (k == 0 || reach > 0.0) {
                 self.free.push(beam_direction(approach.at(s)).into());
             }
+        }
+        if let Some(key) = self.pending_key.take()
+            && tap.is_none()
+            && self.missed.len() < self.missed.capacity()
+        {
+            self.missed.push(key);
         }
         self.next = None;
         match tap {
@@ -708,7 +720,7 @@ impl Recognizer {
             for &side in sides {
                 // Early, every tap a new cell: the fits cannot yet say which is worth repeating.
                 let repeats = if early { 1 } else { REPEATS };
-                if self.used.iter().filter(|&&u| u == (j, side)).count() >= repeats {
+                if self.is_spent((j, side), repeats) {
                     continue;
                 }
                 let offset = band * (2.0 * j as f64 / (levels - 1) as f64 - 1.0);
@@ -741,7 +753,7 @@ impl Recognizer {
                 let (_, el) = crate::frames::spherical_angles(&(axis_point + along * a));
                 for &side in sides {
                     let key = (SLOT_EDGE_KEY + e, side);
-                    if self.used.iter().filter(|&&u| u == key).count() >= REPEATS {
+                    if self.is_spent(key, REPEATS) {
                         continue;
                     }
                     if let Some(c) = self.candidate(family, side, el - self.anchor[1], true)
@@ -753,6 +765,11 @@ impl Recognizer {
                 }
             }
         }
+    }
+
+    /// Whether a cell was tapped `repeats` times or missed.
+    fn is_spent(&self, key: (usize, i8), repeats: usize) -> bool {
+        self.missed.contains(&key) || self.used.iter().filter(|&&u| u == key).count() >= repeats
     }
 
     /// The grid's approach at `offset` from the anchor on `side`, expected to touch where the
@@ -789,8 +806,12 @@ impl Recognizer {
             return None;
         }
         // Only a firm fit shortens a sweep: one from a few taps can put the surface anywhere,
-        // and a sweep started past where the surface really is starts in it.
-        let Some(best) = self.best_fit().filter(|_| planned) else {
+        // and a sweep started past where the surface really is starts in it. A side not yet
+        // touched is swept whole first: a fit of the other side's taps says little about it.
+        let Some(best) = self
+            .best_fit()
+            .filter(|_| planned && self.touched_from(family, side))
+        else {
             return Some(sweep);
         };
         match predict(&best.shape, &sweep, self.length_m) {
@@ -832,6 +853,15 @@ impl Recognizer {
             }
             _ => Some(sweep),
         }
+    }
+
+    /// Whether an approach of `family` from `side` has touched the object.
+    fn touched_from(&self, family: Family, side: i8) -> bool {
+        family == Family::Down
+            || self
+                .records
+                .iter()
+                .any(|r| r.tap.is_some() && r.approach.direction()[0] * f64::from(side) > 0.0)
     }
 
     /// A candidate's score (see the module's docs); minus infinity when it is unsafe.
@@ -913,10 +943,11 @@ impl Recognizer {
     }
 
     /// Whether the way from the last approach's start to `a`'s start keeps clear of the
-    /// blocking classes' objects. Crossing over the object at the transit attitude is checked
-    /// against a plane only: the other primitives are infinite along their axis, and the
-    /// transit attitude is the workspace's clearance over the objects it explores (a
-    /// configured assumption, as a robot's safe height is).
+    /// blocking classes' objects. A crossing's poses above the grid's band are checked against
+    /// the bounded primitives (plane, sphere) only: the others are infinite along their axis,
+    /// and the transit attitude is the workspace's clearance over the objects it explores (a
+    /// configured assumption, as a robot's safe height is). Within the band (the way down to
+    /// the new start) every blocking class is checked: a sphere's far side is met there.
     fn way_is_free(&self, a: &Approach) -> bool {
         let from = self.records.last().map_or(a.start, |r| r.approach.start);
         let legs = transit(
@@ -940,8 +971,11 @@ impl Recognizer {
                 } else {
                     0.0
                 };
+                let in_band = self.family == Some(Family::Across)
+                    && pose[1] <= self.anchor[1] + self.config.attitude_band_rad + BAND_MARGIN_RAD;
                 for (w, f) in self.plausible() {
-                    let checked = !crossing || f.shape.class == ShapeClass::Plane;
+                    let bounded = matches!(f.shape.class, ShapeClass::Plane | ShapeClass::Sphere);
+                    let checked = !crossing || bounded || in_band;
                     if w >= BLOCKING_WEIGHT
                         && checked
                         && f.shape.segment_contact(&b, self.length_m).0 < margin
@@ -971,6 +1005,7 @@ impl Recognizer {
                 .map(|p| p.0),
         };
         self.next = pick.map(|i| self.candidates[i].0);
+        self.pending_key = pick.map(|i| self.candidate_keys[i]);
         if let Some(i) = pick
             && self.used.len() < self.used.capacity()
         {
