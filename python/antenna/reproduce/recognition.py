@@ -33,16 +33,23 @@ def _worst(values: list[float]) -> float | None:
     return float(np.max(finite)) if finite else None
 
 
+def _taps_to_tolerance(r: rec.Recognition, cap: int) -> float:
+    """The taps a run took to reach the tolerances; one that stopped short of them (at the cap,
+    or earlier at a safety stop) counts the cap, a lower bound of what it would need."""
+    return float(r.taps if r.converged else max(r.taps, cap))
+
+
 def summary(active: list[rec.Recognition], uniform: list[rec.Recognition]) -> dict[str, Any]:
     """One class's figures from its active runs and the uniform runs of its first poses."""
+    cap = int(rec.recognition_config().to_dict()["recognition"]["max_taps"])
     right = [r for r in active if r.correct]
     out: dict[str, Any] = {
         "accuracy": len(right) / len(active) if active else None,
         "runs": len(active),
         "within_tolerance": sum(r.correct and r.within_tolerance() for r in active),
         "converged": sum(r.converged for r in active),
-        "taps_active": _mean([float(r.taps) for r in active[: len(uniform)]]),
-        "taps_uniform": _mean([float(r.taps) for r in uniform]),
+        "taps_active": _mean([_taps_to_tolerance(r, cap) for r in active[: len(uniform)]]),
+        "taps_uniform": _mean([_taps_to_tolerance(r, cap) for r in uniform]),
         "taps_active_all": _mean([float(r.taps) for r in active]),
         "uniform_within_tolerance": sum(r.correct and r.within_tolerance() for r in uniform),
         "incidence_active_deg": _mean([float(np.mean(r.incidence_deg)) for r in active if r.incidence_deg]),
