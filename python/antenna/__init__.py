@@ -1,13 +1,17 @@
 """A 2-DOF robotic sensing antenna: the Rust engine, from Python.
 
 Everything numerical runs in the compiled engine (``antenna._engine``); this package adds
-experiments, the paper's reproductions, plots and the command line.
+experiments, the paper's reproductions, plots and the command line. Importing it needs numpy
+only: reading logs (:func:`read_log`) needs the ``analysis`` extra, figures the ``plots`` extra,
+and each is imported when first used.
 
 >>> import antenna
 >>> twin = antenna.Twin(antenna.Config())
 >>> twin.natural_frequencies()[:3]  # doctest: +SKIP
 array([ 16.4...,  103.2...,  289.1...])
 """
+
+from typing import TYPE_CHECKING, Any
 
 from antenna import objects
 from antenna._engine import (
@@ -48,11 +52,31 @@ from antenna._engine import (
     world_to_rotated,
     zoh,
 )
-from antenna.logs import Log, read_log
+from antenna._extras import MissingExtra
+from antenna.recording import Recording
+
+if TYPE_CHECKING:
+    from antenna.logs import Log, read_log
+
+# Imported on first use: the log reader needs mcap and zstandard (the ``analysis`` extra).
+_LAZY = {"Log": "antenna.logs", "read_log": "antenna.logs"}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'antenna' has no attribute {name!r}")
+
 
 __all__ = [
     "Log",
     "read_log",
+    "MissingExtra",
+    "Recording",
     "describe_log",
     "recover_log",
     "replay_log",

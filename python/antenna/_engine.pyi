@@ -13,6 +13,8 @@ import numpy as np
 import numpy.typing as npt
 from typing_extensions import Self
 
+from antenna.recording import Recording
+
 __all__ = [
     "layouts",
     "state_dtype",
@@ -268,7 +270,7 @@ class Config:
         """
     def __eq__(self, other: object, /) -> bool: ...
 
-_Recording = dict[str, npt.NDArray[Any]]
+_Recording = Recording
 
 @final
 class Twin:
@@ -600,7 +602,7 @@ class Run:
     def states(self) -> npt.NDArray[Any]:
         """Every tick's ``AntennaState``, a structured array (``antenna.logs.state_dtype()``)."""
     @property
-    def truth(self) -> dict[str, npt.NDArray[Any]]:
+    def truth(self) -> Recording:
         """The twin's truth at each state's tick, and the world positions of the points."""
     @property
     def taps(self) -> list[dict[str, Any]]:
@@ -616,6 +618,15 @@ class Run:
     def log(self) -> dict[str, Any] | None:
         """The written log's summary; ``{"error": why}`` when writing it failed (the run then
         raises a ``StorageError`` whose ``run`` is this one); None without a log."""
+    def to_pandas(self) -> Any:
+        """The states as a pandas ``DataFrame`` indexed by ``time_s`` (array fields become
+        columns ``NAME_0``, ...; needs the ``analysis`` extra).
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per tick.
+        """
     def __len__(self) -> int: ...
 
 def state_dtype() -> np.dtype[Any]:

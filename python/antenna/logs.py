@@ -31,7 +31,15 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from mcap.records import Channel, Message, Metadata, Schema
+
+from antenna._extras import MissingExtra, require
+
+try:
+    # The official reader's records; zstandard decompresses the chunks (in _mcap_walk).
+    import zstandard  # noqa: F401
+    from mcap.records import Channel, Message, Metadata, Schema
+except ModuleNotFoundError as _missing:
+    raise MissingExtra("analysis", _missing.name or "mcap", "reading and writing logs in Python") from _missing
 
 from antenna import _engine
 from antenna import _mcap_walk as _walk
@@ -84,7 +92,7 @@ def state_message_definition() -> str:
     return "\n".join(lines) + "\n"
 
 
-@dataclass
+@dataclass(repr=False)
 class Log(Mapping[str, dict[str, npt.NDArray[Any]]]):
     """A log read back: each channel (by topic) as a dict of numpy arrays.
 
@@ -122,21 +130,69 @@ class Log(Mapping[str, dict[str, npt.NDArray[Any]]]):
         """The run's configuration, from the log's metadata."""
         return Config.from_toml(self.metadata["antenna"]["config_toml"])
 
+    def to_pandas(self, topic: str = STATE_TOPIC) -> Any:
+        """A channel as a pandas DataFrame indexed by its time.
+
+        Parameters
+        ----------
+        topic
+            The channel (default the states, ``/antenna/state``).
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per message, indexed by ``time_s`` where the channel has it (the states,
+            the events, the twin's recordings), else by ``log_time_ns``; array fields become
+            columns (``NAME_0``, ``NAME_1``, ...; a position's ``NAME_x``, ``_y``, ``_z``).
+
+        Raises
+        ------
+        KeyError
+            When the log has no channel ``topic``.
+        antenna.MissingExtra
+            When pandas is not installed.
+        """
+        from antenna.recording import columns_of
+
+        pd = require("pandas", extra="analysis", feature="Log.to_pandas")
+        channel = self.channels[topic]
+        rows = len(channel["log_time_ns"])
+        columns: dict[str, Any] = columns_of(channel, rows)
+        for name, values in channel.items():
+            if values.dtype == object and len(values) == rows:
+                columns[name] = values  # the events' texts and values, the raw payloads
+        key = "time_s" if "time_s" in columns else "log_time_ns"
+        index = columns.pop(key)
+        return pd.DataFrame(columns, index=pd.Index(index, name=key))
+
     def frame(self, topic: str = STATE_TOPIC) -> Any:
-        """The channel as a pandas DataFrame (array fields become columns NAME_0, NAME_1, ...).
-        Needs pandas."""
-        try:
-            import pandas as pd  # type: ignore[import-untyped]
-        except ImportError as e:
-            raise ImportError("Log.frame needs pandas: pip install pandas") from e
-        columns: dict[str, Any] = {}
-        for name, values in self.channels[topic].items():
-            if values.ndim == 2:
-                for k in range(values.shape[1]):
-                    columns[f"{name}_{k}"] = values[:, k]
-            else:
-                columns[name] = values
-        return pd.DataFrame(columns)
+        """The same as :meth:`to_pandas` (its earlier name)."""
+        return self.to_pandas(topic)
+
+    def __repr__(self) -> str:
+        parts = [f"{topic}: {len(c.get('log_time_ns', ()))}" for topic, c in self.channels.items()]
+        states = self._raw_states
+        span = ""
+        if len(states):
+            span = f", {float(states['time_s'][0]):.3f}-{float(states['time_s'][-1]):.3f} s"
+        problems = ""
+        if self.damaged:
+            problems += f", {len(self.damaged)} damaged records skipped"
+        if self.truncated:
+            problems += ", cut short"
+        return f"Log({', '.join(parts)}{span}; {self.whole_chunks} whole chunks{problems})"
+
+    def _repr_html_(self) -> str:
+        import html
+
+        rows = "".join(
+            f"<tr><td><code>{html.escape(topic)}</code></td><td>{len(c.get('log_time_ns', ()))}</td>"
+            f"<td>{html.escape(self.schemas.get(topic, ('', ''))[0])}</td></tr>"
+            for topic, c in self.channels.items()
+        )
+        return f"<p><b>Log</b>: {html.escape(repr(self))}</p><table><tr><th>channel</th><th>messages</th>" + (
+            f"<th>schema</th></tr>{rows}</table>"
+        )
 
 
 def _decode_states(payloads: list[bytes], path: str) -> npt.NDArray[Any]:

@@ -226,6 +226,15 @@ impl Controller {
         self.inner.tick_s()
     }
 
+    fn __repr__(&self) -> String {
+        format!(
+            "Controller(mode={:?}, fault={:?}, tick_s={})",
+            self.mode(),
+            self.fault(),
+            self.tick_s()
+        )
+    }
+
     /// Rest at the motor angles `theta` (rad), faults cleared.
     fn start_at(&mut self, theta: Array1<'_, f64>) -> PyResult<()> {
         self.inner.start_at(pair(theta, "theta")?);

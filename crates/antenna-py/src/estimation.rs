@@ -62,6 +62,17 @@ impl BeamPositionEstimator {
         self.inner.gravity_coefficient()
     }
 
+    fn __repr__(&self) -> String {
+        let model = match self.inner.model() {
+            DeflectionModel::FirstMode => "first_mode",
+            DeflectionModel::LumpedTip => "lumped",
+        };
+        format!(
+            "BeamPositionEstimator(model={model:?}, gravity_coefficient={})",
+            self.inner.gravity_coefficient()
+        )
+    }
+
     /// c(x): deflection per N m of coupling torque at arc length x (m/(N m)).
     fn coefficient(&self, x: f64) -> f64 {
         self.inner.coefficient(x)
@@ -257,6 +268,11 @@ impl ContactDetector {
     #[getter]
     fn thresholds(&self) -> [f64; 4] {
         self.inner.settings().thresholds
+    }
+
+    fn __repr__(&self) -> String {
+        let [r, dr, s, ds] = self.thresholds();
+        format!("ContactDetector(thresholds: r={r} N m, dr={dr} N m/s, s={s} N m, ds={ds} N m/s)")
     }
 
     /// {"observer": (gain, sections), "filter": (gain, sections), "gravity_torque_nm",
@@ -536,6 +552,10 @@ impl BeamObserver {
         CoreObserver::new(&c)
             .map(|inner| Self { inner })
             .map_err(observer)
+    }
+
+    fn __repr__(&self) -> &'static str {
+        "BeamObserver(three Euler-Bernoulli modes per bending plane, steady-state Kalman gains)"
     }
 
     /// The steady-state Kalman gains, (2 planes, 6 states) per N m of innovation.

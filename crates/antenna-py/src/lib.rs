@@ -284,7 +284,15 @@ fn recording_to_dict<'py>(py: Python<'py>, rec: Recording) -> PyResult<Bound<'py
         "point_positions_m",
         rec.point_positions_m.into_pyarray(py).reshape([t, p, 3])?,
     )?;
-    Ok(out)
+    as_recording(out)
+}
+
+/// `signals` as an `antenna.recording.Recording`: a dict that prints its shapes and becomes a
+/// pandas table (the class is Python's: it is presentation, and pandas is an optional extra).
+pub(crate) fn as_recording(signals: Bound<'_, PyDict>) -> PyResult<Bound<'_, PyDict>> {
+    let py = signals.py();
+    let class = py.import("antenna.recording")?.getattr("Recording")?;
+    Ok(class.call1((signals,))?.cast_into::<PyDict>()?)
 }
 
 /// The recording as a dict, or the run's error carrying the recording of the ticks before it.
@@ -380,6 +388,18 @@ impl Twin {
         Config {
             inner: self.plant.config().clone(),
         }
+    }
+
+    fn __repr__(&self) -> String {
+        let c = self.plant.config();
+        format!(
+            "Twin(plant={:?}, elements={}, objects={}, tick={}, time_s={:.3})",
+            c.simulation.plant,
+            c.simulation.elements,
+            c.objects.len(),
+            self.plant.truth().tick,
+            self.plant.truth().time_s
+        )
     }
 
     /// The sensors as of now: encoder_rad, force_n, torque_nm (arrays), wrench_saturated.

@@ -113,6 +113,13 @@ impl Run {
     fn __len__(&self) -> usize {
         self.ticks
     }
+
+    /// The states as a pandas DataFrame indexed by `time_s` (array fields become columns).
+    fn to_pandas<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        py.import("antenna.recording")?
+            .getattr("states_frame")?
+            .call1((self.states.bind(py),))
+    }
     fn __repr__(&self, py: Python<'_>) -> String {
         let end = self
             .report
