@@ -8,18 +8,26 @@ follow); this module sets up the paper's experiments and measures them from the 
   control mode, with the residual vibration of the tip after it (Fig. 7's experiment);
 - :func:`free_decay_damping`: the closed-loop damping ratios of the first two modes, from the
   free decay after a blow at the tip (the beam's deflection plays the optotrack).
+
+And it hands the engine's controllers to the tools of the field: :func:`inner_loop` (the motor
+model and the discrete C1(z), C2(z) each inner loop runs) and :func:`outer_loop` (the discrete
+R(z) of the vibration-damping loop, fractional or integer-order), as
+:class:`TransferFunction` and :class:`SecondOrderSections` values that become
+``scipy.signal`` systems (``to_scipy``) or python-control ones (``to_control``).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 import antenna
-from antenna import identification
 from antenna._engine import joint_move
+from antenna._extras import require
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -126,6 +134,8 @@ def free_decay_damping(mode: str, plane: int = 0, config: antenna.Config | None 
     Mode 1 is read from the first 1.2 s (with complete control it is gone after that; a lightly
     damped one over the whole record), mode 2 from 0.3 s on (after the blow's highest modes
     have died out)."""
+    from antenna import identification  # scipy: the analysis extra
+
     seconds = 4.0
     x, tick = free_decay(mode, plane, config, seconds=seconds)
     w1, z1 = identification.damped_mode(x, tick, (6.0, 40.0), (0.05, 1.2))
@@ -134,3 +144,295 @@ def free_decay_damping(mode: str, plane: int = 0, config: antenna.Config | None 
         w1, z1 = identification.damped_mode(x, tick, (6.0, 40.0), (0.05, seconds - 0.2))
     w2, z2 = identification.damped_mode(x, tick, (60.0, 160.0), (0.3, seconds - 0.2))
     return {"omega1": w1, "zeta1": z1, "omega2": w2, "zeta2": z2}
+
+
+def _polynomial(coefficients: Sequence[float]) -> str:
+    return "[" + ", ".join(f"{c:.6g}" for c in coefficients) + "]"
+
+
+@dataclass(frozen=True)
+class TransferFunction:
+    """A rational transfer function ``num / den`` in s (``dt`` None) or in z (``dt`` seconds).
+
+    The coefficients are in descending powers, as ``scipy.signal`` and python-control take
+    them.
+    """
+
+    num: tuple[float, ...]
+    den: tuple[float, ...]
+    #: The sample time (s) of a discrete system; None for a continuous one.
+    dt: float | None = None
+    #: What the system is, for its printout.
+    name: str = ""
+
+    def frequency_response(self, omega_rad_s: npt.ArrayLike) -> npt.NDArray[np.complex128]:
+        """The response at the angular frequencies ``omega_rad_s``.
+
+        Parameters
+        ----------
+        omega_rad_s
+            Angular frequencies (rad/s).
+
+        Returns
+        -------
+        ndarray of complex
+            ``H(j omega)``, or ``H(exp(j omega dt))`` for a discrete system.
+        """
+        w = np.asarray(omega_rad_s, dtype=np.float64)
+        x = np.exp(1j * w * self.dt) if self.dt is not None else 1j * w
+        return np.asarray(np.polyval(self.num, x) / np.polyval(self.den, x), dtype=np.complex128)
+
+    def to_scipy(self) -> Any:
+        """The system as ``scipy.signal.TransferFunction`` (with ``dt`` when discrete).
+
+        Returns
+        -------
+        scipy.signal.TransferFunction
+            The same numerator and denominator.
+
+        Raises
+        ------
+        antenna.MissingExtra
+            When scipy is not installed (``pip install 'antenna[analysis]'``).
+        """
+        signal = require("scipy.signal", extra="analysis", feature="TransferFunction.to_scipy")
+        if self.dt is None:
+            return signal.TransferFunction(self.num, self.den)
+        return signal.TransferFunction(self.num, self.den, dt=self.dt)
+
+    def to_control(self) -> Any:
+        """The system as a python-control ``TransferFunction`` (``pip install control``).
+
+        Returns
+        -------
+        control.TransferFunction
+            The same numerator and denominator, with ``dt`` when discrete.
+
+        Raises
+        ------
+        antenna.MissingExtra
+            When python-control is not installed.
+        """
+        control = require("control", extra="analysis", feature="TransferFunction.to_control")
+        return control.tf(list(self.num), list(self.den), self.dt if self.dt is not None else 0)
+
+    def __repr__(self) -> str:
+        variable = "s" if self.dt is None else f"z, dt={self.dt:g} s"
+        label = f"{self.name}: " if self.name else ""
+        return f"TransferFunction({label}num={_polynomial(self.num)}, den={_polynomial(self.den)}; {variable})"
+
+
+@dataclass(frozen=True)
+class SecondOrderSections:
+    """A discrete filter as the engine runs it: ``gain`` times a cascade of biquads.
+
+    Each section is ``[b0, b1, b2, a1, a2]``: ``(b0 + b1 z^-1 + b2 z^-2) / (1 + a1 z^-1 + a2
+    z^-2)``. A high-order filter (the Oustaloup approximation of a fractional operator has ten
+    sections) is better kept in sections: multiplied out, its polynomials lose digits.
+    """
+
+    gain: float
+    sections: tuple[tuple[float, float, float, float, float], ...]
+    #: The sample time (s).
+    dt: float
+    name: str = ""
+
+    @property
+    def sos(self) -> npt.NDArray[np.float64]:
+        """The sections in ``scipy.signal``'s layout (n, 6), the gain in the first.
+
+        Returns
+        -------
+        ndarray
+            Rows ``[b0, b1, b2, 1, a1, a2]``, for ``scipy.signal.sosfilt`` and friends.
+        """
+        rows = np.array([[b0, b1, b2, 1.0, a1, a2] for b0, b1, b2, a1, a2 in self.sections], dtype=np.float64)
+        if len(rows) == 0:
+            return np.array([[self.gain, 0.0, 0.0, 1.0, 0.0, 0.0]])
+        rows[0, :3] *= self.gain
+        return rows
+
+    def frequency_response(self, omega_rad_s: npt.ArrayLike) -> npt.NDArray[np.complex128]:
+        """The response at ``exp(j omega dt)``.
+
+        Parameters
+        ----------
+        omega_rad_s
+            Angular frequencies (rad/s).
+
+        Returns
+        -------
+        ndarray of complex
+            The filter's response, section by section.
+        """
+        w = np.asarray(omega_rad_s, dtype=np.float64)
+        zi = np.exp(-1j * w * self.dt)
+        response = np.full(w.shape, self.gain, dtype=np.complex128)
+        for b0, b1, b2, a1, a2 in self.sections:
+            response *= (b0 + b1 * zi + b2 * zi**2) / (1.0 + a1 * zi + a2 * zi**2)
+        return response
+
+    def filter(self, x: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        """The filter run from rest over the samples ``x`` (``scipy.signal.sosfilt``).
+
+        Parameters
+        ----------
+        x
+            The input samples.
+
+        Returns
+        -------
+        ndarray
+            The output samples.
+        """
+        signal = require("scipy.signal", extra="analysis", feature="SecondOrderSections.filter")
+        return np.asarray(signal.sosfilt(self.sos, np.asarray(x, dtype=np.float64)), dtype=np.float64)
+
+    def to_transfer_function(self) -> TransferFunction:
+        """The cascade multiplied out into one numerator and denominator in z.
+
+        Returns
+        -------
+        TransferFunction
+            The same filter (fewer digits for many sections: prefer :attr:`sos`).
+        """
+        num, den = np.array([self.gain]), np.array([1.0])
+        for b0, b1, b2, a1, a2 in self.sections:
+            num, den = np.polymul(num, [b0, b1, b2]), np.polymul(den, [1.0, a1, a2])
+        return TransferFunction(tuple(num.tolist()), tuple(den.tolist()), self.dt, self.name)
+
+    def to_scipy(self) -> Any:
+        """The filter as a discrete ``scipy.signal.ZerosPolesGain`` (from its sections).
+
+        Returns
+        -------
+        scipy.signal.ZerosPolesGain
+            Zeros, poles and gain with ``dt``.
+
+        Raises
+        ------
+        antenna.MissingExtra
+            When scipy is not installed.
+        """
+        signal = require("scipy.signal", extra="analysis", feature="SecondOrderSections.to_scipy")
+        zeros, poles, gain = signal.sos2zpk(self.sos)
+        return signal.ZerosPolesGain(zeros, poles, gain, dt=self.dt)
+
+    def to_control(self) -> Any:
+        """The filter as a python-control state-space system: the sections in series, each a
+        state-space biquad (one transfer function multiplied out would lose digits to poles
+        close to z = 1).
+
+        Returns
+        -------
+        control.StateSpace
+            The filter with ``dt``.
+
+        Raises
+        ------
+        antenna.MissingExtra
+            When python-control is not installed.
+        """
+        control = require("control", extra="analysis", feature="SecondOrderSections.to_control")
+        system = control.ss([], [], [], [[self.gain]], dt=self.dt)
+        for b0, b1, b2, a1, a2 in self.sections:
+            system = control.series(system, control.ss(control.tf([b0, b1, b2], [1.0, a1, a2], self.dt)))
+        return system
+
+    def __repr__(self) -> str:
+        label = f"{self.name}: " if self.name else ""
+        return f"SecondOrderSections({label}gain={self.gain:.6g}, {len(self.sections)} sections; z, dt={self.dt:g} s)"
+
+
+@dataclass(frozen=True)
+class InnerLoop:
+    """One motor's inner position loop (eqs. 3-5) as the engine runs it.
+
+    ``vartheta = C1 (theta* - theta) - C2 theta``: the closed loop of :attr:`plant` sampled with
+    a zero-order hold, :attr:`c1` and :attr:`c2` has its poles at ``exp(-pole_rad_s dt)``.
+    """
+
+    #: The motor seen from the beam side, ``k / (s (s + c))`` (rad per V).
+    plant: TransferFunction
+    #: C1(z), on the position error (V per rad).
+    c1: TransferFunction
+    #: C2(z), on the position (V per rad).
+    c2: TransferFunction
+    #: The designed closed-loop pole (rad/s).
+    pole_rad_s: float
+
+
+def inner_loop(controller: antenna.Controller, axis: int) -> InnerLoop:
+    """The inner loop of motor ``axis``: the motor model and the discrete C1(z), C2(z).
+
+    Parameters
+    ----------
+    controller
+        The engine's controller (``antenna.Controller(config)``).
+    axis
+        0 (azimuth) or 1 (attitude).
+
+    Returns
+    -------
+    InnerLoop
+        The plant and the controllers, each exportable with ``to_scipy`` / ``to_control``.
+    """
+    gains = controller.inner_gains(axis)
+    discrete = controller.inner_discrete(axis)
+    dt = float(discrete["sample_time_s"])
+    k, c = float(gains["plant_gain"]), float(gains["plant_pole"])
+    return InnerLoop(
+        plant=TransferFunction((k,), (1.0, c, 0.0), None, f"motor {axis}"),
+        c1=TransferFunction(tuple(discrete["c1_num"]), tuple(discrete["c1_den"]), dt, f"C1 of motor {axis}"),
+        c2=TransferFunction(tuple(discrete["c2_num"]), tuple(discrete["c2_den"]), dt, f"C2 of motor {axis}"),
+        pole_rad_s=float(gains["pole_rad_s"]),
+    )
+
+
+def outer_loop(
+    controller: antenna.Controller, axis: int, kind: str = "fractional"
+) -> SecondOrderSections | TransferFunction:
+    """The discrete R(z) of the vibration-damping loop of ``axis``, as the engine runs it.
+
+    It maps the coupling torque's error (N m) to the motor reference's correction (rad), which
+    the loop subtracts: ``motor_reference = feedforward - R(z) torque_error``.
+
+    Parameters
+    ----------
+    controller
+        The engine's controller.
+    axis
+        0 (azimuth) or 1 (attitude).
+    kind
+        ``"fractional"`` (eq. 8 discretised, the complete-control mode) or ``"integer"`` (the
+        integer-order equivalent of the integer mode).
+
+    Returns
+    -------
+    SecondOrderSections or TransferFunction
+        The filter in sections (Oustaloup, and the integer-order one); a Gruenwald-Letnikov
+        fractional filter is FIR, and comes as a TransferFunction of its taps.
+
+    Raises
+    ------
+    antenna.InputError
+        For an unknown ``kind`` or ``axis``.
+    """
+    if kind not in ("fractional", "integer"):
+        raise antenna.InputError(f"kind must be 'fractional' or 'integer', got {kind!r}")
+    if axis not in (0, 1):
+        raise antenna.InputError(f"axis must be 0 or 1, got {axis!r}")
+    outer = controller.coefficients()["axes"][axis]["outer"]
+    dt = controller.tick_s
+    name = f"R(z) of axis {axis} ({kind})"
+    if kind == "integer":
+        return SecondOrderSections(float(outer["integer_gain"]), _sections(outer["integer_sections"]), dt, name)
+    taps = tuple(float(t) for t in outer["fractional_fir_taps"])
+    if taps:
+        # Gruenwald-Letnikov: an FIR filter, sum_k taps[k] z^-k (taps newest first).
+        return TransferFunction(taps, (1.0,) + (0.0,) * (len(taps) - 1), dt, name)
+    return SecondOrderSections(float(outer["fractional_gain"]), _sections(outer["fractional_sections"]), dt, name)
+
+
+def _sections(rows: Sequence[Sequence[float]]) -> tuple[tuple[float, float, float, float, float], ...]:
+    return tuple((float(r[0]), float(r[1]), float(r[2]), float(r[3]), float(r[4])) for r in rows)
