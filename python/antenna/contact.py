@@ -82,9 +82,27 @@ def hit_config(
     thresholds: Sequence[float] | None = None,
     protocol: dict[str, Any] | None = None,
 ) -> antenna.Config:
-    """The configuration of a hit: the task's settings of :data:`PRESS` (with ``protocol``'s
-    over them: :data:`antenna.exploration.PROTOCOLS`), the seed, the mode and the detectors'
-    thresholds (the configuration's own when None)."""
+    """The configuration of a hit: the task's settings of :data:`PRESS`, the seed and the mode.
+
+    Parameters
+    ----------
+    config : antenna.Config or None
+        The antenna (the paper's, ideal profile, when None).
+    seed : int
+        The force/torque sensor's noise seed.
+    mode : str
+        The control mode: ``"complete"``, ``"motor_only"`` or ``"integer"``.
+    thresholds : sequence of float, optional
+        The detectors' thresholds (r, dr, s, ds); the configuration's own when None.
+    protocol : dict, optional
+        Exploration keys over :data:`PRESS`, such as a protocol of
+        :data:`antenna.exploration.PROTOCOLS`.
+
+    Returns
+    -------
+    antenna.Config
+        The configuration to run the hit on.
+    """
     overrides: dict[str, Any] = {"exploration": {**PRESS, **(protocol or {})}}
     if thresholds is not None:
         overrides["detection"] = {"thresholds": [float(t) for t in thresholds]}
@@ -92,10 +110,27 @@ def hit_config(
 
 
 def cylinder(orientation_deg: float, arc_m: float, azimuth_rad: float | None = None) -> dict[str, Any]:
-    """A cylinder whose axis passes through the point at ``arc_m`` from the base at
-    ``azimuth_rad`` (height of the sagging beam there), tilted from the horizontal by
-    ``orientation_deg`` about the radial line, so that its surface normal where the beam hits
-    turns away from the beam's motion as the orientation drops from 90 degrees."""
+    """The cylinder of a hit, tilted ``orientation_deg`` from the horizontal (90: vertical).
+
+    Its axis passes through the point at ``arc_m`` from the base at ``azimuth_rad`` (at the
+    sagging beam's height there), tilted about the radial line, so that its surface normal
+    where the beam hits turns away from the beam's motion as the orientation drops from 90.
+
+    Parameters
+    ----------
+    orientation_deg : float
+        The axis's tilt from the horizontal (degrees): 90, 75, 60 or 45 in Tables 5-6.
+    arc_m : float
+        Where along the beam it is hit (m): 0.56, 0.74 or 0.95 in Table 6.
+    azimuth_rad : float, optional
+        The azimuth at which the rigid beam would reach the axis (:data:`CONTACT_AZIMUTH_RAD`
+        when None).
+
+    Returns
+    -------
+    dict
+        The object, as :func:`antenna.objects.cylinder` makes it.
+    """
     azimuth_rad = CONTACT_AZIMUTH_RAD if azimuth_rad is None else azimuth_rad
     tilt = np.radians(orientation_deg)
     radial = np.array([np.cos(azimuth_rad), np.sin(azimuth_rad), 0.0])
@@ -110,6 +145,40 @@ def cylinder(orientation_deg: float, arc_m: float, azimuth_rad: float | None = N
 
 @dataclass
 class HitResult:
+    """What one hit measured (:func:`hit`).
+
+    Parameters
+    ----------
+    orientation_deg : float
+        The cylinder's tilt from the horizontal (degrees).
+    arc_m : float
+        Where along the beam the cylinder stands (m).
+    mode : str
+        The control mode of the move.
+    seed : int
+        The sensor noise's seed.
+    onset_tick : int or None
+        The tick at which the twin's contact began; None when the beam never touched.
+    fired_ticks : dict of str to list of int
+        Per detector (r, dr, s, ds), the ticks at which it fired.
+    delays_ms : dict of str to float or None
+        Per detector, its first firing after the onset (ms); None when it did not fire.
+    false_detections : dict of str to int
+        Per detector, how often it fired before the onset.
+    contact_point_m : float or None
+        Eq. (18)'s arc length of the contact (m), from the hold's mean wrench.
+    contact_point_confident : bool
+        Eq. (18) was confident and the beam stayed in contact through the averaged hold.
+    approach_rate_rad_s : float or None
+        The azimuth motor's rate at the onset (rad/s).
+    true_contact_point_m : float or None
+        The twin's contact arc length over the hold (median, m).
+    run : antenna.Run
+        The whole run: states, truth, taps.
+    signals : numpy.ndarray
+        The detectors' signals at every tick, shape (ticks, 4).
+    """
+
     orientation_deg: float
     arc_m: float
     mode: str
@@ -127,14 +196,37 @@ class HitResult:
 
 
 def fired(states: npt.NDArray[Any]) -> npt.NDArray[np.bool_]:
-    """Which detector fired at each tick of a run's states (ticks, 4)."""
+    """Which detector fired at each tick of a run.
+
+    Parameters
+    ----------
+    states : numpy.ndarray
+        The run's states (:attr:`antenna.Run.states`).
+
+    Returns
+    -------
+    numpy.ndarray
+        Booleans, shape (ticks, 4): r, dr, s, ds.
+    """
     bits = states["detector_fired"].astype(np.uint32)
     return np.column_stack([(bits >> i) & 1 for i in range(len(DETECTORS))]).astype(bool)
 
 
 def hold_window(run: antenna.Run, config: antenna.Config) -> npt.NDArray[np.bool_]:
-    """The ticks of the hold whose wrench eq. (18) averaged: the last ``hold_average_s`` of the
-    task's hold phase."""
+    """The ticks of the hold whose wrench eq. (18) averaged.
+
+    Parameters
+    ----------
+    run : antenna.Run
+        A hit's run.
+    config : antenna.Config
+        Its configuration (for ``exploration.hold_average_s``).
+
+    Returns
+    -------
+    numpy.ndarray
+        Booleans, shape (ticks,): the last ``hold_average_s`` of the task's hold phase.
+    """
     phase = run.states["task_phase"]
     hold = np.flatnonzero(phase == run.report["phase_names"].index("hold") + 1)
     window = np.zeros(len(phase), dtype=bool)
@@ -156,9 +248,38 @@ def hit(
     estimate_point: bool = True,
     protocol: dict[str, Any] | None = None,
 ) -> HitResult:
-    """One hit (see the module docs). Without ``estimate_point`` the run ends 0.4 s after the
-    move would have (enough for the detectors), else when the task ends: after the press, the
-    hold whose mean wrench eq. (18) reads, and the retract."""
+    """One hit of a tilted cylinder during the 45 degree azimuthal move (see the module's docs).
+
+    Parameters
+    ----------
+    orientation_deg : float, default 90.0
+        The cylinder's tilt from the horizontal (degrees).
+    arc_m : float, default 0.74
+        Where along the beam it stands (m).
+    mode : str, default "complete"
+        The control mode of the move.
+    seed : int, default 0
+        The sensor noise's seed.
+    config : antenna.Config, optional
+        The antenna (the ideal profile when None).
+    thresholds : sequence of float, optional
+        The detectors' thresholds (r, dr, s, ds); the configuration's own when None.
+    seconds : float, optional
+        How long to run; without it, until the task ends (or 0.4 s after the move would
+        have, when only the detectors are timed).
+    contact_azimuth_rad : float, optional
+        Where in the move the beam meets the axis (:data:`CONTACT_AZIMUTH_RAD` when None).
+    estimate_point : bool, default True
+        Stop at the first dr detection, press and read eq. (18) in the hold; False times
+        the detectors instead, the move going on to :data:`DELAY_STOP_DETECTOR`.
+    protocol : dict, optional
+        Exploration keys over :data:`PRESS`.
+
+    Returns
+    -------
+    HitResult
+        The detections, their delays, the contact point and the run.
+    """
     if not estimate_point:
         protocol = {"detector": DELAY_STOP_DETECTOR, **(protocol or {})}
     config = hit_config(config, seed, mode, thresholds, protocol)
@@ -217,10 +338,28 @@ def hit(
 def free_movement_signals(
     movement: str, seed: int, mode: str = "complete", config: antenna.Config | None = None
 ) -> FloatArray:
-    """The detectors' signals (ticks, 4) during a free 45 degree move and 2 s of rest after it,
-    from the move's start: before it the engine's detectors settle from their first sample (a
+    """The detectors' signals during a free 45 degree move (no object) and 2 s of rest after it.
+
+    From the move's start: before it the engine's detectors settle from their first sample (a
     start-up transient of d|r|/dt up to 0.1 N m/s on the first sample's noise, which the
-    exploration task avoids by restarting them when it arms), and nothing moves."""
+    exploration task avoids by restarting them when it arms), and nothing moves.
+
+    Parameters
+    ----------
+    movement : str
+        ``"azimuthal"``, ``"attitude"`` or ``"combined"`` (:data:`antenna.control.MOVEMENTS`).
+    seed : int
+        The sensor noise's seed.
+    mode : str, default "complete"
+        The control mode.
+    config : antenna.Config, optional
+        The antenna (the ideal profile when None).
+
+    Returns
+    -------
+    numpy.ndarray
+        The signals of r, dr, s and ds, shape (ticks, 4).
+    """
     seeded = _seeded(config or antenna.Config(), seed, mode)
     states = control.move(movement, mode, seeded).run.states
     moving = states["time_s"] >= control.MOVE_START_S
@@ -237,9 +376,25 @@ def _peaks(args: tuple[str, int, str, antenna.Config | None]) -> FloatArray:
 def calibrate_thresholds(
     config: antenna.Config | None = None, seeds: Iterable[int] = CALIBRATION_SEEDS, margin: float = 0.5
 ) -> list[float]:
-    """The paper's thresholds: the largest signal of free movements under complete control,
-    plus ``margin``, over the azimuthal, attitude and combined moves of every seed; as in
-    section 6.3, ds takes dr's threshold (s gets its own, higher one)."""
+    """The paper's thresholds: the largest signal of free movements plus a margin.
+
+    Over the azimuthal, attitude and combined moves of every seed, under complete control; as
+    in section 6.3, ds takes dr's threshold (s gets its own, higher one).
+
+    Parameters
+    ----------
+    config : antenna.Config, optional
+        The antenna (the ideal profile when None).
+    seeds : iterable of int, default CALIBRATION_SEEDS
+        The noise seeds of the calibration moves, which no evaluation uses.
+    margin : float, default 0.5
+        The margin over the largest signal (0.5: plus 50 %).
+
+    Returns
+    -------
+    list of float
+        The thresholds of r, dr, s and ds.
+    """
     jobs = [(mv, s, "complete", config) for s in seeds for mv in control.MOVEMENTS]
     with ThreadPoolExecutor() as pool:
         peaks = np.array(list(pool.map(_peaks, jobs)))
@@ -247,15 +402,38 @@ def calibrate_thresholds(
 
 
 def thresholds_from_peaks(peaks: FloatArray, margin: float) -> list[float]:
-    """The paper's rule on free movements' peaks (movements x 4 detectors): the largest of each
-    detector plus ``margin``; ds takes dr's threshold (section 6.3)."""
+    """The paper's rule on free movements' peaks: the largest of each detector plus a margin.
+
+    Parameters
+    ----------
+    peaks : numpy.ndarray
+        Each free movement's largest signals, shape (movements, 4).
+    margin : float
+        The margin over the largest (0.5: plus 50 %).
+
+    Returns
+    -------
+    list of float
+        The thresholds of r, dr, s and ds; ds takes dr's (section 6.3).
+    """
     thresholds = [float(x) for x in (1.0 + margin) * np.asarray(peaks).max(axis=0)]
     thresholds[3] = thresholds[1]
     return thresholds
 
 
 def check_evaluation_seeds(seeds: Iterable[int]) -> None:
-    """Refuse evaluation seeds that the threshold calibration uses."""
+    """Refuse evaluation seeds that the threshold calibration uses.
+
+    Parameters
+    ----------
+    seeds : iterable of int
+        The seeds an evaluation would run.
+
+    Raises
+    ------
+    antenna.InputError
+        When one of them is a calibration seed.
+    """
     shared = sorted(set(seeds) & set(CALIBRATION_SEEDS))
     if shared:
         raise antenna.InputError(f"seeds {shared} are the threshold calibration's; evaluate on others")
@@ -264,8 +442,28 @@ def check_evaluation_seeds(seeds: Iterable[int]) -> None:
 def free_movement_peaks(
     seeds: Iterable[int], mode: str = "complete", config: antenna.Config | None = None
 ) -> FloatArray:
-    """Each detector's largest signal (moves, 4) in the free movements (no object) of every
-    move of ``control.MOVEMENTS`` and seed, under ``mode``; the seeds are evaluation seeds."""
+    """Each detector's largest signal in the free movements (no object) of every move and seed.
+
+    Parameters
+    ----------
+    seeds : iterable of int
+        Evaluation seeds (not the calibration's).
+    mode : str, default "complete"
+        The control mode.
+    config : antenna.Config, optional
+        The antenna (the ideal profile when None).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (moves, 4): per move of :data:`antenna.control.MOVEMENTS` and seed, the largest
+        r, dr, s and ds.
+
+    Raises
+    ------
+    antenna.InputError
+        When a seed is a calibration seed.
+    """
     seeds = list(seeds)
     check_evaluation_seeds(seeds)
     jobs = [(mv, s, mode, config) for s in seeds for mv in control.MOVEMENTS]
@@ -277,6 +475,28 @@ def free_movement_peaks(
 def false_detections(
     thresholds: Sequence[float], seeds: Iterable[int], mode: str = "complete", config: antenna.Config | None = None
 ) -> dict[str, int]:
-    """Free movements (no object) in which each detector fired, over every move and seed."""
+    """Count the free movements (no object) in which each detector fired.
+
+    Parameters
+    ----------
+    thresholds : sequence of float
+        The thresholds of r, dr, s and ds.
+    seeds : iterable of int
+        Evaluation seeds (not the calibration's).
+    mode : str, default "complete"
+        The control mode.
+    config : antenna.Config, optional
+        The antenna (the ideal profile when None).
+
+    Returns
+    -------
+    dict of str to int
+        Per detector, the moves in which its signal crossed its threshold.
+
+    Raises
+    ------
+    antenna.InputError
+        When a seed is a calibration seed.
+    """
     peaks = free_movement_peaks(seeds, mode, config)
     return {name: int((peaks[:, i] > thresholds[i]).sum()) for i, name in enumerate(DETECTORS)}

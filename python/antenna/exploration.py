@@ -52,14 +52,40 @@ TRAJECTORY_EVERY = 10
 
 
 def ground_height_m(config: antenna.Config | None = None) -> float:
-    """The resting beam's height at ``CONTACT_ARC_M`` and attitude 0 (the first tap's)."""
+    """The resting beam's height at ``CONTACT_ARC_M`` and attitude 0 (the first tap's).
+
+    Parameters
+    ----------
+    config : antenna.Config, optional
+        The antenna (the paper's when None); its objects are left out.
+
+    Returns
+    -------
+    float
+        The height (m): the *ground* of the heights z and z^e of Tables 7-8.
+    """
     twin = antenna.Twin((config or antenna.Config()).updated({"objects": []}))
     return float(twin.point_position(CONTACT_ARC_M)[2])
 
 
 def slotted_cylinder(ground_m: float, shift_m: float = 0.0) -> dict[str, Any]:
-    """The object of Fig. 10b, vertical, its surface where the beam's line meets it at
-    ``CONTACT_ARC_M`` and ``CONTACT_AZIMUTH_RAD`` (moved ``shift_m`` along the sweep)."""
+    """The object of Fig. 10b, standing where the sweeps meet it.
+
+    Vertical, its surface where the beam's line meets it at ``CONTACT_ARC_M`` and
+    ``CONTACT_AZIMUTH_RAD``, the slot 57-67 mm above the ground.
+
+    Parameters
+    ----------
+    ground_m : float
+        The ground's height (m), :func:`ground_height_m`.
+    shift_m : float, default 0.0
+        How far it is moved along the sweep (m).
+
+    Returns
+    -------
+    dict
+        The object, as :func:`antenna.objects.slotted_cylinder` makes it.
+    """
     az = CONTACT_AZIMUTH_RAD
     radial = np.array([np.cos(az), np.sin(az)])
     tangential = np.array([-np.sin(az), np.cos(az)])
@@ -76,21 +102,67 @@ def slotted_cylinder(ground_m: float, shift_m: float = 0.0) -> dict[str, Any]:
 
 
 def trial_shift_m(seed: int) -> float:
+    """Where a trial's object stands: moved by up to 5 mm along the sweep, set by the seed.
+
+    Parameters
+    ----------
+    seed : int
+        The trial's seed.
+
+    Returns
+    -------
+    float
+        The shift along the sweep (m), uniform in [-5, 5] mm.
+    """
     return float(np.random.default_rng(seed + 104729).uniform(-0.005, 0.005))
 
 
 @dataclass
 class Trial:
+    """One exploration of the slotted cylinder (:func:`explore`): what the task found.
+
+    Parameters
+    ----------
+    step : str
+        The height step, ``"20mm"`` or ``"10mm"``.
+    mode : str
+        The control mode.
+    seed : int
+        The trial's seed (sensor noise and the object's shift).
+    z_mm, ze_mm : numpy.ndarray
+        Per tap (touched or lost), the true and the estimated heights above the ground (mm;
+        NaN when unknown).
+    arc_m, true_arc_m : numpy.ndarray
+        Per tap, eq. (18)'s x_c and the twin's arc length of the contact (m).
+    points_m, true_points_m : numpy.ndarray
+        The contacted points, estimated and true (world, m), shape (taps, 3).
+    missed : list of int
+        The taps that met nothing.
+    stop_reason : str or None
+        Why the task stopped early, or None.
+    finished : bool
+        Whether the task ran to its end.
+    simulated_s : float
+        The simulated time the exploration took (s).
+    grooves_mm : list of tuple of float
+        The grooves the profile found, (bottom, top) above the ground (mm).
+    slot_found : bool
+        Exactly one groove, at the slot's heights (:func:`slot_found`).
+    tip_m : numpy.ndarray
+        The true tip's trajectory, every ``TRAJECTORY_EVERY`` ticks (world, m), shape (n, 3).
+    ground_m : float
+        The object's ground (m).
+    run : antenna.Run, optional
+        The whole run (the engine's states and the twin's truth), when asked for.
+    """
+
     step: str
     mode: str
     seed: int
-    #: Per tap (touched or lost): true and estimated heights above the ground (mm; NaN when
-    #: unknown), the estimated x_c and the true arc length (m).
     z_mm: FloatArray
     ze_mm: FloatArray
     arc_m: FloatArray
     true_arc_m: FloatArray
-    #: World points, estimated and true (taps x 3, m).
     points_m: FloatArray
     true_points_m: FloatArray
     missed: list[int]
@@ -99,10 +171,8 @@ class Trial:
     simulated_s: float
     grooves_mm: list[tuple[float, float]]
     slot_found: bool
-    #: Tip trajectory (every TRAJECTORY_EVERY ticks, n x 3, m) and the object's ground (m).
     tip_m: FloatArray
     ground_m: float
-    #: The whole run (the engine's states and the twin's truth), when asked for.
     run: antenna.Run | None = field(default=None, repr=False)
 
     @property
@@ -114,6 +184,7 @@ class Trial:
 
     @property
     def abs_errors_mm(self) -> FloatArray:
+        """|z - z^e| of the taps whose both heights are known (mm)."""
         e = np.abs(self.z_mm - self.ze_mm)
         return e[np.isfinite(e)]
 
@@ -159,8 +230,25 @@ PROFILES = ("ideal", "lab")
 
 
 def profile_config(profile: str) -> antenna.Config:
-    """The profile's configuration, with the detectors' thresholds calibrated on it as the paper
-    calibrated its own on its bench (:func:`antenna.contact.calibrate_thresholds`)."""
+    """A profile's configuration, its detectors' thresholds calibrated on it.
+
+    As the paper calibrated its own on its bench (:func:`antenna.contact.calibrate_thresholds`).
+
+    Parameters
+    ----------
+    profile : {"ideal", "lab"}
+        The twin's physics (:data:`PROFILES`).
+
+    Returns
+    -------
+    antenna.Config
+        The calibrated configuration (computed once per profile, then cached).
+
+    Raises
+    ------
+    antenna.InputError
+        On an unknown profile.
+    """
     _check_profile(profile)
     return _calibrated(profile)
 
@@ -179,13 +267,32 @@ def _calibrated(profile: str) -> antenna.Config:
 
 
 def exploration_config(profile: str, protocol: str = "paper") -> antenna.Config:
-    """The configuration the explorations of ``profile`` run on. The laboratory's thresholds
-    are calibrated as the paper's were, on free movements under complete control plus half, but
-    on the free movements of this task: its approaches, retracts and steps with no object (the
-    approach sweeps faster than Fig. 7's moves, and the structure's noise rides on it). The
-    ideal twin keeps the configuration's thresholds, the paper's (its finite-element runs used
-    the experiments' own, section 6.3). The thresholds are calibrated on the approaches of
-    ``protocol`` (:data:`PROTOCOLS`): the fast taps sweep faster and leave more ringing."""
+    """The configuration the explorations of a profile run on.
+
+    The laboratory's thresholds are calibrated as the paper's were, on free movements under
+    complete control plus half, but on the free movements of this task: its approaches,
+    retracts and steps with no object (the approach sweeps faster than Fig. 7's moves, and the
+    structure's noise rides on it). The ideal twin keeps the configuration's thresholds, the
+    paper's (its finite-element runs used the experiments' own, section 6.3), except for the
+    fast taps, which sweep faster and leave more ringing.
+
+    Parameters
+    ----------
+    profile : {"ideal", "lab"}
+        The twin's physics (:data:`PROFILES`).
+    protocol : str, default "paper"
+        The protocol whose approaches calibrate the thresholds (:data:`PROTOCOLS`).
+
+    Returns
+    -------
+    antenna.Config
+        The configuration (computed once, then cached).
+
+    Raises
+    ------
+    antenna.InputError
+        On an unknown profile or protocol.
+    """
     _check_profile(profile)
     if protocol not in PROTOCOLS:
         raise antenna.InputError(f"protocol must be one of {sorted(PROTOCOLS)}, got {protocol!r}")
@@ -202,8 +309,26 @@ def _exploration_calibrated(profile: str, protocol: str) -> antenna.Config:
 
 
 def free_approach_peaks(config: antenna.Config, step: str, seed: int, protocol: str = "paper") -> FloatArray:
-    """The detectors' largest signals over the approaches of an exploration under complete
-    control with no object: every approach sweeps to its end and times out."""
+    """The detectors' largest signals over the approaches of an exploration with no object.
+
+    Under complete control; every approach sweeps to its end and times out.
+
+    Parameters
+    ----------
+    config : antenna.Config
+        The antenna.
+    step : str
+        The height step, ``"20mm"`` or ``"10mm"``.
+    seed : int
+        The sensor noise's seed.
+    protocol : str, default "paper"
+        How the taps are made (:data:`PROTOCOLS`).
+
+    Returns
+    -------
+    numpy.ndarray
+        The largest r, dr, s and ds, shape (4,).
+    """
     cfg = config_for(step, "complete", seed, config, protocol)
     run = antenna.Twin(cfg).run(MAX_SECONDS, explore=True)
     phase = run.states["task_phase"].astype(np.int64) - 1
@@ -215,9 +340,27 @@ def free_approach_peaks(config: antenna.Config, step: str, seed: int, protocol: 
 def calibrate_thresholds(
     config: antenna.Config, seeds: tuple[int, ...] | None = None, margin: float = 0.5, protocol: str = "paper"
 ) -> list[float]:
-    """Thresholds from this task's free approaches (both height steps, complete control, the
-    calibration seeds that no evaluation uses): the largest signal plus ``margin``; ds takes dr's
-    threshold (section 6.3)."""
+    """Thresholds from this task's free approaches: the largest signal plus a margin.
+
+    Over both height steps under complete control, on the calibration seeds that no
+    evaluation uses; ds takes dr's threshold (section 6.3).
+
+    Parameters
+    ----------
+    config : antenna.Config
+        The antenna.
+    seeds : tuple of int, optional
+        The seeds (:data:`antenna.contact.CALIBRATION_SEEDS` when None).
+    margin : float, default 0.5
+        The margin over the largest signal (0.5: plus 50 %).
+    protocol : str, default "paper"
+        How the taps are made (:data:`PROTOCOLS`).
+
+    Returns
+    -------
+    list of float
+        The thresholds of r, dr, s and ds.
+    """
     from concurrent.futures import ThreadPoolExecutor
 
     from antenna import contact
@@ -232,6 +375,31 @@ def calibrate_thresholds(
 def config_for(
     step: str, mode: str, seed: int, base: antenna.Config | None = None, protocol: str = "careful"
 ) -> antenna.Config:
+    """The configuration of one exploration: the step, the mode, the seed and the protocol.
+
+    Parameters
+    ----------
+    step : str
+        The height step, ``"20mm"`` (5 taps) or ``"10mm"`` (10 taps).
+    mode : str
+        The control mode.
+    seed : int
+        The sensor noise's seed.
+    base : antenna.Config, optional
+        The antenna (the paper's, ideal profile, when None).
+    protocol : str, default "careful"
+        How the taps are made (:data:`PROTOCOLS`).
+
+    Returns
+    -------
+    antenna.Config
+        The configuration.
+
+    Raises
+    ------
+    antenna.InputError
+        On an unknown protocol.
+    """
     if protocol not in PROTOCOLS:
         raise antenna.InputError(f"protocol must be one of {sorted(PROTOCOLS)}, got {protocol!r}")
     return (base or antenna.Config()).updated(
@@ -244,7 +412,18 @@ def config_for(
 
 
 def slot_found(grooves_mm: list[tuple[float, float]]) -> bool:
-    """Exactly one groove, whose estimated heights lie within the true slot +- the tolerance."""
+    """Whether the profile found the slot: one groove, within the true slot +- the tolerance.
+
+    Parameters
+    ----------
+    grooves_mm : list of tuple of float
+        The grooves found, (bottom, top) above the ground (mm).
+
+    Returns
+    -------
+    bool
+        True for exactly one groove within ``SLOT_MM`` +- ``SLOT_TOLERANCE_MM``.
+    """
     lo, hi = SLOT_MM[0] - SLOT_TOLERANCE_MM, SLOT_MM[1] + SLOT_TOLERANCE_MM
     return len(grooves_mm) == 1 and lo <= grooves_mm[0][0] and grooves_mm[0][1] <= hi
 
@@ -258,9 +437,35 @@ def explore(
     log: str | Path | None = None,
     protocol: str = "careful",
 ) -> Trial:
-    """One exploration of the slotted cylinder (see the module's docs) on ``config`` (the ideal
-    profile when None), tapping as ``protocol`` says (:data:`PROTOCOLS`); with ``log``, every
-    tick's state is written to that MCAP file (read it with :func:`antenna.read_log`)."""
+    """One exploration of the slotted cylinder by the engine's task (see the module's docs).
+
+    Parameters
+    ----------
+    step : str, default "10mm"
+        The height step, ``"20mm"`` (5 taps) or ``"10mm"`` (10 taps).
+    mode : str, default "complete"
+        The control mode.
+    seed : int, default 0
+        The sensor noise's seed; it also moves the object (:func:`trial_shift_m`).
+    config : antenna.Config, optional
+        The antenna (the ideal profile when None).
+    keep_run : bool, default False
+        Keep the whole run in the result.
+    log : str or pathlib.Path, optional
+        Write every tick's state to this MCAP file (read it with :func:`antenna.read_log`).
+    protocol : str, default "careful"
+        How the taps are made (:data:`PROTOCOLS`).
+
+    Returns
+    -------
+    Trial
+        The taps, the profile's grooves and whether the slot was found.
+
+    Raises
+    ------
+    antenna.InputError
+        On an unknown step or protocol.
+    """
     if step not in STEPS_MM:
         raise antenna.InputError(f"step must be one of {sorted(STEPS_MM)}, got {step!r}")
     cfg = config_for(step, mode, seed, config, protocol)
@@ -302,9 +507,25 @@ def explore(
 
 
 def summarise(trials: list[Trial]) -> dict[str, Any]:
-    """The figures of Tables 7-8 over trials of one step and mode: the first trial's heights,
-    and over all trials the step differences' mean and standard deviation (about the nominal
-    step, as the paper), |z - z^e|'s mean and standard deviation, and the slot's count."""
+    """The figures of Tables 7-8 over trials of one step and mode.
+
+    Parameters
+    ----------
+    trials : list of Trial
+        Trials of one step and mode.
+
+    Returns
+    -------
+    dict
+        The first trial's heights (``z_mm``, ``ze_mm``); over all trials the step
+        differences' mean and standard deviation about the nominal step (as the paper),
+        |z - z^e|'s mean and standard deviation, ``slot_found_trials`` and ``trials``.
+
+    Raises
+    ------
+    antenna.InputError
+        When there are no trials.
+    """
     if not trials:
         raise antenna.InputError("no trials to summarise")
     step = STEPS_MM[trials[0].step]

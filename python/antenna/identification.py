@@ -33,6 +33,19 @@ class Chirp:
     angular rate stays near ``max_rate_rad_s`` at high frequency: the angle stays well above the
     encoder's resolution up to 80 Hz while the torque stays in the sensor's range and the beam
     in its linear range. It fades in and out over ``taper_s`` at both ends.
+
+    Parameters
+    ----------
+    duration_s : float, default 80.0
+        The chirp's length (s).
+    f0_hz, f1_hz : float, default 0.2, 80.0
+        The frequencies it sweeps from and to (Hz).
+    max_amplitude_rad : float, default 0.008
+        The amplitude at low frequency (rad).
+    max_rate_rad_s : float, default 0.17
+        The angular rate the amplitude is held near at high frequency (rad/s).
+    taper_s : float, default 2.0
+        How long it fades in and out (s).
     """
 
     duration_s: float = 80.0
@@ -45,6 +58,18 @@ class Chirp:
     taper_s: float = 2.0
 
     def angle(self, t: FloatArray) -> FloatArray:
+        """The motor angle of the chirp.
+
+        Parameters
+        ----------
+        t : numpy.ndarray
+            Times from the chirp's start (s).
+
+        Returns
+        -------
+        numpy.ndarray
+            The angle (rad) at each time.
+        """
         k = self.f1_hz / self.f0_hz
         big_t = self.duration_s
         phase = 2.0 * np.pi * self.f0_hz * big_t / np.log(k) * (k ** (t / big_t) - 1.0)
@@ -56,8 +81,19 @@ class Chirp:
         return np.asarray(amplitude * window * np.sin(phase), dtype=np.float64)
 
     def motion(self, tick_s: float) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Angle, rate and acceleration at every tick (derivatives by fine central differences
-        of the analytic angle)."""
+        """Angle, rate and acceleration at every tick, for ``Twin.run_prescribed``.
+
+        Parameters
+        ----------
+        tick_s : float
+            The tick (s).
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            Angle (rad), rate (rad/s) and acceleration (rad/s^2) at ticks 1, 2, ...; the
+            derivatives are fine central differences of the analytic angle.
+        """
         t = np.arange(1, int(round(self.duration_s / tick_s)) + 1, dtype=np.float64) * tick_s
         h = 1e-5
         a, b, c = self.angle(t - h), self.angle(t), self.angle(t + h)
@@ -67,10 +103,26 @@ class Chirp:
 def frequency_response(
     tick_s: float, u: FloatArray, y: FloatArray, band_rad_s: tuple[float, float], pad: int = 4
 ) -> tuple[FloatArray, ComplexArray]:
-    """Y(jw) / U(jw) from whole-record transforms, restricted to a band (rad/s).
+    """Y(jw) / U(jw) from whole-record transforms, restricted to a band.
 
     The record starts and ends at rest (the chirp's taper), so zero padding by ``pad`` only
     interpolates the transforms: it resolves the lightly damped peaks with more bins.
+
+    Parameters
+    ----------
+    tick_s : float
+        The sampling period (s).
+    u, y : numpy.ndarray
+        The input (the motor angle) and the output (the coupling torque), sampled alike.
+    band_rad_s : tuple of float
+        The band kept (rad/s).
+    pad : int, default 4
+        The zero padding, as a multiple of the record's length.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        The frequencies (rad/s) and the complex response at each.
     """
     n = pad * len(u)
     omega = np.asarray(2.0 * np.pi * np.fft.rfftfreq(n, tick_s), dtype=np.float64)
@@ -81,11 +133,30 @@ def frequency_response(
 
 @dataclass
 class ModalFit:
+    """A modal fit of the coupling torque's response (:func:`fit_modes`), eq. (2)'s form.
+
+    Parameters
+    ----------
+    natural_frequencies_rad_s : numpy.ndarray
+        Each mode's natural frequency (rad/s).
+    damping_ratios : numpy.ndarray
+        Each mode's damping ratio.
+    residues_nm_per_rad : numpy.ndarray
+        Each mode's residue (N m/rad).
+    residual_inertia_kg_m2 : float
+        The s^2 coefficient of the modes above the band (kg m^2).
+    residual_quartic : float
+        The s^4 coefficient of the modes above the band.
+    peak_guesses_rad_s : numpy.ndarray
+        The peaks picked before the fit (rad/s).
+    extra : dict, optional
+        The fit's cost, bins and passes.
+    """
+
     natural_frequencies_rad_s: FloatArray
     damping_ratios: FloatArray
     residues_nm_per_rad: FloatArray
     residual_inertia_kg_m2: float
-    #: Coefficient of s^4 in the residual of the modes above the band.
     residual_quartic: float
     peak_guesses_rad_s: FloatArray
     extra: dict[str, Any] = field(default_factory=dict)
@@ -97,6 +168,18 @@ class ModalFit:
         return float(np.sum(self.residues_nm_per_rad / w**2) + self.residual_inertia_kg_m2)
 
     def response(self, omega: FloatArray) -> ComplexArray:
+        """The fitted model's response.
+
+        Parameters
+        ----------
+        omega : numpy.ndarray
+            Frequencies (rad/s).
+
+        Returns
+        -------
+        numpy.ndarray
+            G(j omega), complex.
+        """
         return modal_response(
             omega,
             self.natural_frequencies_rad_s,
@@ -110,6 +193,24 @@ class ModalFit:
 def modal_response(
     omega: FloatArray, w: FloatArray, zeta: FloatArray, r: FloatArray, j_res: float = 0.0, quartic: float = 0.0
 ) -> ComplexArray:
+    """The modal form sum_k r_k s^2 / (s^2 + 2 zeta_k w_k s + w_k^2) + J_res s^2 + c s^4.
+
+    Parameters
+    ----------
+    omega : numpy.ndarray
+        Frequencies (rad/s), shape (n,).
+    w, zeta, r : numpy.ndarray
+        Each mode's natural frequency (rad/s), damping ratio and residue (N m/rad).
+    j_res : float, default 0.0
+        The residual inertia J_res (kg m^2).
+    quartic : float, default 0.0
+        The s^4 coefficient c.
+
+    Returns
+    -------
+    numpy.ndarray
+        G(j omega), complex, shape (n,).
+    """
     s = 1j * omega[:, None]
     g = (r * s**2 / (s**2 + 2 * zeta * w * s + w**2)).sum(axis=1)
     s1 = 1j * omega
@@ -124,7 +225,27 @@ def _basis(omega: FloatArray, w: FloatArray, zeta: FloatArray) -> ComplexArray:
 
 
 def fit_modes(omega: FloatArray, h: ComplexArray, modes: int = 3) -> ModalFit:
-    """Fit ``modes`` modes to a measured response (peak picking, then variable projection)."""
+    """Fit modes to a measured response: peak picking, then variable projection.
+
+    Parameters
+    ----------
+    omega : numpy.ndarray
+        Frequencies (rad/s).
+    h : numpy.ndarray
+        The measured complex response at each.
+    modes : int, default 3
+        How many modes to fit.
+
+    Returns
+    -------
+    ModalFit
+        The fitted modes and the residual terms.
+
+    Raises
+    ------
+    antenna.InputError
+        When the response shows fewer resonances than ``modes``.
+    """
     magnitude = np.abs(h)
     # Peaks stand out of the s^2 trend in log magnitude; smooth over a few bins first.
     log_mag = np.log(np.convolve(magnitude, np.ones(5) / 5, mode="same") + 1e-300)
@@ -181,7 +302,29 @@ def damped_mode(
     The signal is band-passed to ``band_rad_s`` (zero phase, so the decay rate is kept), then a
     matrix pencil (the signal's Hankel matrix reduced to its two leading singular directions)
     gives the mode's pole from the samples in ``window_s`` (seconds from the start of ``x``),
-    decimated to about 20 samples per period of the band's top frequency."""
+    decimated to about 20 samples per period of the band's top frequency.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        The free decay, one sample per tick.
+    tick_s : float
+        The sampling period (s).
+    band_rad_s : tuple of float
+        The band-pass around the mode (rad/s).
+    window_s : tuple of float
+        The part of the record read (s from its start).
+
+    Returns
+    -------
+    tuple of float
+        The natural frequency (rad/s) and the damping ratio.
+
+    Raises
+    ------
+    antenna.InputError
+        When the window holds too few samples.
+    """
     low, high = band_rad_s
     nyquist = np.pi / tick_s
     sos = signal.butter(2, [low / nyquist, high / nyquist], btype="bandpass", output="sos")

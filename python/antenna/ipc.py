@@ -103,16 +103,35 @@ class AntennaState(ctypes.Structure):
 
     @staticmethod
     def type_name() -> str:
+        """The iceoryx2 type name the Rust publisher gives the payload.
+
+        Returns
+        -------
+        str
+            ``"antenna::AntennaState"``.
+        """
         return "antenna::AntennaState"
 
     def copy(self) -> AntennaState:
-        """A copy that outlives the shared-memory sample."""
+        """A copy that outlives the shared-memory sample.
+
+        Returns
+        -------
+        AntennaState
+            The copy.
+        """
         c = AntennaState()
         ctypes.memmove(ctypes.byref(c), ctypes.byref(self), ctypes.sizeof(AntennaState))
         return c
 
     def torn(self) -> bool:
-        """The two ends of the sample disagree."""
+        """Whether the two ends of the sample disagree (it was read while being written).
+
+        Returns
+        -------
+        bool
+            True when ``sequence`` and ``sequence_check`` differ.
+        """
         return bool(self.sequence != self.sequence_check)
 
 
@@ -137,6 +156,13 @@ class AntennaCommand(ctypes.Structure):
 
     @staticmethod
     def type_name() -> str:
+        """The iceoryx2 type name the Rust service gives the request.
+
+        Returns
+        -------
+        str
+            ``"antenna::AntennaCommand"``.
+        """
         return "antenna::AntennaCommand"
 
 
@@ -155,9 +181,23 @@ class CommandReply(ctypes.Structure):
 
     @staticmethod
     def type_name() -> str:
+        """The iceoryx2 type name the Rust service gives the reply.
+
+        Returns
+        -------
+        str
+            ``"antenna::CommandReply"``.
+        """
         return "antenna::CommandReply"
 
     def reason_text(self) -> str:
+        """The refusal's reason, as text.
+
+        Returns
+        -------
+        str
+            The reason (empty for an accepted command).
+        """
         raw = bytes(self.reason)
         return raw.split(b"\0", 1)[0].decode("utf-8", "replace")
 
@@ -171,7 +211,17 @@ class EngineNotFound(_engine.IpcError, TimeoutError):
 
 
 class CommandError(_engine.AntennaError, RuntimeError):
-    """A command was refused (``code``, ``reason``) or not answered."""
+    """A command was refused (``code``, ``reason``) or not answered.
+
+    Parameters
+    ----------
+    message : str
+        What happened.
+    code : int, default 0
+        The engine's refusal code (0 when it did not answer).
+    reason : str, default ""
+        The engine's reason.
+    """
 
     def __init__(self, message: str, code: int = 0, reason: str = "") -> None:
         super().__init__(message)
@@ -262,6 +312,12 @@ class StateSubscriber:
     ``buffer`` samples wait in shared memory between two receives (at most 4096: 4 s at
     1 kHz); when it is full the oldest is overwritten, which :attr:`lost` counts from the
     sequence numbers. A sample whose version differs, or that is torn, raises LayoutMismatch.
+    Make one with :meth:`open`.
+
+    Parameters
+    ----------
+    node, state_service, meta_service, subscriber, meta : object
+        The iceoryx2 node, services and ports :meth:`open` creates.
     """
 
     def __init__(self, node: Any, state_service: Any, meta_service: Any, subscriber: Any, meta: Any) -> None:
@@ -279,8 +335,29 @@ class StateSubscriber:
     def open(cls, prefix: str = "antenna", buffer: int = 1024, wait_s: float = 0.0) -> StateSubscriber:
         """Open the engine's services; wait up to ``wait_s`` for an engine to create them.
 
-        Raises LayoutMismatch when the published type is not this AntennaState, and
-        TimeoutError when no engine publishes under ``prefix``."""
+        Parameters
+        ----------
+        prefix : str, default "antenna"
+            The services' prefix (``antenna run --prefix``).
+        buffer : int, default 1024
+            Samples kept between two receives (at most 4096).
+        wait_s : float, default 0.0
+            How long to wait for an engine (s).
+
+        Returns
+        -------
+        StateSubscriber
+            The subscriber (a context manager).
+
+        Raises
+        ------
+        LayoutMismatch
+            When the published type is not this AntennaState.
+        EngineNotFound
+            When no engine publishes under ``prefix`` within the wait (a TimeoutError).
+        antenna.IpcError
+            When every subscriber place of the service is taken.
+        """
         check_layouts()
         iox2 = _iox2()
         node = _node(iox2, "antenna_py_subscriber")
@@ -319,13 +396,25 @@ class StateSubscriber:
         self.close()
 
     def close(self) -> None:
+        """Release the subscriber's ports (idempotent)."""
         for port in (self._subscriber, self._meta_subscriber):
             if port is not None:
                 port.delete()
         self._subscriber = self._meta_subscriber = None
 
     def receive(self) -> AntennaState | None:
-        """The next state (a copy), or None when none is waiting."""
+        """The next state, or None when none is waiting.
+
+        Returns
+        -------
+        AntennaState or None
+            A copy of the state.
+
+        Raises
+        ------
+        LayoutMismatch
+            When the sample's version differs or it is torn.
+        """
         sample = self._subscriber.receive()
         if sample is None:
             return None
@@ -342,17 +431,36 @@ class StateSubscriber:
         return state
 
     def drain(self) -> list[AntennaState]:
-        """Every state waiting now."""
+        """Every state waiting now.
+
+        Returns
+        -------
+        list of AntennaState
+            The states, oldest first.
+        """
         out = []
         while (s := self.receive()) is not None:
             out.append(s)
         return out
 
     def publisher_connected(self) -> bool:
+        """Whether an engine still publishes on the service.
+
+        Returns
+        -------
+        bool
+            True while a publisher is attached.
+        """
         return bool(self._state_service.dynamic_config.number_of_publishers > 0)
 
     def meta(self) -> dict[str, Any] | None:
-        """The run's metadata (software version, configuration TOML, backend, start time)."""
+        """The run's metadata, once it has arrived.
+
+        Returns
+        -------
+        dict or None
+            Software version, configuration TOML, backend and start time; None until received.
+        """
         if self._meta is None:
             sample = self._meta_subscriber.receive()
             if sample is not None:
@@ -361,7 +469,20 @@ class StateSubscriber:
         return self._meta
 
     def wait_for_states(self, timeout_s: float = 1.0, poll_s: float = 0.0005) -> Iterator[AntennaState]:
-        """States as they arrive, until none has come for ``timeout_s``."""
+        """States as they arrive, until none has come for ``timeout_s``.
+
+        Parameters
+        ----------
+        timeout_s : float, default 1.0
+            How long a silence ends it (s).
+        poll_s : float, default 0.0005
+            The sleep between polls (s).
+
+        Yields
+        ------
+        AntennaState
+            Each state received.
+        """
         last = time.monotonic()
         while True:
             s = self.receive()
@@ -375,7 +496,16 @@ class StateSubscriber:
 
 
 class CommandClient:
-    """Sends operator commands to an engine and waits for its reply."""
+    """Sends operator commands to an engine and waits for its reply.
+
+    Make one with :meth:`open`; each command is validated in the engine's tick and refused with
+    a code and a reason (:class:`CommandError`) when it cannot be taken.
+
+    Parameters
+    ----------
+    node, service, client : object
+        The iceoryx2 node, service and client port :meth:`open` creates.
+    """
 
     def __init__(self, node: Any, service: Any, client: Any) -> None:
         self._node = node
@@ -385,6 +515,27 @@ class CommandClient:
 
     @classmethod
     def open(cls, prefix: str = "antenna", wait_s: float = 0.0) -> CommandClient:
+        """Open the engine's command service; wait up to ``wait_s`` for an engine to create it.
+
+        Parameters
+        ----------
+        prefix : str, default "antenna"
+            The services' prefix (``antenna run --prefix``).
+        wait_s : float, default 0.0
+            How long to wait for an engine (s).
+
+        Returns
+        -------
+        CommandClient
+            The client (a context manager).
+
+        Raises
+        ------
+        LayoutMismatch
+            When Python's payloads do not match the engine's.
+        EngineNotFound
+            When no engine takes commands under ``prefix`` within the wait.
+        """
         check_layouts()
         iox2 = _iox2()
         node = _node(iox2, "antenna_py_commander")
@@ -404,6 +555,7 @@ class CommandClient:
         return cls(node, service, service.client_builder().create())
 
     def close(self) -> None:
+        """Release the client port (idempotent)."""
         if self._client is not None:
             self._client.delete()
             self._client = None
@@ -415,7 +567,25 @@ class CommandClient:
         self.close()
 
     def send(self, command: AntennaCommand, timeout_s: float = 1.0) -> CommandReply:
-        """Send ``command`` and return the engine's reply (accepted or not)."""
+        """Send a command and wait for the engine's reply, accepted or not.
+
+        Parameters
+        ----------
+        command : AntennaCommand
+            The command; its version and id are set here.
+        timeout_s : float, default 1.0
+            How long to wait for the reply (s).
+
+        Returns
+        -------
+        CommandReply
+            The engine's reply.
+
+        Raises
+        ------
+        CommandError
+            When no reply comes within ``timeout_s``.
+        """
         command.version = COMMAND_VERSION
         command.id = self._next_id
         self._next_id += 1
@@ -443,6 +613,27 @@ class CommandClient:
         return reply
 
     def set_mode(self, mode: str, timeout_s: float = 1.0) -> CommandReply:
+        """Switch the control mode (refused while a task runs).
+
+        Parameters
+        ----------
+        mode : {"motor_only", "complete", "integer"}
+            The mode.
+        timeout_s : float, default 1.0
+            How long to wait for the reply (s).
+
+        Returns
+        -------
+        CommandReply
+            The engine's acceptance.
+
+        Raises
+        ------
+        antenna.InputError
+            On an unknown mode.
+        CommandError
+            When the engine refuses it or does not answer.
+        """
         codes = {"motor_only": 0, "complete": 1, "integer": 2}
         if mode not in codes:
             raise _engine.InputError(f"mode must be one of {sorted(codes)}, got {mode!r}")
@@ -452,15 +643,87 @@ class CommandClient:
     def set_target(
         self, azimuth_rad: float, attitude_rad: float, duration_s: float, timeout_s: float = 1.0
     ) -> CommandReply:
+        """Move the tip to a target (refused beyond the travel limits, too fast, or during a task).
+
+        Parameters
+        ----------
+        azimuth_rad, attitude_rad : float
+            The target's tip angles (rad).
+        duration_s : float
+            How long the move takes (s).
+        timeout_s : float, default 1.0
+            How long to wait for the reply (s).
+
+        Returns
+        -------
+        CommandReply
+            The engine's acceptance.
+
+        Raises
+        ------
+        CommandError
+            When the engine refuses it or does not answer.
+        """
         c = AntennaCommand(kind=AntennaCommand.SET_TARGET, duration_s=duration_s)
         c.target_rad[0], c.target_rad[1] = azimuth_rad, attitude_rad
         return self._do(c, timeout_s)
 
     def start_task(self, timeout_s: float = 1.0) -> CommandReply:
+        """Start the configured exploration task.
+
+        Parameters
+        ----------
+        timeout_s : float, default 1.0
+            How long to wait for the reply (s).
+
+        Returns
+        -------
+        CommandReply
+            The engine's acceptance.
+
+        Raises
+        ------
+        CommandError
+            When the engine refuses it or does not answer.
+        """
         return self._do(AntennaCommand(kind=AntennaCommand.START_TASK), timeout_s)
 
     def stop_task(self, timeout_s: float = 1.0) -> CommandReply:
+        """Stop the running exploration task.
+
+        Parameters
+        ----------
+        timeout_s : float, default 1.0
+            How long to wait for the reply (s).
+
+        Returns
+        -------
+        CommandReply
+            The engine's acceptance.
+
+        Raises
+        ------
+        CommandError
+            When the engine refuses it or does not answer.
+        """
         return self._do(AntennaCommand(kind=AntennaCommand.STOP_TASK), timeout_s)
 
     def stop_motors(self, timeout_s: float = 1.0) -> CommandReply:
+        """Stop the motors (zero volts); a stop is taken even after a controller fault.
+
+        Parameters
+        ----------
+        timeout_s : float, default 1.0
+            How long to wait for the reply (s).
+
+        Returns
+        -------
+        CommandReply
+            The engine's acceptance.
+
+        Raises
+        ------
+        CommandError
+            When the engine refuses it or does not answer.
+        """
         return self._do(AntennaCommand(kind=AntennaCommand.STOP_MOTORS), timeout_s)

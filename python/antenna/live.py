@@ -40,7 +40,20 @@ _CONTACT = {0: "free", 1: "detected", 2: "pressing"}
 
 
 def readout(s: AntennaState, lost: int = 0) -> str:
-    """One line describing a state."""
+    """One line describing a state, for the terminal readout.
+
+    Parameters
+    ----------
+    s : AntennaState
+        The state.
+    lost : int, default 0
+        The samples lost so far, shown at the end.
+
+    Returns
+    -------
+    str
+        Tick, time, mode, task phase, motor and tip angles, force, contact, taps and faults.
+    """
     force = math.sqrt(sum(float(s.force_n[i]) ** 2 for i in range(3)))
     phase = _PHASES[s.task_phase] if s.task_phase < len(_PHASES) else f"phase {s.task_phase}"
     faults = []
@@ -62,7 +75,15 @@ def readout(s: AntennaState, lost: int = 0) -> str:
 
 
 class LiveHistory:
-    """The last ``seconds`` of the signals the plot draws, as rings."""
+    """The last seconds of the signals the plot draws, as rings.
+
+    Parameters
+    ----------
+    seconds : float, default 5.0
+        How much history to keep (s).
+    rate_hz : float, default 1000.0
+        The states' rate (Hz).
+    """
 
     def __init__(self, seconds: float = 5.0, rate_hz: float = 1000.0) -> None:
         n = max(1, int(seconds * rate_hz))
@@ -72,6 +93,13 @@ class LiveHistory:
         self.detectors: deque[tuple[float, float, float, float]] = deque(maxlen=n)
 
     def add(self, s: AntennaState) -> None:
+        """Append a state, dropping the oldest beyond the history's length.
+
+        Parameters
+        ----------
+        s : AntennaState
+            The state.
+        """
         self.time_s.append(s.time_s)
         self.tip_deg.append((math.degrees(s.tip_angles_rad[0]), math.degrees(s.tip_angles_rad[1])))
         self.theta_deg.append((math.degrees(s.encoder_rad[0]), math.degrees(s.encoder_rad[1])))
@@ -79,6 +107,13 @@ class LiveHistory:
         self.detectors.append((d[0], d[1], d[2], d[3]))
 
     def arrays(self) -> dict[str, np.ndarray[Any, Any]]:
+        """The history as arrays.
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            ``time_s`` (n,), ``tip_deg`` and ``theta_deg`` (n, 2), ``detectors`` (n, 4).
+        """
         return {
             "time_s": np.array(self.time_s),
             "tip_deg": np.array(self.tip_deg).reshape(-1, 2),
@@ -104,6 +139,13 @@ class LivePlot:
         self.signals.legend(["|r|", "d|r|/dt", "|s|", "d|s|/dt"], loc="upper left", fontsize=8)
 
     def update(self, history: LiveHistory) -> None:
+        """Redraw the figure from a history.
+
+        Parameters
+        ----------
+        history : LiveHistory
+            The signals to draw.
+        """
         a = history.arrays()
         t = a["time_s"]
         if len(t) == 0:
@@ -121,7 +163,24 @@ class LivePlot:
 
 
 def main(prefix: str = "antenna", plot: bool = False, seconds: float | None = None, wait_s: float = 10.0) -> int:
-    """Show the engine under ``prefix`` until it stops publishing (or ``seconds`` pass)."""
+    """Show the engine under ``prefix`` until it stops publishing (or ``seconds`` pass).
+
+    Parameters
+    ----------
+    prefix : str, default "antenna"
+        The services' prefix.
+    plot : bool, default False
+        Also draw a matplotlib window of the last seconds.
+    seconds : float, optional
+        Stop after this long (s); without it, when the engine stops publishing.
+    wait_s : float, default 10.0
+        How long to wait for an engine to appear (s).
+
+    Returns
+    -------
+    int
+        The exit status: 0, or 2 when no engine was found.
+    """
     try:
         subscriber = StateSubscriber.open(prefix, buffer=4096, wait_s=wait_s)
     except TimeoutError as e:
