@@ -1,26 +1,144 @@
-"""Command line: ``python -m antenna {demo,move,recognize,reproduce,bench,view,info} ...``."""
+"""Command line: ``python -m antenna {demo,move,recognize,reproduce,bench,view,info} ...``.
+
+Every command imports what it needs when it runs, so ``--help`` stays quick and a headless
+install without the plotting extra still answers. A user's mistake (a missing file, a directory
+that cannot be written, a bad value) ends in one line on standard error and the exit status of
+its kind, as the Rust binary's; a traceback means a bug.
+"""
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
+from typing import Any, NoReturn
+
+PROG = "python -m antenna"
+
+EXIT_CODES = """\
+exit status:
+  0  the command did what it says
+  1  a run ended on a fault, or the twin's state left the range its model holds
+  2  bad usage: an unknown command or flag, a bad value
+  3  a configuration that cannot be read or is not physical (its key is named)
+  4  a log that cannot be read or is not an antenna log
+  5  a file, a folder, a device or a service that could not be opened or written
+  6  a package the command needs is not installed (the message names the extra)
+  130 interrupted (Ctrl-C)"""
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m antenna", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
+class UsageError(Exception):
+    """A value the command line refuses before anything runs (exit status 2)."""
 
-    demo = sub.add_parser("demo", help="explore the slotted cylinder by tapping it, both control modes; write a report")
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, with a usage error said in one line (the usage is one ``--help`` away)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} is not at least 1")
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if not 0 <= value < 1 << 64:
+        raise argparse.ArgumentTypeError(f"{value} is not a seed (0 to 2^64 - 1)")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text} is not a positive, finite number")
+    return value
+
+
+FORMATS = ("png", "pdf", "svg")
+
+
+def _formats(text: str) -> tuple[str, ...]:
+    formats = tuple(f.strip().lower() for f in text.split(",") if f.strip())
+    unknown = [f for f in formats if f not in FORMATS]
+    if unknown or not formats:
+        raise argparse.ArgumentTypeError(f"{text!r}: formats are a comma-separated list of {', '.join(FORMATS)}")
+    return formats
+
+
+def _output_folder(path: str) -> Path:
+    """The folder a command writes to, made and tried before the work starts: a run of minutes
+    must not end in a folder it cannot write."""
+    folder = Path(path)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / f".antenna-write-test-{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as e:
+        raise OSError(f"cannot write to {folder}: {e.strerror or e}") from None
+    return folder
+
+
+def _output_file(path: str) -> Path:
+    """A file a command will write at its end, its folder made and tried first."""
+    target = Path(path)
+    if target.is_dir():
+        raise OSError(f"cannot write {target}: it is a folder")
+    _output_folder(str(target.parent))
+    return target
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of every command; building it imports nothing heavy (``--help`` is quick)."""
+    from antenna import reproduce
+    from antenna._engine import __version__
+
+    parser = _Parser(
+        prog=PROG,
+        description="A 2-DOF robotic sensing antenna on its digital twin: demos, the paper's\n"
+        "reproductions, recognition, benchmarks and logs.",
+        epilog=EXIT_CODES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"antenna {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    demo = sub.add_parser(
+        "demo",
+        help="explore the slotted cylinder by tapping it, both control modes; write a report",
+        description="The paper's last experiment (Table 8, Fig. 15) on the twin, then the recogniser "
+        "on the same object; writes report.md, report.json, taps.csv, the figure and MCAP logs.",
+    )
     demo.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
-    demo.add_argument("--seed", type=int, default=0, help="sensor noise seed")
+    demo.add_argument("--seed", type=_seed, default=0, help="sensor noise seed")
 
-    move = sub.add_parser("move", help="simulate a 45 degree move and write a figure and a summary")
+    move = sub.add_parser(
+        "move",
+        help="simulate a 45 degree move and write a figure and a summary",
+        description="A 45 degree move of both motors under each control mode; move.png and summary.json.",
+    )
     move.add_argument("--out", default="out/move", help="output folder (default out/move)")
     move.add_argument("--plant", choices=["finite_element", "modal"], default="finite_element")
 
     recognize = sub.add_parser(
-        "recognize", help="explore one object by touch and say what it is, where, and how it is turned"
+        "recognize",
+        help="explore one object by touch and say what it is, where, and how it is turned",
+        description="Active (or uniform) tapping of one object, then its class, pose and dimensions.",
     )
     what = recognize.add_mutually_exclusive_group(required=True)
     what.add_argument(
@@ -29,27 +147,48 @@ def main(argv: list[str] | None = None) -> int:
         help="a random pose of a library class",
     )
     what.add_argument("--config", help="a configuration file whose single [[objects]] entry to recognise")
-    recognize.add_argument("--seed", type=int, default=0, help="the pose's and the sensor noise's seed")
+    recognize.add_argument("--seed", type=_seed, default=0, help="the pose's and the sensor noise's seed")
     recognize.add_argument("--strategy", choices=["active", "uniform"], default="active")
     recognize.add_argument("--json", dest="json_path", help="write what was found and the truth as JSON")
     recognize.add_argument("--out", default="out/recognize", help="folder for the figure")
 
-    from antenna.reproduce import DEFAULT_TRIALS, REPRODUCTIONS, write_json
-
-    rep = sub.add_parser("reproduce", help="reproduce a figure or table of the paper")
-    rep.add_argument("name", choices=sorted(REPRODUCTIONS))
-    rep.add_argument("--json", dest="json_path", help="write the paper's values and ours as JSON")
-    rep.add_argument("--out", default="out/reproduce", help="folder for the figure")
-    rep.add_argument("--seed", type=int, default=0, help="sensor noise seed (the first, with --trials)")
-    rep.add_argument(
-        "--trials", type=int, default=None, help="trials per case, where the reproduction has trials (default 10)"
+    rep = sub.add_parser(
+        "reproduce",
+        help="reproduce a figure or table of the paper (NAME --help says which)",
+        description="Reproduce one of the paper's figures or tables on the twin: the paper's values "
+        "beside ours, the figure, and with --json both as JSON.",
     )
+    names = rep.add_subparsers(dest="name", required=True, metavar="NAME")
+    for name, entry in reproduce.REPRODUCTIONS.items():
+        one = names.add_parser(name, help=entry.summary, description=entry.summary)
+        one.add_argument("--json", dest="json_path", help="write the paper's values and ours as JSON")
+        one.add_argument("--out", default="out/reproduce", help="folder for the figure (default out/reproduce)")
+        one.add_argument(
+            "--format",
+            dest="formats",
+            type=_formats,
+            default=("png",),
+            help="figure formats, comma-separated: png, pdf, svg (default png)",
+        )
+        seed_help = "sensor noise seed (the first trial's)" if entry.default_trials is not None else "sensor noise seed"
+        one.add_argument("--seed", type=_seed, default=0, help=seed_help)
+        if entry.default_trials is not None:
+            one.add_argument(
+                "--trials",
+                type=_positive_int,
+                default=entry.default_trials,
+                help=f"trials per case (default {entry.default_trials})",
+            )
 
-    bench = sub.add_parser("bench", help="run a benchmark against its baseline")
+    bench = sub.add_parser(
+        "bench",
+        help="run a benchmark against its baseline",
+        description="A benchmark of the engine, printed as a ratio against a baseline run beside it.",
+    )
     bench.add_argument("name", choices=["twin", "control", "estimation", "exploration", "runtime", "ipc"])
     bench.add_argument("--json", dest="json_path", help="write the figures as JSON")
     bench.add_argument("--quick", action="store_true", help="shorter runs (noisier figures)")
-    bench.add_argument("--minutes", type=float, default=10.0, help="bench runtime: minutes per case")
+    bench.add_argument("--minutes", type=_positive_float, default=10.0, help="bench runtime: minutes per case")
     bench.add_argument(
         "--fast", action="store_true", help="bench exploration: the fast touch taps on the laboratory profile"
     )
@@ -57,59 +196,155 @@ def main(argv: list[str] | None = None) -> int:
     view = sub.add_parser("view", help="show a running engine's state live (iceoryx2)")
     view.add_argument("--prefix", default="antenna", help="the engine's iceoryx2 prefix (default antenna)")
     view.add_argument("--plot", action="store_true", help="also draw the last seconds in a window")
-    view.add_argument("--seconds", type=float, default=None, help="stop after this long")
-    view.add_argument("--wait", type=float, default=10.0, help="seconds to wait for an engine")
+    view.add_argument("--seconds", type=_positive_float, default=None, help="stop after this long")
+    view.add_argument("--wait", type=_positive_float, default=10.0, help="seconds to wait for an engine")
 
     info = sub.add_parser("info", help="describe an MCAP log: channels, counts, duration, gaps")
     info.add_argument("log")
+    return parser
 
-    args = parser.parse_args(argv)
+
+def _write_json(result: Any, path: Path) -> None:
+    from antenna.reproduce import write_json
+
+    write_json(result, path)
+    print(f"wrote {path}")
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from antenna import reproduce
+
+    out = _output_folder(args.out)
+    json_path = _output_file(args.json_path) if args.json_path else None
+    run = reproduce.load(args.name)
+    kwargs: dict[str, Any] = {"out": out, "seed": args.seed, "formats": args.formats}
+    if hasattr(args, "trials"):
+        kwargs["trials"] = args.trials
+    result = run(**kwargs)
+    if json_path is not None:
+        _write_json(result, json_path)
+    return 0
+
+
+def _bench(args: argparse.Namespace) -> int:
+    json_path = _output_file(args.json_path) if args.json_path else None
+    if args.name == "runtime":
+        from antenna.bench import runtime
+
+        result = runtime.bench(quick=args.quick, minutes=args.minutes)
+    elif args.name == "exploration":
+        from antenna.bench import exploration
+
+        result = exploration.bench_fast(quick=args.quick) if args.fast else exploration.bench(quick=args.quick)
+    else:
+        import importlib
+
+        module = importlib.import_module(f"antenna.bench.{args.name}")
+        result = module.bench(quick=args.quick)
+    if json_path is not None:
+        _write_json(result, json_path)
+    return 0
+
+
+def _dispatch(args: argparse.Namespace) -> int:
     if args.command == "demo":
-        from antenna import demo as demo_module
+        from antenna import demo
 
-        demo_module.main(args.out, args.seed)
-    elif args.command == "move":
-        from antenna import move as move_module
+        demo.main(_output_folder(args.out), args.seed)
+        return 0
+    if args.command == "move":
+        from antenna import move
 
-        move_module.main(args.out, args.plant)
-    elif args.command == "recognize":
+        move.main(_output_folder(args.out), args.plant)
+        return 0
+    if args.command == "recognize":
         from antenna import recognition
 
-        return recognition.main(args.object, args.config, args.seed, args.strategy, args.json_path, Path(args.out))
-    elif args.command == "reproduce":
-        trials = args.trials if args.trials is not None else DEFAULT_TRIALS.get(args.name, 10)
-        result = REPRODUCTIONS[args.name](out=Path(args.out), seed=args.seed, trials=trials)
         if args.json_path:
-            write_json(result, args.json_path)
-            print(f"wrote {args.json_path}")
-    elif args.command == "view":
+            _output_file(args.json_path)
+        out = _output_folder(args.out)
+        return recognition.main(args.object, args.config, args.seed, args.strategy, args.json_path, out)
+    if args.command == "reproduce":
+        return _reproduce(args)
+    if args.command == "bench":
+        return _bench(args)
+    if args.command == "view":
         from antenna import live
 
         return live.main(args.prefix, plot=args.plot, seconds=args.seconds, wait_s=args.wait)
-    elif args.command == "info":
+    if args.command == "info":
         from antenna import _engine
 
         print(_engine.describe_log(args.log), end="")
-    elif args.command == "bench":
-        from antenna.bench import control, estimation, exploration, ipc, runtime, twin
+        return 0
+    raise AssertionError(f"unknown command {args.command}")  # argparse refuses it first
 
-        benches = {
-            "twin": twin.bench,
-            "control": control.bench,
-            "estimation": estimation.bench,
-            "exploration": exploration.bench,
-            "ipc": ipc.bench,
-        }
-        if args.name == "runtime":
-            result = runtime.bench(quick=args.quick, minutes=args.minutes)
-        elif args.name == "exploration" and args.fast:
-            result = exploration.bench_fast(quick=args.quick)
-        else:
-            result = benches[args.name](quick=args.quick)
-        if args.json_path:
-            write_json(result, args.json_path)
-            print(f"wrote {args.json_path}")
-    return 0
+
+def exit_status(error: BaseException) -> int | None:
+    """The exit status of a user's mistake (see ``EXIT_CODES``); None for a bug (a traceback)."""
+    from antenna import _engine
+    from antenna._extras import MissingExtra
+
+    kinds: list[tuple[type[BaseException] | tuple[type[BaseException], ...], int]] = [
+        (MissingExtra, 6),
+        (UsageError, 2),
+        (_engine.ConfigError, 3),
+        (_engine.LogError, 4),
+        # A file or folder, a service, the Rust binary a benchmark needs (BinaryNotFound).
+        ((_engine.StorageError, _engine.IpcError, OSError), 5),
+        (_engine.TooLargeError, 2),
+        (_engine.InputError, 2),
+        (_engine.TwinStopped, 1),
+        (_engine.AntennaError, 1),
+    ]
+    try:
+        from antenna.ipc import LayoutMismatch
+    except ImportError:  # pragma: no cover - ipc needs only ctypes
+        pass
+    else:
+        kinds.insert(1, (LayoutMismatch, 4))
+    for kind, status in kinds:
+        if isinstance(error, kind):
+            return status
+    return None
+
+
+def _one_line(error: BaseException) -> str:
+    text = " ".join(str(error).split()) or type(error).__name__
+    return text
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit status (see ``EXIT_CODES``).
+
+    Parameters
+    ----------
+    argv
+        The arguments after the program's name (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    command = f"{PROG} {args.command}"
+    try:
+        return _dispatch(args)
+    except KeyboardInterrupt:
+        print(f"{command}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        # A reader that went away (`... | head`): nothing left to say to it.
+        sys.stderr.close()
+        return 0
+    except Exception as error:
+        status = exit_status(error)
+        if status is None:
+            raise
+        print(f"{command}: error: {_one_line(error)}", file=sys.stderr)
+        return status
 
 
 if __name__ == "__main__":
