@@ -227,19 +227,23 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
+    import importlib
+
+    from antenna._extras import MissingExtra
+
     json_path = _output_file(args.json_path) if args.json_path else None
-    if args.name == "runtime":
-        from antenna.bench import runtime
-
-        result = runtime.bench(quick=args.quick, minutes=args.minutes)
-    elif args.name == "exploration":
-        from antenna.bench import exploration
-
-        result = exploration.bench_fast(quick=args.quick) if args.fast else exploration.bench(quick=args.quick)
-    else:
-        import importlib
-
+    try:
         module = importlib.import_module(f"antenna.bench.{args.name}")
+    except ModuleNotFoundError as e:
+        # The baselines' libraries (scipy, threadpoolctl) come with the bench extra.
+        if e.name is None or e.name.split(".")[0] == "antenna":
+            raise
+        raise MissingExtra("bench", e.name, f"bench {args.name}") from e
+    if args.name == "runtime":
+        result = module.bench(quick=args.quick, minutes=args.minutes)
+    elif args.name == "exploration" and args.fast:
+        result = module.bench_fast(quick=args.quick)
+    else:
         result = module.bench(quick=args.quick)
     if json_path is not None:
         _write_json(result, json_path)

@@ -17,9 +17,14 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from scipy import optimize, signal
 
 from antenna._engine import InputError
+from antenna._extras import MissingExtra
+
+try:
+    from scipy import optimize, signal
+except ModuleNotFoundError as _missing:
+    raise MissingExtra("analysis", _missing.name or "scipy", "identifying the plant") from _missing
 
 FloatArray = npt.NDArray[np.float64]
 ComplexArray = npt.NDArray[np.complex128]
