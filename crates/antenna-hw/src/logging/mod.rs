@@ -7,12 +7,14 @@
 //!   (the struct's bytes behind the 4-byte CDR header; Foxglove and `mcap-ros2-support`
 //!   decode it, numpy reads it as a structured array);
 //! - `/antenna/events`: what happened, as JSON with a JSON Schema (task phases, taps,
-//!   contacts, commands, faults, lost samples), derived from the states as they are written;
+//!   contacts the task acted on, detector latches it did not, commands, faults, lost samples),
+//!   derived from the states as they are written ([`events`]);
 //! - metadata `antenna`: the software version, the configuration (TOML) and the run.
 //!
 //! Chunks are zstd-compressed and closed at least every second of log time, so a crash loses
 //! at most the last second.
 
+pub mod events;
 pub mod read;
 pub mod recorder;
 
@@ -24,6 +26,7 @@ use std::path::{Path, PathBuf};
 use mcap::records::{MessageHeader, Metadata, Record};
 use mcap::{Compression, WriteOptions, Writer};
 
+use self::events::events_between;
 pub use self::read::{BadState, Damage, DamagedRecord, RecordError, Truncation};
 use self::read::{Item, Tail, Walk};
 use crate::files::{self, FileError};
@@ -47,7 +50,7 @@ const EVENTS_SCHEMA: &str = r#"{
   "properties": {
     "tick": {"type": "integer", "description": "the engine's tick"},
     "time_s": {"type": "number", "description": "the sensors' time"},
-    "kind": {"type": "string", "enum": ["phase", "tap", "contact", "command", "fault", "cut", "lost_samples"]},
+    "kind": {"type": "string", "enum": ["phase", "tap", "contact", "detector_latched", "command", "fault", "cut", "lost_samples"]},
     "detail": {"type": "string", "description": "the event in words"},
     "values": {"type": "object", "description": "the event's numbers"}
   },
@@ -324,116 +327,6 @@ impl crate::runtime::TickObserver for LogStates {
             });
             self.writer = None;
         }
-    }
-}
-
-fn phase_name(code: u32) -> &'static str {
-    use antenna_core::exploration::Phase;
-    match code {
-        0 => "none",
-        c => Phase::ALL
-            .get(c as usize - 1)
-            .map_or("unknown", |p| p.name()),
-    }
-}
-
-/// The events from one state to the next.
-fn events_between(
-    previous: Option<&AntennaState>,
-    s: &AntennaState,
-) -> Vec<(&'static str, String, serde_json::Value)> {
-    use serde_json::json;
-    let mut events = Vec::new();
-    let p = previous.copied().unwrap_or_default();
-    if let Some(prev) = previous {
-        let missing = s.sequence[0].saturating_sub(prev.sequence[0] + 1);
-        if missing > 0 {
-            events.push((
-                "lost_samples",
-                format!("{missing} samples lost before this one"),
-                json!({"missing": missing, "after_sequence": prev.sequence[0]}),
-            ));
-        }
-    }
-    if s.task_phase != p.task_phase || previous.is_none() && s.task_phase[0] != 0 {
-        events.push((
-            "phase",
-            format!(
-                "task: {} -> {}",
-                phase_name(p.task_phase[0]),
-                phase_name(s.task_phase[0])
-            ),
-            json!({"from": p.task_phase[0], "to": s.task_phase[0]}),
-        ));
-    }
-    if s.detector_latched[0] != 0 && p.detector_latched[0] == 0 {
-        events.push((
-            "contact",
-            format!("contact detected (detectors {:04b})", s.detector_latched[0]),
-            json!({"detectors": s.detector_latched[0]}),
-        ));
-    }
-    if s.taps[0] > p.taps[0] {
-        events.push((
-            "tap",
-            format!(
-                "tap {}: x_c {:.3} m at [{:.4}, {:.4}, {:.4}] m",
-                s.taps[0],
-                s.contact_arc_length_m[0],
-                s.contact_point_m[0],
-                s.contact_point_m[1],
-                s.contact_point_m[2]
-            ),
-            json!({
-                "taps": s.taps[0],
-                "arc_length_m": finite_or_null(s.contact_arc_length_m[0]),
-                "point_m": s.contact_point_m.map(finite_or_null),
-                "detection_tick": s.contact_tick[0],
-            }),
-        ));
-    }
-    if s.command_kind[0] != 0 {
-        events.push((
-            "command",
-            format!(
-                "command {} (kind {}): {}",
-                s.command_id[0],
-                s.command_kind[0],
-                if s.command_refusal[0] == 0 {
-                    "accepted".to_string()
-                } else {
-                    format!("refused (code {})", s.command_refusal[0])
-                }
-            ),
-            json!({
-                "id": s.command_id[0],
-                "kind": s.command_kind[0],
-                "refusal": s.command_refusal[0],
-                "mode": s.command_mode[0],
-                "target_rad": s.command_target_rad.map(finite_or_null),
-                "duration_s": finite_or_null(s.command_duration_s[0]),
-            }),
-        ));
-    }
-    if s.safety_fault[0] != 0 && p.safety_fault[0] != s.safety_fault[0] {
-        events.push((
-            "fault",
-            format!("safety fault (code {})", s.safety_fault[0]),
-            json!({"code": s.safety_fault[0]}),
-        ));
-    }
-    let cut = crate::protocol::state::fault_bits::CUT;
-    if s.fault_flags[0] & cut != 0 && p.fault_flags[0] & cut == 0 {
-        events.push(("cut", "motors cut".into(), json!({})));
-    }
-    events
-}
-
-fn finite_or_null(x: f64) -> serde_json::Value {
-    if x.is_finite() {
-        serde_json::json!(x)
-    } else {
-        serde_json::Value::Null
     }
 }
 
