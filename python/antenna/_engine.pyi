@@ -5,7 +5,7 @@ long calls (runs, sweeps) release the GIL. Errors are one tree under :class:`Ant
 class also the built-in a Python user would catch. SI units everywhere.
 """
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from os import PathLike
 from typing import Any, final
 
@@ -14,6 +14,24 @@ import numpy.typing as npt
 from typing_extensions import Self
 
 from antenna.recording import Recording
+from antenna.results import (
+    ControlStep,
+    Design,
+    Discretisation,
+    InnerDiscrete,
+    InnerGains,
+    Lag,
+    LogContents,
+    LogFailure,
+    LogSummary,
+    LoopAnalysis,
+    Profile,
+    RecoverReport,
+    ReplayReport,
+    RunReport,
+    SensorFrame,
+    Tap,
+)
 
 __all__ = [
     "layouts",
@@ -79,7 +97,7 @@ class TwinStopped(AntennaError, RuntimeError):
     ``recording`` (an open-loop run) holds what ran before."""
 
     run: Run | None
-    recording: dict[str, npt.NDArray[Any]] | None
+    recording: Recording | None
 
 class LogError(AntennaError, ValueError):
     """A log that cannot be read as an antenna log, or cannot be replayed."""
@@ -470,7 +488,7 @@ class Twin:
         float
             Energy (J).
         """
-    def frame(self) -> dict[str, Any]:
+    def frame(self) -> SensorFrame:
         """The sensors' reading as of now.
 
         Returns
@@ -605,17 +623,17 @@ class Run:
     def truth(self) -> Recording:
         """The twin's truth at each state's tick, and the world positions of the points."""
     @property
-    def taps(self) -> list[dict[str, Any]]:
+    def taps(self) -> list[Tap]:
         """The exploration task's taps: ``outcome``, ``position_m``, ``arc_length_m``,
         ``confident``, ``detection_tick``, ``located`` (the whole-wrench contact) and ``truth``
         (the twin's contact), among others."""
     @property
-    def report(self) -> dict[str, Any]:
+    def report(self) -> RunReport:
         """How the run ended: ``ticks``, ``end``, ``fault``, ``fault_tick``, ``operator_stop``,
         ``motors_stopped``, ``task_finished``, ``missed``, ``stop_reason``,
         ``sweep_direction``, ``phase_names``."""
     @property
-    def log(self) -> dict[str, Any] | None:
+    def log(self) -> LogSummary | LogFailure | None:
         """The written log's summary; ``{"error": why}`` when writing it failed (the run then
         raises a ``StorageError`` whose ``run`` is this one); None without a log."""
     def to_pandas(self) -> Any:
@@ -678,7 +696,8 @@ def world_to_rotated(theta_rad: npt.ArrayLike, world: npt.ArrayLike) -> npt.NDAr
         On wrong or mismatched shapes.
     """
 
-_Lag = dict[str, float]
+# A controller handed in: a Lag's keys (a plain dict of them will do).
+_LagIn = Lag | Mapping[str, float]
 
 @final
 class Controller:
@@ -726,7 +745,7 @@ class Controller:
         """
     def step(
         self, reference: npt.ArrayLike, encoder_rad: npt.ArrayLike, coupling_torque_nm: npt.ArrayLike
-    ) -> dict[str, Any]:
+    ) -> ControlStep:
         """One control tick.
 
         Parameters
@@ -750,7 +769,7 @@ class Controller:
         InputError
             On a wrong shape.
         """
-    def fractional_controller(self) -> _Lag:
+    def fractional_controller(self) -> Lag:
         """R(s) of the complete mode, (K (1 + T s) / (1 + T f s))^alpha (eq. 8).
 
         Returns
@@ -758,7 +777,7 @@ class Controller:
         dict of str to float
             ``gain``, ``zero_time_constant_s``, ``pole_time_constant_s`` and ``order``.
         """
-    def integer_controller(self) -> _Lag:
+    def integer_controller(self) -> Lag:
         """The integer-order (alpha = 1) equivalent the integer mode runs.
 
         Returns
@@ -766,7 +785,7 @@ class Controller:
         dict of str to float
             ``gain``, ``zero_time_constant_s``, ``pole_time_constant_s`` and ``order`` (1).
         """
-    def inner_gains(self, axis: int) -> dict[str, float]:
+    def inner_gains(self, axis: int) -> InnerGains:
         """The continuous inner-loop design of eq. (4) for one motor (Table 3).
 
         Parameters
@@ -784,7 +803,7 @@ class Controller:
         InputError
             When ``axis`` is not 0 or 1.
         """
-    def inner_discrete(self, axis: int) -> dict[str, Any]:
+    def inner_discrete(self, axis: int) -> InnerDiscrete:
         """The discrete C1(z), C2(z) the inner loop of one motor runs.
 
         Parameters
@@ -833,7 +852,7 @@ class Controller:
 
 _Plant = str | Config
 
-def inner_loop_gains(config: Config, axis: int) -> dict[str, float]:
+def inner_loop_gains(config: Config, axis: int) -> InnerGains:
     """The inner-loop design of eq. (4) by pole placement, for one motor (Table 3).
 
     Parameters
@@ -855,7 +874,7 @@ def inner_loop_gains(config: Config, axis: int) -> dict[str, float]:
         When ``axis`` is not 0 or 1.
     """
 
-def outer_loop_analysis(controller: _Lag | None = None, plant: _Plant | None = None) -> dict[str, Any]:
+def outer_loop_analysis(controller: _LagIn | None = None, plant: _Plant | None = None) -> LoopAnalysis:
     """Analyse the outer loop L = G M R: margins, spillover, return difference, stability.
 
     Parameters
@@ -880,7 +899,7 @@ def outer_loop_analysis(controller: _Lag | None = None, plant: _Plant | None = N
     """
 
 def open_loop_response(
-    omegas: npt.ArrayLike, controller: _Lag | None = None, plant: _Plant | None = None
+    omegas: npt.ArrayLike, controller: _LagIn | None = None, plant: _Plant | None = None
 ) -> npt.NDArray[np.complex128]:
     """L(j omega) of the outer loop: Nyquist and Bode data.
 
@@ -917,9 +936,7 @@ def frequency_grid(low: float, high: float, points: int, plant: _Plant | None = 
         Increasing frequencies (rad/s).
     """
 
-def design_eq7(
-    order: float, phase_margin_deg: float, crossover_rad_s: float, plant: _Plant | None = None
-) -> dict[str, float]:
+def design_eq7(order: float, phase_margin_deg: float, crossover_rad_s: float, plant: _Plant | None = None) -> Design:
     """Design the fractional controller of eq. (7) for the first mode.
 
     Parameters
@@ -945,7 +962,7 @@ def design_eq7(
         When no controller of that order meets the margin at that crossover.
     """
 
-def integer_equivalent(controller: _Lag | None = None, plant: _Plant | None = None) -> _Lag:
+def integer_equivalent(controller: _LagIn | None = None, plant: _Plant | None = None) -> Lag:
     """The alpha = 1 controller with the same phase margin and crossover of the first mode.
 
     Parameters
@@ -963,14 +980,14 @@ def integer_equivalent(controller: _Lag | None = None, plant: _Plant | None = No
 
 def fractional_discretisation(
     method: str,
-    controller: _Lag | None = None,
+    controller: _LagIn | None = None,
     sample_time_s: float = 1e-3,
     memory: int = 1000,
     band_low_rad_s: float = 0.1,
     band_high_rad_s: float = 300.0,
     omegas: npt.ArrayLike | None = None,
     time_samples: int = 0,
-) -> dict[str, Any]:
+) -> Discretisation:
     """A discretisation of the fractional operator and its error against the exact one.
 
     Parameters
@@ -1050,7 +1067,7 @@ def zoh(num: list[float], den: list[float], sample_time_s: float) -> tuple[list[
         On an improper transfer function or a non-positive period.
     """
 
-def profile(points_m: npt.ArrayLike, sweep_direction: float, min_depth_m: float) -> dict[str, Any]:
+def profile(points_m: npt.ArrayLike, sweep_direction: float, min_depth_m: float) -> Profile:
     """The profile of points found by horizontal sweeps, and the grooves in it.
 
     Parameters
@@ -1186,7 +1203,7 @@ class BeamPositionEstimator:
         tuple of float
             phi(x) = c(x) / c(l), the integral of phi'^2 from 0 to x, and c(l).
         """
-    def estimate(self, x: float, motor_angles_rad: npt.ArrayLike, coupling_torque_nm: npt.ArrayLike) -> dict[str, Any]:
+    def estimate(self, x: float, motor_angles_rad: npt.ArrayLike, coupling_torque_nm: npt.ArrayLike) -> Recording:
         """Estimate the point at arc length ``x`` for every sample.
 
         Parameters
@@ -1254,7 +1271,7 @@ class BeamObserver:
         coupling_torque_nm: npt.ArrayLike,
         points: list[float],
         contact_arc_m: npt.ArrayLike | None = None,
-    ) -> dict[str, npt.NDArray[np.float64]]:
+    ) -> Recording:
         """Run the observer from rest over recorded samples, as the engine does.
 
         Parameters
@@ -1347,7 +1364,7 @@ class ContactDetector:
         torque_nm: npt.ArrayLike,
         force_n: npt.ArrayLike,
         start: bool = True,
-    ) -> dict[str, npt.NDArray[Any]]:
+    ) -> Recording:
         """Run the detectors over a stream of samples.
 
         Parameters
@@ -1382,7 +1399,7 @@ class ContactDetector:
         samples: int = 1,
         min_force_n: float = 0.005,
         max_arc_std_m: float = 0.02,
-    ) -> dict[str, Any]:
+    ) -> Recording:
         """The contact from the whole wrench and the beam's deflection, robust to friction.
 
         The point where one force on the sagging, bent beam explains the torque, with the
@@ -1418,7 +1435,7 @@ class ContactDetector:
 
     def contact_point(
         self, torque_nm: npt.ArrayLike, force_n: npt.ArrayLike, attitude_rad: npt.ArrayLike, min_force_n: float = 0.02
-    ) -> dict[str, npt.NDArray[Any]]:
+    ) -> Recording:
         """Eq. (18) on each sample: where along the beam the contact is.
 
         Parameters
@@ -1504,7 +1521,7 @@ def describe_log(path: str | PathLike[str]) -> str:
         When it is not an antenna log.
     """
 
-def log_contents(path: str | PathLike[str]) -> dict[str, Any]:
+def log_contents(path: str | PathLike[str]) -> LogContents:
     """The Rust reader's reading of a log (what :func:`antenna.read_log` must agree with).
 
     Parameters
@@ -1527,7 +1544,7 @@ def log_contents(path: str | PathLike[str]) -> dict[str, Any]:
         When it is not an antenna log.
     """
 
-def recover_log(path: str | PathLike[str], out: str | PathLike[str]) -> dict[str, Any]:
+def recover_log(path: str | PathLike[str], out: str | PathLike[str]) -> RecoverReport:
     """Rewrite a cut or damaged log of every chunk that verifies, as ``antenna recover`` does.
 
     Parameters
@@ -1550,7 +1567,7 @@ def recover_log(path: str | PathLike[str], out: str | PathLike[str]) -> dict[str
         When it is not an antenna log.
     """
 
-def replay_log(path: str | PathLike[str], config: Config | None = None) -> dict[str, Any]:
+def replay_log(path: str | PathLike[str], config: Config | None = None) -> ReplayReport:
     """Replay a log's sensor readings through a new engine and compare it with the recording.
 
     Parameters

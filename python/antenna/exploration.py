@@ -482,7 +482,11 @@ def explore(
     true_arc = np.array([p["truth"]["arc_length_m"] if p["truth"] else np.nan for p in taps], dtype=float)
     usable = np.array([p["outcome"] == "touched" and p["confident"] for p in taps], dtype=bool)
     usable &= np.isfinite(points).all(axis=1)
-    prof = profile(points[usable], report["sweep_direction"], cfg.to_dict()["exploration"]["slot_min_depth_m"])
+    # No sweep direction only when the task never swept (a fault at the start): then no point is
+    # usable, and either direction profiles none.
+    direction = report["sweep_direction"]
+    min_depth_m = cfg.to_dict()["exploration"]["slot_min_depth_m"]
+    prof = profile(points[usable], direction if direction is not None else 1.0, min_depth_m)
     grooves = [(1e3 * (g["bottom_m"] - ground), 1e3 * (g["top_m"] - ground)) for g in prof["grooves"]]
     return Trial(
         step=step,

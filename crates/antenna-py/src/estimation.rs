@@ -165,7 +165,7 @@ impl BeamPositionEstimator {
         d.set_item("deflection_m", defl.into_pyarray(py).reshape([n, 2])?)?;
         d.set_item("position_m", pos.into_pyarray(py).reshape([n, 3])?)?;
         d.set_item("valid", valid.into_pyarray(py))?;
-        Ok(d)
+        crate::as_recording(d)
     }
 }
 
@@ -367,7 +367,7 @@ impl ContactDetector {
         d.set_item("fired", fired.into_pyarray(py).reshape([n, 4])?)?;
         d.set_item("latched_tick", latched.into_pyarray(py).reshape([n, 4])?)?;
         d.set_item("fault", fault.into_pyarray(py))?;
-        Ok(d)
+        crate::as_recording(d)
     }
 
     /// The contact from the whole wrench and the beam's deflection, robust to friction along
@@ -443,7 +443,7 @@ impl ContactDetector {
         d.set_item("confident", ok.into_pyarray(py))?;
         d.set_item("point_m", point.into_pyarray(py).reshape([n, 3])?)?;
         d.set_item("cannot_tell", why)?;
-        Ok(d)
+        crate::as_recording(d)
     }
 
     /// Eq. (18) on each sample: {"arc_length_m", "confident", "deflection_m",
@@ -492,7 +492,7 @@ impl ContactDetector {
         d.set_item("force_obliquity_rad", ob.into_pyarray(py))?;
         d.set_item("force_n", fm.into_pyarray(py))?;
         d.set_item("deflection_m", dm.into_pyarray(py))?;
-        Ok(d)
+        crate::as_recording(d)
     }
 }
 
@@ -639,7 +639,7 @@ impl BeamObserver {
         )?;
         d.set_item("innovation_chi_square", chi.into_pyarray(py))?;
         d.set_item("uncertainty_ratio", ratio.into_pyarray(py))?;
-        Ok(d)
+        crate::as_recording(d)
     }
 
     /// The nanoseconds of each observer tick (the filter and its tip with the tip's velocity)
