@@ -27,12 +27,18 @@ from typing import Any
 import numpy as np
 
 from antenna import demo, exploration
+from antenna._progress import progress
 
 
 def bench(quick: bool = False) -> dict[str, Any]:
     trials = 2 if quick else 5
-    complete = [exploration.explore("10mm", "complete", s) for s in range(trials)]
-    motor = [exploration.explore("10mm", "motor_only", s) for s in range(trials)]
+    with progress(2 * trials, "bench exploration", unit="explorations") as bar:
+        complete: list[exploration.Trial] = []
+        motor: list[exploration.Trial] = []
+        for mode, trials_of_mode in (("complete", complete), ("motor_only", motor)):
+            for s in range(trials):
+                trials_of_mode.append(exploration.explore("10mm", mode, s))
+                bar.update()
     c, m = exploration.summarise(complete), exploration.summarise(motor)
     points = sum(int(np.isfinite(t.ze_mm).sum()) for t in complete)
     simulated = sum(t.simulated_s for t in complete)

@@ -17,6 +17,7 @@ from threadpoolctl import threadpool_limits
 
 import antenna
 from antenna import objects
+from antenna._progress import progress
 from antenna.bench.scipy_twin import ScipyBeam
 
 MOVE_RAD = np.pi / 4
@@ -113,6 +114,7 @@ def _bench(quick: bool, rounds: int) -> dict[str, Any]:
     lab = antenna.Config.paper_lab()
     keys = ("fem", "contact", "lab_contact", "scipy", "modal", "modal_all", "fraction", "lab_fraction")
     samples: dict[str, list[float]] = {k: [] for k in keys}
+    bar = progress(1 if quick else rounds, "bench twin", unit="rounds").start()
     for _ in range(1 if quick else rounds):
         samples["fem"].append(rtf_engine(config, seconds))
         contact, fraction = rtf_contact(config, seconds / 2)
@@ -125,6 +127,8 @@ def _bench(quick: bool, rounds: int) -> dict[str, Any]:
         for _ in range(MODAL_RUNS_PER_ROUND):
             samples["modal"].append(rtf_engine(modal_config, 10 * seconds, SWEEP_SIGNALS))
             samples["modal_all"].append(rtf_engine(modal_config, 10 * seconds))
+        bar.update()
+    bar.close()
     rtf, contact, lab_contact, scipy_rtf, modal, modal_all = (
         statistics.median(samples[k]) for k in ("fem", "contact", "lab_contact", "scipy", "modal", "modal_all")
     )
