@@ -278,7 +278,9 @@ def check_layouts() -> None:
 
 
 def _iox2() -> Any:
-    import iceoryx2 as iox2  # type: ignore[import-untyped]
+    from antenna._extras import require
+
+    iox2 = require("iceoryx2", extra="live", feature="the live state")
 
     # iceoryx2 warns that it runs on its default configuration; that is intended.
     iox2.set_log_level_from_env_or(iox2.LogLevel.Error)

@@ -126,7 +126,10 @@ class LivePlot:
     """A figure that redraws a :class:`LiveHistory`."""
 
     def __init__(self) -> None:
-        import matplotlib.pyplot as plt
+        from antenna._extras import require
+
+        # A window of its own (the user asked for --plot): pyplot, on the user's backend.
+        plt = require("matplotlib.pyplot", extra="plots", feature="view --plot")
 
         self.figure, (self.angles, self.signals) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
         self.tip_lines = self.angles.plot([], [], "-", [], [], "-")
@@ -181,18 +184,18 @@ def main(prefix: str = "antenna", plot: bool = False, seconds: float | None = No
     int
         The exit status: 0, or 2 when no engine was found.
     """
+    # The window first: a missing plots extra is said before the wait for an engine.
+    figure = LivePlot() if plot else None
     try:
         subscriber = StateSubscriber.open(prefix, buffer=4096, wait_s=wait_s)
     except TimeoutError as e:
         print(f"antenna view: {e}", file=sys.stderr)
         return 2
     history = LiveHistory()
-    figure = None
-    if plot:
+    if figure is not None:
         import matplotlib.pyplot as plt
 
         plt.ion()
-        figure = LivePlot()
     start = time.monotonic()
     last: AntennaState | None = None
     quiet_since = time.monotonic()
