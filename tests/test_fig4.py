@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import antenna
+from antenna import identification
 from antenna.reproduce import fig4
 
 
@@ -53,6 +54,24 @@ def test_peaks_residues_and_inertia(result: dict) -> None:
 def test_the_sweep_keeps_the_beam_in_its_linear_range(result: dict) -> None:
     length = antenna.Config().to_dict()["beam"]["length_m"]
     assert result["ours_detail"]["max_tip_deflection_m"] < 0.1 * length
+
+
+def test_the_figure_is_in_rad_s_like_the_table_with_units_on_both_axes(tmp_path) -> None:
+    omega = np.geomspace(2.0, 400.0, 200)
+    fit = identification.fit_modes(omega, identification.modal_response(omega, *_eq2()))
+    fig = fig4.draw(omega, identification.modal_response(omega, *_eq2()), fit)
+    (ax,) = fig.get_axes()
+    assert ax.get_xlabel() == r"frequency $\omega$ (rad/s)" and "(N m/rad)" in ax.get_ylabel()
+    assert ax.get_title().startswith("Fig. 4")
+    # Each fitted peak is marked, in rad/s as eq. (2) gives them.
+    marks = sorted(float(t.get_text().split()[0]) for t in ax.texts if t.get_text().endswith("rad/s"))
+    np.testing.assert_allclose(marks, [16.4, 104.0, 289.0], rtol=0.01)
+
+
+def _eq2() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    modes = antenna.paper_eq2_modes()
+    peaks, damping, residues = (np.array([m[k] for m in modes]) for k in range(3))
+    return peaks, damping, residues
 
 
 def test_identification_recovers_a_changed_beam() -> None:

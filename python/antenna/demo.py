@@ -13,16 +13,18 @@ from __future__ import annotations
 
 import csv
 import json
-import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 import antenna
-from antenna import exploration, recognition
+from antenna import exploration, plots, recognition
+from antenna._progress import progress as progress_bar
 from antenna.reproduce import exploration_tables
+from antenna.reproduce._result import drawn
 
 STEP = "10mm"
 
@@ -32,6 +34,20 @@ def _row(values: list[float]) -> str:
 
 
 def report_markdown(trials: dict[str, exploration.Trial], summary: dict[str, Any]) -> str:
+    """The demo's ``report.md``: a table like Table 8, what each run found, the recognised shape.
+
+    Parameters
+    ----------
+    trials
+        The exploration of each mode.
+    summary
+        :func:`main`'s summary (figures by mode, and ``recognition``).
+
+    Returns
+    -------
+    str
+        Markdown.
+    """
     n = exploration.POINTS[STEP]
     head = "| Point | " + " | ".join(str(i + 1) for i in range(n)) + " |\n|---|" + "---|" * n + "\n"
     lines = [
@@ -79,37 +95,71 @@ def report_markdown(trials: dict[str, exploration.Trial], summary: dict[str, Any
     return "\n".join(lines) + "\n"
 
 
-def main(out: str | Path = "out/demo", seed: int = 0) -> dict[str, Any]:
+def main(
+    out: str | Path = "out/demo", seed: int = 0, formats: Sequence[str] = ("png",), progress: bool = True
+) -> dict[str, Any]:
+    """``python -m antenna demo``: explore the slotted cylinder in both modes, recognise it, report.
+
+    Parameters
+    ----------
+    out
+        The report's folder; made first, so an unwritable one fails before the runs.
+    seed
+        Sensor noise and the object's shift.
+    formats
+        Formats of ``fig15`` (png, pdf, svg).
+    progress
+        Report progress on stderr.
+
+    Returns
+    -------
+    dict[str, Any]
+        What ``report.json`` holds: by mode the step and error figures, grooves, slot found,
+        stop reason, simulated and wall seconds; ``recognition``; the paper's Table 8.
+
+    Raises
+    ------
+    OSError
+        When the folder or a file in it cannot be written.
+    """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     print(f"antenna {antenna.__version__}: exploring the slotted cylinder (Fig. 10b) by tapping it every 10 mm")
     trials: dict[str, exploration.Trial] = {}
     summary: dict[str, Any] = {"step": STEP, "seed": seed}
     start = time.perf_counter()
-    for mode in exploration.MODES:
-        print(f"  {mode.replace('_', ' ')} ...", end="", flush=True, file=sys.stderr)
+    label = "demo: explore (complete, motor only), then recognise"
+    with progress_bar(len(exploration.MODES) + 1, label, unit="runs", enabled=progress) as bar:
+        for mode in exploration.MODES:
+            t0 = time.perf_counter()
+            trials[mode] = t = exploration.explore(STEP, mode, seed, log=out / f"exploration-{mode}.mcap")
+            wall = time.perf_counter() - t0
+            summary[mode] = exploration.summarise([t]) | {
+                "grooves_mm": t.grooves_mm,
+                "slot_found": t.slot_found,
+                "stop_reason": t.stop_reason,
+                "simulated_s": t.simulated_s,
+                "wall_s": wall,
+            }
+            bar.update()
         t0 = time.perf_counter()
-        trials[mode] = t = exploration.explore(STEP, mode, seed, log=out / f"exploration-{mode}.mcap")
-        wall = time.perf_counter() - t0
-        print(f" {len(t.z_mm)} taps in {t.simulated_s:.0f} s simulated ({wall:.1f} s)", file=sys.stderr)
-        summary[mode] = exploration.summarise([t]) | {
-            "grooves_mm": t.grooves_mm,
-            "slot_found": t.slot_found,
-            "stop_reason": t.stop_reason,
-            "simulated_s": t.simulated_s,
-            "wall_s": wall,
-        }
-    print("  recognising it ...", end="", flush=True, file=sys.stderr)
-    t0 = time.perf_counter()
-    shape = exploration.slotted_cylinder(exploration.ground_height_m(), exploration.trial_shift_m(seed))
-    recognised = recognition.recognize(shape, recognition.truth_of(shape), "active", seed)
-    print(f" {recognised.cls} after {recognised.taps} taps ({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
+        shape = exploration.slotted_cylinder(exploration.ground_height_m(), exploration.trial_shift_m(seed))
+        recognised = recognition.recognize(shape, recognition.truth_of(shape), "active", seed)
+        recognition_wall = time.perf_counter() - t0
+        bar.update()
+    for mode, t in trials.items():
+        print(
+            f"  {mode.replace('_', ' ')}: {len(t.z_mm)} taps in {t.simulated_s:.0f} s simulated"
+            f" ({summary[mode]['wall_s']:.1f} s)"
+        )
+    print(f"  recognised: {recognised.cls} after {recognised.taps} taps ({recognition_wall:.1f} s)")
     summary["recognition"] = {
         k: v for k, v in recognised.to_json().items() if k not in ("tapped_points_m", "incidence_deg", "eq18_error_m")
     }
     summary["wall_s"] = time.perf_counter() - start
     summary["paper"] = {m: exploration_tables.paper_entry(STEP, m) for m in exploration.MODES}
-    figure = exploration_tables.draw(STEP, trials, out / "fig15.png")
+    figures = drawn(lambda: {"fig15": exploration_tables.draw(STEP, trials)}, "demo")
+    written = [p for stem, f in figures.items() for p in plots.save(f, out / stem, formats)]
     (out / "report.md").write_text(report_markdown(trials, summary))
     (out / "report.json").write_text(json.dumps(summary, indent=2) + "\n")
     with (out / "taps.csv").open("w", newline="") as f:
@@ -130,6 +180,6 @@ def main(out: str | Path = "out/demo", seed: int = 0) -> dict[str, Any]:
             f"slot {'FOUND' if t.slot_found else 'not found'}"
         )
     print("  the paper: slot found with complete control in 10/10 trials, with motor control only in 0/10")
-    written = ", ".join(str(p) for p in (out / "report.md", out / "report.json", figure, out / "taps.csv"))
-    print(f"  wrote {written} ({summary['wall_s']:.1f} s)")
+    files = ", ".join(str(p) for p in [out / "report.md", out / "report.json", *written, out / "taps.csv"])
+    print(f"  wrote {files} ({summary['wall_s']:.1f} s)")
     return summary

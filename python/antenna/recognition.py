@@ -375,8 +375,26 @@ def _describe(label: str, p: dict[str, Any]) -> str:
     return ", ".join(parts)
 
 
-def draw(result: Recognition, taps: list[list[float]], path: Any) -> Any:
-    """Top and side views of the taps' contacted points, the found shape and the truth."""
+def draw(result: Recognition, taps: list[list[float]]) -> Any:
+    """Top and side views of the taps' contacted points, the found shape and the truth.
+
+    Parameters
+    ----------
+    result
+        The recognition.
+    taps
+        The contacted points (m), one ``[x, y, z]`` each.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+
+    Raises
+    ------
+    antenna.MissingExtra
+        When matplotlib is not installed.
+    """
     from antenna import plots
 
     fig, axes = plots.new_figure(1, 2, size=(10, 4.2))
@@ -397,8 +415,9 @@ def draw(result: Recognition, taps: list[list[float]], path: Any) -> Any:
         ax.set_ylabel(name)
         ax.axis("equal")
         ax.legend(fontsize=8)
-    axes[0, 0].set_title(f"found {result.cls}, truth {result.truth_class or '?'}")
-    return plots.save(fig, path)
+    axes[0, 0].set_title(f"Top view: found {result.cls}, truth {result.truth_class or '?'}")
+    axes[0, 1].set_title("Side view")
+    return fig
 
 
 def main(
@@ -442,8 +461,12 @@ def main(
     print("  errors: " + ", ".join(f"{k} {v:.2f}" for k, v in result.errors.items()))
     points = [list(p) for p in result.tapped_points_m]
     try:
-        figure = draw(result, points, Path(out) / f"recognize-{truth.kind}-{seed}.png")
-        print(f"wrote {figure}")
+        from antenna import plots
+        from antenna.reproduce._result import drawn
+
+        figures = drawn(lambda: {f"recognize-{truth.kind}-{seed}": draw(result, points)}, "recognize")
+        for stem, figure in figures.items():
+            print(f"wrote {', '.join(map(str, plots.save(figure, Path(out) / stem)))}")
         if json_path:
             from antenna.reproduce import write_json
 

@@ -12,16 +12,28 @@ the paper's ten experiments did.
 
 from __future__ import annotations
 
-import sys
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 import antenna
 from antenna import contact, control, exploration, plots
+from antenna._progress import progress as progress_bar
 from antenna.logs import write_runs
+from antenna.reproduce._result import Reproduction, check_arguments, drawn
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+TITLES = {
+    "table5": "Table 5: contact detection times of r and dr by orientation, complete control (Figs. 12-13)",
+    "table6": "Table 6: the contact point by eq. (18) at three points of the beam and four orientations",
+    "table9": "Table 9 and Fig. 16: delays of the four detectors r, dr, s, ds in one hit",
+    "false_detections": "Figs. 12b and 13b: false detections in free movements, by control mode",
+}
 
 ORIENTATIONS = (90, 75, 60, 45)
 POSITIONS_CM = (95, 74, 56)
@@ -70,13 +82,15 @@ def _run_all(
     label: str,
     config: antenna.Config | None = None,
     protocol: dict[str, Any] | None = None,
+    progress: bool = True,
 ) -> list[contact.HitResult]:
+    """Every hit of ``jobs`` (orientation, arc, mode, seed, thresholds, estimate the point), in
+    threads, in order; progress on stderr under ``label``."""
     results: list[contact.HitResult] = []
-    with ThreadPoolExecutor() as pool:
-        for i, r in enumerate(pool.map(lambda job: _hit(job, config, protocol), jobs)):
+    with ThreadPoolExecutor() as pool, progress_bar(len(jobs), label, unit="hits", enabled=progress) as bar:
+        for r in pool.map(lambda job: _hit(job, config, protocol), jobs):
             results.append(r)
-            print(f"\r  {label}: {i + 1}/{len(jobs)} hits", end="", file=sys.stderr, flush=True)
-    print(file=sys.stderr)
+            bar.update()
     return results
 
 
@@ -85,6 +99,18 @@ def _within(ours: float | None, paper: float, factor: float) -> bool:
 
 
 def thresholds_and_print(profile: str = "ideal") -> list[float]:
+    """The detectors' thresholds calibrated on ``profile``, printed beside the paper's.
+
+    Parameters
+    ----------
+    profile
+        ``"ideal"`` or ``"lab"``.
+
+    Returns
+    -------
+    list[float]
+        r, dr, s, ds thresholds.
+    """
     thresholds = list(exploration.profile_config(profile).to_dict()["detection"]["thresholds"])
     names = ", ".join(f"{n} {t:.4g}" for n, t in zip(contact.DETECTORS, thresholds, strict=True))
     print(f"thresholds, {profile} profile (free movements, complete control, seeds 1000-1009, +50 %; ds = dr): {names}")
@@ -92,16 +118,49 @@ def thresholds_and_print(profile: str = "ideal") -> list[float]:
     return thresholds
 
 
-def table5(out: Path | None = None, seed: int = 0, trials: int = 10, **_: Any) -> dict[str, Any]:
-    """The paper's experiments (Table 5), on the laboratory profile."""
+def table5(
+    out: Path | None = None,
+    seed: int = 0,
+    trials: int = 10,
+    formats: Sequence[str] = ("png",),
+    progress: bool = True,
+) -> Reproduction:
+    """The paper's experiments (Table 5), on the laboratory profile.
+
+    Parameters
+    ----------
+    out
+        Folder for the figures and MCAP logs; nothing is written when None.
+    seed
+        The first evaluation seed (sensor noise and the object's shift); not a calibration seed.
+    trials
+        Hits per orientation (the paper's ten).
+    formats
+        Figure formats to write (png, pdf, svg).
+    progress
+        Report progress on stderr.
+
+    Returns
+    -------
+    Reproduction
+        ``paper`` and ``ours``: mean_ms and std_ms of r and dr by orientation (ours also s, ds,
+        trials, false detections, and motor control only's false detections); details:
+        thresholds, seeds, what is not reproduced; the figure ``fig12_13``.
+
+    Raises
+    ------
+    ValueError
+        When ``trials`` is below 1, ``seed`` below 0 or a seed is a calibration seed.
+    """
+    check_arguments(seed=seed, trials=trials)
     seeds = list(range(seed, seed + trials))
     contact.check_evaluation_seeds(seeds)
     lab = exploration.profile_config("lab")
     thresholds = thresholds_and_print("lab")
     jobs = [(o, TABLE5_ARC_M, "complete", s, thresholds, False) for o in ORIENTATIONS for s in seeds]
-    complete = _run_all(jobs, "complete control", lab)
+    complete = _run_all(jobs, "table5, complete control", lab, progress=progress)
     motor_jobs = [(o, TABLE5_ARC_M, "motor_only", s, thresholds, False) for o in ORIENTATIONS for s in seeds]
-    motor = _run_all(motor_jobs, "motor control only", lab)
+    motor = _run_all(motor_jobs, "table5, motor control only", lab, progress=progress)
     ours: dict[str, Any] = {}
     for d in contact.DETECTORS:
         ours[d] = {}
@@ -120,8 +179,6 @@ def table5(out: Path | None = None, seed: int = 0, trials: int = 10, **_: Any) -
     paper = {d: {o: {"mean_ms": m, "std_ms": sd} for o, (m, sd) in PAPER5[d].items()} for d in ("r", "dr")}
     rates = [r.approach_rate_rad_s for r in complete if r.approach_rate_rad_s is not None]
     result: dict[str, Any] = {
-        "paper": paper,
-        "ours": ours,
         "thresholds": dict(zip(contact.DETECTORS, thresholds, strict=True)),
         "approach_rate_rad_s": float(np.mean(rates)) if rates else None,
         "seeds": seeds,
@@ -164,20 +221,59 @@ def table5(out: Path | None = None, seed: int = 0, trials: int = 10, **_: Any) -
     )
     for note in result["not_reproduced"]:
         print(f"not reproduced: {note}")
+    figures = drawn(lambda: {"fig12_13": draw_hits(complete[0], motor[0], thresholds)}, "table5")
+    reproduction = Reproduction("table5", TITLES["table5"], paper, ours, result, figures)
     if out is not None:
         runs = {"complete_first": complete[0].run, "motor_only_first": motor[0].run}
-        result["log"] = str(write_runs(Path(out) / "table5.mcap", runs, lab, "Table 5: first trials"))
-        paths = draw_hits(complete[0], motor[0], Path(out), thresholds)
-        result["figures"] = [str(p) for p in paths]
-        print(f"figures: {', '.join(result['figures'])}")
-    return result
+        log = write_runs(Path(out) / "table5.mcap", runs, lab, "Table 5: first trials")
+        result["log"] = str(log)
+        reproduction.files.append(log)
+        paths = reproduction.save(out, formats)
+        result["figures"] = [str(p) for p in paths[:1]]
+        print(f"figures: {', '.join(map(str, paths)) or 'none'}")
+    return reproduction
 
 
-def table6(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
+def table6(
+    out: Path | None = None,
+    seed: int = 0,
+    trials: int = 1,
+    formats: Sequence[str] = ("png",),
+    progress: bool = True,
+) -> Reproduction:
+    """Table 6: eq. (18)'s contact point in hits at 95, 74 and 56 cm, four orientations, without
+    and with friction, with the careful protocol and the paper's.
+
+    Parameters
+    ----------
+    out
+        Folder for the figures and MCAP logs; nothing is written when None.
+    seed
+        The first evaluation seed (sensor noise and the object's shift); not a calibration seed.
+    trials
+        Unused (one hit per cell, as the paper); checked like every reproduction's.
+    formats
+        Figure formats to write (png, pdf, svg).
+    progress
+        Report progress on stderr.
+
+    Returns
+    -------
+    Reproduction
+        ``paper`` and ``ours``: estimated_cm by orientation and position (ours also the true
+        point and the confidence); details: ``friction`` (eq. 18's mean error by friction and
+        protocol), the seed, the thresholds.
+
+    Raises
+    ------
+    ValueError
+        When ``trials`` is below 1, ``seed`` below 0 or a seed is a calibration seed.
+    """
+    check_arguments(seed=seed, trials=trials)
     contact.check_evaluation_seeds([seed])
     thresholds = thresholds_and_print()
     jobs = [(o, p / 100.0, "complete", seed, thresholds, True) for o in ORIENTATIONS for p in POSITIONS_CM]
-    hits = _run_all(jobs, "hits")
+    hits = _run_all(jobs, "table6, hits", progress=progress)
     ours: dict[str, Any] = {str(o): {} for o in ORIENTATIONS}
     for r in hits:
         ours[str(r.orientation_deg)][str(round(100 * r.arc_m))] = {
@@ -199,11 +295,11 @@ def table6(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
     # The same taps with friction: the configuration's coefficient (0 by default) and 0.3; and
     # both again with the paper's protocol (eq. 18 read over the press and one first-mode period).
     rough = antenna.Config().updated({"contact": {"friction_coefficient": 0.3}})
-    with_friction = _run_all(jobs, "hits, mu 0.3", rough)
+    with_friction = _run_all(jobs, "table6, hits, mu 0.3", rough, progress=progress)
     quick = exploration.PROTOCOLS["paper"]
     by_friction = {
-        "mu_0": (hits, _run_all(jobs, "hits, paper's protocol", None, quick)),
-        "mu_0_3": (with_friction, _run_all(jobs, "hits, mu 0.3, paper's protocol", rough, quick)),
+        "mu_0": (hits, _run_all(jobs, "table6, hits, paper's protocol", None, quick, progress)),
+        "mu_0_3": (with_friction, _run_all(jobs, "table6, hits, mu 0.3, paper's protocol", rough, quick, progress)),
     }
 
     def by_orientation(rs: list[contact.HitResult]) -> dict[str, float | None]:
@@ -240,16 +336,17 @@ def table6(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
         " this physics does not reproduce the paper's trend)"
     )
     result: dict[str, Any] = {
-        "paper": paper,
-        "ours": ours,
         "friction": friction,
         "seed": seed,
         "thresholds": dict(zip(contact.DETECTORS, thresholds, strict=True)),
     }
+    reproduction = Reproduction("table6", TITLES["table6"], paper, ours, result)
     if out is not None:
         runs = {f"hit_{r.orientation_deg}deg_{round(100 * r.arc_m)}cm": r.run for r in hits}
-        result["log"] = str(write_runs(Path(out) / "table6.mcap", runs, antenna.Config(), "Table 6: the hits"))
-    return result
+        log = write_runs(Path(out) / "table6.mcap", runs, antenna.Config(), "Table 6: the hits")
+        result["log"] = str(log)
+        reproduction.files.append(log)
+    return reproduction
 
 
 def _cm(x: float | None) -> str:
@@ -274,18 +371,61 @@ PAPER_FALSE: dict[str, dict[str, Any]] = {
 }
 
 
-def false_detections(out: Path | None = None, seed: int = 0, trials: int = 10, **_: Any) -> dict[str, Any]:
+def false_detections(
+    out: Path | None = None,
+    seed: int = 0,
+    trials: int = 10,
+    formats: Sequence[str] = ("png",),
+    progress: bool = True,
+) -> Reproduction:
     """Free movements (the three 45 degree moves of Fig. 7, no object) under complete control
     and under motor control only, on ``trials`` evaluation seeds, against the thresholds
     calibrated under complete control: how many moves each detector fires in, and its largest
-    signal over its threshold."""
+    signal over its threshold.
+
+    Parameters
+    ----------
+    out
+        Folder for the figures and MCAP logs; nothing is written when None.
+    seed
+        The first evaluation seed (sensor noise and the object's shift); not a calibration seed.
+    trials
+        Evaluation seeds (each runs the three moves).
+    formats
+        Figure formats to write (png, pdf, svg).
+    progress
+        Report progress on stderr.
+
+    Returns
+    -------
+    Reproduction
+        ``paper`` and ``ours`` by mode: false_detections (ours by detector, with the moves,
+        the moves with any, the largest signal over its threshold); details: what is not
+        reproduced, seeds, thresholds.
+
+    Raises
+    ------
+    ValueError
+        When ``trials`` is below 1, ``seed`` below 0 or a seed is a calibration seed.
+    """
+    check_arguments(seed=seed, trials=trials)
     seeds = list(range(seed, seed + trials))
     contact.check_evaluation_seeds(seeds)
     lab = exploration.profile_config("lab")
     thresholds = thresholds_and_print("lab")
     ours: dict[str, Any] = {}
+    by_mode: dict[str, np.ndarray] = {}
+    label = "false_detections, free movements"
+    with progress_bar(2 * len(seeds), label, unit="seeds", enabled=progress) as bar:
+        for mode in ("complete", "motor_only"):
+            # Seed by seed for the progress: the peaks are each move's own, the same in one call.
+            rows = []
+            for s in seeds:
+                rows.append(contact.free_movement_peaks([s], mode, lab))
+                bar.update()
+            by_mode[mode] = np.vstack(rows)
     for mode in ("complete", "motor_only"):
-        peaks = contact.free_movement_peaks(seeds, mode, lab)
+        peaks = by_mode[mode]
         over = peaks / np.asarray(thresholds)
         ours[mode] = {
             "free_moves": len(peaks),
@@ -314,35 +454,68 @@ def false_detections(out: Path | None = None, seed: int = 0, trials: int = 10, *
         )
     for note in notes:
         print(f"not reproduced: {note}")
-    return {
+    details = {
         "not_reproduced": notes,
-        "paper": PAPER_FALSE,
-        "ours": ours,
         "profile": "lab",
         "seeds": seeds,
         "calibration_seeds": list(contact.CALIBRATION_SEEDS),
         "thresholds": dict(zip(contact.DETECTORS, thresholds, strict=True)),
     }
+    return Reproduction("false_detections", TITLES["false_detections"], PAPER_FALSE, ours, details)
 
 
-def table9(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
+def table9(
+    out: Path | None = None,
+    seed: int = 0,
+    trials: int = 1,
+    formats: Sequence[str] = ("png",),
+    progress: bool = True,
+) -> Reproduction:
     """Table 9: one hit under complete control, on the laboratory profile (``ours``, the paper's
     experimental column) and on the ideal one (``ours_ideal``, its finite-element column), each
-    with the thresholds calibrated on it."""
+    with the thresholds calibrated on it.
+
+    Parameters
+    ----------
+    out
+        Folder for the figures and MCAP logs; nothing is written when None.
+    seed
+        The first evaluation seed (sensor noise and the object's shift); not a calibration seed.
+    trials
+        Unused (one hit, as the paper); checked like every reproduction's.
+    formats
+        Figure formats to write (png, pdf, svg).
+    progress
+        Report progress on stderr.
+
+    Returns
+    -------
+    Reproduction
+        ``paper`` and ``ours``: delay_ms of r, dr, s, ds; details: ``ours_ideal``, the
+        approach rate, seeds, thresholds, configuration; the figure ``fig16``.
+
+    Raises
+    ------
+    ValueError
+        When ``trials`` is below 1, ``seed`` below 0 or a seed is a calibration seed.
+    """
+    check_arguments(seed=seed, trials=trials)
     contact.check_evaluation_seeds([seed])
     hits: dict[str, contact.HitResult] = {}
     thresholds: dict[str, list[float]] = {}
-    for key, profile in (("ours", "lab"), ("ours_ideal", "ideal")):
-        thresholds[key] = thresholds_and_print(profile)
-        hits[key] = contact.hit(
-            90,
-            TABLE5_ARC_M,
-            "complete",
-            seed,
-            config=exploration.profile_config(profile),
-            thresholds=thresholds[key],
-            estimate_point=False,
-        )
+    with progress_bar(2, "table9, a hit on each profile", unit="hits", enabled=progress) as bar:
+        for key, profile in (("ours", "lab"), ("ours_ideal", "ideal")):
+            thresholds[key] = thresholds_and_print(profile)
+            hits[key] = contact.hit(
+                90,
+                TABLE5_ARC_M,
+                "complete",
+                seed,
+                config=exploration.profile_config(profile),
+                thresholds=thresholds[key],
+                estimate_point=False,
+            )
+            bar.update()
     columns = {key: {d: {"delay_ms": r.delays_ms[d]} for d in contact.DETECTORS} for key, r in hits.items()}
     print("Table 9: delays of the four detectors in one hit under complete control (ms)")
     print("      paper (exp. = sim.)   ours, lab   ours, ideal")
@@ -354,8 +527,6 @@ def table9(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
         lab, ideal = columns["ours"][d]["delay_ms"], columns["ours_ideal"][d]["delay_ms"]
         print(f"{d:>4}: {PAPER9[d]:5.1f}                 {ms(lab)}        {ms(ideal)}")
     result: dict[str, Any] = {
-        "paper": {d: {"delay_ms": v} for d, v in PAPER9.items()},
-        "ours": columns["ours"],
         "ours_ideal": columns["ours_ideal"],
         "approach_rate_rad_s": hits["ours"].approach_rate_rad_s,
         "calibration_seeds": list(contact.CALIBRATION_SEEDS),
@@ -363,37 +534,99 @@ def table9(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
         "seed": seed,
         "thresholds": {k: dict(zip(contact.DETECTORS, t, strict=True)) for k, t in thresholds.items()},
     }
+    shown = {"laboratory profile": hits["ours"], "ideal profile": hits["ours_ideal"]}
+    # Each column with the thresholds calibrated on its profile.
+    by_column = {"laboratory profile": thresholds["ours"], "ideal profile": thresholds["ours_ideal"]}
+    figures = drawn(lambda: {"fig16": draw_signals(shown, by_column, "Fig. 16, one hit")}, "table9")
+    paper = {d: {"delay_ms": v} for d, v in PAPER9.items()}
+    reproduction = Reproduction("table9", TITLES["table9"], paper, columns["ours"], result, figures)
     if out is not None:
         runs = {"lab": hits["ours"].run, "ideal": hits["ours_ideal"].run}
-        result["log"] = str(write_runs(Path(out) / "table9.mcap", runs, antenna.Config(), "Table 9"))
-        shown = {"laboratory profile": hits["ours"], "ideal profile": hits["ours_ideal"]}
-        path = draw_signals(shown, Path(out) / "fig16.png", thresholds["ours"], "Hits (Fig. 16)")
-        result["figure"] = str(path)
-        print(f"figure: {path}")
-    return result
+        log = write_runs(Path(out) / "table9.mcap", runs, antenna.Config(), "Table 9")
+        result["log"] = str(log)
+        reproduction.files.append(log)
+        paths = reproduction.save(out, formats)
+        if paths:
+            result["figure"] = str(paths[0])
+        print(f"figure: {', '.join(map(str, paths)) or 'none'}")
+    return reproduction
 
 
-def draw_signals(hits: dict[str, contact.HitResult], path: Path, thresholds: list[float], title: str) -> Path:
-    fig, axes = plots.new_figure(2, len(hits), size=(5 * len(hits) + 1, 6))
+# Each detector's firing instant, in its own colour and style (r, dr: the residual's; s, ds: the
+# sensor torque's).
+DETECTOR_STYLE = {
+    "r": ("tab:green", "-"),
+    "dr": ("tab:purple", "--"),
+    "s": ("tab:orange", "-."),
+    "ds": ("tab:brown", ":"),
+}
+
+
+def draw_signals(
+    hits: dict[str, contact.HitResult], thresholds: list[float] | dict[str, list[float]], title: str
+) -> Figure:
+    """The residual of eq. (16) filtered by F(s) and its derivative around the contact of each
+    hit, with the thresholds, the true contact and each detector's first firing.
+
+    Parameters
+    ----------
+    hits
+        By label (a column each).
+    thresholds
+        r, dr, s, ds thresholds (r's and dr's are drawn), for all hits or by label.
+    title
+        What the figure reproduces, the start of each column's title.
+
+    Returns
+    -------
+    Figure
+        Two rows (the residual, its derivative) of one column per hit; time from the true
+        contact in ms.
+    """
+    fig, axes = plots.new_figure(2, len(hits), size=(5.5 * len(hits) + 1.5, 6.5))
+    rows = (
+        (0, "residual $r_m^f$ of eq. (16), filtered (N m)"),
+        (1, "$|d r_m^f / dt|$, its filtered derivative (N m/s)"),
+    )
     for col, (label, r) in enumerate(hits.items()):
+        ticks = r.run.states["tick"]
         t = r.run.states["time_s"]
-        onset = float(np.interp(r.onset_tick or 0, r.run.states["tick"], t))
-        window = (t > onset - 0.4) & (t < onset + 0.15)
-        for row, (i, name) in enumerate(((0, "r_m^f (N m)"), (1, "|d r_m^f / dt| (N m/s)"))):
+        onset = float(np.interp(r.onset_tick or 0, ticks, t))
+        window = (t > onset - 0.15) & (t < onset + 0.12)
+        for row, (i, name) in enumerate(rows):
             ax = axes[row][col]
-            ax.plot(t[window], r.signals[window, i], lw=0.9)
-            ax.axhline(thresholds[i], color="r", ls=":", lw=0.8, label="threshold")
-            ax.axvline(onset, color="k", ls="--", lw=0.8, label="true contact")
+            ax.plot(1e3 * (t[window] - onset), r.signals[window, i], lw=1.0, color="tab:blue", label="signal")
+            levels = thresholds[label] if isinstance(thresholds, dict) else thresholds
+            ax.axhline(levels[i], color="r", ls=":", lw=1.0, label="threshold")
+            ax.axvline(0.0, color="k", ls="-", lw=1.4, label="true contact")
+            for detector, (colour, style) in DETECTOR_STYLE.items():
+                fired = r.fired_ticks.get(detector) or []
+                if fired:
+                    at = 1e3 * (float(np.interp(fired[0], ticks, t)) - onset)
+                    ax.axvline(at, color=colour, ls=style, lw=1.3, label=f"{detector} fires, {at:.0f} ms")
             ax.set_ylabel(name)
             ax.grid(True, alpha=0.3)
             if row == 0:
                 ax.set_title(f"{title}: {label}")
-            else:
-                ax.set_xlabel("time (s)")
-            ax.legend(fontsize=8)
-    return plots.save(fig, path)
+            ax.set_xlabel("time from the true contact (ms)")
+            ax.legend(fontsize=7, loc="upper left")
+    return fig
 
 
-def draw_hits(complete: contact.HitResult, motor: contact.HitResult, out: Path, thresholds: list[float]) -> list[Path]:
+def draw_hits(complete: contact.HitResult, motor: contact.HitResult, thresholds: list[float]) -> Figure:
+    """Figs. 12-13: the first hit under complete control beside the first under motor control.
+
+    Parameters
+    ----------
+    complete, motor
+        The hits.
+    thresholds
+        The detectors' thresholds.
+
+    Returns
+    -------
+    Figure
+        :func:`draw_signals`'s figure.
+    """
     hits = {"complete control": complete, "motor control only": motor}
-    return [draw_signals(hits, out / "fig12_13.png", thresholds, "Residues (Figs. 12-13)")]
+    return draw_signals(hits, thresholds, "Figs. 12-13, the residual")

@@ -16,15 +16,25 @@ contacted points over the object's true profile.
 
 from __future__ import annotations
 
-import sys
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 import antenna
 from antenna import exploration, plots
+from antenna._progress import progress as progress_bar
+from antenna.reproduce._result import Reproduction, check_arguments, drawn
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+TITLES = {
+    "20mm": "Table 7 and Fig. 14: mapping the slotted cylinder by tapping it every 20 mm",
+    "10mm": "Table 8 and Fig. 15: mapping the slotted cylinder by tapping it every 10 mm",
+}
 
 PAPER = {
     "20mm": {
@@ -51,6 +61,21 @@ PAPER_SUMMARY = {
 
 
 def paper_entry(step: str, mode: str) -> dict[str, Any]:
+    """The paper's Table 7 or 8 column and section 6.4's figures for one step and mode.
+
+    Parameters
+    ----------
+    step
+        ``"20mm"`` or ``"10mm"``.
+    mode
+        ``"complete"`` or ``"motor_only"``.
+
+    Returns
+    -------
+    dict[str, Any]
+        z_mm, ze_mm, step_mean_mm, step_std_mm, abs_err_mean_mm, abs_err_std_mm,
+        slot_found_trials, trials.
+    """
     z, ze = PAPER[step][mode]["z_mm"], PAPER[step][mode]["ze_mm"]
     mean, std, found = PAPER_SUMMARY[step][mode]
     errs = np.abs(np.subtract(z, ze))
@@ -74,9 +99,30 @@ def run_trials(
     first_log: Path | None = None,
     profile: str = "ideal",
     protocol: str = "careful",
+    progress: bool = True,
 ) -> list[exploration.Trial]:
-    """The explorations of ``seeds`` on ``profile`` with ``protocol``; with ``first_log``, the
-    first one's run is written there as MCAP."""
+    """The explorations of ``seeds`` on ``profile`` with ``protocol``, in threads.
+
+    Parameters
+    ----------
+    step, mode
+        The height step and the control mode.
+    seeds
+        One exploration per seed.
+    label
+        What the progress says; no progress when empty.
+    first_log
+        When given, the first exploration's run is written there as MCAP.
+    profile, protocol
+        The profile (``"ideal"``, ``"lab"``) and protocol (``"careful"``, ``"paper"``).
+    progress
+        Report progress on stderr.
+
+    Returns
+    -------
+    list[exploration.Trial]
+        The explorations, in the order of ``seeds``.
+    """
     trials: list[exploration.Trial] = []
     config = column_config(profile)
 
@@ -84,36 +130,55 @@ def run_trials(
         log = first_log if seed == seeds[0] else None
         return exploration.explore(step, mode, seed, config=config, log=log, protocol=protocol)
 
-    with ThreadPoolExecutor() as pool:
-        for i, t in enumerate(pool.map(one, seeds)):
+    bar = progress_bar(len(seeds), label, unit="explorations", enabled=progress and bool(label))
+    with ThreadPoolExecutor() as pool, bar:
+        for t in pool.map(one, seeds):
             trials.append(t)
-            if label:
-                print(f"\r  {label}: {i + 1}/{len(seeds)} explorations", end="", file=sys.stderr, flush=True)
-    if label:
-        print(file=sys.stderr)
+            bar.update()
     return trials
 
 
-def draw(step: str, firsts: dict[str, exploration.Trial], path: Path) -> Path:
-    """Fig. 14/15: the tip's trajectories and the contacted points over the true profile."""
-    colours = {"complete": "tab:blue", "motor_only": "tab:red"}
-    fig, axes = plots.new_figure(1, 2, size=(12, 5))
+# Each mode its colour, line style and marker, so that neither hides the other.
+MODE_STYLE = {
+    "complete": {"color": "tab:blue", "ls": "-", "marker": "o", "label": "complete control"},
+    "motor_only": {"color": "tab:red", "ls": "--", "marker": "^", "label": "motor control only"},
+}
+
+
+def draw(step: str, firsts: dict[str, exploration.Trial]) -> Figure:
+    """Fig. 14/15: the tip's trajectories and the contacted points over the true profile, in mm.
+
+    Parameters
+    ----------
+    step
+        ``"20mm"`` (Fig. 14) or ``"10mm"`` (Fig. 15).
+    firsts
+        One exploration per mode.
+
+    Returns
+    -------
+    Figure
+        The figure.
+    """
+    number = "14" if step == "20mm" else "15"
+    fig, axes = plots.new_figure(1, 2, size=(13, 5.5))
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
     axes[0][0].remove()
     for mode, t in firsts.items():
-        tip = t.tip_m
-        ax3.plot(tip[:, 0], tip[:, 1], 1e3 * (tip[:, 2] - t.ground_m), color=colours[mode], lw=0.6, label=mode)
-    ax3.set_xlabel("X (m)")
-    ax3.set_ylabel("Y (m)")
+        tip, style = 1e3 * t.tip_m, MODE_STYLE[mode]
+        height = tip[:, 2] - 1e3 * t.ground_m
+        ax3.plot(tip[:, 0], tip[:, 1], height, color=style["color"], ls=style["ls"], lw=0.7, label=style["label"])
+    ax3.set_xlabel("X (mm)")
+    ax3.set_ylabel("Y (mm)")
     ax3.set_zlabel("height above the object's ground (mm)")
-    ax3.set_title(f"tip trajectories, {step} steps")
-    ax3.legend()
+    ax3.set_title(f"Fig. {number}: tip trajectories, {step[:-2]} mm steps")
+    ax3.legend(loc="upper left")
     ax = axes[0][1]
     # The true profile: the cylinder's side along the sweep, the slot 10 mm deep.
     depth = np.array([0.0, 0.0, 10.0, 10.0, 0.0, 0.0])
     lo, hi = exploration.SLOT_MM
     height = np.array([-20.0, lo, lo, hi, hi, 140.0])
-    ax.plot(depth, height, color="0.4", lw=2, label="object (true)")
+    ax.plot(depth, height, color="0.4", lw=2, label="object (true profile)")
     for mode, t in firsts.items():
         ok = np.isfinite(t.points_m).all(axis=1)
         if not ok.any():
@@ -125,13 +190,24 @@ def draw(step: str, firsts: dict[str, exploration.Trial], path: Path) -> Path:
         surface = np.asarray(tp["depth_m"])[~np.asarray(tp["in_groove"])]
         offset = float(np.median(surface)) if surface.size else 0.0
         d = 1e3 * (np.asarray(p["depth_m"])[order] - offset)
-        ax.plot(d, t.ze_mm[ok], "o", mfc="none", color=colours[mode], label=f"{mode}: estimated")
+        style = MODE_STYLE[mode]
+        ax.plot(
+            d,
+            t.ze_mm[ok],
+            style["marker"],
+            ms=7,
+            mfc="none",
+            mew=1.4,
+            color=style["color"],
+            label=f"{style['label']}: estimated points",
+        )
     ax.set_xlabel("depth along the sweep beyond the surface (mm)")
     ax.set_ylabel("height above the object's ground (mm)")
-    ax.set_title("contacted points")
+    ax.set_title(f"Fig. {number}: contacted points over the object's profile")
     ax.set_xlim(-8, 16)
-    ax.legend(fontsize=8)
-    return plots.save(fig, path)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="upper right")
+    return fig
 
 
 # What each column of ours is: the profile, the protocol.
@@ -139,17 +215,31 @@ COLUMNS = {"ours": ("lab", "paper"), "ours_careful": ("ideal", "careful")}
 
 
 def column_config(profile: str) -> antenna.Config:
-    """The profile with the thresholds its explorations use (:func:`exploration.exploration_config`)."""
+    """The profile with the thresholds its explorations use (:func:`exploration.exploration_config`).
+
+    Parameters
+    ----------
+    profile
+        ``"ideal"`` or ``"lab"``.
+
+    Returns
+    -------
+    antenna.Config
+        The configuration.
+    """
     return exploration.exploration_config(profile)
 
 
-def _column(step: str, seeds: list[int], profile: str, protocol: str, log_prefix: Path | None) -> dict[str, Any]:
+def _column(
+    step: str, seeds: list[int], profile: str, protocol: str, log_prefix: Path | None, progress: bool = True
+) -> dict[str, Any]:
     summary: dict[str, dict[str, Any]] = {}
     firsts: dict[str, exploration.Trial] = {}
     stops: dict[str, list[str]] = {}
     for mode in exploration.MODES:
         log = Path(f"{log_prefix}-{mode}.mcap") if log_prefix else None
-        ts = run_trials(step, mode, seeds, f"{step}, {profile}, {protocol}, {mode}", log, profile, protocol)
+        label = f"table{'7' if step == '20mm' else '8'}, {profile} profile, {protocol} protocol, {mode}"
+        ts = run_trials(step, mode, seeds, label, log, profile, protocol, progress)
         summary[mode] = exploration.summarise(ts)
         firsts[mode] = ts[0]
         stops[mode] = [f"seed {t.seed}: {t.stop_reason}" for t in ts if t.stop_reason]
@@ -187,7 +277,18 @@ def _print(step: str, name: str, paper: dict[str, Any], ours: dict[str, Any], st
 
 def not_reproduced(ours: dict[str, dict[str, Any]]) -> list[str]:
     """What of the issue's figures for the laboratory with the paper's protocol this run does not
-    reach, each with the cause measured (README, Tables 7-8)."""
+    reach, each with the cause measured (README, Tables 7-8).
+
+    Parameters
+    ----------
+    ours
+        The ``ours`` column's summary by mode.
+
+    Returns
+    -------
+    list[str]
+        One sentence per figure not reached; empty when all are.
+    """
     notes = []
     c, m = ours["complete"], ours["motor_only"]
     if c["slot_found_trials"] < 0.9 * c["trials"]:
@@ -207,16 +308,22 @@ def not_reproduced(ours: dict[str, dict[str, Any]]) -> list[str]:
     return notes
 
 
-def _table(step: str, figure: str, out: Path | None, seed: int, trials: int) -> dict[str, Any]:
+def _table(
+    step: str, figure: str, out: Path | None, seed: int, trials: int, formats: Sequence[str], progress: bool
+) -> Reproduction:
+    check_arguments(seed=seed, trials=trials)
     seeds = list(range(seed, seed + trials))
     table = "7" if step == "20mm" else "8"
     paper = {mode: paper_entry(step, mode) for mode in exploration.MODES}
-    result: dict[str, Any] = {"paper": {step: paper}, "seeds": seeds, "stopped": {}, "columns": {}}
+    result: dict[str, Any] = {"seeds": seeds, "stopped": {}, "columns": {}}
     firsts: dict[str, exploration.Trial] = {}
+    ours: dict[str, Any] = {}
     for name, (profile, protocol) in COLUMNS.items():
         prefix = out / f"table{table}-{name}" if out else None
-        column = _column(step, seeds, profile, protocol, prefix)
+        column = _column(step, seeds, profile, protocol, prefix, progress)
         result[name] = {step: column["summary"]}
+        if name == "ours":
+            ours = result.pop(name)
         result["stopped"][name] = column["stops"]
         result["columns"][name] = {
             "profile": profile,
@@ -240,16 +347,88 @@ def _table(step: str, figure: str, out: Path | None, seed: int, trials: int) -> 
     result["config"] = exploration.config_for(
         step, "complete", seed, exploration.profile_config("lab"), "paper"
     ).to_dict()
+    figures = drawn(lambda: {figure: draw(step, firsts)}, f"table{table}")
+    reproduction = Reproduction(f"table{table}", TITLES[step], {step: paper}, ours, result, figures)
     if out is not None:
-        path = draw(step, firsts, Path(out) / f"{figure}.png")
-        print(f"wrote {path}")
-        result["figure"] = str(path)
-    return result
+        paths = reproduction.save(out, formats)
+        reproduction.files += [Path(out) / f"table{table}-{n}-{m}.mcap" for n in COLUMNS for m in exploration.MODES]
+        if paths:
+            result["figure"] = str(paths[0])
+        print(f"wrote {', '.join(map(str, paths)) or 'no figure'}")
+    return reproduction
 
 
-def table7(out: Path | None = None, seed: int = 0, trials: int = 10, **_: Any) -> dict[str, Any]:
-    return _table("20mm", "fig14", out, seed, trials)
+def table7(
+    out: Path | None = None,
+    seed: int = 0,
+    trials: int = 10,
+    formats: Sequence[str] = ("png",),
+    progress: bool = True,
+) -> Reproduction:
+    """Table 7 and Fig. 14: the slotted cylinder explored in 20 mm steps, ``trials`` times per mode.
+
+    Parameters
+    ----------
+    out
+        Folder for the figure and the first explorations' MCAP logs; nothing is written when None.
+    seed
+        The first seed (sensor noise and the object's shift).
+    trials
+        Explorations per mode and column (the paper's ten).
+    formats
+        Figure formats to write (png, pdf, svg).
+    progress
+        Report progress on stderr.
+
+    Returns
+    -------
+    Reproduction
+        ``paper`` and ``ours`` (laboratory profile, paper's protocol): by step and mode the
+        first trial's z_mm and ze_mm and the step, error and slot figures; details:
+        ``ours_careful`` (ideal profile, careful protocol), seeds, early stops, columns, setup,
+        configuration, what is not reproduced; the figure ``fig14``.
+
+    Raises
+    ------
+    ValueError
+        When ``trials`` is below 1 or ``seed`` below 0.
+    """
+    return _table("20mm", "fig14", out, seed, trials, formats, progress)
 
 
-def table8(out: Path | None = None, seed: int = 0, trials: int = 10, **_: Any) -> dict[str, Any]:
-    return _table("10mm", "fig15", out, seed, trials)
+def table8(
+    out: Path | None = None,
+    seed: int = 0,
+    trials: int = 10,
+    formats: Sequence[str] = ("png",),
+    progress: bool = True,
+) -> Reproduction:
+    """Table 8 and Fig. 15: the slotted cylinder explored in 10 mm steps, ``trials`` times per mode.
+
+    Parameters
+    ----------
+    out
+        Folder for the figure and the first explorations' MCAP logs; nothing is written when None.
+    seed
+        The first seed (sensor noise and the object's shift).
+    trials
+        Explorations per mode and column (the paper's ten).
+    formats
+        Figure formats to write (png, pdf, svg).
+    progress
+        Report progress on stderr.
+
+    Returns
+    -------
+    Reproduction
+        ``paper`` and ``ours`` (laboratory profile, paper's protocol): by step and mode the
+        first trial's z_mm and ze_mm and the step, error and slot figures; details:
+        ``ours_careful`` (ideal profile, careful protocol), seeds, early stops, columns, setup,
+        configuration, what is not reproduced; the figure ``fig15``.
+
+    Raises
+    ------
+    ValueError
+        When ``trials`` is below 1 or ``seed`` below 0.
+    """
+    return _table("10mm", "fig15", out, seed, trials, formats, progress)

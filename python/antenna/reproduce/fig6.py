@@ -6,8 +6,9 @@ the paper's own data are those of PAPER-NOTES (the paper draws Fig. 6 without nu
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -18,6 +19,14 @@ from antenna._engine import (
     open_loop_response,
     outer_loop_analysis,
 )
+from antenna.reproduce._result import Reproduction, check_arguments, drawn
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+NAME = "fig6"
+TITLE = "Fig. 6: Nyquist diagram and margins of the outer loop L = G M R with R of eq. (8)"
 
 EQ8 = {"gain": 2.16, "zero_time_constant_s": 0.0, "pole_time_constant_s": 0.14, "order": 0.55}
 
@@ -31,7 +40,20 @@ EXPECTED: dict[str, Any] = {
 }
 
 
-def summary(report: dict[str, Any]) -> dict[str, Any]:
+def summary(report: Mapping[str, Any]) -> dict[str, Any]:
+    """The figures of an outer-loop analysis that the paper's Fig. 6 is about.
+
+    Parameters
+    ----------
+    report
+        ``antenna._engine.outer_loop_analysis``'s report.
+
+    Returns
+    -------
+    dict[str, Any]
+        The gain crossovers (rad/s), the first and mode 2 phase margins (deg), the smallest
+        return difference, the largest gain above spillover, stability and closed-loop damping.
+    """
     c = report["crossovers"]
     return {
         "crossovers_rad_s": [x["omega_rad_s"] for x in c],
@@ -44,16 +66,43 @@ def summary(report: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def reproduce(out: Path | None = None, **_: Any) -> dict[str, Any]:
+def reproduce(
+    out: Path | None = None,
+    seed: int = 0,
+    trials: int = 1,
+    formats: Sequence[str] = ("png",),
+    progress: bool = True,
+) -> Reproduction:
+    """The outer loop's Nyquist diagram and margins with eq. (8) and its integer-order equivalent.
+
+    Parameters
+    ----------
+    out
+        Folder for the figure; nothing is written when None.
+    seed, trials
+        Unused (nothing random); checked like every reproduction's.
+    formats
+        Figure formats to write (png, pdf, svg).
+    progress
+        Unused: it takes a second.
+
+    Returns
+    -------
+    Reproduction
+        ``paper`` (the values re-derived from the paper's data) and ``ours``: crossovers and
+        margins; details: ``integer_equivalent``; the figure ``fig6``.
+
+    Raises
+    ------
+    ValueError
+        When ``trials`` is below 1 or ``seed`` below 0.
+    """
+    check_arguments(seed=seed, trials=trials)
     fractional = outer_loop_analysis(EQ8)
     integer = integer_equivalent(EQ8)
     integer_report = outer_loop_analysis(integer)
     ours = summary(fractional)
-    result: dict[str, Any] = {
-        "paper": EXPECTED,
-        "ours": ours,
-        "integer_equivalent": {"controller": integer, **summary(integer_report)},
-    }
+    details: dict[str, Any] = {"integer_equivalent": {"controller": integer, **summary(integer_report)}}
     print("Fig. 6: L = G M R on eq. (2), R = 2.16 / (1 + 0.14 s)^0.55 (eq. 8)")
     print(f"{'':>28}{'expected':>12}{'ours':>12}")
     for i, (w0, w1) in enumerate(zip(EXPECTED["crossovers_rad_s"], ours["crossovers_rad_s"], strict=False)):
@@ -73,25 +122,145 @@ def reproduce(out: Path | None = None, **_: Any) -> dict[str, Any]:
         f"mode 2 margin {summary(integer_report)['mode2_phase_margin_deg']:.1f} deg, "
         f"stable: {integer_report['stable']}"
     )
+    loops = {"fractional, eq. (8)": (EQ8, fractional), "integer-order equivalent": (integer, integer_report)}
+    result = Reproduction(NAME, TITLE, EXPECTED, ours, details, drawn(lambda: {"fig6": draw(loops)}, NAME))
     if out is not None:
-        w = frequency_grid(0.5, 3000.0, 4000)
-        fig, axes = plots.new_figure(size=(7, 6))
-        ax = axes[0][0]
-        for label, ctrl in (("fractional, eq. (8)", EQ8), ("integer-order equivalent", integer)):
-            lw = open_loop_response(w, ctrl)
-            ax.plot(lw.real, lw.imag, label=label)
-        circle = np.exp(1j * np.linspace(0, 2 * np.pi, 400))
-        ax.plot(circle.real, circle.imag, ":", color="0.5", lw=0.8)
-        ax.plot([-1], [0], "r+", ms=12, mew=2)
-        ax.set_xlim(-2.0, 1.5)
-        ax.set_ylim(-2.0, 1.5)
-        ax.set_aspect("equal")
-        ax.set_xlabel("Re L(j w)")
-        ax.set_ylabel("Im L(j w)")
-        ax.set_title("Nyquist diagram of the outer loop (Fig. 6), 0 < w < inf")
-        ax.grid(True, alpha=0.3)
-        ax.legend()
-        path = plots.save(fig, Path(out) / "fig6.png")
-        result["figure"] = str(path)
-        print(f"figure: {path}")
+        paths = result.save(out, formats)
+        if paths:
+            details["figure"] = str(paths[0])
+        print(f"figure: {', '.join(map(str, paths)) or 'none'}")
     return result
+
+
+# Frequencies (rad/s) where an arrow shows the way of increasing frequency along each curve.
+ARROWS_RAD_S = (3.0, 8.0, 13.0, 30.0, 70.0, 104.0, 160.0)
+STYLES = {"fractional, eq. (8)": ("tab:blue", "-"), "integer-order equivalent": ("tab:orange", "--")}
+
+
+def gain_margins(w: np.ndarray, response: np.ndarray) -> list[tuple[float, float]]:
+    """Where L(j w) crosses the negative real axis: the frequency and the gain margin 1 / |L|.
+
+    Parameters
+    ----------
+    w
+        Increasing frequencies (rad/s).
+    response
+        L(j w) there.
+
+    Returns
+    -------
+    list[tuple[float, float]]
+        ``(w_rad_s, margin)`` at each crossing (interpolated between grid points).
+    """
+    out = []
+    im = response.imag
+    for k in np.flatnonzero(np.sign(im[:-1]) != np.sign(im[1:])):
+        a = im[k] / (im[k] - im[k + 1])
+        re = response.real[k] + a * (response.real[k + 1] - response.real[k])
+        if re < 0:
+            out.append((float(w[k] + a * (w[k + 1] - w[k])), float(-1.0 / re)))
+    return out
+
+
+def _arrows(ax: Axes, w: np.ndarray, response: np.ndarray, colour: str) -> None:
+    for w0 in ARROWS_RAD_S:
+        k = int(np.searchsorted(w, w0))
+        a, b = response[k], response[min(k + 3, len(w) - 1)]
+        if max(abs(a.real), abs(a.imag)) < 1.9:
+            ax.annotate(
+                "",
+                xy=(b.real, b.imag),
+                xytext=(a.real, a.imag),
+                arrowprops={"arrowstyle": "-|>", "color": colour, "lw": 1.2, "mutation_scale": 14},
+            )
+
+
+def draw(loops: Mapping[str, tuple[Mapping[str, Any], Mapping[str, Any]]]) -> Figure:
+    """Fig. 6: the Nyquist diagram (arrows toward increasing frequency, the unit circle, -1,
+    the phase margins at the crossovers and the gain margins on the real axis) and the Bode
+    diagram with the same marks.
+
+    Parameters
+    ----------
+    loops
+        By label: the controller and its outer-loop analysis.
+
+    Returns
+    -------
+    Figure
+        The figure.
+    """
+    fig, axes = plots.new_figure(2, 2, size=(13, 6.5))
+    grid = axes[0][0].get_gridspec()
+    for ax in (axes[0][0], axes[1][0]):
+        ax.remove()
+    nyquist = fig.add_subplot(grid[:, 0])
+    magnitude, phase = axes[0][1], axes[1][1]
+    w = frequency_grid(0.5, 3000.0, 4000)
+    circle = np.exp(1j * np.linspace(0, 2 * np.pi, 400))
+    nyquist.plot(circle.real, circle.imag, ":", color="0.5", lw=0.8, label="unit circle |L| = 1")
+    nyquist.plot([-1], [0], "k+", ms=14, mew=2, label="critical point -1", zorder=5)
+    for label, (ctrl, report) in loops.items():
+        colour, style = STYLES[label]
+        response = open_loop_response(w, ctrl)
+        nyquist.plot(response.real, response.imag, style, color=colour, lw=1.3, label=label)
+        _arrows(nyquist, w, response, colour)
+        crossings = report["crossovers"]
+        at = open_loop_response(np.array([c["omega_rad_s"] for c in crossings]), ctrl)
+        nyquist.plot(at.real, at.imag, "o", mfc="none", color=colour, ms=7, label=f"{label}: gain crossovers")
+        # The margins the paper's analysis is about: the first crossover's and mode 2's (the last),
+        # each the arc of the unit circle from -1 to L(j wc).
+        for name, c, z in (("first", crossings[0], at[0]), ("mode 2", crossings[-1], at[-1])):
+            end = np.angle(z) if np.angle(z) < 0 else np.angle(z) - 2 * np.pi
+            arc = np.exp(1j * np.linspace(-np.pi, end, 50)) * (1.0 - 0.05 * (style == "--"))
+            nyquist.plot(arc.real, arc.imag, "-", color=colour, lw=4, alpha=0.4)
+            nyquist.annotate(
+                f"{name} PM {c['phase_margin_deg']:.0f} deg",
+                (z.real, z.imag),
+                xytext=(8, 8 if style == "-" else -14),
+                textcoords="offset points",
+                fontsize=8,
+                color=colour,
+            )
+        margins = gain_margins(w, response)
+        if margins:
+            wm, m = min(margins, key=lambda x: x[1])
+            nyquist.plot(
+                [-1.0 / m],
+                [0.0],
+                "s",
+                color=colour,
+                ms=7,
+                mfc="none",
+                label=f"{label}: smallest gain margin {20 * np.log10(m):.1f} dB at {wm:.0f} rad/s",
+            )
+        db = 20 * np.log10(np.abs(response))
+        magnitude.semilogx(w, db, style, color=colour, lw=1.2, label=label)
+        deg = np.degrees(np.unwrap(np.angle(response)))
+        phase.semilogx(w, deg, style, color=colour, lw=1.2, label=label)
+        for c in crossings:
+            for ax in (magnitude, phase):
+                ax.axvline(c["omega_rad_s"], color=colour, ls=":", lw=0.7)
+        if margins:
+            magnitude.plot([wm, wm], [-20 * np.log10(m), 0.0], color=colour, lw=3, alpha=0.6)
+    nyquist.text(-1.0, 0.12, "-1", ha="center")
+    nyquist.text(0.05, 1.62, "arrows: increasing frequency", fontsize=8, color="0.3")
+    nyquist.set_xlim(-2.0, 1.5)
+    nyquist.set_ylim(-2.0, 1.75)
+    nyquist.set_aspect("equal")
+    nyquist.set_xlabel(r"Re $L(j\omega)$ (dimensionless)")
+    nyquist.set_ylabel(r"Im $L(j\omega)$ (dimensionless)")
+    nyquist.set_title(r"Fig. 6: Nyquist diagram of the outer loop $L = G M R$, $0 < \omega < \infty$")
+    nyquist.grid(True, alpha=0.3)
+    nyquist.legend(fontsize=7, loc="lower left")
+    magnitude.axhline(0.0, color="k", lw=0.8)
+    magnitude.set_ylabel(r"$|L(j\omega)|$ (dB)")
+    magnitude.set_title("Bode diagram: crossovers dotted, the smallest gain margin as a bar")
+    magnitude.set_ylim(-60, 40)
+    phase.axhline(-180.0, color="k", lw=0.8)
+    phase.set_ylabel(r"phase of $L(j\omega)$ (deg)")
+    for ax in (magnitude, phase):
+        ax.set_xlabel(r"frequency $\omega$ (rad/s)")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    return fig

@@ -11,15 +11,24 @@ ratios come from the free decay after a blow at the tip with the controller hold
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
 
 import antenna
 from antenna import control, plots
+from antenna._progress import progress as progress_bar
 from antenna.logs import write_runs
+from antenna.reproduce._result import Reproduction, check_arguments, drawn
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+NAME = "fig7"
+TITLE = "Fig. 7: 45 degree moves in 1.2 s, their residual vibration and the closed-loop damping"
 
 # Eq. (2)'s poles give the open-loop (motor only) damping; the paper gives no residual figures,
 # only the ratio "ten times lower" between the fractional and the integer-order controller.
@@ -41,16 +50,51 @@ def _pp_by_second(x: npt.NDArray[np.float64], tick_s: float) -> list[float]:
     return [float(1e3 * np.ptp(x[k : k + per])) for k in range(0, len(x) - per + 1, per)]
 
 
-def long_hold(config: antenna.Config, seconds: float = LONG_HOLD_S) -> dict[str, Any]:
+# Runs of the long hold: a move and a blow for each of two loops.
+LONG_HOLD_RUNS = 4
+
+
+def _done(on_run: Callable[[], None] | None) -> None:
+    if on_run is not None:
+        on_run()
+
+
+def long_hold(
+    config: antenna.Config, seconds: float = LONG_HOLD_S, on_run: Callable[[], None] | None = None
+) -> dict[str, Any]:
     """The integer-order and the fractional loop held still for ``seconds``, twice: after the
     azimuthal move of Fig. 7, and after a blow at the tip (the damping identification's,
-    4e-4 N s). Each gives the peak to peak of the tip's azimuthal deflection in each second and
-    over the last ``LONG_WINDOW_S`` both loops ran (a loop whose beam grows past the deflection
-    limit is cut there by the safety, which ends its record), and their ratio. The top-level keys
-    are the blow's: after the smooth move the motors stick (below)."""
+    4e-4 N s).
+
+    Each gives the peak to peak of the tip's azimuthal deflection in each second and over the
+    last ``LONG_WINDOW_S`` both loops ran (a loop whose beam grows past the deflection limit is
+    cut there by the safety, which ends its record), and their ratio. The top-level keys are the
+    blow's: after the smooth move the motors stick (below).
+
+    Parameters
+    ----------
+    config
+        The antenna.
+    seconds
+        How long each loop is held.
+    on_run
+        Called after each of the :data:`LONG_HOLD_RUNS` runs (a progress bar's ``update``).
+
+    Returns
+    -------
+    dict[str, Any]
+        ``seconds``, ``integer_pp_mm``, ``complete_pp_mm``, ``ratio`` (the blow's), and
+        ``after_blow`` and ``after_move`` with the windows, faults and per-second figures.
+    """
     after: dict[str, Any] = {}
-    moves = {mode: control.move("azimuthal", mode, config, hold_s=seconds) for mode in ("integer", "complete")}
-    blows = {mode: control.blow_and_hold(mode, 0, config, seconds=seconds) for mode in ("integer", "complete")}
+    moves: dict[str, control.MoveResult] = {}
+    blows: dict[str, Any] = {}
+    for mode in ("integer", "complete"):
+        moves[mode] = control.move("azimuthal", mode, config, hold_s=seconds)
+        _done(on_run)
+    for mode in ("integer", "complete"):
+        blows[mode] = control.blow_and_hold(mode, 0, config, seconds=seconds)
+        _done(on_run)
     tick_s = float(config.to_dict()["simulation"]["tick_s"])
     tracks: dict[str, dict[str, tuple[npt.NDArray[np.float64], str | None]]] = {"move": {}, "blow": {}}
     for mode, r in moves.items():
@@ -78,19 +122,60 @@ def long_hold(config: antenna.Config, seconds: float = LONG_HOLD_S) -> dict[str,
     return result
 
 
-def reproduce(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
+def reproduce(
+    out: Path | None = None,
+    seed: int = 0,
+    trials: int = 1,
+    formats: Sequence[str] = ("png",),
+    progress: bool = True,
+) -> Reproduction:
+    """The 45 degree moves of Fig. 7 under each controller, their damping, and a long hold.
+
+    Parameters
+    ----------
+    out
+        Folder for the figure and the moves' MCAP log; nothing is written when None.
+    seed
+        The force/torque sensor's noise seed.
+    trials
+        Unused (one run per case); checked like every reproduction's.
+    formats
+        Figure formats to write (png, pdf, svg).
+    progress
+        Report progress on stderr (some 20 runs, about a minute).
+
+    Returns
+    -------
+    Reproduction
+        ``ours``: residuals and settling times by movement and controller, the damping ratios
+        and the long hold; ``paper``: the open-loop damping and the ratio "ten times lower";
+        details: ``residual_ratios``, the seed; the figure ``fig7``.
+
+    Raises
+    ------
+    ValueError
+        When ``trials`` is below 1 or ``seed`` below 0.
+    """
+    check_arguments(seed=seed, trials=trials)
     config = antenna.Config().updated({"sensors": {"force_torque": {"seed": seed}}})
-    moves: dict[str, dict[str, control.MoveResult]] = {
-        mv: {mode: control.move(mv, mode, config) for mode in control.MODES} for mv in control.MOVEMENTS
-    }
+    total = len(control.MOVEMENTS) * len(control.MODES) + len(control.MODES) + LONG_HOLD_RUNS
+    moves: dict[str, dict[str, control.MoveResult]] = {mv: {} for mv in control.MOVEMENTS}
+    damping: dict[str, dict[str, float]] = {}
+    with progress_bar(total, "fig7: moves, free decays, long holds", unit="runs", enabled=progress) as bar:
+        for mv in control.MOVEMENTS:
+            for mode in control.MODES:
+                moves[mv][mode] = control.move(mv, mode, config)
+                bar.update()
+        for mode in control.MODES:
+            decay = control.free_decay_damping(mode, 0, config)
+            damping[mode] = {k: v for k, v in decay.items() if k.startswith("zeta")}
+            bar.update()
+        held = long_hold(config, on_run=bar.update)
     ours: dict[str, Any] = {
         mv: {mode: {"residual_pp_mm": r.residual_pp_mm, "settling_s": r.settling_s} for mode, r in runs.items()}
         for mv, runs in moves.items()
     }
-    ours["damping"] = {
-        mode: {k: v for k, v in control.free_decay_damping(mode, 0, config).items() if k.startswith("zeta")}
-        for mode in control.MODES
-    }
+    ours["damping"] = damping
     ratios = {
         mv: {
             "motor_only_over_complete": ours[mv]["motor_only"]["residual_pp_mm"]
@@ -99,8 +184,8 @@ def reproduce(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any
         }
         for mv in control.MOVEMENTS
     }
-    ours["long_hold"] = long_hold(config)
-    result: dict[str, Any] = {"paper": PAPER, "ours": ours, "residual_ratios": ratios, "seed": seed}
+    ours["long_hold"] = held
+    details: dict[str, Any] = {"residual_ratios": ratios, "seed": seed}
     print("Fig. 7: 45 degree moves in 1.2 s; residual tip vibration 0.3-2 s after the move (peak to peak)")
     print(f"{'':>12}" + "".join(f"{m:>22}" for m in control.MODES))
     for mv in control.MOVEMENTS:
@@ -143,12 +228,18 @@ def reproduce(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any
         " stuck motor leaves the outer loop open, and mode 2 decays at the beam's own damping. After a blow"
         " the motors keep moving, the integer loop's mode 2 grows, and the safety cuts it at the deflection limit.)"
     )
+    result = Reproduction(
+        NAME, TITLE, PAPER, ours, details, drawn(lambda: {"fig7": draw(moves["azimuthal"], held)}, NAME)
+    )
     if out is not None:
         runs = {f"{mv}_{mode}": r.run for mv, by_mode in moves.items() for mode, r in by_mode.items()}
-        result["log"] = str(write_runs(Path(out) / "fig7.mcap", runs, config, "Fig. 7 / Table 4: the 45 degree moves"))
-        path = draw(moves["azimuthal"], ours["long_hold"], Path(out) / "fig7.png")
-        result["figure"] = str(path)
-        print(f"figure: {path}")
+        log = write_runs(Path(out) / "fig7.mcap", runs, config, "Fig. 7 / Table 4: the 45 degree moves")
+        details["log"] = str(log)
+        result.files.append(log)
+        paths = result.save(out, formats)
+        if paths:
+            details["figure"] = str(paths[0])
+        print(f"figure: {', '.join(map(str, paths)) or 'none'}")
     return result
 
 
@@ -156,29 +247,60 @@ def _seconds(s: float | None) -> str:
     return f"{s:>6.2f} s" if s is not None else "  never"
 
 
-def draw(runs: dict[str, control.MoveResult], long_hold: dict[str, Any], path: Path) -> Path:
-    fig, axes = plots.new_figure(3, 1, size=(9, 10))
+# One colour and line style per controller in every panel, so that no curve hides another.
+STYLE = {
+    "complete": {"color": "tab:blue", "ls": "-", "lw": 1.6, "zorder": 3},
+    "motor_only": {"color": "tab:red", "ls": "--", "lw": 1.2, "zorder": 2},
+    "integer": {"color": "tab:green", "ls": (0, (1, 1.5)), "lw": 2.0, "zorder": 4},
+}
+LABEL = {"complete": "complete (fractional R)", "motor_only": "motor control only", "integer": "integer-order R"}
+
+
+def draw(runs: dict[str, control.MoveResult], long_hold: dict[str, Any]) -> Figure:
+    """Fig. 7: the azimuthal move's tip azimuth and residual vibration for each controller, and
+    the long hold's peak to peak second by second.
+
+    Parameters
+    ----------
+    runs
+        The azimuthal move by controller.
+    long_hold
+        :func:`long_hold`'s result.
+
+    Returns
+    -------
+    Figure
+        The figure.
+    """
+    fig, axes = plots.new_figure(3, 1, size=(10, 10.5))
     for mode, r in runs.items():
         t = r.run.truth["time_s"]
         tip = r.run.truth["tip_position_m"]
         azimuth = np.degrees(np.arctan2(tip[:, 1], tip[:, 0]))
-        axes[0][0].plot(t, azimuth, label=mode.replace("_", " "))
+        axes[0][0].plot(t, azimuth, label=LABEL[mode], **STYLE[mode])
         after = t >= r.end_s
         final = tip[-200:, 1].mean()
-        axes[1][0].plot(t[after] - r.end_s, 1e3 * (tip[after, 1] - final), lw=0.8, label=mode.replace("_", " "))
+        axes[1][0].plot(t[after] - r.end_s, 1e3 * (tip[after, 1] - final), label=LABEL[mode], **STYLE[mode])
+    axes[0][0].set_xlabel("time (s)")
     axes[0][0].set_ylabel("tip azimuth (deg)")
-    axes[0][0].set_title("A 45 degree azimuthal move in 1.2 s (Fig. 7)")
+    axes[0][0].set_title("Fig. 7: a 45 degree azimuthal move in 1.2 s under each controller")
     axes[1][0].set_xlabel("time after the move (s)")
-    axes[1][0].set_ylabel("tip Y - final (mm)")
-    for name, style in (("after_blow", "-"), ("after_move", ":")):
+    axes[1][0].set_ylabel("tip Y minus its final value (mm)")
+    axes[1][0].set_title("Residual vibration of the tip after the move")
+    for name, marker, fill in (("after_blow", "o", "full"), ("after_move", "s", "none")):
         for mode in ("integer", "complete"):
             pp = long_hold[name][f"{mode}_pp_mm_by_second"]
-            label = f"{'fractional' if mode == 'complete' else 'integer order'}, {name.replace('_', ' ')}"
-            axes[2][0].semilogy(np.arange(len(pp)) + 0.5, pp, style, marker="o", label=label)
-    axes[2][0].set_xlabel("second of the hold")
+            style = {k: v for k, v in STYLE[mode].items() if k != "ls"}
+            ls = "-" if name == "after_blow" else ":"
+            label = f"{LABEL[mode]}, {name.replace('_', ' ')}"
+            axes[2][0].semilogy(
+                np.arange(len(pp)) + 0.5, pp, ls=ls, marker=marker, fillstyle=fill, label=label, **style
+            )
+    axes[2][0].set_xlabel("time into the hold (s; each point one second)")
     axes[2][0].set_ylabel("tip deflection peak to peak (mm)")
     axes[2][0].set_title("Held still: the integer-order loop's mode 2 grows once the motors move")
     for ax in (axes[0][0], axes[1][0], axes[2][0]):
-        ax.grid(True, alpha=0.3)
-        ax.legend()
-    return plots.save(fig, path)
+        ax.grid(True, which="both", alpha=0.3)
+        # Beside the axes: in the residual panel motor control only fills the whole height.
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+    return fig

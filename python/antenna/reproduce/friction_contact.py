@@ -17,6 +17,7 @@ window, which separates what the estimators' physics gets wrong from the sensor'
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +25,11 @@ import numpy as np
 
 import antenna
 from antenna import contact
+from antenna._progress import progress as progress_bar
+from antenna.reproduce._result import Reproduction, check_arguments
+
+NAME = "friction_contact"
+TITLE = "Beyond the paper: the contact point from the whole wrench and deflection, beside eq. (18)"
 
 ORIENTATIONS = (90, 75, 60, 45)
 ARCS_M = (0.4, 0.56, 0.74, 0.95)
@@ -43,9 +49,25 @@ SLOW_TAP: dict[str, Any] = {
 
 
 def tap(orientation_deg: float, arc_m: float, seed: int, config: antenna.Config) -> dict[str, Any] | None:
-    """One slow tap: both estimates' errors (mm) on the sensor's mean wrench and on the twin's
-    noise-free one, the located contact's standard deviation, friction and verdict; None when the
-    beam slid off the object."""
+    """One slow tap: both estimates' errors on the sensor's mean wrench and on the twin's
+    noise-free one, the located contact's standard deviation, friction and verdict.
+
+    Parameters
+    ----------
+    orientation_deg
+        The cylinder's tilt from the horizontal (deg).
+    arc_m
+        Where along the beam it is met (m).
+    seed
+        Sensor noise and the object's shift.
+    config
+        The antenna.
+
+    Returns
+    -------
+    dict[str, Any] or None
+        The tap's figures (errors in mm); None when the beam slid off the object.
+    """
     hit = contact.hit(orientation_deg, arc_m, "complete", seed=seed, config=config, protocol=SLOW_TAP)
     taps = [t for t in hit.run.taps if t["outcome"] == "touched"]
     if not taps or hit.true_contact_point_m is None or taps[0]["located"] is None:
@@ -87,7 +109,24 @@ def tap(orientation_deg: float, arc_m: float, seed: int, config: antenna.Config)
 def beam_tangent(config: antenna.Config, arc_m: float, force_n: np.ndarray, attitude_rad: float) -> np.ndarray:
     """The unit tangent, in X', Y', Z', of the beam at ``arc_m`` under a point force there and its
     weight: slopes F a^2 / (2 EI) along the force and the static sag's q x (3 l^2 - 3 l x + x^2) /
-    (6 EI) down."""
+    (6 EI) down.
+
+    Parameters
+    ----------
+    config
+        The beam.
+    arc_m
+        Where along the beam (m).
+    force_n
+        The force in X', Y', Z' (N).
+    attitude_rad
+        The attitude angle, which turns gravity in the rotated frame (rad).
+
+    Returns
+    -------
+    numpy.ndarray
+        The unit tangent (3).
+    """
     b = config.to_dict()["beam"]
     ei = b["young_modulus_pa"] * b["second_moment_m4"]
     length, q = b["length_m"], b["density_kg_per_m"] * config.to_dict()["simulation"]["gravity_m_s2"]
@@ -103,11 +142,50 @@ def _stats(errors: list[float]) -> dict[str, float]:
     return {"median_mm": float(np.median(e)), "p90_mm": float(np.percentile(e, 90))}
 
 
-def reproduce(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
+def reproduce(
+    out: Path | None = None,
+    seed: int = 0,
+    trials: int = 1,
+    formats: Sequence[str] = ("png",),
+    progress: bool = True,
+) -> Reproduction:
+    """Slow taps on Table 6's cylinders: the wrench-and-deflection contact point beside eq. (18).
+
+    Parameters
+    ----------
+    out
+        Unused: it draws no figure and writes no log (kept for the common signature).
+    seed
+        The first of the three seeds.
+    trials
+        Unused (three seeds, fixed); checked like every reproduction's.
+    formats
+        Unused: no figure.
+    progress
+        Report progress on stderr (48 slow taps).
+
+    Returns
+    -------
+    Reproduction
+        No ``paper`` (the paper has no such estimator); ``ours``: both estimators' median and
+        p90 errors on the sliding taps and the friction; details: all taps, the noise-free
+        wrench's figures, every tap, what is not reached.
+
+    Raises
+    ------
+    ValueError
+        When ``trials`` is below 1 or ``seed`` below 0.
+    """
+    check_arguments(seed=seed, trials=trials)
     config = antenna.Config.paper_lab()
     friction = config.to_dict()["contact"]["friction_coefficient"]
     seeds = [seed + s for s in SEEDS]
-    results = [tap(o, a, s, config) for s in seeds for o in ORIENTATIONS for a in ARCS_M]
+    cases = [(o, a, s) for s in seeds for o in ORIENTATIONS for a in ARCS_M]
+    results = []
+    with progress_bar(len(cases), "friction_contact, slow taps", unit="taps", enabled=progress) as bar:
+        for o, a, s in cases:
+            results.append(tap(o, a, s, config))
+            bar.update()
     taps = [r for r in results if r is not None]
     # Sliding contacts: the taps whose press slid the contact along the rod and locked a friction
     # of more than a tenth of the normal force there (the twin's contact force says so).
@@ -122,7 +200,6 @@ def reproduce(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any
 
     ours = {**compared(sliding), "friction": friction}
     result: dict[str, Any] = {
-        "ours": ours,
         "all_taps": compared(taps),
         "noise_free_wrench": compared(taps, "noise_free_"),
         "slid_off": len(results) - len(taps),
@@ -154,11 +231,22 @@ def reproduce(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any
     )
     for line in result["not_reproduced"]:
         print(f"not reached: {line}")
-    return result
+    return Reproduction(NAME, TITLE, None, ours, result)
 
 
 def not_reproduced(ours: dict[str, Any]) -> list[str]:
-    """The issue's figures on the sliding taps this physics does not reach."""
+    """The issue's figures on the sliding taps this physics does not reach.
+
+    Parameters
+    ----------
+    ours
+        The sliding taps' figures.
+
+    Returns
+    -------
+    list[str]
+        One sentence per figure not reached.
+    """
     lines = []
     if not ours["robust"]["median_mm"] <= 5.0:
         lines.append(f"the robust median within 5 mm: {ours['robust']['median_mm']:.2f} mm")

@@ -12,14 +12,23 @@ noise-free finite-element model. The tip's velocity is compared too (the twin's,
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 import antenna
 from antenna import control, plots
+from antenna._progress import progress as progress_bar
+from antenna.reproduce._result import Reproduction, check_arguments, drawn
 from antenna.reproduce.table4 import PAPER as TABLE4
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+NAME = "observer"
+TITLE = "Beyond the paper (its section 7): a dynamic observer of the tip beside eq. (19)"
 
 MOVEMENTS = ("azimuthal", "attitude", "combined")
 PAPER = {m: TABLE4[m]["l"] for m in MOVEMENTS}
@@ -27,7 +36,21 @@ PAPER = {m: TABLE4[m]["l"] for m in MOVEMENTS}
 
 def tip_errors(config: antenna.Config, movement: str) -> dict[str, Any]:
     """One move under motor control only: per tick, the 3D error of eq. (19)'s and the observer's
-    tip (mm), and the error of the observer's tip velocity (mm/s)."""
+    tip, and the error of the observer's tip velocity.
+
+    Parameters
+    ----------
+    config
+        The antenna (profile, noise).
+    movement
+        A key of ``control.MOVEMENTS``.
+
+    Returns
+    -------
+    dict[str, Any]
+        ``time_s``, ``eq19_mm``, ``observer_mm``, ``velocity_mm_s`` per tick and the tip's
+        ``peak_speed_mm_s``.
+    """
     c = config.updated({"control": {"mode": "motor_only"}})
     twin = antenna.Twin(c)
     ticks = int(round((control.MOVE_START_S + control.MOVE_DURATION_S + 2.1) / twin.tick_s))
@@ -49,6 +72,20 @@ def tip_errors(config: antenna.Config, movement: str) -> dict[str, Any]:
 
 
 def summary(errors: dict[str, Any]) -> dict[str, Any]:
+    """E_m and E_max of both estimators and the velocity error of one move.
+
+    Parameters
+    ----------
+    errors
+        :func:`tip_errors`'s result.
+
+    Returns
+    -------
+    dict[str, Any]
+        ``eq19`` and ``observer`` (E_m_mm, E_max_mm), the velocity error's mean and max (mm/s)
+        and the peak speed.
+    """
+
     def stats(e: np.ndarray) -> dict[str, float]:
         return {"E_m_mm": float(e.mean()), "E_max_mm": float(e.max())}
 
@@ -61,19 +98,58 @@ def summary(errors: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def reproduce(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any]:
+def reproduce(
+    out: Path | None = None,
+    seed: int = 0,
+    trials: int = 1,
+    formats: Sequence[str] = ("png",),
+    progress: bool = True,
+) -> Reproduction:
+    """The observer and eq. (19) against the twin's tip in Table 4's moves, on three profiles.
+
+    Parameters
+    ----------
+    out
+        Folder for the figure; nothing is written when None.
+    seed
+        The force/torque sensor's noise seed.
+    trials
+        Unused (one run per move); checked like every reproduction's.
+    formats
+        Figure formats to write (png, pdf, svg).
+    progress
+        Report progress on stderr.
+
+    Returns
+    -------
+    Reproduction
+        ``paper``: eq. (19)'s E_m and E_max in the combined move; ``ours``: eq. (19)'s and the
+        observer's on the laboratory profile; details: every movement and profile; the figure
+        ``observer``.
+
+    Raises
+    ------
+    ValueError
+        When ``trials`` is below 1 or ``seed`` below 0.
+    """
+    check_arguments(seed=seed, trials=trials)
     lab = antenna.Config.paper_lab().updated({"sensors": {"force_torque": {"seed": seed}}})
     profiles = {
         "laboratory": lab,
         "laboratory_noise_free": lab.updated({"sensors": {"force_torque": {"noise_enabled": False}}}),
         "ideal": antenna.Config().updated({"sensors": {"force_torque": {"seed": seed}}}),
     }
-    traces = {(p, m): tip_errors(c, m) for p, c in profiles.items() for m in MOVEMENTS}
+    traces: dict[tuple[str, str], dict[str, Any]] = {}
+    with progress_bar(len(profiles) * len(MOVEMENTS), "observer", unit="moves", enabled=progress) as bar:
+        for p, c in profiles.items():
+            for m in MOVEMENTS:
+                traces[(p, m)] = tip_errors(c, m)
+                bar.update()
     by_profile = {p: {m: summary(traces[(p, m)]) for m in MOVEMENTS} for p in profiles}
     combined = by_profile["laboratory"]["combined"]
-    result: dict[str, Any] = {
-        "paper": {"eq19": PAPER["combined"]},
-        "ours": {"eq19": combined["eq19"], "observer": combined["observer"]},
+    paper = {"eq19": PAPER["combined"]}
+    ours = {"eq19": combined["eq19"], "observer": combined["observer"]}
+    details: dict[str, Any] = {
         "movements": by_profile,
         "paper_movements": PAPER,
         "seed": seed,
@@ -90,21 +166,37 @@ def reproduce(out: Path | None = None, seed: int = 0, **_: Any) -> dict[str, Any
             )
     p = PAPER["combined"]
     print(f"(the paper's eq. (19), combined, on its noise-free FEM: {p['E_m_mm']} / {p['E_max_mm']} mm)")
+    result = Reproduction(NAME, TITLE, paper, ours, details, drawn(lambda: {"observer": draw(traces)}, NAME))
     if out is not None:
-        result["figures"] = [str(draw(traces, Path(out)))]
-        print(f"figure: {result['figures'][0]}")
+        paths = result.save(out, formats)
+        details["figures"] = [str(p) for p in paths[:1]]
+        print(f"figure: {', '.join(map(str, paths)) or 'none'}")
     return result
 
 
-def draw(traces: dict[tuple[str, str], dict[str, Any]], out: Path) -> Path:
+def draw(traces: dict[tuple[str, str], dict[str, Any]]) -> Figure:
+    """The tip error of eq. (19) and of the observer in the combined move, with and without noise.
+
+    Parameters
+    ----------
+    traces
+        :func:`tip_errors`'s results by (profile, movement).
+
+    Returns
+    -------
+    Figure
+        The figure.
+    """
     fig, axes = plots.new_figure(rows=1, cols=2, size=(11, 4.2))
     for ax, profile in zip(axes[0], ("laboratory", "laboratory_noise_free"), strict=True):
         e = traces[(profile, "combined")]
-        ax.plot(e["time_s"], e["eq19_mm"], lw=0.7, label="eq. (19)")
-        ax.plot(e["time_s"], e["observer_mm"], lw=0.9, label="observer")
+        ax.plot(e["time_s"], e["eq19_mm"], lw=0.7, color="tab:blue", label="eq. (19)")
+        ax.plot(e["time_s"], e["observer_mm"], lw=1.1, color="tab:red", label="dynamic observer")
         ax.set_xlabel("time (s)")
-        ax.set_ylabel("tip error E(t) (mm)")
-        ax.set_title(f"Combined 45 degree move, {profile.replace('_', ' ')}")
+        ax.set_ylabel("tip error E(t), 3D distance (mm)")
+        ax.set_title(f"Observer vs eq. (19), combined move, {profile.replace('_', ' ')}")
         ax.grid(True, alpha=0.3)
-        ax.legend()
-    return plots.save(fig, out / "observer.png")
+    # One legend below both panels: inside, eq. (19)'s noise fills the whole height.
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=2)
+    return fig

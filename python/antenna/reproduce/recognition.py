@@ -10,14 +10,22 @@ taps of both strategies on the same poses, the angle at which the taps met the s
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-import antenna
 from antenna import recognition as rec
+from antenna._progress import progress as progress_bar
+from antenna.reproduce._result import Reproduction, check_arguments, drawn
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+NAME = "recognition"
+TITLE = "Beyond the paper (its section 7): recognising random poses of every object class by touch"
 
 UNIFORM_POSES = 5
 DEFAULT_POSES = 20
@@ -40,7 +48,21 @@ def _taps_to_tolerance(r: rec.Recognition, cap: int) -> float:
 
 
 def summary(active: list[rec.Recognition], uniform: list[rec.Recognition]) -> dict[str, Any]:
-    """One class's figures from its active runs and the uniform runs of its first poses."""
+    """One class's figures from its active runs and the uniform runs of its first poses.
+
+    Parameters
+    ----------
+    active
+        The class's active recognitions.
+    uniform
+        The uniform recognitions of its first poses.
+
+    Returns
+    -------
+    dict[str, Any]
+        Accuracy, runs, taps of both strategies, incidence (deg), eq. (18)'s error (cm) and
+        the shape errors (mm, deg) with their worst.
+    """
     cap = int(rec.recognition_config().to_dict()["recognition"]["max_taps"])
     right = [r for r in active if r.correct]
     out: dict[str, Any] = {
@@ -74,14 +96,38 @@ def summary(active: list[rec.Recognition], uniform: list[rec.Recognition]) -> di
     return out
 
 
-def run(poses: int = DEFAULT_POSES, seed: int = 0, uniform_poses: int = UNIFORM_POSES) -> dict[str, Any]:
+def run(
+    poses: int = DEFAULT_POSES, seed: int = 0, uniform_poses: int = UNIFORM_POSES, progress: bool = True
+) -> dict[str, Any]:
     """Every class's active runs over ``poses`` seeds from ``seed`` and uniform runs over the
-    first ``uniform_poses`` of them."""
+    first ``uniform_poses`` of them.
+
+    Parameters
+    ----------
+    poses
+        Random poses per class.
+    seed
+        The first pose's seed.
+    uniform_poses
+        How many of the first poses are also recognised with uniform tapping.
+    progress
+        Report progress on stderr.
+
+    Returns
+    -------
+    dict[str, Any]
+        ``ours`` (:func:`summary` by class) and ``runs`` (every recognition's JSON by
+        ``class/strategy``).
+    """
     rec.recognition_config()  # calibrate the thresholds once, before the threads
     jobs = [(k, seed + i, "active") for k in rec.KINDS for i in range(poses)]
     jobs += [(k, seed + i, "uniform") for k in rec.KINDS for i in range(min(uniform_poses, poses))]
-    with ThreadPoolExecutor() as pool:
-        results = list(pool.map(lambda j: rec.recognize_random(*j), jobs))
+    results = []
+    label = "recognition, random poses"
+    with ThreadPoolExecutor() as pool, progress_bar(len(jobs), label, unit="runs", enabled=progress) as bar:
+        for r in pool.map(lambda j: rec.recognize_random(*j), jobs):
+            results.append(r)
+            bar.update()
     by: dict[tuple[str, str], list[rec.Recognition]] = {}
     for (kind, _, strategy), r in zip(jobs, results, strict=True):
         by.setdefault((kind, strategy), []).append(r)
@@ -90,11 +136,40 @@ def run(poses: int = DEFAULT_POSES, seed: int = 0, uniform_poses: int = UNIFORM_
 
 
 def reproduce(
-    out: Path = Path("out/reproduce"), seed: int = 0, trials: int = DEFAULT_POSES, **_: Any
-) -> dict[str, Any]:
-    if trials < 1:
-        raise antenna.InputError(f"trials must be at least 1, got {trials}")
-    result = run(poses=trials, seed=seed)
+    out: Path | None = None,
+    seed: int = 0,
+    trials: int = DEFAULT_POSES,
+    formats: Sequence[str] = ("png",),
+    progress: bool = True,
+) -> Reproduction:
+    """Recognise ``trials`` random poses of every class, active, and the first ones uniform too.
+
+    Parameters
+    ----------
+    out
+        Folder for the figure; nothing is written when None.
+    seed
+        The first pose's seed.
+    trials
+        Random poses per class.
+    formats
+        Figure formats to write (png, pdf, svg).
+    progress
+        Report progress on stderr (minutes).
+
+    Returns
+    -------
+    Reproduction
+        ``paper``: the issue's targets by class (the paper has none); ``ours``: :func:`summary`
+        by class; details: ``runs``, every recognition; the figure ``recognition``.
+
+    Raises
+    ------
+    ValueError
+        When ``trials`` is below 1 or ``seed`` below 0.
+    """
+    check_arguments(seed=seed, trials=trials)
+    result = run(poses=trials, seed=seed, progress=progress)
     targets = {k: {"accuracy": 0.95, "taps_active_over_uniform": 0.5} for k in rec.KINDS}
     print(f"recognition over {trials} random poses per class (laboratory profile, noise on):")
     print(
@@ -112,12 +187,15 @@ def reproduce(
             f"{f(s.get('axis_err_deg')):>9s} {f(s.get('normal_err_deg')):>10s} "
             f"{f(s['incidence_active_deg'], '.1f'):>9s}/{f(s['incidence_uniform_deg'], '.1f'):<10s}"
         )
-    out.mkdir(parents=True, exist_ok=True)
-    _figure(result, out / "recognition.png")
-    return {"paper": targets, **result}
+    details = {"runs": result["runs"]}
+    figures = drawn(lambda: {"recognition": _figure(result)}, NAME)
+    reproduction = Reproduction(NAME, TITLE, targets, result["ours"], details, figures)
+    if out is not None:
+        reproduction.save(out, formats)
+    return reproduction
 
 
-def _figure(result: dict[str, Any], path: Path) -> None:
+def _figure(result: dict[str, Any]) -> Figure:
     from antenna import plots
 
     kinds = list(result["ours"])
@@ -125,9 +203,9 @@ def _figure(result: dict[str, Any], path: Path) -> None:
     acc = [100 * (result["ours"][k]["accuracy"] or 0.0) for k in kinds]
     axes[0, 0].bar(kinds, acc, color="tab:blue")
     axes[0, 0].axhline(95, color="k", ls="--", lw=1, label="target 95 %")
-    axes[0, 0].set_ylabel("recognised right (%)")
+    axes[0, 0].set_ylabel("recognised right (% of the poses)")
+    axes[0, 0].set_title("Class recognised, active strategy")
     axes[0, 0].set_ylim(0, 105)
-    axes[0, 0].legend(loc="lower right")
     axes[0, 0].tick_params(axis="x", rotation=30)
     x = np.arange(len(kinds))
     act = [result["ours"][k]["taps_active"] or 0.0 for k in kinds]
@@ -135,6 +213,10 @@ def _figure(result: dict[str, Any], path: Path) -> None:
     axes[0, 1].bar(x - 0.2, act, 0.4, label="active")
     axes[0, 1].bar(x + 0.2, uni, 0.4, label="uniform")
     axes[0, 1].set_xticks(x, kinds, rotation=30)
-    axes[0, 1].set_ylabel("taps (same poses)")
-    axes[0, 1].legend()
-    plots.save(fig, path)
+    axes[0, 1].set_ylabel("taps to the tolerances (count)")
+    axes[0, 1].set_title("Taps: active against uniform tapping")
+    # Below the panels: inside, the legends would cover bars that reach the top.
+    handles = [h for ax in axes[0] for h in ax.get_legend_handles_labels()[0]]
+    fig.legend(handles=handles, loc="outside lower center", ncols=3)
+    fig.suptitle("Recognition by touch over random poses (beyond the paper)")
+    return fig
