@@ -142,7 +142,7 @@ def test_events_decode_with_their_schema_and_the_frame_has_every_field(tmp_path:
     pd = pytest.importorskip("pandas")
     frame = log.frame()
     assert isinstance(frame, pd.DataFrame) and len(frame) == len(log.states)
-    assert {"tick", "encoder_rad_0", "encoder_rad_1", "tip_position_m_2"} <= set(frame.columns)
+    assert {"tick", "encoder_rad_0", "encoder_rad_1", "tip_position_m_z"} <= set(frame.columns)
     assert log.config.to_dict()["exploration"]["height_step_m"] == pytest.approx(0.02)
 
 
