@@ -84,8 +84,25 @@ def _tilted(rng: np.random.Generator) -> FloatArray:
 
 
 def random_object(kind: str, seed: int) -> tuple[dict[str, Any], Truth]:
-    """A random pose of a library class (see the module's docs): the object's configuration
-    entry and its truth."""
+    """A random pose of a library class (see the module's docs).
+
+    Parameters
+    ----------
+    kind
+        One of :data:`KINDS`.
+    seed
+        The pose's seed.
+
+    Returns
+    -------
+    tuple[dict[str, Any], Truth]
+        The object's configuration entry and its truth.
+
+    Raises
+    ------
+    antenna.InputError
+        When ``kind`` is not a library class.
+    """
     if kind not in KINDS:
         raise antenna.InputError(f"kind must be one of {KINDS}, got {kind!r}")
     rng = np.random.default_rng([seed, KINDS.index(kind), 7919])
@@ -150,7 +167,27 @@ def _lab() -> antenna.Config:
 def recognition_config(strategy: str = "active", base: antenna.Config | None = None, seed: int = 0) -> antenna.Config:
     """The configuration a recognition runs on: the laboratory profile with the paper's
     thresholds calibrated on it (:func:`antenna.exploration.profile_config`), the protocol's
-    keys, ``strategy`` and the sensor noise's ``seed``."""
+    keys, ``strategy`` and the sensor noise's ``seed``.
+
+    Parameters
+    ----------
+    strategy
+        ``"active"`` or ``"uniform"``.
+    base
+        The configuration to start from; the calibrated laboratory profile when None.
+    seed
+        The sensor noise's seed.
+
+    Returns
+    -------
+    antenna.Config
+        The configuration.
+
+    Raises
+    ------
+    antenna.InputError
+        When ``strategy`` is neither.
+    """
     if strategy not in ("active", "uniform"):
         raise antenna.InputError(f"strategy must be 'active' or 'uniform', got {strategy!r}")
     cfg = (base or _lab()).updated(PROTOCOL)
@@ -173,8 +210,21 @@ def _line_gap_m(p0: Any, d0: Any, p1: Any, d1: Any, at: Any) -> float:
 
 
 def errors(found: dict[str, Any], truth: Truth) -> dict[str, float]:
-    """The errors that apply to the truth's class: radius_mm, axis_deg, normal_deg, position_mm,
-    slot_position_mm, slot_width_mm, half_width_mm (a box's worse half width, either order)."""
+    """The errors that apply to the truth's class.
+
+    Parameters
+    ----------
+    found
+        The recogniser's shape parameters.
+    truth
+        The truth.
+
+    Returns
+    -------
+    dict[str, float]
+        Those of radius_mm, axis_deg, normal_deg, position_mm, slot_position_mm,
+        slot_width_mm, half_width_mm (a box's worse half width, either order) that apply.
+    """
     out: dict[str, float] = {}
     kind = truth.kind
     if kind == "plane":
@@ -240,14 +290,28 @@ class Recognition:
 
     @property
     def correct(self) -> bool:
+        """Whether the class found is the true one."""
         return self.cls == self.truth_class
 
     def within_tolerance(self) -> bool:
+        """Whether every error is within :data:`TOLERANCES`.
+
+        Returns
+        -------
+        bool
+            True when none exceeds its tolerance.
+        """
         return all(self.errors.get(k, 0.0) <= v for k, v in TOLERANCES.items())
 
     def to_json(self) -> dict[str, Any]:
-        """The command's JSON: class, truth_class, parameters, truth_parameters, errors, taps,
-        sim_s (and the rest)."""
+        """The command's JSON.
+
+        Returns
+        -------
+        dict[str, Any]
+            class, truth_class, parameters, truth_parameters, errors, taps, sim_s and the rest
+            of the fields.
+        """
         d = asdict(self)
         d["class"] = d.pop("cls")
         return d
@@ -273,7 +337,31 @@ def recognize(
     seed: int = 0,
     config: antenna.Config | None = None,
 ) -> Recognition:
-    """Recognise ``obj`` (a configuration's object entry) on the twin; ``truth`` scores it."""
+    """Recognise ``obj`` (a configuration's object entry) on the twin; ``truth`` scores it.
+
+    Parameters
+    ----------
+    obj
+        The object's configuration entry.
+    truth
+        Its truth, to score the result; None leaves the errors empty.
+    strategy
+        ``"active"`` or ``"uniform"``.
+    seed
+        The sensor noise's seed.
+    config
+        The configuration; :func:`recognition_config` when None.
+
+    Returns
+    -------
+    Recognition
+        What was found, beside the truth.
+
+    Raises
+    ------
+    antenna.InputError
+        When the configuration's exploration goal is not ``recognize``.
+    """
     cfg = config if config is not None else recognition_config(strategy, seed=seed)
     twin = antenna.Twin(cfg.updated({"objects": []}))
     twin.add_object(obj)
@@ -317,13 +405,44 @@ def recognize(
 
 
 def recognize_random(kind: str, seed: int, strategy: str = "active") -> Recognition:
-    """Recognise a random pose of a library class (:func:`random_object`)."""
+    """Recognise a random pose of a library class (:func:`random_object`).
+
+    Parameters
+    ----------
+    kind
+        One of :data:`KINDS`.
+    seed
+        The pose's and the sensor noise's seed.
+    strategy
+        ``"active"`` or ``"uniform"``.
+
+    Returns
+    -------
+    Recognition
+        What was found, beside the truth.
+    """
     obj, truth = random_object(kind, seed)
     return recognize(obj, truth, strategy, seed)
 
 
 def truth_of(obj: dict[str, Any]) -> Truth:
-    """The truth of a configuration's object entry (as :func:`random_object` gives it)."""
+    """The truth of a configuration's object entry (as :func:`random_object` gives it).
+
+    Parameters
+    ----------
+    obj
+        The object's configuration entry.
+
+    Returns
+    -------
+    Truth
+        Its class and parameters.
+
+    Raises
+    ------
+    antenna.InputError
+        When the object is not of a class the recogniser knows.
+    """
     kind = obj.get("kind")
     if kind not in KINDS:
         raise antenna.InputError(f"cannot recognise an object of kind {kind!r}: the classes are {KINDS}")
@@ -428,7 +547,28 @@ def main(
     json_path: str | None,
     out: Any,
 ) -> int:
-    """``python -m antenna recognize``: one recognition, printed and drawn beside the truth."""
+    """``python -m antenna recognize``: one recognition, printed and drawn beside the truth.
+
+    Parameters
+    ----------
+    kind
+        A library class for a random pose, or None with ``config_path``.
+    config_path
+        A configuration file with a single object, or None with ``kind``.
+    seed
+        The pose's and the sensor noise's seed.
+    strategy
+        ``"active"`` or ``"uniform"``.
+    json_path
+        Where to write what was found and the truth as JSON, or None.
+    out
+        The figure's folder.
+
+    Returns
+    -------
+    int
+        The exit status: 0, or 2 after a one-line message for a bad input or an unwritable file.
+    """
     from pathlib import Path
 
     try:

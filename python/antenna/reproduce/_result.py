@@ -151,7 +151,13 @@ class Reproduction:
 
     @property
     def figure(self) -> Figure | None:
-        """The main figure (the first drawn), or None when the reproduction draws none."""
+        """The main figure (the first drawn).
+
+        Returns
+        -------
+        Figure or None
+            None when the reproduction draws none (or matplotlib is not installed).
+        """
         return next(iter(self.figures.values()), None)
 
     def to_dict(self) -> dict[str, Any]:
