@@ -81,6 +81,10 @@ def test_bad_arguments_are_input_errors() -> None:
         antenna.design_eq7(3.0, 60.0, 10.0)
     with pytest.raises(antenna.InputError, match="shape"):
         antenna.coupling_torques(np.zeros((4, 2)))
+    # Six numbers are two torques only when they come as two rows of three.
+    for shape in ((3, 2), (2, 3, 1), (6,)):
+        with pytest.raises(antenna.InputError, match=r"shape \(n, 3\) or \(3,\)"):
+            antenna.coupling_torques(np.zeros(shape))
     with pytest.raises(antenna.InputError):
         antenna.world_to_rotated(np.zeros((3, 2)), np.zeros((2, 3)))
 

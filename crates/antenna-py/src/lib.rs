@@ -810,9 +810,13 @@ fn coupling_torques<'py>(
     let a = np
         .call_method1("asarray", (torque_nm, "float64"))
         .map_err(|e| errors::for_argument("torque_nm", e))?;
-    let single = a.getattr("ndim")?.extract::<usize>()? == 1;
-    if single && a.getattr("size")?.extract::<usize>()? != 3 {
-        return Err(input("torque_nm must have shape (n, 3) or (3,)"));
+    let shape: Vec<usize> = a.getattr("shape")?.extract()?;
+    // A reshape alone would take (3, 2) for two rows of three: the shape itself must say so.
+    let single = shape.len() == 1;
+    if !matches!(shape.as_slice(), [3] | [_, 3]) {
+        return Err(input(format!(
+            "torque_nm must have shape (n, 3) or (3,), got {shape:?}"
+        )));
     }
     let rows: numpy::PyReadonlyArray2<'_, f64> = a
         .call_method1("reshape", ((-1i64, 3i64),))
