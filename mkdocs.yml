@@ -62,6 +62,8 @@ nav:
       - antenna.recognition: api/recognition.md
       - antenna.identification: api/identification.md
       - antenna.logs: api/logs.md
+      - antenna.recording: api/recording.md
+      - antenna.results: api/results.md
       - antenna.ipc: api/ipc.md
       - antenna.live: api/live.md
       - antenna.reproduce: api/reproduce.md
