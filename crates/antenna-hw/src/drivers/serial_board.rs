@@ -25,10 +25,14 @@
 //! until it has left (written, and the port's output queue empty where the driver tells);
 //! [`SerialError::StopUnconfirmed`] when it has not. A command that is not finite is refused.
 
+// The port is opened and set raw with Linux's calls and termios constants (B460800 and up,
+// TIOCOUTQ): the robot's computer. Elsewhere [`SerialBoard::open`] refuses, with its reason.
+#[cfg(target_os = "linux")]
 use std::ffi::CString;
+#[cfg(target_os = "linux")]
 use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
 
-use super::framing::{FrameDecoder, MAX_FRAME, encode_frame};
+use super::framing::{FrameDecoder, MAX_FRAME};
 use antenna_core::hardware::LimitSwitches;
 
 pub const COMMAND: u8 = 0x01;
@@ -418,6 +422,7 @@ impl Transmitter {
     }
 }
 
+#[cfg(target_os = "linux")]
 /// Set a file descriptor to raw 8N1 at `baud` (a termios constant's rate), non-blocking.
 fn make_raw(fd: i32, baud: libc::speed_t) -> Result<(), String> {
     // SAFETY: termios is plain data; tcgetattr fills it, and fd is a valid open descriptor.
@@ -440,6 +445,7 @@ fn make_raw(fd: i32, baud: libc::speed_t) -> Result<(), String> {
     Ok(())
 }
 
+#[cfg(target_os = "linux")]
 /// The termios constant of a baud rate.
 pub fn baud_constant(baud: u32) -> Option<libc::speed_t> {
     Some(match baud {
@@ -455,6 +461,7 @@ pub fn baud_constant(baud: u32) -> Option<libc::speed_t> {
     })
 }
 
+#[cfg(target_os = "linux")]
 /// The board's driver (see the module's docs).
 #[derive(Debug)]
 pub struct SerialBoard {
@@ -466,6 +473,7 @@ pub struct SerialBoard {
     buf: [u8; 256],
 }
 
+#[cfg(target_os = "linux")]
 /// `write(2)` on `fd`, as the transmitter takes it.
 fn write_fd(fd: i32, bytes: &[u8]) -> std::io::Result<usize> {
     // SAFETY: bytes is a valid, initialised buffer of its length; fd is an open descriptor.
@@ -476,6 +484,7 @@ fn write_fd(fd: i32, bytes: &[u8]) -> std::io::Result<usize> {
     Ok(n as usize)
 }
 
+#[cfg(target_os = "linux")]
 /// Bytes the port's driver holds that have not left (TIOCOUTQ); 0 when it does not tell.
 fn output_queue(fd: i32) -> usize {
     let mut queued: libc::c_int = 0;
@@ -484,6 +493,7 @@ fn output_queue(fd: i32) -> usize {
     if r == 0 { queued.max(0) as usize } else { 0 }
 }
 
+#[cfg(target_os = "linux")]
 impl SerialBoard {
     /// Open the board's port (a tty) raw at `baud`, allowing [`DEFAULT_ALLOWED_DROPS`].
     pub fn open(path: &str, baud: u32) -> Result<Self, SerialError> {
@@ -581,7 +591,7 @@ impl SerialBoard {
         }
         .encode();
         let mut frame = [0u8; MAX_FRAME];
-        let n = encode_frame(&payload, &mut frame).expect("a command fits a frame");
+        let n = super::framing::encode_frame(&payload, &mut frame).expect("a command fits a frame");
         (frame, n)
     }
 
@@ -651,9 +661,49 @@ impl SerialBoard {
     }
 }
 
+/// Off Linux the driver only refuses to open (see the imports' note); it cannot be built, so
+/// its other methods cannot be reached.
+#[cfg(not(target_os = "linux"))]
+#[derive(Debug)]
+pub struct SerialBoard {
+    never: std::convert::Infallible,
+}
+
+#[cfg(not(target_os = "linux"))]
+impl SerialBoard {
+    pub fn open(path: &str, _baud: u32) -> Result<Self, SerialError> {
+        Err(SerialError::Open {
+            path: path.to_string(),
+            reason: "the serial board's driver needs Linux's termios".into(),
+        })
+    }
+    pub fn set_allowed_drops(&mut self, _allowed: u32) {
+        match self.never {}
+    }
+    pub fn counts(&self) -> SerialCounts {
+        match self.never {}
+    }
+    pub fn latest(&self) -> Option<BoardState> {
+        match self.never {}
+    }
+    pub fn poll(&mut self) -> Result<usize, SerialError> {
+        match self.never {}
+    }
+    pub fn send(&mut self, _voltage_v: [f64; 2], _enabled: bool) -> Result<Sent, SerialError> {
+        match self.never {}
+    }
+    pub fn stop(&mut self, _timeout_s: f64) -> Result<(), SerialError> {
+        match self.never {}
+    }
+    pub fn frame_counts(&self) -> super::framing::FrameCounts {
+        match self.never {}
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::drivers::framing::encode_frame;
     use std::io::{Error, ErrorKind};
 
     fn command(seq: u8) -> ([u8; MAX_FRAME], usize) {

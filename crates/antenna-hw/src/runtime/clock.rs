@@ -10,6 +10,7 @@ pub trait Clock {
 }
 
 /// CLOCK_MONOTONIC in ns (the clock subscribers in other processes read too).
+#[cfg(target_os = "linux")]
 pub fn monotonic_ns() -> u64 {
     let mut ts = libc::timespec {
         tv_sec: 0,
@@ -20,8 +21,42 @@ pub fn monotonic_ns() -> u64 {
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }
 
+/// Off Linux, `portable::monotonic_ns`.
+#[cfg(not(target_os = "linux"))]
+pub fn monotonic_ns() -> u64 {
+    portable::monotonic_ns()
+}
+
+/// The fallback off Linux (macOS, Windows: analysis, not the robot), built and tested on Linux
+/// too, since those targets cannot be compiled here.
+#[cfg_attr(target_os = "linux", allow(dead_code))]
+mod portable {
+    /// ns of std's monotonic clock since this process first asked: monotonic and portable,
+    /// but not other processes' time line (no live view's latency off Linux).
+    pub fn monotonic_ns() -> u64 {
+        static START: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
+        START
+            .get_or_init(std::time::Instant::now)
+            .elapsed()
+            .as_nanos() as u64
+    }
+
+    /// Relative sleeps toward an absolute deadline: each is computed from the deadline, so
+    /// ticks do not drift (only their jitter is larger than `clock_nanosleep`'s).
+    pub fn sleep_until(deadline_ns: u64) {
+        loop {
+            let now = monotonic_ns();
+            if now >= deadline_ns {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_nanos(deadline_ns - now));
+        }
+    }
+}
+
 /// CLOCK_MONOTONIC with `clock_nanosleep(TIMER_ABSTIME)`: deadlines do not drift with the
-/// time each tick takes, and a signal's interruption resumes the same deadline.
+/// time each tick takes, and a signal's interruption resumes the same deadline. Linux's
+/// calls; elsewhere `portable`'s std sleeps toward the same deadline.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct MonotonicClock;
 
@@ -29,6 +64,7 @@ impl Clock for MonotonicClock {
     fn now_ns(&self) -> u64 {
         monotonic_ns()
     }
+    #[cfg(target_os = "linux")]
     fn sleep_until(&mut self, deadline_ns: u64) {
         let ts = libc::timespec {
             tv_sec: (deadline_ns / 1_000_000_000) as libc::time_t,
@@ -48,6 +84,10 @@ impl Clock for MonotonicClock {
                 break;
             }
         }
+    }
+    #[cfg(not(target_os = "linux"))]
+    fn sleep_until(&mut self, deadline_ns: u64) {
+        portable::sleep_until(deadline_ns);
     }
 }
 
@@ -112,6 +152,18 @@ mod tests {
         let before = c.now_ns();
         c.sleep_until(before - 1_000_000);
         assert!(c.now_ns() - before < 50_000_000);
+    }
+
+    #[test]
+    fn the_portable_clock_wakes_at_or_after_its_deadline_and_never_goes_back() {
+        let mut last = portable::monotonic_ns();
+        for _ in 0..20 {
+            let deadline = portable::monotonic_ns() + 200_000;
+            portable::sleep_until(deadline);
+            let now = portable::monotonic_ns();
+            assert!(now >= deadline && now >= last);
+            last = now;
+        }
     }
 
     #[test]

@@ -1,6 +1,8 @@
 //! Real-time setup of the calling thread: SCHED_FIFO priority, memory locking, CPU affinity.
 //! Each is tried when asked for; one the system refuses (no privilege, no such CPU) becomes a
 //! warning the caller reports, never a failure: the run goes on, with its jitter measured.
+//! The calls are Linux's; elsewhere (macOS, Windows: analysis, not the robot) each request is
+//! a warning that the set-up is unavailable.
 
 /// What to ask of the system.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -14,6 +16,7 @@ pub struct RealTimeRequest {
 }
 
 /// Apply `request` to the calling thread; the warnings of what was refused.
+#[cfg(target_os = "linux")]
 pub fn apply(request: RealTimeRequest) -> Vec<String> {
     let mut warnings = Vec::new();
     let os = || std::io::Error::last_os_error();
@@ -59,4 +62,60 @@ pub fn apply(request: RealTimeRequest) -> Vec<String> {
         }
     }
     warnings
+}
+
+/// Apply `request` to the calling thread: off Linux, `unavailable`.
+#[cfg(not(target_os = "linux"))]
+pub fn apply(request: RealTimeRequest) -> Vec<String> {
+    unavailable(request)
+}
+
+/// The warnings off Linux, one for each part asked for (nothing is applied). Built and tested
+/// on Linux too, since the other targets cannot be compiled here.
+#[cfg_attr(target_os = "linux", allow(dead_code))]
+fn unavailable(request: RealTimeRequest) -> Vec<String> {
+    let mut warnings = Vec::new();
+    if request.priority > 0 {
+        warnings.push(format!(
+            "real-time priority {} unavailable on this system (Linux only): running at normal \
+             priority",
+            request.priority
+        ));
+    }
+    if request.lock_memory {
+        warnings.push(
+            "memory locking unavailable on this system (Linux only): page faults may add jitter"
+                .to_string(),
+        );
+    }
+    if let Some(cpu) = request.cpu {
+        warnings.push(format!(
+            "CPU affinity to CPU {cpu} unavailable on this system (Linux only): not pinned"
+        ));
+    }
+    warnings
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_empty_request_asks_nothing_and_warns_of_nothing() {
+        assert!(apply(RealTimeRequest::default()).is_empty());
+        assert!(unavailable(RealTimeRequest::default()).is_empty());
+    }
+
+    #[test]
+    fn off_linux_each_part_asked_for_is_one_warning_that_names_it() {
+        let warnings = unavailable(RealTimeRequest {
+            priority: 80,
+            cpu: Some(1),
+            lock_memory: true,
+        });
+        assert_eq!(warnings.len(), 3);
+        assert!(warnings[0].contains("priority 80") && warnings[0].contains("unavailable"));
+        assert!(warnings[1].contains("memory locking"));
+        assert!(warnings[2].contains("CPU 1"));
+    }
 }

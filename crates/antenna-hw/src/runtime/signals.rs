@@ -1,16 +1,18 @@
 //! SIGINT and SIGTERM end a run cleanly: the handler only sets a flag, which the runner reads
 //! every tick; the runner then commands zero volts and returns.
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 
 static STOP: AtomicBool = AtomicBool::new(false);
 
+#[cfg(unix)]
 extern "C" fn on_signal(_: libc::c_int) {
     // Async-signal-safe: one atomic store.
-    STOP.store(true, Ordering::SeqCst);
+    STOP.store(true, std::sync::atomic::Ordering::SeqCst);
 }
 
 /// Install the handlers (idempotent).
+#[cfg(unix)]
 pub fn install() -> std::io::Result<()> {
     for sig in [libc::SIGINT, libc::SIGTERM] {
         // SAFETY: sigaction with a handler that only touches an atomic.
@@ -24,6 +26,13 @@ pub fn install() -> std::io::Result<()> {
             return Err(std::io::Error::last_os_error());
         }
     }
+    Ok(())
+}
+
+/// Off Unix (Windows: analysis, not the robot) no handler is installed: Ctrl-C ends the
+/// process as the system does by default, and only code holding [`stop_flag`] sets the flag.
+#[cfg(not(unix))]
+pub fn install() -> std::io::Result<()> {
     Ok(())
 }
 
