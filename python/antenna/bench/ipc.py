@@ -1,7 +1,8 @@
 """``bench ipc``: the engine's state from one process to another through iceoryx2 shared memory,
 against UDP on loopback, and what recording it costs.
 
-It builds the ``antenna`` binary and the ``ipc_bench`` example (``cargo build --release``) and runs:
+It finds the ``antenna`` binary and the ``ipc_bench`` example (:func:`antenna.bench.binaries.find`;
+built with ``cargo build --release -p antenna-cli`` and ``-p antenna-hw --example ipc_bench``) and runs:
 
 - ``ipc_bench iceoryx2-pub`` and ``iceoryx2-sub``, two processes: the publisher sends an
   ``AntennaState`` (480 bytes) at 1 kHz on absolute deadlines through the engine's iceoryx2
@@ -34,18 +35,11 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-ROOT = Path(__file__).resolve().parents[3]
+from antenna.bench import binaries
+
 GOALS = {"latency_us_p50_below": 2.0, "ratio_at_least": 10.0, "record_cpu_share_below": 0.05}
 # How long a process may take beyond its measured seconds (the warm-up, start-up, the end).
 SLACK_S = 30.0
-
-
-def _binaries() -> tuple[Path, Path]:
-    subprocess.run(["cargo", "build", "--release", "--quiet", "--bin", "antenna"], cwd=ROOT, check=True)
-    command = ["cargo", "build", "--release", "--quiet", "-p", "antenna-hw", "--example", "ipc_bench"]
-    subprocess.run(command, cwd=ROOT, check=True)
-    release = ROOT / "target" / "release"
-    return release / "antenna", release / "examples" / "ipc_bench"
 
 
 def _finish(process: subprocess.Popen[str], name: str, timeout: float) -> str:
@@ -131,7 +125,7 @@ def _mark(met: bool) -> str:
 def bench(quick: bool = False) -> dict[str, Any]:
     seconds = 3.0 if quick else 20.0
     record_seconds = 30.0 if quick else 60.0
-    antenna, bench_binary = _binaries()
+    antenna, bench_binary = binaries.find(binaries.ANTENNA), binaries.find(binaries.IPC_BENCH)
     print(
         f"bench ipc: AntennaState (480 B) from one process to another at 1 kHz, {seconds:.0f} s per transport "
         f"after 1 s of warm-up; the recorder over {record_seconds:.0f} s"
@@ -165,6 +159,7 @@ def bench(quick: bool = False) -> dict[str, Any]:
         "seconds": seconds,
         "record_seconds": record_seconds,
         "cpus": os.cpu_count(),
+        "binaries": [str(antenna), str(bench_binary)],
         # Other work on the machine disturbs the busy-polling subscribers: the 1-minute load.
         "loadavg_before": load_before,
         "loadavg_after": load_after,

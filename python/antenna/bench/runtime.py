@@ -1,6 +1,7 @@
 """``bench runtime``: the robot runner's timing with the twin and full control, at 1 kHz.
 
-It builds the ``antenna`` binary (``cargo build --release --bin antenna``) and runs
+It finds the ``antenna`` binary (:func:`antenna.bench.binaries.find`: ``ANTENNA_BIN``, ``PATH``,
+a checkout's ``target/release``; built with ``cargo build --release -p antenna-cli``) and runs
 ``antenna run`` (the engine holding the antenna under complete control: detectors, estimator
 and both loops every tick) for ``minutes`` each, idle and with both cores loaded by busy
 processes, paced by absolute deadlines (``clock_nanosleep`` with ``TIMER_ABSTIME``) and, as the
@@ -21,13 +22,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-ROOT = Path(__file__).resolve().parents[3]
+from antenna.bench import binaries
+
 GOALS = {"jitter_p999_us": 200.0, "tick_work_share": 0.05, "overruns_idle": 0}
-
-
-def _binary() -> Path:
-    subprocess.run(["cargo", "build", "--release", "--quiet", "--bin", "antenna"], cwd=ROOT, check=True)
-    return ROOT / "target" / "release" / "antenna"
 
 
 def _spin(stop_at: float) -> None:
@@ -66,10 +63,10 @@ def _run(binary: Path, seconds: float, clock: str, loaded: bool) -> dict[str, An
 
 def bench(quick: bool = False, minutes: float = 10.0) -> dict[str, Any]:
     seconds = 10.0 if quick else 60.0 * minutes
-    binary = _binary()
+    binary = binaries.find(binaries.ANTENNA)
     keys = ("jitter_p50_us", "jitter_p99_us", "jitter_p999_us", "jitter_max_us", "overruns", "tick_work_share")
-    result: dict[str, Any] = {"seconds": seconds, "goals": GOALS}
-    print(f"bench runtime: antenna run, twin, complete control, 1 kHz, {seconds:.0f} s per case")
+    result: dict[str, Any] = {"seconds": seconds, "goals": GOALS, "binary": str(binary)}
+    print(f"bench runtime: {binary} run, twin, complete control, 1 kHz, {seconds:.0f} s per case")
     for load in ("idle", "loaded"):
         for clock in ("monotonic", "relative"):
             s = _run(binary, seconds, clock, load == "loaded")
