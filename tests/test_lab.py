@@ -1,6 +1,6 @@
 """The laboratory profile (``config/paper-lab.toml``) and the paper's protocol (issue 17): the
 paper's experiments on the twin with the bench's physics, each figure asserted where that
-physics reproduces it (what it does not reproduce is said in the README and the reproductions'
+physics reproduces it (what it does not reproduce is said in docs/reproductions.md and the reproductions'
 output)."""
 
 from __future__ import annotations
@@ -66,7 +66,7 @@ def test_a_hit_that_times_the_detectors_moves_on_until_the_slowest_fires(table5_
 
 @pytest.mark.xfail(
     strict=True,
-    reason="not reproduced: r is 22 ms at every orientation (paper 21-46 ms), README",
+    reason="not reproduced: r is 22 ms at every orientation (paper 21-46 ms), docs/reproductions.md",
 )
 def test_on_the_laboratory_r_is_within_1_5x_of_table_5_at_every_orientation(table5_hits) -> None:
     for o, (paper, _) in contact_tables.PAPER5["r"].items():
@@ -114,7 +114,9 @@ def test_the_explorations_thresholds_are_calibrated_on_the_tasks_own_free_approa
 
 
 def _not_reproduced(step: str, why: str) -> Any:
-    return pytest.param(step, marks=pytest.mark.xfail(strict=True, reason=f"not reproduced: {why}, README"))
+    return pytest.param(
+        step, marks=pytest.mark.xfail(strict=True, reason=f"not reproduced: {why}, docs/reproductions.md")
+    )
 
 
 @pytest.mark.parametrize(
@@ -126,7 +128,7 @@ def test_on_the_laboratory_with_the_papers_protocol_motor_control_only_loses_the
 
 @pytest.mark.xfail(
     strict=True,
-    reason="not reproduced: motor-only steps scatter 3.5 / 1.9 mm (paper 22.9 / 13.2), README",
+    reason="not reproduced: motor-only steps scatter 3.5 / 1.9 mm (paper 22.9 / 13.2), docs/reproductions.md",
 )
 @pytest.mark.parametrize("step", ["20mm", "10mm"])
 def test_on_the_laboratory_motor_control_only_scatters_the_steps_by_5_mm_or_more(explorations, step) -> None:
@@ -134,7 +136,9 @@ def test_on_the_laboratory_motor_control_only_scatters_the_steps_by_5_mm_or_more
     assert exploration.summarise(explorations[(step, "motor_only")])["step_std_mm"] >= 5.0
 
 
-@pytest.mark.xfail(strict=True, reason="not reproduced: complete control finds the slot in 8/10 at both steps, README")
+@pytest.mark.xfail(
+    strict=True, reason="not reproduced: complete control finds the slot in 8/10 at both steps, docs/reproductions.md"
+)
 @pytest.mark.parametrize("step", ["20mm", "10mm"])
 def test_on_the_laboratory_with_the_papers_protocol_complete_control_finds_the_slot_9_times_in_10(
     explorations, step

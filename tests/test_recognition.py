@@ -49,7 +49,7 @@ def _runs(poses: dict[str, Any], kind: str, strategy: str = "active") -> list[di
     return runs
 
 
-# Classes the recogniser does not tell in 95 % of the poses (measured, seeds 0-19; README): from
+# Classes the recogniser does not tell in 95 % of the poses (measured, seeds 0-19; docs/beyond-the-paper.md): from
 # one base a beam feels a box only at the two edges of its silhouette, which a cylinder explains
 # as well unless the edges' depths differ by more than the 2 cm the arc lengths are read to; a
 # groove needs two of the grid's levels in it.
@@ -281,4 +281,8 @@ def test_the_local_surface_normal_of_each_tap_is_within_its_stated_uncertainty()
 
 def test_the_command_reports_an_unwritable_output_without_a_traceback(tmp_path: Path) -> None:
     done = _recognize("--object", "plane", "--seed", "3", "--json", "/proc/forbidden/r.json", "--out", str(tmp_path))
-    assert done.returncode == 2 and "cannot write" in done.stdout and "Traceback" not in done.stderr, done.stderr
+    # Exit 5: a file that could not be written (python -m antenna --help); said before any run.
+    assert done.returncode == 5 and "Traceback" not in done.stderr, done.stderr
+    assert done.stderr.strip().splitlines() == [
+        "python -m antenna recognize: error: cannot write to /proc/forbidden: No such file or directory"
+    ]

@@ -277,7 +277,7 @@ def _print(step: str, name: str, paper: dict[str, Any], ours: dict[str, Any], st
 
 def not_reproduced(ours: dict[str, dict[str, Any]]) -> list[str]:
     """What of the issue's figures for the laboratory with the paper's protocol this run does not
-    reach, each with the cause measured (README, Tables 7-8).
+    reach, each with the cause measured (docs/reproductions.md, Tables 7-8).
 
     Parameters
     ----------
