@@ -112,7 +112,7 @@ def test_no_false_detection_in_50_free_movements_on_seeds_kept_from_calibration(
 def test_free_movements_fire_no_detector_under_complete_control_and_vibrate_more_without_it() -> None:
     from antenna.reproduce import contact_tables
 
-    ours = contact_tables.false_detections(trials=10)["ours"]
+    ours = contact_tables.false_detections(trials=10).ours
     complete, motor_only = ours["complete"], ours["motor_only"]
     assert complete["free_moves"] == motor_only["free_moves"] == 30
     # The thresholds are complete control's largest free signal plus half of it, on other seeds.
