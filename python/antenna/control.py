@@ -43,7 +43,26 @@ MOVE_DURATION_S = 1.2
 
 @dataclass
 class MoveResult:
-    """One controlled move: its run and its residual vibration."""
+    """One controlled move (:func:`move`): its run and its residual vibration.
+
+    Parameters
+    ----------
+    movement : str
+        The move: ``"azimuthal"``, ``"attitude"`` or ``"combined"`` (:data:`MOVEMENTS`).
+    mode : str
+        The control mode: ``"complete"``, ``"motor_only"`` or ``"integer"``.
+    run : antenna.Run
+        The whole run: the engine's states and the twin's truth beside them.
+    end_s : float
+        When the move ends (s from the run's start): :data:`MOVE_START_S` +
+        :data:`MOVE_DURATION_S`.
+    residual_pp_mm : float
+        The true tip's residual vibration: its largest peak-to-peak excursion (mm) from 0.3 s to
+        2 s after the move's end (:func:`tip_peak_to_peak_mm`).
+    settling_s : float or None
+        How long after the move's end the true tip settles within 1 mm of where it ends (s);
+        None when it has not settled by the run's last 0.2 s (:func:`settling_time_s`).
+    """
 
     movement: str
     mode: str
@@ -54,7 +73,28 @@ class MoveResult:
 
 
 def tip_peak_to_peak_mm(run: antenna.Run, start_s: float, stop_s: float) -> float:
-    """Largest peak-to-peak excursion of any world coordinate of the true tip in [start, stop] s."""
+    """Largest peak-to-peak excursion of any world coordinate of the true tip in [start, stop] s.
+
+    Parameters
+    ----------
+    run : antenna.Run
+        A run whose truth holds ``time_s`` and ``tip_position_m``.
+    start_s : float
+        The window's start (s from the run's start, included).
+    stop_s : float
+        The window's end (s, included).
+
+    Returns
+    -------
+    float
+        The largest, over the world's x, y and z, of the true tip's max minus min in the
+        window (mm).
+
+    Raises
+    ------
+    ValueError
+        When no tick of the run falls in the window.
+    """
     t = run.truth["time_s"]
     window = (t >= start_s) & (t <= stop_s)
     tip = run.truth["tip_position_m"][window]
@@ -63,7 +103,25 @@ def tip_peak_to_peak_mm(run: antenna.Run, start_s: float, stop_s: float) -> floa
 
 def settling_time_s(run: antenna.Run, end_s: float, band_mm: float = 1.0) -> float | None:
     """Time after ``end_s`` from which the true tip stays within ``band_mm`` of where it ends (the
-    mean of the last 0.2 s); None when it is still outside in that last 0.2 s."""
+    mean of the last 0.2 s); None when it is still outside in that last 0.2 s.
+
+    Parameters
+    ----------
+    run : antenna.Run
+        A run whose truth holds ``time_s`` and ``tip_position_m``; where the tip ends is the
+        mean of its last 200 ticks (0.2 s at the 1 ms tick).
+    end_s : float
+        When the move ends (s from the run's start); the tip before it is not looked at.
+    band_mm : float, default 1.0
+        The band's radius about the final position (mm, the distance in 3-D).
+
+    Returns
+    -------
+    float or None
+        The time of the last tick after ``end_s`` at which the tip is outside the band, less
+        ``end_s`` (s); 0.0 when it never leaves the band after ``end_s``; None when it is
+        outside the band during the last 200 ticks.
+    """
     t = run.truth["time_s"]
     tip = run.truth["tip_position_m"]
     final = tip[-200:].mean(axis=0)
@@ -82,7 +140,36 @@ def move(
     config: antenna.Config | None = None,
     hold_s: float = 2.1,
 ) -> MoveResult:
-    """The paper's 45 degree move in 1.2 s under ``mode`` (complete, motor_only, integer)."""
+    """The paper's 45 degree move in 1.2 s under ``mode`` (complete, motor_only, integer).
+
+    The engine drives the twin through the robot's runner: at rest for :data:`MOVE_START_S`,
+    the tip's move from (0, 0) to the angles of :data:`MOVEMENTS` in :data:`MOVE_DURATION_S`
+    (:func:`antenna.joint_move`), then ``hold_s`` at the end.
+
+    Parameters
+    ----------
+    movement : str
+        ``"azimuthal"`` (45 degrees in azimuth), ``"attitude"`` (45 degrees in attitude) or
+        ``"combined"`` (both).
+    mode : str
+        The control mode: ``"complete"``, ``"motor_only"`` or ``"integer"``.
+    config : antenna.Config, optional
+        The antenna (the paper's, ideal profile, when None); its control mode is replaced by
+        ``mode``.
+    hold_s : float, default 2.1
+        How long the run goes on after the move's end (s); the residual vibration is read from
+        0.3 s to 2 s after it, so at least 2 s.
+
+    Returns
+    -------
+    MoveResult
+        The run, when the move ends, the tip's residual vibration and its settling time.
+
+    Raises
+    ------
+    antenna.InputError
+        On an unknown ``movement`` or ``mode``.
+    """
     if movement not in MOVEMENTS:
         raise antenna.InputError(f"movement must be one of {sorted(MOVEMENTS)}, got {movement!r}")
     if mode not in MODES:
@@ -108,7 +195,40 @@ def blow_and_hold(
 ) -> tuple[antenna.Run, float, float]:
     """A blow at the tip in ``plane`` after 0.2 s at rest, the engine holding the antenna still in
     ``mode`` for ``seconds`` after it (one engine through the rest, the blow and the hold): the run
-    after the blow, the tip's deflection in ``plane`` at rest before it (m), and the tick (s)."""
+    after the blow, the tip's deflection in ``plane`` at rest before it (m), and the tick (s).
+
+    Parameters
+    ----------
+    mode : str
+        The control mode that holds the antenna: ``"complete"``, ``"motor_only"`` or
+        ``"integer"``.
+    plane : int, default 0
+        The bending plane struck: 0 the azimuthal plane, 1 the attitude plane.
+    config : antenna.Config, optional
+        The antenna (the paper's, ideal profile, when None); its control mode is replaced by
+        ``mode``.
+    impulse_n_s : float, default 4e-4
+        The blow's transverse impulse at the tip (N s), the damping identification's.
+    seconds : float, default 4.0
+        How long the hold after the blow is run (s).
+
+    Returns
+    -------
+    run : antenna.Run
+        The run after the blow.
+    rest_m : float
+        The true tip's deflection in ``plane`` at the end of the 0.2 s at rest, before the blow
+        (m).
+    tick_s : float
+        The twin's tick (s).
+
+    Raises
+    ------
+    antenna.ConfigError
+        On an unknown ``mode``.
+    antenna.InputError
+        On a non-finite impulse.
+    """
     config = (config or antenna.Config()).updated({"control": {"mode": mode}})
     twin = antenna.Twin(config)
     engine = antenna.Engine(config)
@@ -122,7 +242,37 @@ def free_decay(
 ) -> tuple[FloatArray, float]:
     """The tip deflection in ``plane`` (m, from rest) after a blow at the tip, the engine
     holding the antenna still in ``mode`` (one engine through the rest, the blow and the decay);
-    and the tick."""
+    and the tick.
+
+    Parameters
+    ----------
+    mode : str
+        The control mode that holds the antenna: ``"complete"``, ``"motor_only"`` or
+        ``"integer"``.
+    plane : int, default 0
+        The bending plane struck and read: 0 the azimuthal plane, 1 the attitude plane.
+    config : antenna.Config, optional
+        The antenna (the paper's, ideal profile, when None).
+    impulse_n_s : float, default 4e-4
+        The blow's transverse impulse at the tip (N s).
+    seconds : float, default 4.0
+        How long the decay is recorded (s).
+
+    Returns
+    -------
+    deflection_m : numpy.ndarray
+        The true tip's deflection in ``plane`` less its deflection at rest before the blow (m),
+        one sample per tick after the blow, shape (ticks,).
+    tick_s : float
+        The twin's tick (s), the samples' period.
+
+    Raises
+    ------
+    antenna.ConfigError
+        On an unknown ``mode``.
+    antenna.InputError
+        On a non-finite impulse.
+    """
     run, rest, tick_s = blow_and_hold(mode, plane, config, impulse_n_s, seconds)
     return run.truth["tip_deflection_m"][:, plane] - rest, tick_s
 
@@ -133,7 +283,32 @@ def free_decay_damping(mode: str, plane: int = 0, config: antenna.Config | None 
 
     Mode 1 is read from the first 1.2 s (with complete control it is gone after that; a lightly
     damped one over the whole record), mode 2 from 0.3 s on (after the blow's highest modes
-    have died out)."""
+    have died out).
+
+    Parameters
+    ----------
+    mode : str
+        The control mode that holds the antenna: ``"complete"``, ``"motor_only"`` or
+        ``"integer"``.
+    plane : int, default 0
+        The bending plane struck and read: 0 the azimuthal plane, 1 the attitude plane.
+    config : antenna.Config, optional
+        The antenna (the paper's, ideal profile, when None).
+
+    Returns
+    -------
+    dict of str to float
+        ``omega1`` and ``omega2``, the natural frequencies of modes 1 and 2 (rad/s), and
+        ``zeta1`` and ``zeta2``, their damping ratios, from 4 s of free decay after the blow
+        (:func:`antenna.identification.damped_mode`).
+
+    Raises
+    ------
+    antenna.MissingExtra
+        When scipy is not installed (``pip install 'antenna[analysis]'``).
+    antenna.ConfigError
+        On an unknown ``mode``.
+    """
     from antenna import identification  # scipy: the analysis extra
 
     seconds = 4.0
@@ -156,6 +331,17 @@ class TransferFunction:
 
     The coefficients are in descending powers, as ``scipy.signal`` and python-control take
     them.
+
+    Parameters
+    ----------
+    num : tuple of float
+        The numerator's coefficients, in descending powers of s or z.
+    den : tuple of float
+        The denominator's coefficients, in descending powers of s or z.
+    dt : float, optional
+        The sample time (s) of a discrete system; None for a continuous one.
+    name : str, default ""
+        What the system is, for its printout.
     """
 
     num: tuple[float, ...]
@@ -229,6 +415,17 @@ class SecondOrderSections:
     Each section is ``[b0, b1, b2, a1, a2]``: ``(b0 + b1 z^-1 + b2 z^-2) / (1 + a1 z^-1 + a2
     z^-2)``. A high-order filter (the Oustaloup approximation of a fractional operator has ten
     sections) is better kept in sections: multiplied out, its polynomials lose digits.
+
+    Parameters
+    ----------
+    gain : float
+        The gain the cascade is multiplied by.
+    sections : tuple of tuple of float
+        The biquads, each ``(b0, b1, b2, a1, a2)``, applied in order.
+    dt : float
+        The sample time (s).
+    name : str, default ""
+        What the filter is, for its printout.
     """
 
     gain: float
@@ -350,6 +547,17 @@ class InnerLoop:
 
     ``vartheta = C1 (theta* - theta) - C2 theta``: the closed loop of :attr:`plant` sampled with
     a zero-order hold, :attr:`c1` and :attr:`c2` has its poles at ``exp(-pole_rad_s dt)``.
+
+    Parameters
+    ----------
+    plant : TransferFunction
+        The motor seen from the beam side, ``k / (s (s + c))`` (rad per V), continuous.
+    c1 : TransferFunction
+        C1(z), on the position error (V per rad), discrete.
+    c2 : TransferFunction
+        C2(z), on the position (V per rad), discrete.
+    pole_rad_s : float
+        The designed closed-loop pole (rad/s).
     """
 
     #: The motor seen from the beam side, ``k / (s (s + c))`` (rad per V).

@@ -10,6 +10,8 @@ version, configuration TOML, backend, start time).
 chunk (chunks are closed every second, so at most the last second is lost), and a damaged chunk
 is skipped and reported in ``Log.damaged`` while every chunk after it is read.
 
+Examples
+--------
 >>> log = read_log("run.mcap")  # doctest: +SKIP
 >>> log["/antenna/state"]["tip_angles_rad"].shape  # doctest: +SKIP
 (600000, 2)
@@ -77,12 +79,25 @@ _NUMPY_ROS2 = {"f": "float64", "i": "int64", "u": "uint64", "b": "bool"}
 
 
 def state_dtype() -> np.dtype[Any]:
-    """The numpy structured dtype of one state (the ctypes structure's layout)."""
+    """The numpy structured dtype of one state (the ctypes structure's layout).
+
+    Returns
+    -------
+    numpy.dtype
+        A structured dtype, field for field :class:`antenna.ipc.AntennaState`.
+    """
     return np.dtype(AntennaState)
 
 
 def state_message_definition() -> str:
-    """The ROS 2 message definition a log of this version carries for its states."""
+    """The ROS 2 message definition a log of this version carries for its states.
+
+    Returns
+    -------
+    str
+        One line per field of :class:`antenna.ipc.AntennaState`, ``TYPE NAME`` or
+        ``TYPE[N] NAME`` (``float64``, ``uint64``, ``uint32``), each ending in a newline.
+    """
     lines = []
     for name, ctype in AntennaState._fields_:
         if issubclass(ctype, ctypes.Array):
@@ -99,7 +114,33 @@ class Log(Mapping[str, dict[str, npt.NDArray[Any]]]):
     ``/antenna/state`` has one array per field of :class:`AntennaState` (shape (n,) or (n, k))
     and ``log_time_ns``; ``/antenna/events`` has ``log_time_ns``, ``tick``, ``time_s``,
     ``kind``, ``detail`` and ``values`` (dicts); any other channel has ``log_time_ns`` and
-    ``data`` (the raw bytes, or the decoded JSON for a JSON channel).
+    ``data`` (the raw bytes, or the decoded JSON for a JSON channel). A channel of CDR messages
+    with a ROS 2 schema of fixed-size fields (the twin's recordings :func:`write_runs` writes)
+    has one array per field and ``log_time_ns``.
+
+    Parameters
+    ----------
+    channels : dict of str to dict of str to numpy.ndarray
+        Per topic, its arrays by name, one entry per message; ``log_time_ns`` is each
+        message's log time (ns, uint64).
+    metadata : dict of str to dict of str to str
+        The log's metadata records by name: ``antenna`` holds ``software_version`` and
+        ``config_toml``, among others.
+    schemas : dict of str to tuple of (str, str)
+        Per topic, its schema's name and encoding (empty strings for a channel without one).
+    whole_chunks : int
+        How many chunks were read whole (their CRCs verified).
+    truncated : str, optional
+        How the file was cut short (it ends before its data-end record, or within a record);
+        None when its data section is whole.
+    damaged : list of DamagedRecord, optional
+        The records skipped as damaged (most are chunks), by their offset in the file.
+
+    Other Parameters
+    ----------------
+    _raw_states : numpy.ndarray, optional
+        Private: the states as one structured array of :func:`state_dtype`, which
+        :attr:`states` returns (empty when the log has none). :func:`read_log` fills it.
     """
 
     channels: dict[str, dict[str, npt.NDArray[Any]]]
@@ -109,7 +150,7 @@ class Log(Mapping[str, dict[str, npt.NDArray[Any]]]):
     truncated: str | None = None
     #: The records skipped as damaged (most are chunks), by their offset in the file.
     damaged: list[DamagedRecord] = field(default_factory=list)
-    _raw_states: npt.NDArray[Any] = field(default_factory=lambda: np.zeros(0, dtype=state_dtype()))
+    _raw_states: npt.NDArray[Any] = field(default_factory=lambda: np.zeros(0, dtype=state_dtype()), repr=False)
 
     def __getitem__(self, topic: str) -> dict[str, npt.NDArray[Any]]:
         return self.channels[topic]
@@ -122,7 +163,8 @@ class Log(Mapping[str, dict[str, npt.NDArray[Any]]]):
 
     @property
     def states(self) -> npt.NDArray[Any]:
-        """The states as one structured array."""
+        """The states as one structured array (:func:`state_dtype`), one row per tick; empty when the
+        log has no ``/antenna/state`` channel."""
         return self._raw_states
 
     @property
@@ -166,7 +208,25 @@ class Log(Mapping[str, dict[str, npt.NDArray[Any]]]):
         return pd.DataFrame(columns, index=pd.Index(index, name=key))
 
     def frame(self, topic: str = STATE_TOPIC) -> Any:
-        """The same as :meth:`to_pandas` (its earlier name)."""
+        """The same as :meth:`to_pandas` (its earlier name).
+
+        Parameters
+        ----------
+        topic : str, default "/antenna/state"
+            The channel.
+
+        Returns
+        -------
+        pandas.DataFrame
+            The channel, as :meth:`to_pandas` returns it.
+
+        Raises
+        ------
+        KeyError
+            When the log has no channel ``topic``.
+        antenna.MissingExtra
+            When pandas is not installed.
+        """
         return self.to_pandas(topic)
 
     def __repr__(self) -> str:
@@ -244,9 +304,30 @@ def read_log(path: str | PathLike[str]) -> Log:
     """Read an antenna log: all of it, or every chunk that verifies of a cut or damaged one.
 
     The damaged records skipped are in ``Log.damaged`` and a cut file's end in
-    ``Log.truncated``; the Rust reader (``antenna info``) reads the same chunks. Raises
-    LayoutMismatch if its states are of another version than this package's, LogError if the
-    file is not MCAP at all, StorageError if it cannot be read."""
+    ``Log.truncated``; the Rust reader (``antenna info``) reads the same chunks.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The MCAP file: a regular file of at most :data:`MAX_LOG_BYTES` (4 GiB), read whole into
+        memory.
+
+    Returns
+    -------
+    Log
+        Every channel's messages as numpy arrays, the metadata, the schemas, and what was
+        skipped as damaged or lost to a cut.
+
+    Raises
+    ------
+    antenna.ipc.LayoutMismatch
+        When its states are of another version or layout than this package's, or torn.
+    antenna.LogError
+        When the file is not MCAP at all, is not a regular file (a device, a pipe, a directory)
+        or is larger than :data:`MAX_LOG_BYTES`.
+    antenna.StorageError
+        When it cannot be opened or read.
+    """
     path = str(path)
     raw = _log_bytes(path)
     schemas: dict[int, Schema] = {}
@@ -477,7 +558,32 @@ def write_runs(
     beside it); a twin's open-loop recording (the dict ``Twin.run_voltages`` and
     ``Twin.run_prescribed`` return, which has ``time_s``) on ``/twin/NAME``. Both are CDR with a
     ROS 2 schema (Foxglove plots them); :func:`read_log` reads them back as the same arrays.
-    Returns the path."""
+    The messages are stamped with the runs' ``time_s`` (ns, as log and publish time).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The MCAP file to write (replaced if it exists); its folder is made first.
+    runs : mapping of str to antenna.Run or mapping
+        The runs by name: an engine's :class:`antenna.Run`, or a twin's recording (a mapping of
+        signal names to arrays, with ``time_s``; nested mappings are flattened into
+        ``OUTER_INNER`` names, and only numeric and bool arrays of one or two dimensions are
+        written).
+    config : antenna.Config, optional
+        The configuration, written as the metadata's ``config_toml`` (none when None).
+    description : str, default ""
+        The metadata's ``description``.
+
+    Returns
+    -------
+    pathlib.Path
+        The path written.
+
+    Raises
+    ------
+    antenna.InputError
+        When a recording has no ``time_s``.
+    """
     from mcap.writer import CompressionType, Writer
 
     Path(path).parent.mkdir(parents=True, exist_ok=True)

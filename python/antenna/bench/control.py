@@ -51,7 +51,15 @@ class _Fir:
 
 class NumpyController:
     """Controller.step, written per sample with NumPy and SciPy (no fault or switch logic is
-    exercised by the benchmark, but saturation and anti-windup are)."""
+    exercised by the benchmark, but saturation and anti-windup are).
+
+    Parameters
+    ----------
+    coefficients : dict
+        Every coefficient and state of an engine's controller, as
+        :meth:`antenna.Controller.coefficients` returns them (its mode among them); the
+        controller starts from that state.
+    """
 
     def __init__(self, coefficients: dict[str, Any]) -> None:
         c = coefficients
@@ -86,6 +94,25 @@ class NumpyController:
             )
 
     def step(self, reference: np.ndarray, encoder: np.ndarray, torque: np.ndarray) -> np.ndarray:
+        """One control tick of both axes: the outer loops, the reference model, the friction
+        compensation and the inner loops, with saturation and anti-windup.
+
+        Parameters
+        ----------
+        reference : numpy.ndarray
+            This tick's reference, shape (2, 3..5): per axis the tip angle phi* (rad), its rate
+            (rad/s) and its acceleration (rad/s^2), and any higher derivatives (unused), one
+            tick of :func:`antenna.joint_move`.
+        encoder : numpy.ndarray
+            The motor angles (azimuth, attitude; rad), shape (2,).
+        torque : numpy.ndarray
+            The coupling torques Gamma_1, Gamma_2 (N m), shape (2,).
+
+        Returns
+        -------
+        numpy.ndarray
+            The motor voltages commanded (V), shape (2,), within the saturation.
+        """
         c2 = max(np.cos(encoder[1]), self.min_cos)
         load = np.array([c2 * torque[0], torque[1]])
         loop_torque = np.array([torque[0] / c2, torque[1] - self.gravity * np.cos(encoder[1])])
@@ -130,7 +157,28 @@ class NumpyController:
 def inputs(seconds: float = 4.0, config: antenna.Config | None = None) -> tuple[np.ndarray, ...]:
     """What the controller reads in a real run: the twin, under complete control, makes a
     45 degree move of both axes and holds; returns the reference, the encoder angles and the
-    coupling torques the controller saw at each tick, and the voltages it commanded."""
+    coupling torques the controller saw at each tick, and the voltages it commanded.
+
+    Parameters
+    ----------
+    seconds : float, default 4.0
+        How long the run is (s); the move starts at 0.1 s and takes 1.2 s.
+    config : antenna.Config, optional
+        The antenna (the paper's when None); its control mode is the configuration's own
+        (complete by default).
+
+    Returns
+    -------
+    reference : numpy.ndarray
+        The tip's reference, shape (ticks, 2, 5), as :func:`antenna.joint_move` makes it (rad,
+        rad/s, rad/s^2, ...).
+    encoder_rad : numpy.ndarray
+        The motor angles the engine read (rad), shape (ticks, 2).
+    coupling_torque_nm : numpy.ndarray
+        The coupling torques it read (N m), shape (ticks, 2).
+    voltage_v : numpy.ndarray
+        The voltages it commanded (V), shape (ticks, 2).
+    """
     config = config or antenna.Config()
     twin = antenna.Twin(config)
     ticks = int(round(seconds / twin.tick_s))
@@ -141,6 +189,27 @@ def inputs(seconds: float = 4.0, config: antenna.Config | None = None) -> tuple[
 
 
 def time_numpy(config: antenna.Config, reference: np.ndarray, encoder: np.ndarray, torque: np.ndarray) -> np.ndarray:
+    """Time each tick of :class:`NumpyController` over recorded inputs, in Python.
+
+    The controller is built from a new engine controller's coefficients, then stepped once per
+    tick, each step timed with ``time.perf_counter_ns``.
+
+    Parameters
+    ----------
+    config : antenna.Config
+        The antenna whose controller is run.
+    reference : numpy.ndarray
+        The tip's reference, shape (ticks, 2, 3..5), as :func:`inputs` returns it.
+    encoder : numpy.ndarray
+        The motor angles (rad), shape (ticks, 2).
+    torque : numpy.ndarray
+        The coupling torques (N m), shape (ticks, 2).
+
+    Returns
+    -------
+    numpy.ndarray
+        The nanoseconds each tick took, shape (ticks,).
+    """
     controller = NumpyController(Controller(config).coefficients())
     out = np.empty(len(reference))
     for k in range(len(reference)):
@@ -151,6 +220,27 @@ def time_numpy(config: antenna.Config, reference: np.ndarray, encoder: np.ndarra
 
 
 def bench(quick: bool = False) -> dict[str, Any]:
+    """``bench control``: time the engine's control tick and the NumPy one; print the report.
+
+    The engine runs the 4 s of :func:`inputs` (Oustaloup and Gruenwald-Letnikov fractional
+    operators), the NumPy version the first ticks of them; and the fractional operator alone
+    is timed and its error reported, per discretisation method.
+
+    Parameters
+    ----------
+    quick : bool, default False
+        A short run (5 repeats of the engine's ticks instead of 50, 1000 NumPy ticks instead of
+        4000, 20 000 operator samples instead of 200 000), for a smoke test.
+
+    Returns
+    -------
+    dict of str to Any
+        ``tick_ns_p50`` and ``tick_ns_p999`` (the engine's tick, median and 99.9th percentile,
+        ns), ``numpy_tick_ns_p50`` and ``grunwald_letnikov_tick_ns_p50`` (ns), ``ratio``
+        (NumPy's median over the engine's) and ``fractional_operator``: per method
+        (``oustaloup``, ``grunwald_letnikov``) ``ns_per_sample``,
+        ``multiply_adds_per_sample``, ``max_magnitude_db`` and ``max_phase_deg``.
+    """
     config = antenna.Config()
     reference, encoder, torque, _ = inputs(4.0, config)
     repeats = 5 if quick else 50

@@ -32,7 +32,22 @@ class _Sections:
 
 
 class NumpyEstimation:
-    """ContactDetector.step and two BeamPositionEstimator estimates, per sample in NumPy."""
+    """ContactDetector.step and two BeamPositionEstimator estimates, per sample in NumPy.
+
+    The estimates are at the tip and at l/2; the detectors latch at their thresholds (this
+    version does not re-arm them).
+
+    Parameters
+    ----------
+    detector : antenna.ContactDetector
+        The engine's detectors, whose coefficients (observer, filters, gravity torque, sample
+        time) and thresholds are used.
+    estimator : antenna.BeamPositionEstimator
+        The engine's position estimator, whose deflection and shape terms at the tip and at l/2
+        are used.
+    length_m : float
+        The beam's length l (m).
+    """
 
     def __init__(self, detector: ContactDetector, estimator: BeamPositionEstimator, length_m: float) -> None:
         c = detector.coefficients()
@@ -49,6 +64,15 @@ class NumpyEstimation:
         self.last = np.zeros(2)
 
     def start(self, encoder: np.ndarray, torque: np.ndarray) -> None:
+        """Settle every filter at rest on a first sample, as the engine starts.
+
+        Parameters
+        ----------
+        encoder : numpy.ndarray
+            The motor angles (azimuth, attitude; rad), shape (2,).
+        torque : numpy.ndarray
+            The sensor's torques about X', Y', Z' (N m), shape (3,).
+        """
         for o, t in zip(self.observer, encoder, strict=True):
             o.settle(t)
         s = torque - np.array([0.0, self.gravity * np.cos(encoder[1]), 0.0])
@@ -58,6 +82,26 @@ class NumpyEstimation:
         self.last = np.array([np.linalg.norm(s), np.linalg.norm(s)])
 
     def step(self, encoder: np.ndarray, torque: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+        """One estimation tick: the four detectors' signals and the two estimated positions.
+
+        Parameters
+        ----------
+        encoder : numpy.ndarray
+            The motor angles (azimuth, attitude; rad), shape (2,).
+        torque : numpy.ndarray
+            The sensor's torques about X', Y', Z' (N m), shape (3,).
+
+        Returns
+        -------
+        signals : numpy.ndarray
+            The detectors' signals r (N m), dr (N m/s), s (N m) and ds (N m/s), shape (4,).
+        fired : numpy.ndarray
+            Which detector fired at this tick (first crossing of its threshold), bool,
+            shape (4,).
+        positions : list of numpy.ndarray
+            The estimated world positions (m) of the tip and of the point at l/2, each
+            shape (3,).
+        """
         c2 = np.cos(encoder[1])
         psi = np.array([self.observer[0].step(encoder[0]) * c2, self.observer[1].step(encoder[1])])
         s = torque - np.array([0.0, self.gravity * c2, 0.0])
@@ -85,11 +129,42 @@ class NumpyEstimation:
 
 def recorded_run(seconds: float = 3.0) -> npt.NDArray[Any]:
     """A free 45 degree combined move under complete control: the states, whose sensor fields
-    are the samples the estimators read."""
+    are the samples the estimators read.
+
+    Parameters
+    ----------
+    seconds : float, default 3.0
+        How long the run is (s): 0.2 s at rest, the 1.2 s move (:func:`antenna.control.move`),
+        the rest held; more than 1.7 s, as the move's residual vibration is read from 0.3 s
+        after its end.
+
+    Returns
+    -------
+    numpy.ndarray
+        Every tick's state, a structured array of :func:`antenna.logs.state_dtype`.
+    """
     return control.move("combined", "complete", hold_s=seconds - 1.4).run.states
 
 
 def bench(quick: bool = False) -> dict[str, Any]:
+    """``bench estimation``: time the engine's estimation tick and the NumPy one, the observer
+    and eq. (19) at the tip, and ``reproduce table5``; print the report.
+
+    Parameters
+    ----------
+    quick : bool, default False
+        A short run (5 repeats of the engine's ticks instead of 50, 500 NumPy ticks instead of
+        2000, Table 5 with 2 trials instead of 10), for a smoke test.
+
+    Returns
+    -------
+    dict of str to Any
+        ``tick_ns_p50`` and ``tick_ns_p999`` (the engine's estimation tick, median and 99.9th
+        percentile, ns), ``numpy_tick_ns_p50`` (ns), ``ratio`` (NumPy's median over the
+        engine's), ``observer_tick_ns_p50`` and ``observer_tick_ns_p999`` (the beam
+        observer's tick, ns), ``eq19_tip_ns_p50`` (eq. (19) at the tip, ns),
+        ``table5_wall_s`` (s) and ``table5_trials``.
+    """
     config = antenna.Config()
     length = config.to_dict()["beam"]["length_m"]
     run = recorded_run()

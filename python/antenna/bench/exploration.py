@@ -31,6 +31,25 @@ from antenna._progress import progress
 
 
 def bench(quick: bool = False) -> dict[str, Any]:
+    """``bench exploration``: the 10 mm exploration's throughput and accuracy in both modes, and
+    the main demo's wall time; print the report.
+
+    Parameters
+    ----------
+    quick : bool, default False
+        2 trials per mode instead of 5 (seeds 0 to trials - 1), for a smoke test; the demo
+        runs whole either way.
+
+    Returns
+    -------
+    dict of str to Any
+        ``points_per_sim_s`` (contacted points per simulated second under complete control),
+        ``abs_err_mean_mm`` and ``step_std_mm`` (mm; None when no tap was usable), the same
+        under motor control only (``motor_only_abs_err_mean_mm``,
+        ``motor_only_step_std_mm``), ``step_std_ratio`` (motor only over complete),
+        ``demo_wall_s`` (s), ``demo_real_time_factor`` (simulated over wall seconds) and
+        ``trials`` (per mode).
+    """
     trials = 2 if quick else 5
     with progress(2 * trials, "bench exploration", unit="explorations") as bar:
         complete: list[exploration.Trial] = []
@@ -73,12 +92,53 @@ def bench(quick: bool = False) -> dict[str, Any]:
 
 def fast_trials(mode: str, trials: int, step: str = "10mm") -> list[exploration.Trial]:
     """The fast touch taps on the laboratory profile (thresholds calibrated on their own free
-    approaches), seeds 0 to ``trials`` - 1."""
+    approaches), seeds 0 to ``trials`` - 1.
+
+    Parameters
+    ----------
+    mode : str
+        The control mode: ``"complete"`` or ``"motor_only"``.
+    trials : int
+        How many explorations, one per seed.
+    step : str, default "10mm"
+        The height step, ``"20mm"`` or ``"10mm"``.
+
+    Returns
+    -------
+    list of antenna.exploration.Trial
+        One exploration per seed, with the ``fast`` protocol
+        (:data:`antenna.exploration.PROTOCOLS`).
+
+    Raises
+    ------
+    antenna.InputError
+        On an unknown ``step``.
+    """
     config = exploration.exploration_config("lab", "fast")
     return [exploration.explore(step, mode, s, config, protocol="fast") for s in range(trials)]
 
 
 def fast_summary(trials: list[exploration.Trial]) -> dict[str, Any]:
+    """The figures of fast taps: their rate, their accuracy and whether the slot was found.
+
+    Parameters
+    ----------
+    trials : list of antenna.exploration.Trial
+        Explorations of one step and mode (:func:`fast_trials`).
+
+    Returns
+    -------
+    dict of str to Any
+        ``taps_per_sim_s`` (every tap, touched or lost, per simulated second of the whole
+        explorations), ``abs_err_mean_mm`` and ``step_std_mm`` (mm; None when no tap was
+        usable), ``slot_found_trials``, ``trials`` and ``stop_reasons`` (the distinct reasons
+        the tasks stopped early, sorted).
+
+    Raises
+    ------
+    antenna.InputError
+        When there are no trials.
+    """
     s = exploration.summarise(trials)
     taps = sum(len(t.z_mm) for t in trials)
     simulated = sum(t.simulated_s for t in trials)
@@ -93,6 +153,20 @@ def fast_summary(trials: list[exploration.Trial]) -> dict[str, Any]:
 
 
 def bench_fast(quick: bool = False) -> dict[str, Any]:
+    """``bench exploration --fast``: the fast touch taps of the 10 mm exploration on the
+    laboratory profile, under complete control and under motor control only; print the report.
+
+    Parameters
+    ----------
+    quick : bool, default False
+        3 trials per mode instead of 10, for a smoke test.
+
+    Returns
+    -------
+    dict of str to Any
+        The complete control's figures as :func:`fast_summary` gives them, and under
+        ``motor_only`` the same of motor control only.
+    """
     trials = 3 if quick else 10
     result = fast_summary(fast_trials("complete", trials))
     result["motor_only"] = fast_summary(fast_trials("motor_only", trials))

@@ -16,6 +16,31 @@ FloatArray = npt.NDArray[np.float64]
 
 
 class ScipyBeam:
+    """The twin's finite-element beam, written with NumPy and SciPy: both bending planes of a
+    cantilever driven by its base's rotation, stepped by Newmark's average acceleration.
+
+    Hermite elements with consistent mass, clamped at the base; damping with the exact ratios
+    on modes 1-3 and stiffness-proportional above (matched at mode 3); each step solves the
+    banded step matrix, the modal damping's rank-3 term by the Woodbury identity.
+
+    Parameters
+    ----------
+    length_m : float
+        The beam's length (m).
+    density_kg_per_m : float
+        Its mass per unit length (kg/m).
+    flexural_rigidity : float
+        Its flexural rigidity EI (N m^2).
+    elements : int
+        How many elements the beam is divided into.
+    damping_ratios : tuple of float
+        The damping ratios of modes 1, 2 and 3.
+    gravity_m_s2 : float
+        The gravity's acceleration (m/s^2), loading the attitude plane.
+    h : float
+        The time step (s).
+    """
+
     def __init__(
         self,
         length_m: float,
@@ -94,7 +119,21 @@ class ScipyBeam:
     @classmethod
     def from_config(cls, config: antenna.Config, gravity_m_s2: float | None = None) -> ScipyBeam:
         """The beam of an engine configuration (elements, damping, tick), optionally with another
-        gravity."""
+        gravity.
+
+        Parameters
+        ----------
+        config : antenna.Config
+            The antenna: its ``beam`` (length, density, Young's modulus, second moment, modal
+            damping ratios) and ``simulation`` (elements, gravity, tick) sections.
+        gravity_m_s2 : float, optional
+            The gravity's acceleration (m/s^2); the configuration's when None.
+
+        Returns
+        -------
+        ScipyBeam
+            The beam, with the configuration's tick as its time step.
+        """
         c = config.to_dict()
         beam, sim = c["beam"], c["simulation"]
         return cls(
@@ -128,7 +167,25 @@ class ScipyBeam:
 
     def run(self, alpha: FloatArray, theta2: FloatArray) -> FloatArray:
         """Integrate both planes for the base accelerations ``alpha`` (ticks, 2) with the attitude
-        angles ``theta2`` (for gravity); returns the tip deflections (ticks, 2)."""
+        angles ``theta2`` (for gravity); returns the tip deflections (ticks, 2).
+
+        The beam starts undeformed and at rest, one step per tick.
+
+        Parameters
+        ----------
+        alpha : numpy.ndarray
+            The base's angular accelerations (rad/s^2), shape (ticks, 2): column 0 drives the
+            azimuthal plane, column 1 the attitude plane.
+        theta2 : numpy.ndarray
+            The attitude angles (rad), shape (ticks,): gravity loads the attitude plane with
+            its cosine.
+
+        Returns
+        -------
+        numpy.ndarray
+            The tip's deflection from the rigid beam (m), in the azimuthal and the attitude
+            plane, shape (ticks, 2).
+        """
         h = self.h
         q = np.zeros((2, self.n))
         qd = np.zeros((2, self.n))

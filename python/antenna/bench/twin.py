@@ -47,7 +47,25 @@ def _timed(fn: Any) -> float:
 
 def rtf_engine(config: antenna.Config, seconds: float, signals: tuple[str, ...] | None = None) -> float:
     """One timed run of the 45 degree move recording `signals` (all when None); the reset
-    before it is not timed."""
+    before it is not timed.
+
+    The motors' motion is imposed (``Twin.run_prescribed``, no engine): both axes turn 45
+    degrees in 1.2 s, then hold. A first, untimed run warms up.
+
+    Parameters
+    ----------
+    config : antenna.Config
+        The antenna and its twin's plant (finite-element or modal).
+    seconds : float
+        How long the timed run is (simulated s).
+    signals : tuple of str, optional
+        The signals the twin records (every signal when None).
+
+    Returns
+    -------
+    float
+        The real-time factor: simulated seconds per wall second.
+    """
     twin = antenna.Twin(config)
     motion = _move(twin, seconds)
     twin.run_prescribed(*motion, signals=signals)  # warm up
@@ -57,7 +75,25 @@ def rtf_engine(config: antenna.Config, seconds: float, signals: tuple[str, ...] 
 
 def rtf_contact(config: antenna.Config, seconds: float) -> tuple[float, float]:
     """The tip pressed on a plane and rubbed along it: every tick has an active contact, sliding
-    with friction 0.3 (the laboratory profile's own coefficient)."""
+    with friction 0.3 (the laboratory profile's own coefficient).
+
+    The press (the azimuth turned until the rigid tip would be 2 cm into the plane, in 1 s, and
+    held to 1.5 s) is not timed; the rub (the attitude motor swinging 0.1 rad at 0.5 Hz) is.
+
+    Parameters
+    ----------
+    config : antenna.Config
+        The antenna; its contact's friction coefficient is replaced by 0.3.
+    seconds : float
+        How long the timed rub is (simulated s).
+
+    Returns
+    -------
+    rtf : float
+        The rub's real-time factor: simulated seconds per wall second.
+    contact_fraction : float
+        The fraction of the rub's ticks with an active contact (0 to 1).
+    """
     config = config.updated({"contact": {"friction_coefficient": 0.3}})
     twin = antenna.Twin(config)
     twin.add_object(objects.plane([0.0, 0.05, 0.0], [0.0, -1.0, 0.0]))
@@ -91,6 +127,23 @@ def rtf_contact(config: antenna.Config, seconds: float) -> tuple[float, float]:
 
 
 def rtf_scipy(config: antenna.Config, seconds: float) -> float:
+    """One timed run of the SciPy beam (:class:`ScipyBeam`) through the 45 degree move.
+
+    The beam is built from the configuration before the clock starts; the run integrates both
+    planes for the move's base accelerations.
+
+    Parameters
+    ----------
+    config : antenna.Config
+        The antenna whose beam is modelled.
+    seconds : float
+        How long the run is (simulated s).
+
+    Returns
+    -------
+    float
+        The real-time factor: simulated seconds per wall second.
+    """
     scipy_beam = ScipyBeam.from_config(config)
     twin = antenna.Twin(config)
     theta, _, accel = _move(twin, seconds)
@@ -102,7 +155,29 @@ def rtf_scipy(config: antenna.Config, seconds: float) -> float:
 def bench(quick: bool = False, rounds: int = 5) -> dict[str, Any]:
     """Each figure is the median of its samples over `rounds` rounds; a round runs every
     measurement once (the short modal runs three times), so the engine and its baseline see the
-    same machine load (this matters on a shared machine)."""
+    same machine load (this matters on a shared machine).
+
+    BLAS is limited to one thread throughout. Prints the report.
+
+    Parameters
+    ----------
+    quick : bool, default False
+        One round of shorter runs (2 s instead of 10 s of the move, 0.5 s instead of 1 s of the
+        SciPy beam), for a smoke test; ``rounds`` is then ignored.
+    rounds : int, default 5
+        How many rounds.
+
+    Returns
+    -------
+    dict of str to Any
+        The real-time factors (simulated s per wall s): ``rtf_no_contact`` (the
+        finite-element twin), ``rtf_contact`` and ``rtf_lab_sliding_contact`` (the rub of
+        :func:`rtf_contact`, the default and the laboratory profile), ``scipy_rtf_no_contact``,
+        ``rtf_modal`` (the modal plant recording ``modal_signals``) and
+        ``rtf_modal_all_signals``; ``ratio_vs_scipy``; ``contact_fraction`` (the least over
+        the contact runs); ``blas_threads``, ``rounds``, ``samples`` (each figure's samples),
+        ``elements`` and ``goals`` (the least real-time factor each figure should reach).
+    """
     with threadpool_limits(limits=1):
         return _bench(quick, rounds)
 
