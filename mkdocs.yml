@@ -64,6 +64,7 @@ nav:
       - antenna.logs: api/logs.md
       - antenna.recording: api/recording.md
       - antenna.results: api/results.md
+      - antenna.extras: api/extras.md
       - antenna.ipc: api/ipc.md
       - antenna.live: api/live.md
       - antenna.reproduce: api/reproduce.md

@@ -52,7 +52,7 @@ from antenna._engine import (
     world_to_rotated,
     zoh,
 )
-from antenna._extras import MissingExtra
+from antenna.extras import MissingExtra
 from antenna.recording import Recording
 
 if TYPE_CHECKING:

@@ -229,7 +229,7 @@ def _reproduce(args: argparse.Namespace) -> int:
 def _bench(args: argparse.Namespace) -> int:
     import importlib
 
-    from antenna._extras import MissingExtra
+    from antenna.extras import MissingExtra
 
     json_path = _output_file(args.json_path) if args.json_path else None
     try:
@@ -287,7 +287,7 @@ def _dispatch(args: argparse.Namespace) -> int:
 def exit_status(error: BaseException) -> int | None:
     """The exit status of a user's mistake (see ``EXIT_CODES``); None for a bug (a traceback)."""
     from antenna import _engine
-    from antenna._extras import MissingExtra
+    from antenna.extras import MissingExtra
 
     kinds: list[tuple[type[BaseException] | tuple[type[BaseException], ...], int]] = [
         (MissingExtra, 6),

@@ -27,7 +27,7 @@ import numpy.typing as npt
 
 import antenna
 from antenna._engine import joint_move
-from antenna._extras import require
+from antenna.extras import require
 
 FloatArray = npt.NDArray[np.float64]
 

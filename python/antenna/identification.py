@@ -19,7 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from antenna._engine import InputError
-from antenna._extras import MissingExtra
+from antenna.extras import MissingExtra
 
 try:
     from scipy import optimize, signal

@@ -278,7 +278,7 @@ def check_layouts() -> None:
 
 
 def _iox2() -> Any:
-    from antenna._extras import require
+    from antenna.extras import require
 
     iox2 = require("iceoryx2", extra="live", feature="the live state")
 

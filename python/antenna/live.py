@@ -126,7 +126,7 @@ class LivePlot:
     """A figure that redraws a :class:`LiveHistory`."""
 
     def __init__(self) -> None:
-        from antenna._extras import require
+        from antenna.extras import require
 
         # A window of its own (the user asked for --plot): pyplot, on the user's backend.
         plt = require("matplotlib.pyplot", extra="plots", feature="view --plot")

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from antenna._extras import MissingExtra, require
+from antenna.extras import MissingExtra, require
 
 try:
     # The official reader's records; zstandard decompresses the chunks (in _mcap_walk).

@@ -11,7 +11,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from antenna._extras import require
+from antenna.extras import require
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from antenna._extras import require
+from antenna.extras import require
 
 __all__ = ["Recording", "columns_of", "states_frame"]
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from antenna._extras import MissingExtra, require
+from antenna.extras import MissingExtra, require
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
