@@ -55,7 +55,27 @@ PROTOCOL: dict[str, Any] = {
 
 @dataclass
 class Truth:
-    """An object's true class and parameters (the same names as the recogniser's)."""
+    """An object's true class and parameters (the same names as the recogniser's).
+
+    Parameters
+    ----------
+    kind
+        The class: one of :data:`KINDS`.
+    point_m
+        A point of the object (m, world): on a plane, a sphere's centre, on a prism's axis.
+    direction
+        A unit vector: a plane's normal, a prism's axis (a sphere's is unused).
+    radius_m
+        A sphere's or a cylinder's radius (m); NaN for the other classes.
+    half_widths_m
+        A box's half widths across its axis (m); NaN for the other classes.
+    slot_center_m
+        The centre of a slotted cylinder's slot (m, world); NaN for the other classes.
+    slot_width_m
+        The slot's width along the axis (m); NaN without a slot.
+    slot_depth_m
+        The slot's depth (m); NaN without a slot.
+    """
 
     kind: str
     point_m: list[float]
@@ -267,7 +287,41 @@ TOLERANCES = {
 
 @dataclass
 class Recognition:
-    """One recognition: what was found, the truth, the errors, the taps and the time."""
+    """One recognition: what was found, the truth, the errors, the taps and the time.
+
+    Its first field, ``cls``, is the class the recogniser chose (numpydoc takes a parameter of
+    that name for a class method's own, so it is told here).
+
+    Parameters
+    ----------
+    truth_class
+        The object's true class.
+    parameters
+        The chosen class's fitted parameters (units in their names).
+    truth_parameters
+        The true parameters, by the same names.
+    errors
+        Each parameter's error against the truth (``radius_m``, ``axis_deg``, ...).
+    taps
+        The taps made.
+    approaches
+        The approaches made (a tap, or a sweep that met nothing).
+    converged
+        Whether the class and the dimensions reached the requested tolerance before the cap.
+    weights
+        Each class's posterior weight (Schwarz's approximation), summing to 1.
+    sim_s
+        The simulated time of the exploration (s).
+    incidence_deg
+        Per tap that touched: the angle between the beam's motion and the true surface normal at
+        the true contact (deg; 0 meets it head on, the paper's 90 degree orientation).
+    eq18_error_m
+        Per tap that touched: eq. (18)'s arc length error (m).
+    stop_reason
+        Why the task stopped early (a fault, the deflection limit), or None.
+    tapped_points_m
+        The contacted points the recogniser read (m, world).
+    """
 
     cls: str
     truth_class: str
