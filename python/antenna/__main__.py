@@ -103,6 +103,16 @@ def _output_file(path: str) -> Path:
     return target
 
 
+def _format_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--format",
+        dest="formats",
+        type=_formats,
+        default=("png",),
+        help="figure formats, comma-separated: png, pdf, svg (default png)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The parser of every command; building it imports nothing heavy (``--help`` is quick)."""
     from antenna import reproduce
@@ -126,6 +136,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     demo.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
     demo.add_argument("--seed", type=_seed, default=0, help="sensor noise seed")
+    _format_option(demo)
 
     move = sub.add_parser(
         "move",
@@ -134,6 +145,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     move.add_argument("--out", default="out/move", help="output folder (default out/move)")
     move.add_argument("--plant", choices=["finite_element", "modal"], default="finite_element")
+    _format_option(move)
 
     recognize = sub.add_parser(
         "recognize",
@@ -163,13 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
         one = names.add_parser(name, help=entry.summary, description=entry.summary)
         one.add_argument("--json", dest="json_path", help="write the paper's values and ours as JSON")
         one.add_argument("--out", default="out/reproduce", help="folder for the figure (default out/reproduce)")
-        one.add_argument(
-            "--format",
-            dest="formats",
-            type=_formats,
-            default=("png",),
-            help="figure formats, comma-separated: png, pdf, svg (default png)",
-        )
+        _format_option(one)
         seed_help = "sensor noise seed (the first trial's)" if entry.default_trials is not None else "sensor noise seed"
         one.add_argument("--seed", type=_seed, default=0, help=seed_help)
         if entry.default_trials is not None:
@@ -254,12 +260,12 @@ def _dispatch(args: argparse.Namespace) -> int:
     if args.command == "demo":
         from antenna import demo
 
-        demo.main(_output_folder(args.out), args.seed)
+        demo.main(_output_folder(args.out), args.seed, args.formats)
         return 0
     if args.command == "move":
         from antenna import move
 
-        move.main(_output_folder(args.out), args.plant)
+        move.main(_output_folder(args.out), args.plant, args.formats)
         return 0
     if args.command == "recognize":
         from antenna import recognition
