@@ -3,6 +3,7 @@
 //! until a writer comes), and nothing is read past the size such a file can have.
 
 use std::io::Read;
+#[cfg(unix)]
 use std::os::unix::fs::OpenOptionsExt;
 use std::path::{Path, PathBuf};
 
@@ -34,12 +35,13 @@ pub fn read(path: &Path, limit: u64, what: &'static str) -> Result<Vec<u8>, File
         path: path.to_path_buf(),
         source,
     };
-    // Non-blocking, so that opening a FIFO returns at once; it is refused below.
-    let file = std::fs::OpenOptions::new()
-        .read(true)
-        .custom_flags(libc::O_NONBLOCK)
-        .open(path)
-        .map_err(io)?;
+    let mut options = std::fs::OpenOptions::new();
+    options.read(true);
+    // Non-blocking, so that opening a FIFO returns at once; it is refused below. (Windows has
+    // no FIFO a path opens that way.)
+    #[cfg(unix)]
+    options.custom_flags(libc::O_NONBLOCK);
+    let file = options.open(path).map_err(io)?;
     if !file.metadata().map_err(io)?.is_file() {
         return Err(FileError::NotAFile {
             path: path.to_path_buf(),

@@ -33,6 +33,8 @@ pub struct RecordReport {
     pub wall_s: f64,
 }
 
+/// The calling thread's CPU time (s); NaN where POSIX's thread clock is missing (Windows).
+#[cfg(unix)]
 fn thread_cpu_s() -> f64 {
     let mut ts = libc::timespec {
         tv_sec: 0,
@@ -41,6 +43,11 @@ fn thread_cpu_s() -> f64 {
     // SAFETY: a valid pointer to a timespec.
     unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
     ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+#[cfg(not(unix))]
+fn thread_cpu_s() -> f64 {
+    f64::NAN
 }
 
 /// Open the engine's services under `prefix`, waiting up to `wait` for them to appear.
