@@ -10,4 +10,7 @@ fi
 # shellcheck disable=SC1091
 . .venv/bin/activate
 python -m pip install --quiet --disable-pip-version-check -r requirements-dev.txt
+# The engine is one abi3 library (_engine.abi3.so); a version-tagged one left by an older
+# build would be imported before it.
+rm -f python/antenna/_engine.cpython-*.so
 maturin develop --release --quiet
