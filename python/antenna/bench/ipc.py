@@ -123,6 +123,25 @@ def _mark(met: bool) -> str:
 
 
 def bench(quick: bool = False) -> dict[str, Any]:
+    """Measure iceoryx2 against UDP and the recorder's cost (the module's docs); print the report.
+
+    Parameters
+    ----------
+    quick
+        3 s per transport and 30 s of recording instead of 20 s and 60 s (noisier figures).
+
+    Returns
+    -------
+    dict
+        The figures: ``latency_us_p50`` (and p99, p99.9), ``publish_call_us_p50``, the samples
+        lost, ``ratio`` (UDP's median latency over iceoryx2's), ``record_mb_per_hour``,
+        ``record_cpu_share``, the ``goals`` and whether each was met (``goals_met``).
+
+    Raises
+    ------
+    antenna.bench.binaries.BinaryNotFound
+        When the ``antenna`` binary or the ``ipc_bench`` example cannot be found.
+    """
     seconds = 3.0 if quick else 20.0
     record_seconds = 30.0 if quick else 60.0
     antenna, bench_binary = binaries.find(binaries.ANTENNA), binaries.find(binaries.IPC_BENCH)

@@ -62,6 +62,29 @@ def _run(binary: Path, seconds: float, clock: str, loaded: bool) -> dict[str, An
 
 
 def bench(quick: bool = False, minutes: float = 10.0) -> dict[str, Any]:
+    """Time ``antenna run`` idle and loaded, absolute deadlines against a relative sleep.
+
+    Parameters
+    ----------
+    quick
+        10 s per case instead of ``minutes``.
+    minutes
+        How long each of the four cases runs (min).
+
+    Returns
+    -------
+    dict
+        Per case (``idle_monotonic``, ``idle_relative``, ``loaded_monotonic``,
+        ``loaded_relative``): the wake-up jitter's percentiles and maximum (us), the overruns,
+        the tick's work at p99.9 as a share of the period, the ticks and any fault; per load,
+        the baseline's p99.9 jitter over the runner's (``idle_ratio``, ``loaded_ratio``); the
+        ``goals`` and the binary used.
+
+    Raises
+    ------
+    antenna.bench.binaries.BinaryNotFound
+        When the ``antenna`` binary cannot be found.
+    """
     seconds = 10.0 if quick else 60.0 * minutes
     binary = binaries.find(binaries.ANTENNA)
     keys = ("jitter_p50_us", "jitter_p99_us", "jitter_p999_us", "jitter_max_us", "overruns", "tick_work_share")
