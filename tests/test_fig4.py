@@ -35,7 +35,7 @@ def test_json_has_the_same_shape_for_paper_and_ours(result: dict) -> None:
 
 
 def test_peaks_residues_and_inertia(result: dict) -> None:
-    paper, ours = result.paper, result.ours
+    paper, ours = result["paper"], result["ours"]
     for target, got in zip([16.4, 104.0, 289.0], ours["peaks_rad_s"], strict=True):
         assert got == pytest.approx(target, rel=0.02)
     for k in (0, 1):
