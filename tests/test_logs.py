@@ -159,7 +159,8 @@ def test_a_log_of_another_state_layout_is_refused(tmp_path: Path) -> None:
         w.finish()
     with pytest.raises(antenna.ipc.LayoutMismatch, match="layout"):
         read_log(path)
-    assert state_message_definition().startswith("uint32 version\nuint32 control_mode\nuint32 reference_source\n")
+    fields = "std_msgs/Header header\nuint32 version\nuint32 control_mode\nuint32 reference_source\n"
+    assert fields in state_message_definition()
 
 
 def test_runs_are_logged_and_read_back_as_the_same_arrays(tmp_path: Path) -> None:

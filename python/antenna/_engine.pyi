@@ -526,6 +526,7 @@ class Twin:
         truth: Sequence[str] | None = None,
         log: str | PathLike[str] | None = None,
         prefix: str | None = None,
+        bag: str | PathLike[str] | None = None,
     ) -> Run:
         """Run the engine on the twin through the robot's runner, on a simulated clock.
 
@@ -558,6 +559,10 @@ class Twin:
             Write the run to this MCAP file, as the robot's recorder would.
         prefix : str, optional
             Publish the run on iceoryx2 under this prefix.
+        bag : str or os.PathLike, optional
+            Write the run as a rosbag2 directory instead of ``log`` (made if missing):
+            ``metadata.yaml`` and the MCAP file ``NAME_0.mcap``, the log without its JSON
+            events.
 
         Returns
         -------
@@ -567,7 +572,8 @@ class Twin:
         Raises
         ------
         InputError
-            On a wrong shape, a switch without a reference or an unknown mode or signal.
+            On a wrong shape, a switch without a reference or an unknown mode or signal, or
+            both ``log`` and ``bag``.
         TwinStopped
             When the beam's state leaves its model's range; its ``run`` holds the ticks before.
         StorageError
@@ -1497,7 +1503,10 @@ def layouts() -> dict[str, dict[str, Any]]:
     dict
         For ``AntennaState``, ``AntennaCommand`` and ``CommandReply``: ``type_name``,
         ``size``, ``alignment``, ``version`` and ``fields`` as (name, type, count, byte offset),
-        types ``"f64"``, ``"u64"``, ``"u32"`` or ``"u8"``.
+        types ``"f64"``, ``"u64"``, ``"u32"`` or ``"u8"``. ``AntennaState`` also has how a log
+        carries it: ``log_version``, ``ros2_schema`` (its schema, dependencies included),
+        ``ros2_legacy_schema`` (that of version 1 logs), ``ros2_header_bytes`` (the header's
+        length before the state's bytes) and ``ros2_frame_id``.
     """
 
 def describe_log(path: str | PathLike[str]) -> str:

@@ -1,8 +1,10 @@
 """Reading the antenna's MCAP logs (and writing the twin's runs to MCAP).
 
 A log (written by ``antenna run --record``, ``antenna record`` or ``Twin.run(log=...)``) holds
-the channel ``/antenna/state`` (one :class:`AntennaState` per tick, CDR with a ``ros2msg``
-schema), ``/antenna/events`` (JSON with a JSON Schema) and the metadata ``antenna`` (software
+the channel ``/antenna/state`` (one :class:`AntennaState` per tick behind a ``std_msgs/Header``,
+CDR with a ``ros2msg`` schema), the standard ROS 2 messages ``/joint_states``,
+``/antenna/wrench``, ``/tf`` and ``/tf_static`` (the same values; :func:`read_log` gives their
+log times), ``/antenna/events`` (JSON with a JSON Schema) and the metadata ``antenna`` (software
 version, configuration TOML, backend, start time).
 
 :func:`read_log` reads every chunk of a log that verifies, as the Rust reader does (see
@@ -64,6 +66,9 @@ STATE_TOPIC = "/antenna/state"
 EVENTS_TOPIC = "/antenna/events"
 STATE_SCHEMA_NAME = "antenna_msgs/msg/AntennaState"
 CDR_HEADER = b"\x00\x01\x00\x00"
+#: The standard messages beside the state: their values are the state's, so only their log times
+#: are kept (decode them with ``mcap-ros2-support``).
+STANDARD_TOPICS = frozenset({"/joint_states", "/antenna/wrench", "/tf", "/tf_static"})
 _ROS2 = {ctypes.c_double: "float64", ctypes.c_uint64: "uint64", ctypes.c_uint32: "uint32"}
 # ROS 2 primitives <-> numpy, for the twin's recordings (``write_runs``).
 _ROS2_NUMPY = {
@@ -90,14 +95,20 @@ def state_dtype() -> np.dtype[Any]:
 
 
 def state_message_definition() -> str:
-    """The ROS 2 message definition a log of this version carries for its states.
+    """The ROS 2 schema a log of this version carries for its states.
 
     Returns
     -------
     str
-        One line per field of :class:`antenna.ipc.AntennaState`, ``TYPE NAME`` or
-        ``TYPE[N] NAME`` (``float64``, ``uint64``, ``uint32``), each ending in a newline.
+        ``antenna_msgs/msg/AntennaState`` as shipped in ``ros2/antenna_msgs`` (its codes as
+        constants, a ``std_msgs/Header``, then one line per field of
+        :class:`antenna.ipc.AntennaState`), followed by its dependencies as rosbag2 writes them.
     """
+    return str(_engine.layouts()["AntennaState"]["ros2_schema"])
+
+
+def _legacy_definition() -> str:
+    """The definition logs of version 1 carry: the fields alone, without a header."""
     lines = []
     for name, ctype in AntennaState._fields_:
         if issubclass(ctype, ctypes.Array):
@@ -255,13 +266,29 @@ class Log(Mapping[str, dict[str, npt.NDArray[Any]]]):
         )
 
 
-def _decode_states(payloads: list[bytes], path: str) -> npt.NDArray[Any]:
+def _header_tail() -> bytes:
+    """A state header's bytes after its stamp: the frame id's length, its text, the padding."""
+    layout = _engine.layouts()["AntennaState"]
+    frame = str(layout["ros2_frame_id"]).encode() + b"\0"
+    return (len(frame).to_bytes(4, "little") + frame).ljust(int(layout["ros2_header_bytes"]) - 8, b"\0")
+
+
+def _header_bytes() -> int:
+    return int(_engine.layouts()["AntennaState"]["ros2_header_bytes"])
+
+
+def _decode_states(payloads: list[bytes], path: str, prefix: int) -> npt.NDArray[Any]:
     dtype = state_dtype()
-    expected = len(CDR_HEADER) + dtype.itemsize
+    start = len(CDR_HEADER) + prefix
+    expected = start + dtype.itemsize
     for p in payloads[:1]:
         if len(p) != expected or not p.startswith(CDR_HEADER):
             raise LayoutMismatch(f"{path}: a state of {len(p)} bytes; this package reads {expected}")
-    body = b"".join(p[len(CDR_HEADER) :] for p in payloads)
+    if prefix:
+        tail = _header_tail()
+        if any(p[len(CDR_HEADER) + 8 : start] != tail for p in payloads):
+            raise LayoutMismatch(f"{path}: a state whose header is not in the frame a state's is")
+    body = b"".join(p[start:] for p in payloads)
     if len(body) != dtype.itemsize * len(payloads):
         raise LayoutMismatch(f"{path}: states of differing sizes")
     states = np.frombuffer(body, dtype=dtype)
@@ -396,17 +423,23 @@ def read_log(path: str | PathLike[str]) -> Log:
         if channel.topic == STATE_TOPIC:
             if schema is None or schema.name != STATE_SCHEMA_NAME:
                 raise LayoutMismatch(f"{path}: {STATE_TOPIC} has schema {schema and schema.name!r}")
-            if schema.data != state_message_definition().encode():
+            if schema.data == state_message_definition().encode():
+                prefix = _header_bytes()
+            elif schema.data == _legacy_definition().encode():
+                prefix = 0  # a log of version 1: the state's bytes alone
+            else:
                 version = metadata.get("antenna", {}).get("state_version", "?")
                 raise LayoutMismatch(
                     f"{path}: its states are version {version} with another layout; this package reads "
                     f"version {STATE_VERSION}"
                 )
-            raw_states = _decode_states(data, path)
+            raw_states = _decode_states(data, path, prefix)
             columns: dict[str, npt.NDArray[Any]] = {"log_time_ns": log_time}
             for name in raw_states.dtype.names or ():
                 columns[name] = np.ascontiguousarray(raw_states[name])
             out[channel.topic] = columns
+        elif channel.topic in STANDARD_TOPICS:
+            out[channel.topic] = {"log_time_ns": log_time}
         elif channel.message_encoding == "cdr" and schema is not None and schema.encoding == "ros2msg":
             layout = _dtype_of_definition(schema.data.decode("utf-8", "replace"))
             size = len(CDR_HEADER) + layout[0].itemsize if layout else 0
@@ -594,7 +627,9 @@ def write_runs(
         if config is not None:
             meta["config_toml"] = config.to_toml()
         writer.add_metadata("antenna", meta)
-        definition = state_message_definition().encode()
+        # The states' bytes alone, as in a log of version 1 (the twin's recordings are read as
+        # arrays of fixed-size fields, and no ROS 2 tool needs their headers).
+        definition = _legacy_definition().encode()
         state_schema = None
         for name, run in runs.items():
             if isinstance(run, _engine.Run):
@@ -618,10 +653,14 @@ def write_runs(
 def _state_problem(payload: bytes) -> str | None:
     """What makes a state message no state, in the Rust reader's words (None: it is one)."""
     dtype = state_dtype()
-    expected = len(CDR_HEADER) + dtype.itemsize
+    # Before its channel is read, a state's layout is its size's (as in the Rust reader).
+    prefix = 0 if len(payload) == len(CDR_HEADER) + dtype.itemsize else _header_bytes()
+    expected = len(CDR_HEADER) + prefix + dtype.itemsize
     if len(payload) != expected or not payload.startswith(CDR_HEADER):
         return f"a state message of {len(payload)} bytes; a state is {expected}"
-    state = np.frombuffer(payload, dtype=dtype, offset=len(CDR_HEADER))[0]
+    if prefix and payload[len(CDR_HEADER) + 8 : len(CDR_HEADER) + prefix] != _header_tail():
+        return "a state message whose header is not in the frame a state's is"
+    state = np.frombuffer(payload, dtype=dtype, offset=len(CDR_HEADER) + prefix)[0]
     if state["version"] != STATE_VERSION:
         return f"state version {state['version']}, this build reads version {STATE_VERSION}"
     if state["sequence"] != state["sequence_check"]:
@@ -666,7 +705,9 @@ def _take(
     elif isinstance(record, Channel):
         channels[record.id] = record
     elif isinstance(record, Message):
-        payloads.setdefault(record.channel_id, []).append(record.data)
+        channel = channels.get(record.channel_id)
+        standard = channel is not None and channel.topic in STANDARD_TOPICS
+        payloads.setdefault(record.channel_id, []).append(b"" if standard else record.data)
         times.setdefault(record.channel_id, []).append(record.log_time)
     elif isinstance(record, Metadata):
         metadata[record.name] = dict(record.metadata)

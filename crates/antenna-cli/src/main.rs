@@ -169,8 +169,13 @@ struct RunArgs {
     inject: Option<Drill>,
     /// Record the run to this MCAP log (from a recorder thread on a paced run, in the tick
     /// thread on a simulated one).
-    #[arg(long, value_name = "LOG.mcap")]
+    #[arg(long, value_name = "LOG.mcap", conflicts_with = "record_bag")]
     record: Option<PathBuf>,
+    /// Record the run as a rosbag2 directory (made if missing): DIR/metadata.yaml and the
+    /// MCAP file DIR/NAME_0.mcap, which `ros2 bag info` and `ros2 bag play` read (the same
+    /// log, without the JSON events).
+    #[arg(long, value_name = "DIR")]
+    record_bag: Option<PathBuf>,
     /// The iceoryx2 prefix of the state, meta and command services.
     #[arg(long, value_name = "NAME", default_value = "antenna")]
     prefix: String,
@@ -329,7 +334,8 @@ fn run_command(args: &RunArgs, explore: bool) -> Result<ExitCode, Failure> {
             .duration
             .map(|d| (d / config.simulation.tick_s).round() as u64),
         publish: (!args.no_publish).then_some(args.prefix.as_str()),
-        log: args.record.clone(),
+        log: args.record.clone().or_else(|| args.record_bag.clone()),
+        log_as_bag: args.record_bag.is_some(),
         keep_states: false,
         warn: |w| tell!("antenna: warning: {w}"),
         on_stuck: Some(StuckHandler(&on_stuck)),
@@ -598,7 +604,7 @@ fn record_command(
                 std::thread::sleep(Duration::from_millis(10));
             }
         });
-        let r = recorder::record(&subscriber, log, None, &stop);
+        let r = recorder::record(&subscriber, log, false, None, &stop);
         stop.store(true, Ordering::Relaxed);
         let _ = watch.join();
         r

@@ -214,3 +214,51 @@ fn info_recover_and_replay_go_on_past_a_damaged_chunk() {
     assert!(text.contains("0 differ"), "{text}");
     assert!(text.contains("the replay stopped after tick"), "{text}");
 }
+
+#[test]
+fn run_records_a_rosbag2_directory_with_its_metadata_and_refuses_two_logs() {
+    let config = temp("sim-bag.toml");
+    std::fs::write(&config, "[runtime]\npaced = false\n").unwrap();
+    let dir = temp("run_bag");
+    let _ = std::fs::remove_dir_all(&dir);
+    succeeds(
+        antenna()
+            .args(["run", "--duration", "0.5", "--no-publish", "--record-bag"])
+            .arg(&dir)
+            .arg("--config")
+            .arg(&config),
+    );
+    let states = logging::read_log(dir.join("run_bag_0.mcap"))
+        .unwrap()
+        .states;
+    assert_eq!(states.len(), 500);
+    // rosbags reads the bag in the Python tests; here, the counts the metadata states.
+    let yaml = std::fs::read_to_string(dir.join("metadata.yaml")).unwrap();
+    assert!(
+        yaml.starts_with("rosbag2_bagfile_information:\n  version: 5\n"),
+        "{yaml}"
+    );
+    assert!(yaml.contains("storage_identifier: mcap\n"), "{yaml}");
+    assert!(
+        yaml.contains(&format!("  message_count: {}\n", 4 * 500 + 1)),
+        "{yaml}"
+    );
+    assert!(
+        yaml.contains("  relative_file_paths:\n    - \"run_bag_0.mcap\"\n"),
+        "{yaml}"
+    );
+    let both = antenna()
+        .args([
+            "run",
+            "--duration",
+            "0.1",
+            "--no-publish",
+            "--record",
+            "x.mcap",
+        ])
+        .arg("--record-bag")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert_eq!(both.status.code(), Some(2));
+}

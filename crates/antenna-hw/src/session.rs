@@ -218,6 +218,8 @@ pub struct Settings<'a> {
     pub publish: Option<&'a str>,
     /// Write the run to this MCAP log.
     pub log: Option<PathBuf>,
+    /// Write `log` as a rosbag2 directory instead (see [`LogWriter::create_bag`]).
+    pub log_as_bag: bool,
     /// Keep every tick's state in [`Outcome::states`].
     pub keep_states: bool,
     /// Told each real-time request the system refuses, as the run starts (the binary prints
@@ -238,6 +240,7 @@ impl<'a> Settings<'a> {
             max_ticks: None,
             publish: None,
             log: None,
+            log_as_bag: false,
             keep_states: true,
             warn: |_| {},
             on_stuck: None,
@@ -383,7 +386,7 @@ pub fn run<H: Hardware + Send>(
     // A simulated run writes its log in the tick thread: nothing there is real time, and no
     // sample can be outrun.
     let direct_log = match (&settings.log, paced) {
-        (Some(path), false) => Some(LogWriter::create(path, &meta)?),
+        (Some(path), false) => Some(LogWriter::create_as(path, &meta, settings.log_as_bag)?),
         _ => None,
     };
     // Shared with the watchdog of a paced run, which reads the ticks from another thread.
@@ -417,8 +420,11 @@ pub fn run<H: Hardware + Send>(
         let recorder = record_in_thread.then(|| {
             let path = settings.log.clone().expect("record_in_thread");
             let prefix = settings.publish.expect("checked above").to_string();
-            let (meta, done) = (meta.clone(), &recorder_done);
-            s.spawn(move || record_published(&prefix, &path, meta, done, ready_rx, subscribed_tx))
+            let (meta, done, bag) = (meta.clone(), &recorder_done, settings.log_as_bag);
+            s.spawn(move || {
+                let target = (path.as_path(), bag);
+                record_published(&prefix, target, meta, done, ready_rx, subscribed_tx)
+            })
         });
         let sync = record_in_thread.then_some((ready_tx, subscribed_rx));
         let clock = settings.clock.clone();
@@ -463,7 +469,7 @@ pub fn run<H: Hardware + Send>(
 /// tick thread, record until the run ends.
 fn record_published(
     prefix: &str,
-    path: &std::path::Path,
+    (path, bag): (&std::path::Path, bool),
     meta: RunMeta,
     done: &AtomicBool,
     ready: mpsc::Receiver<bool>,
@@ -494,7 +500,7 @@ fn record_published(
         }
     };
     let _ = subscribed.send(Ok(()));
-    recorder::record(&subscriber, path, Some(meta), done)
+    recorder::record(&subscriber, path, bag, Some(meta), done)
 }
 
 /// The tick thread's part of a run.

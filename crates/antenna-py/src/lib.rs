@@ -623,8 +623,9 @@ impl Twin {
     /// engine of the twin's configuration). `truth` names the twin's signals recorded beside
     /// the states (default: every signal no sensor sees; `[]` for none) and `points` the arc
     /// lengths whose world positions are recorded. `log` writes the run to an MCAP file as the
-    /// robot's recorder would; `prefix` publishes it on iceoryx2. Releases the GIL.
-    #[pyo3(signature = (seconds = None, *, engine = None, reference = None, mode_switches = None, explore = false, points = None, truth = None, log = None, prefix = None))]
+    /// robot's recorder would, `bag` as a rosbag2 directory (`metadata.yaml` and the MCAP file,
+    /// without the JSON events; not both); `prefix` publishes it on iceoryx2. Releases the GIL.
+    #[pyo3(signature = (seconds = None, *, engine = None, reference = None, mode_switches = None, explore = false, points = None, truth = None, log = None, prefix = None, bag = None))]
     #[allow(clippy::too_many_arguments)]
     fn run<'py>(
         &mut self,
@@ -638,7 +639,11 @@ impl Twin {
         #[pyo3(from_py_with = limits::optional_names)] truth: Option<Vec<String>>,
         log: Option<PathBuf>,
         prefix: Option<String>,
+        bag: Option<PathBuf>,
     ) -> PyResult<run::Run> {
+        if log.is_some() && bag.is_some() {
+            return Err(input("a run writes a log or a bag, not both"));
+        }
         let tick_s = self.plant.config().simulation.tick_s;
         if let Some(s) = seconds
             && !(s.is_finite() && s > 0.0 && s <= MAX_RUN_S)
@@ -705,7 +710,8 @@ impl Twin {
         let settings = Settings {
             max_ticks: Some(ticks),
             publish: prefix.as_deref(),
-            log,
+            log_as_bag: bag.is_some(),
+            log: log.or(bag),
             ..Settings::simulated(&config)
         };
         let plant = &mut self.plant;

@@ -5,7 +5,9 @@ use std::path::PathBuf;
 
 use antenna_hw::logging::{self, DamagedRecord, LogSummary};
 use antenna_hw::protocol::command::{AntennaCommand, CommandReply, REASON_BYTES};
-use antenna_hw::protocol::state::{AntennaState, STATE_FIELDS, STATE_TYPE_NAME, STATE_VERSION};
+use antenna_hw::protocol::state::{
+    AntennaState, STATE_FIELDS, STATE_TYPE_NAME, STATE_VERSION, legacy_message_definition,
+};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 
@@ -56,17 +58,22 @@ pub(crate) fn layouts(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
         .iter()
         .map(|f| (f.name, f.ty.name(), f.count, f.offset))
         .collect();
-    out.set_item(
-        "AntennaState",
-        layout(
-            py,
-            STATE_TYPE_NAME,
-            size_of::<AntennaState>(),
-            align_of::<AntennaState>(),
-            STATE_VERSION,
-            state_fields,
-        )?,
+    let state = layout(
+        py,
+        STATE_TYPE_NAME,
+        size_of::<AntennaState>(),
+        align_of::<AntennaState>(),
+        STATE_VERSION,
+        state_fields,
     )?;
+    // How a log carries a state: its schema (this version's and the one before), and the
+    // header before the state's bytes.
+    state.set_item("log_version", logging::LOG_VERSION)?;
+    state.set_item("ros2_schema", logging::ros2::state_schema())?;
+    state.set_item("ros2_legacy_schema", legacy_message_definition())?;
+    state.set_item("ros2_header_bytes", logging::ros2::STATE_PREFIX)?;
+    state.set_item("ros2_frame_id", logging::ros2::BASE_FRAME)?;
+    out.set_item("AntennaState", state)?;
     macro_rules! row {
         ($t:ty, $f:ident, $ty:literal, $n:expr) => {
             (stringify!($f), $ty, $n, offset_of!($t, $f))

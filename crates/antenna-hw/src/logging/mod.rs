@@ -2,21 +2,26 @@
 //! or damaged file (every chunk that verifies is read, the rest reported: [`read`]), `info`
 //! and `recover`.
 //!
-//! A log holds:
-//! - `/antenna/state`: one [`AntennaState`] per tick, encoded `cdr` with a `ros2msg` schema
-//!   (the struct's bytes behind the 4-byte CDR header; Foxglove and `mcap-ros2-support`
-//!   decode it, numpy reads it as a structured array);
+//! A log (profile `ros2`, [`LOG_VERSION`]) holds:
+//! - `/antenna/state`: one [`AntennaState`] per tick, encoded `cdr` with a `ros2msg` schema,
+//!   `antenna_msgs/msg/AntennaState` (the shipped `ros2/antenna_msgs` package's): a
+//!   `std_msgs/Header` then the struct's bytes, behind the 4-byte CDR header (Foxglove and
+//!   `mcap-ros2-support` decode it, numpy reads it as a structured array at a fixed offset);
+//! - the standard messages of [`ros2`]: `/joint_states`, `/antenna/wrench`, `/tf`, `/tf_static`;
 //! - `/antenna/events`: what happened, as JSON with a JSON Schema (task phases, taps,
 //!   contacts the task acted on, detector latches it did not, commands, faults, lost samples),
 //!   derived from the states as they are written ([`events`]);
 //! - metadata `antenna`: the software version, the configuration (TOML) and the run.
 //!
 //! Chunks are zstd-compressed and closed at least every second of log time, so a crash loses
-//! at most the last second.
+//! at most the last second. [`LogWriter::create_bag`] writes the same as a rosbag2 directory
+//! (`metadata.yaml` and the MCAP file, without the JSON events, which no ROS 2 type carries).
 
+pub mod bag;
 pub mod events;
 pub mod read;
 pub mod recorder;
+pub mod ros2;
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -32,7 +37,7 @@ use self::read::{Item, Tail, Walk};
 use crate::files::{self, FileError};
 use crate::protocol::meta::RunMeta;
 use crate::protocol::state::{
-    AntennaState, STATE_SCHEMA_NAME, STATE_TYPE_NAME, STATE_VERSION, ros2_message_definition,
+    AntennaState, STATE_SCHEMA_NAME, STATE_TYPE_NAME, STATE_VERSION, legacy_message_definition,
 };
 
 pub const STATE_TOPIC: &str = "/antenna/state";
@@ -40,6 +45,9 @@ pub const EVENTS_TOPIC: &str = "/antenna/events";
 pub const METADATA_NAME: &str = "antenna";
 /// The CDR encapsulation header: little-endian plain CDR.
 pub const CDR_HEADER: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
+/// The layout of the logs: 1 (unsaid) the state's bytes alone and no profile; 2 the `ros2`
+/// profile, a header before the state's bytes, the standard messages beside them. Both are read.
+pub const LOG_VERSION: u32 = 2;
 /// A chunk is closed at least this often (log time, ns).
 pub const FLUSH_INTERVAL_NS: u64 = 1_000_000_000;
 
@@ -122,7 +130,16 @@ pub struct LogWriter {
     writer: Writer<BufWriter<File>>,
     path: PathBuf,
     state_channel: u16,
-    events_channel: u16,
+    /// None in a rosbag2 bag.
+    events_channel: Option<u16>,
+    joint_channel: u16,
+    wrench_channel: u16,
+    tf_channel: u16,
+    tf_static_channel: u16,
+    /// The rosbag2 directory whose `metadata.yaml` [`Self::finish`] writes.
+    bag_dir: Option<PathBuf>,
+    first_log_time: Option<u64>,
+    last_log_time: u64,
     start_unix_ns: u64,
     last_flush_ns: Option<u64>,
     previous: Option<AntennaState>,
@@ -134,7 +151,31 @@ pub struct LogWriter {
 
 impl LogWriter {
     pub fn create(path: impl AsRef<Path>, meta: &RunMeta) -> Result<Self, LogError> {
-        let path = path.as_ref().to_path_buf();
+        Self::open(path.as_ref().to_path_buf(), meta, None)
+    }
+
+    /// [`Self::create`], or [`Self::create_bag`] when `bag`.
+    pub fn create_as(path: impl AsRef<Path>, meta: &RunMeta, bag: bool) -> Result<Self, LogError> {
+        if bag {
+            Self::create_bag(path, meta)
+        } else {
+            Self::create(path, meta)
+        }
+    }
+
+    /// A rosbag2 directory `dir` (made if missing): `DIR_0.mcap` in it now, and its
+    /// `metadata.yaml` when the log is finished.
+    pub fn create_bag(dir: impl AsRef<Path>, meta: &RunMeta) -> Result<Self, LogError> {
+        let dir = dir.as_ref().to_path_buf();
+        let path = dir.join(bag::file_name(&dir));
+        std::fs::create_dir_all(&dir).map_err(|source| LogError::Io {
+            path: dir.clone(),
+            source,
+        })?;
+        Self::open(path, meta, Some(dir))
+    }
+
+    fn open(path: PathBuf, meta: &RunMeta, bag_dir: Option<PathBuf>) -> Result<Self, LogError> {
         let mcap_err = |source| LogError::Mcap {
             path: path.clone(),
             source,
@@ -152,7 +193,7 @@ impl LogWriter {
         let mut writer = WriteOptions::new()
             .compression(Some(Compression::Zstd))
             .chunk_size(Some(16 << 20))
-            .profile("")
+            .profile(ros2::PROFILE)
             .library(format!("antenna {}", env!("CARGO_PKG_VERSION")))
             .create(BufWriter::new(file))
             .map_err(mcap_err)?;
@@ -164,42 +205,90 @@ impl LogWriter {
         info.insert("state_type_name".into(), STATE_TYPE_NAME.into());
         info.insert("state_version".into(), STATE_VERSION.to_string());
         info.insert("state_size".into(), AntennaState::SIZE.to_string());
+        info.insert("log_version".into(), LOG_VERSION.to_string());
         writer
             .write_metadata(&Metadata {
                 name: METADATA_NAME.into(),
                 metadata: info,
             })
             .map_err(mcap_err)?;
-        let schema = writer
-            .add_schema(
-                STATE_SCHEMA_NAME,
-                "ros2msg",
-                ros2_message_definition().as_bytes(),
+        let mut add = |name: &str, schema: &str, topic: &str, qos: &str| {
+            let schema = writer.add_schema(name, "ros2msg", schema.as_bytes())?;
+            let mut channel_meta = BTreeMap::new();
+            // What rosbag2 writes on a channel: the QoS its publisher offered.
+            channel_meta.insert("offered_qos_profiles".into(), qos.to_string());
+            if topic == STATE_TOPIC {
+                channel_meta.insert("state_version".into(), STATE_VERSION.to_string());
+                channel_meta.insert("log_version".into(), LOG_VERSION.to_string());
+            }
+            writer.add_channel(schema, topic, "cdr", &channel_meta)
+        };
+        let state_channel = add(
+            STATE_SCHEMA_NAME,
+            &ros2::state_schema(),
+            STATE_TOPIC,
+            bag::QOS_VOLATILE,
+        )
+        .map_err(mcap_err)?;
+        let joint_channel = add(
+            ros2::JOINT_STATE_TYPE,
+            &ros2::joint_state_schema(),
+            ros2::JOINT_STATES_TOPIC,
+            bag::QOS_VOLATILE,
+        )
+        .map_err(mcap_err)?;
+        let wrench_channel = add(
+            ros2::WRENCH_TYPE,
+            &ros2::wrench_schema(),
+            ros2::WRENCH_TOPIC,
+            bag::QOS_VOLATILE,
+        )
+        .map_err(mcap_err)?;
+        let tf_channel = add(
+            ros2::TF_TYPE,
+            &ros2::tf_schema(),
+            ros2::TF_TOPIC,
+            bag::QOS_VOLATILE,
+        )
+        .map_err(mcap_err)?;
+        let tf_static_channel = add(
+            ros2::TF_TYPE,
+            &ros2::tf_schema(),
+            ros2::TF_STATIC_TOPIC,
+            bag::QOS_LATCHED,
+        )
+        .map_err(mcap_err)?;
+        let events_channel = if bag_dir.is_none() {
+            let events_schema = writer
+                .add_schema("antenna.Event", "jsonschema", EVENTS_SCHEMA.as_bytes())
+                .map_err(mcap_err)?;
+            Some(
+                writer
+                    .add_channel(events_schema, EVENTS_TOPIC, "json", &BTreeMap::new())
+                    .map_err(mcap_err)?,
             )
-            .map_err(mcap_err)?;
-        let mut channel_meta = BTreeMap::new();
-        channel_meta.insert("state_version".into(), STATE_VERSION.to_string());
-        let state_channel = writer
-            .add_channel(schema, STATE_TOPIC, "cdr", &channel_meta)
-            .map_err(mcap_err)?;
-        let events_schema = writer
-            .add_schema("antenna.Event", "jsonschema", EVENTS_SCHEMA.as_bytes())
-            .map_err(mcap_err)?;
-        let events_channel = writer
-            .add_channel(events_schema, EVENTS_TOPIC, "json", &BTreeMap::new())
-            .map_err(mcap_err)?;
+        } else {
+            None
+        };
         Ok(Self {
             writer,
             path,
             state_channel,
             events_channel,
+            joint_channel,
+            wrench_channel,
+            tf_channel,
+            tf_static_channel,
+            bag_dir,
+            first_log_time: None,
+            last_log_time: 0,
             start_unix_ns: meta.started_unix_ns,
             last_flush_ns: None,
             previous: None,
             states: 0,
             events: 0,
             lost_samples: 0,
-            message: Vec::with_capacity(CDR_HEADER.len() + AntennaState::SIZE),
+            message: Vec::with_capacity(CDR_HEADER.len() + ros2::STATE_PREFIX + AntennaState::SIZE),
         })
     }
 
@@ -219,18 +308,21 @@ impl LogWriter {
         if let Some(p) = &self.previous {
             self.lost_samples += state.sequence[0].saturating_sub(p.sequence[0] + 1);
         }
-        self.message.clear();
-        self.message.extend_from_slice(&CDR_HEADER);
-        self.message.extend_from_slice(state.as_bytes());
-        let header = MessageHeader {
-            channel_id: self.state_channel,
-            sequence: state.sequence[0] as u32,
-            log_time,
-            publish_time: log_time,
-        };
-        self.writer
-            .write_to_known_channel(&header, &self.message)
-            .map_err(|e| self.mcap_err(e))?;
+        if self.first_log_time.is_none() {
+            ros2::encode_tf_static(&mut self.message, log_time);
+            self.write_message(self.tf_static_channel, 0, log_time)?;
+        }
+        self.first_log_time.get_or_insert(log_time);
+        self.last_log_time = log_time;
+        let sequence = state.sequence[0] as u32;
+        ros2::encode_state(&mut self.message, state, log_time);
+        self.write_message(self.state_channel, sequence, log_time)?;
+        ros2::encode_joint_state(&mut self.message, state, self.previous.as_ref(), log_time);
+        self.write_message(self.joint_channel, sequence, log_time)?;
+        ros2::encode_wrench(&mut self.message, state, log_time);
+        self.write_message(self.wrench_channel, sequence, log_time)?;
+        ros2::encode_tf(&mut self.message, state, log_time);
+        self.write_message(self.tf_channel, sequence, log_time)?;
         self.states += 1;
         self.previous = Some(*state);
         let last = *self.last_flush_ns.get_or_insert(log_time);
@@ -241,6 +333,24 @@ impl LogWriter {
         Ok(())
     }
 
+    /// `self.message` on `channel`.
+    fn write_message(
+        &mut self,
+        channel: u16,
+        sequence: u32,
+        log_time: u64,
+    ) -> Result<(), LogError> {
+        let header = MessageHeader {
+            channel_id: channel,
+            sequence,
+            log_time,
+            publish_time: log_time,
+        };
+        self.writer
+            .write_to_known_channel(&header, &self.message)
+            .map_err(|e| self.mcap_err(e))
+    }
+
     fn write_event(
         &mut self,
         state: &AntennaState,
@@ -249,6 +359,9 @@ impl LogWriter {
         detail: &str,
         values: serde_json::Value,
     ) -> Result<(), LogError> {
+        let Some(events_channel) = self.events_channel else {
+            return Ok(());
+        };
         let event = serde_json::json!({
             "tick": state.tick[0],
             "time_s": state.time_s[0],
@@ -258,7 +371,7 @@ impl LogWriter {
         });
         let data = serde_json::to_vec(&event).expect("an event serialises");
         let header = MessageHeader {
-            channel_id: self.events_channel,
+            channel_id: events_channel,
             sequence: self.events as u32,
             log_time,
             publish_time: log_time,
@@ -279,6 +392,17 @@ impl LogWriter {
             source,
         })?;
         let bytes = std::fs::metadata(&self.path).map(|m| m.len()).unwrap_or(0);
+        if let Some(dir) = &self.bag_dir {
+            let first = self.first_log_time.unwrap_or(self.start_unix_ns);
+            let metadata = bag::metadata_yaml(&bag::BagInfo {
+                file: bag::file_name(dir),
+                start_ns: first,
+                duration_ns: self.last_log_time.saturating_sub(first),
+                states: self.states,
+            });
+            let path = dir.join("metadata.yaml");
+            std::fs::write(&path, metadata).map_err(|source| LogError::Io { path, source })?;
+        }
         Ok(LogSummary {
             path: self.path,
             states: self.states,
@@ -357,6 +481,8 @@ pub struct LogContents {
     pub damaged: Vec<DamagedRecord>,
     /// The file ended before its summary: why the reading stopped.
     pub truncated: Option<Truncation>,
+    /// The header's length before each state (see [`state_of`]), once its channel is read.
+    state_prefix: Option<usize>,
     /// Every message read, kept only for `recover`.
     raw: Vec<RawMessage>,
     schemas: BTreeMap<u16, (String, String, Vec<u8>)>,
@@ -506,18 +632,54 @@ fn read_log_bytes(path: &Path, bytes: &[u8], keep_messages: bool) -> Result<LogC
     Ok(out)
 }
 
-/// A state message's state.
-fn state_of(data: &[u8]) -> Result<AntennaState, BadState> {
-    let expected = CDR_HEADER.len() + AntennaState::SIZE;
-    let state = data
+/// A state message's state, after `prefix` bytes of header ([`ros2::STATE_PREFIX`] in a log
+/// of version 2, none in one of version 1).
+fn state_of(data: &[u8], prefix: usize) -> Result<AntennaState, BadState> {
+    let expected = CDR_HEADER.len() + prefix + AntennaState::SIZE;
+    let body = data
         .strip_prefix(&CDR_HEADER)
-        .and_then(AntennaState::from_bytes)
-        .ok_or(BadState::Size {
+        .filter(|_| data.len() == expected);
+    let Some(body) = body else {
+        return Err(BadState::Size {
             bytes: data.len(),
             expected,
-        })?;
+        });
+    };
+    let (header, state) = body.split_at(prefix);
+    // The stamp is the log's; the frame id (its length, its text, the padding) is fixed.
+    if prefix > 0 && !is_state_header_tail(&header[8..]) {
+        return Err(BadState::Header);
+    }
+    let state = AntennaState::from_bytes(state).ok_or(BadState::Size {
+        bytes: data.len(),
+        expected,
+    })?;
     state.check()?;
     Ok(state)
+}
+
+/// Whether `tail` is a version 2 state header's bytes after its stamp: the frame id's length
+/// with its NUL, [`ros2::BASE_FRAME`], then NULs up to the state.
+fn is_state_header_tail(tail: &[u8]) -> bool {
+    let frame = ros2::BASE_FRAME.as_bytes();
+    let Some((length, rest)) = tail.split_first_chunk::<4>() else {
+        return false;
+    };
+    u32::from_le_bytes(*length) as usize == frame.len() + 1
+        && rest.starts_with(frame)
+        && rest[frame.len()..].iter().all(|&b| b == 0)
+}
+
+/// The header's length before a state of a log whose state schema is `schema`: None for a
+/// schema this build does not read.
+fn state_prefix(schema: &[u8]) -> Option<usize> {
+    if schema == ros2::state_schema().as_bytes() {
+        Some(ros2::STATE_PREFIX)
+    } else if schema == legacy_message_definition().as_bytes() {
+        Some(0)
+    } else {
+        None
+    }
 }
 
 /// Take a chunk's records (or one outside the chunks) whole, or none of them: the damage that
@@ -550,7 +712,15 @@ fn take_all(
                     // `take` says what is wrong.
                     None => break,
                     Some(STATE_TOPIC) if !verified => {
-                        if let Err(bad) = state_of(data) {
+                        // Before its channel is taken, a state's layout is its size's.
+                        let prefix = out.state_prefix.unwrap_or(
+                            if data.len() == CDR_HEADER.len() + AntennaState::SIZE {
+                                0
+                            } else {
+                                ros2::STATE_PREFIX
+                            },
+                        );
+                        if let Err(bad) = state_of(data, prefix) {
                             return Ok(Some(Damage::BadState(bad)));
                         }
                     }
@@ -582,12 +752,12 @@ fn take(
         }
         Record::Channel(c) => {
             if c.topic == STATE_TOPIC {
-                let ours = ros2_message_definition();
-                let same = out
+                let prefix = out
                     .schemas
                     .get(&c.schema_id)
-                    .is_some_and(|(_, _, data)| data.as_slice() == ours.as_bytes());
-                if !same {
+                    .and_then(|(_, _, data)| state_prefix(data));
+                out.state_prefix = prefix;
+                if prefix.is_none() {
                     return Err(LogError::NotAntennaLog {
                         path: path.to_path_buf(),
                         detail: format!(
@@ -629,7 +799,8 @@ fn take(
                 c.last_log_time_ns = Some(header.log_time);
             }
             if topic == STATE_TOPIC {
-                let state = state_of(&data).map_err(|e| LogError::NotAntennaLog {
+                let prefix = out.state_prefix.unwrap_or(ros2::STATE_PREFIX);
+                let state = state_of(&data, prefix).map_err(|e| LogError::NotAntennaLog {
                     path: path.to_path_buf(),
                     detail: format!("{e} (this build reads state version {STATE_VERSION})"),
                 })?;
@@ -685,7 +856,7 @@ pub fn recover(
     })?;
     let mut writer = WriteOptions::new()
         .compression(Some(Compression::Zstd))
-        .profile("")
+        .profile(ros2::PROFILE)
         .create(BufWriter::new(file))
         .map_err(mcap_err)?;
     for (name, metadata) in &contents.metadata {

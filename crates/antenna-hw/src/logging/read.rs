@@ -66,6 +66,8 @@ pub enum RecordError {
 pub enum BadState {
     #[error("a state message of {bytes} bytes; a state is {expected}")]
     Size { bytes: usize, expected: usize },
+    #[error("a state message whose header is not in the frame a state's is")]
+    Header,
     #[error(transparent)]
     Check(#[from] crate::protocol::state::StateCheckError),
 }

@@ -67,12 +67,13 @@ pub fn attach(prefix: &str, wait: Duration) -> Result<StateSubscriber, RecordErr
     }
 }
 
-/// Record from `subscriber` into `path` until `stop` is set (then drain what is buffered) or
-/// the engine's publisher has gone and nothing is left. `meta` is the run's, when known; else
+/// Record from `subscriber` into `path` (a rosbag2 directory when `bag`) until `stop` is set
+/// (then drain what is buffered) or the engine's publisher has gone and nothing is left. `meta` is the run's, when known; else
 /// the recorder waits for it on the meta service.
 pub fn record(
     subscriber: &StateSubscriber,
     path: &Path,
+    bag: bool,
     meta: Option<RunMeta>,
     stop: &AtomicBool,
 ) -> Result<RecordReport, RecordError> {
@@ -93,7 +94,7 @@ pub fn record(
             std::thread::sleep(POLL);
         },
     };
-    let mut log = LogWriter::create(path, &meta)?;
+    let mut log = LogWriter::create_as(path, &meta, bag)?;
     let mut refused = 0u64;
     let mut seen_any = false;
     loop {

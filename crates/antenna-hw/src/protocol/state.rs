@@ -284,8 +284,190 @@ impl AntennaState {
     }
 }
 
-/// The ROS 2 message definition of [`AntennaState`] (the recorded schema).
+/// The ROS 2 package the state's message belongs to (`ros2/antenna_msgs/` in the repository).
+pub const MSG_PACKAGE: &str = "antenna_msgs";
+
+/// The codes and bits of the state's fields, as the constants of its ROS 2 message: (the field
+/// they belong to, the constant's name, its value), from the engine's own codes.
+pub fn state_constants() -> Vec<(&'static str, String, u32)> {
+    use antenna_core::exploration::Phase;
+    let mut out = Vec::new();
+    let mut push = |field: &'static str, name: &str, value: u32| {
+        out.push((field, name.to_uppercase(), value));
+    };
+    for (mode, name) in [
+        (ControlMode::MotorOnly, "motor_only"),
+        (ControlMode::Complete, "complete"),
+        (ControlMode::Integer, "integer"),
+    ] {
+        push(
+            "control_mode",
+            &format!("control_mode_{name}"),
+            control_mode_code(mode),
+        );
+    }
+    use antenna_core::engine::ReferenceSource as R;
+    for (source, name) in [
+        (R::Hold, "hold"),
+        (R::Target, "target"),
+        (R::Task, "task"),
+        (R::Followed, "followed"),
+    ] {
+        push(
+            "reference_source",
+            &format!("reference_{name}"),
+            source.code(),
+        );
+    }
+    for (name, code) in [
+        ("none", 0),
+        ("non_finite_input", 1),
+        ("saturated_azimuth", 2),
+        ("saturated_attitude", 3),
+        ("non_finite_output", 4),
+    ] {
+        push(
+            "controller_fault",
+            &format!("controller_fault_{name}"),
+            code,
+        );
+    }
+    for (i, name) in ["azimuth_min", "azimuth_max", "attitude_min", "attitude_max"]
+        .iter()
+        .enumerate()
+    {
+        push("limit_switches", &format!("limit_{name}"), 1 << i);
+    }
+    push("sensor_flags", "sensor_wrench_saturated", 1);
+    push("sensor_flags", "sensor_detectors_refused", 2);
+    for (i, name) in ["r", "dr", "s", "ds"].iter().enumerate() {
+        push("detector_fired", &format!("detector_{name}"), 1 << i);
+    }
+    for (name, code) in [("free", 0), ("latched", 1), ("pressing", 2)] {
+        push("contact_state", &format!("contact_{name}"), code);
+    }
+    push("task_phase", "phase_no_task", 0);
+    for phase in [
+        Phase::Position,
+        Phase::Settle,
+        Phase::Arm,
+        Phase::Approach,
+        Phase::Press,
+        Phase::Hold,
+        Phase::Release,
+        Phase::Retract,
+        Phase::StepUp,
+        Phase::Abort,
+        Phase::Done,
+        Phase::Stopped,
+    ] {
+        let code = phase.code() as u32 + 1;
+        push("task_phase", &format!("phase_{}", phase.name()), code);
+    }
+    push("task_stop_reason", "stop_none", 0);
+    for reason in [
+        StopReason::DeflectionLimit,
+        StopReason::Operator,
+        StopReason::Safety,
+        StopReason::SensorFault,
+        StopReason::ControllerFault,
+        StopReason::DetectorNotArmed,
+    ] {
+        push(
+            "task_stop_reason",
+            &format!("stop_{}", reason.name()),
+            stop_reason_code(reason),
+        );
+    }
+    {
+        use super::command::kind;
+        for (name, code) in [
+            ("none", 0),
+            ("set_mode", kind::SET_MODE),
+            ("set_target", kind::SET_TARGET),
+            ("start_task", kind::START_TASK),
+            ("stop_task", kind::STOP_TASK),
+            ("stop_motors", kind::STOP_MOTORS),
+        ] {
+            push("command_kind", &format!("command_{name}"), code);
+        }
+        use super::command::refusal as r;
+        for (name, code) in [
+            ("accepted", 0),
+            ("version", r::VERSION),
+            ("unknown_kind", r::UNKNOWN_KIND),
+            ("bad_mode", r::BAD_MODE),
+            ("task_running", r::TASK_RUNNING),
+            ("no_task", r::NO_TASK),
+            ("non_finite_target", r::NON_FINITE_TARGET),
+            ("target_out_of_range", r::TARGET_OUT_OF_RANGE),
+            ("move_too_fast", r::MOVE_TOO_FAST),
+            ("controller_faulted", r::CONTROLLER_FAULTED),
+            ("task_unavailable", r::TASK_UNAVAILABLE),
+            ("busy", r::BUSY),
+        ] {
+            push("command_refusal", &format!("refusal_{name}"), code);
+        }
+    }
+    for (name, bit) in [
+        ("controller", fault_bits::CONTROLLER),
+        ("saturated_azimuth", fault_bits::SATURATED_AZIMUTH),
+        ("saturated_attitude", fault_bits::SATURATED_ATTITUDE),
+        ("safety", fault_bits::SAFETY),
+        ("cut", fault_bits::CUT),
+    ] {
+        push("fault_flags", &format!("fault_bit_{name}"), bit);
+    }
+    {
+        use crate::runtime::safety::SafetyFault as F;
+        push("safety_fault", "safety_none", 0);
+        // `Hardware` carries an error this table cannot make up: its code is `F::code`'s 6.
+        for fault in [
+            F::LimitSwitch([false; 4]),
+            F::Controller(0),
+            F::Deflection { bound_m: 0.0 },
+            F::WrenchRange,
+            F::NonFiniteSensor,
+            F::Overruns(0),
+            F::Panic(String::new()),
+        ] {
+            push(
+                "safety_fault",
+                &format!("safety_{}", fault.name()),
+                fault.code(),
+            );
+        }
+        push("safety_fault", "safety_hardware", 6);
+    }
+    out.sort_by_key(|c| (STATE_FIELDS.iter().position(|f| f.name == c.0), c.2));
+    out
+}
+
+/// The state's ROS 2 message, `antenna_msgs/msg/AntennaState.msg` as shipped in `ros2/`: the
+/// codes of its fields as constants, a `std_msgs/Header`, then [`STATE_FIELDS`].
 pub fn ros2_message_definition() -> String {
+    let mut text = String::from(
+        "# What the antenna's engine did at one tick (antenna-hw's protocol/state.rs writes\n\
+         # this file; a test keeps it equal to the schema the logs carry). SI units: rad, m, N,\n\
+         # N m, V; NaN: not available. The constants of a bit set are its bits' values.\n",
+    );
+    let mut field = "";
+    for (f, name, value) in state_constants() {
+        if f != field {
+            text += &format!("\n# {f}\n");
+            field = f;
+        }
+        text += &format!("uint32 {name}={value}\n");
+    }
+    text +=
+        "\n# stamp: the sensors' time as the log's time; frame_id: the frame of its positions\n";
+    text += "std_msgs/Header header\n";
+    text += &legacy_message_definition();
+    text
+}
+
+/// The definition logs of version 1 carry: the fields alone, without a header.
+pub fn legacy_message_definition() -> String {
     let mut text = String::new();
     for f in STATE_FIELDS {
         if f.count == 1 {
@@ -511,7 +693,7 @@ mod tests {
 
     #[test]
     fn the_schema_names_every_field_with_its_type() {
-        let text = ros2_message_definition();
+        let text = legacy_message_definition();
         assert!(text.starts_with("uint32 version\n"));
         assert!(text.contains("float64[3] force_n\n"));
         assert!(text.contains("uint64[4] detector_latched_tick\n"));

@@ -131,7 +131,9 @@ pub fn write(path: &Path, states: &[AntennaState]) -> Written {
         for m in summary.stream_chunk(&bytes, index).unwrap() {
             let m = m.unwrap();
             if m.channel.topic == logging::STATE_TOPIC {
-                let s = AntennaState::from_bytes(&m.data[4..]).unwrap();
+                // The CDR header and the ROS 2 header before the state.
+                let s =
+                    AntennaState::from_bytes(&m.data[4 + logging::ros2::STATE_PREFIX..]).unwrap();
                 sequences.push(s.sequence[0]);
             }
         }

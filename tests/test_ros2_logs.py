@@ -1,0 +1,216 @@
+"""The logs in ROS 2's conventions (issue 21): the ``ros2`` profile, every message decoded by
+``mcap-ros2-support`` and the standard ones by the ``rosbags`` type store with the values
+``read_log`` reads, the frames' rotation against an independent one, the shipped message
+package equal to the schema the logs carry, a rosbag2 bag read by ``rosbags``, and logs of the
+version before still read."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap.writer import Writer
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+import antenna
+from antenna.logs import STATE_TOPIC, _legacy_definition, read_log, state_message_definition
+
+ROOT = Path(__file__).resolve().parents[1]
+MSG = ROOT / "ros2" / "antenna_msgs" / "msg" / "AntennaState.msg"
+TYPES = {
+    STATE_TOPIC: "antenna_msgs/msg/AntennaState",
+    "/joint_states": "sensor_msgs/msg/JointState",
+    "/antenna/wrench": "geometry_msgs/msg/WrenchStamped",
+    "/tf": "tf2_msgs/msg/TFMessage",
+    "/tf_static": "tf2_msgs/msg/TFMessage",
+}
+
+
+def _moving_run(**kwargs: object) -> antenna.Run:
+    """Both motors moving, so that every angle and the frames' rotation change."""
+    config = antenna.Config()
+    reference = antenna.joint_move([0.0, 0.0], [0.3, 0.2], 1.0, 1500, 0.05, config.tick_s)
+    return antenna.Twin(config).run(reference=reference, truth=[], **kwargs)  # type: ignore[arg-type]
+
+
+@pytest.fixture(scope="module")
+def log_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("ros2") / "move.mcap"
+    _moving_run(log=path)
+    return path
+
+
+def _messages(path: Path) -> dict[str, list[tuple[int, bytes, object]]]:
+    """Every message by topic: its log time, its bytes and its mcap-ros2-support decoding."""
+    decoder = DecoderFactory()
+    out: dict[str, list[tuple[int, bytes, object]]] = {}
+    with path.open("rb") as f:
+        reader = make_reader(f)
+        assert reader.get_header().profile == "ros2"
+        for schema, channel, message in reader.iter_messages():
+            if channel.message_encoding != "cdr":
+                continue
+            assert schema is not None and schema.encoding == "ros2msg"
+            decode = decoder.decoder_for(channel.message_encoding, schema)
+            assert decode is not None
+            out.setdefault(channel.topic, []).append((message.log_time, message.data, decode(message.data)))
+    return out
+
+
+def _rotation(theta1: float, theta2: float) -> np.ndarray:
+    """The sensor frame in the base frame, from frames.rs's words: azimuth theta1 about Z, then
+    the beam tilted up by theta2 (a turn about -Y')."""
+    c1, s1, c2, s2 = np.cos(theta1), np.sin(theta1), np.cos(theta2), np.sin(theta2)
+    about_z = np.array([[c1, -s1, 0], [s1, c1, 0], [0, 0, 1]])
+    tilt_up = np.array([[c2, 0, -s2], [0, 1, 0], [s2, 0, c2]])
+    return about_z @ tilt_up
+
+
+def _quaternion_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def test_every_message_of_a_log_decodes_with_mcap_ros2_support_to_the_values_read_log_reads(
+    log_path: Path,
+) -> None:
+    messages = _messages(log_path)
+    assert set(messages) == set(TYPES)
+    log = read_log(log_path)
+    s = log.states
+    n = len(s)
+    assert n == 1500 and np.ptp(s["encoder_rad"][:, 0]) > 0.25 and np.ptp(s["encoder_rad"][:, 1]) > 0.15
+    assert all(len(messages[t]) == n for t in TYPES if t != "/tf_static")
+    times = log[STATE_TOPIC]["log_time_ns"]
+    for topic in ("/joint_states", "/antenna/wrench", "/tf"):
+        assert np.array_equal(log[topic]["log_time_ns"], times)
+    for k, (t, _, m) in enumerate(messages[STATE_TOPIC]):
+        assert m.header.frame_id == "base_link" and m.header.stamp.sec * 10**9 + m.header.stamp.nanosec == t
+        assert m.tick == s["tick"][k] and list(m.encoder_rad) == list(s["encoder_rad"][k])
+        assert list(m.detector_latched_tick) == list(s["detector_latched_tick"][k])
+    for k, (t, _, m) in enumerate(messages["/joint_states"]):
+        assert m.header.stamp.sec * 10**9 + m.header.stamp.nanosec == t == times[k]
+        assert list(m.name) == ["azimuth", "attitude"]
+        assert list(m.position) == list(s["encoder_rad"][k])
+        assert list(m.effort) == list(s["voltage_v"][k])
+        if k == 0:
+            assert np.isnan(m.velocity).all()
+        else:
+            rate = (s["encoder_rad"][k] - s["encoder_rad"][k - 1]) / (s["time_s"][k] - s["time_s"][k - 1])
+            assert np.allclose(m.velocity, rate, rtol=1e-12, atol=1e-12)
+    for k, (_, _, m) in enumerate(messages["/antenna/wrench"]):
+        assert m.header.frame_id == "sensor_link"
+        f, q = m.wrench.force, m.wrench.torque
+        assert [f.x, f.y, f.z] == list(s["force_n"][k]) and [q.x, q.y, q.z] == list(s["torque_nm"][k])
+    for k, (_, _, m) in enumerate(messages["/tf"]):
+        (tf,) = m.transforms
+        assert (tf.header.frame_id, tf.child_frame_id) == ("base_link", "sensor_link")
+        r = tf.transform.rotation
+        assert abs(np.linalg.norm([r.x, r.y, r.z, r.w]) - 1) < 1e-12
+        expected = _rotation(*s["encoder_rad"][k])
+        assert np.allclose(_quaternion_matrix(r.x, r.y, r.z, r.w), expected, atol=1e-12)
+        # The sensor's X' is the undeflected beam, pointing at the motor angles.
+        beam = _quaternion_matrix(r.x, r.y, r.z, r.w)[:, 0]
+        assert np.allclose([np.arctan2(beam[1], beam[0]), np.arcsin(beam[2])], s["encoder_rad"][k], atol=1e-12)
+    ((_, _, static),) = messages["/tf_static"]
+    (tf,) = static.transforms
+    assert (tf.header.frame_id, tf.child_frame_id) == ("world", "base_link")
+    r = tf.transform.rotation
+    assert [r.x, r.y, r.z, r.w] == [0.0, 0.0, 0.0, 1.0]
+
+
+def test_the_standard_messages_and_the_state_decode_in_the_rosbags_type_store(log_path: Path) -> None:
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    # The state's type from the shipped package's file, as a ROS 2 build would have it.
+    store.register(get_types_from_msg(MSG.read_text(), "antenna_msgs/msg/AntennaState"))
+    messages = _messages(log_path)
+    s = read_log(log_path).states
+    for k, (_, data, _) in enumerate(messages["/joint_states"]):
+        m = store.deserialize_cdr(data, TYPES["/joint_states"])
+        assert list(m.name) == ["azimuth", "attitude"]
+        assert np.array_equal(m.position, s["encoder_rad"][k]) and np.array_equal(m.effort, s["voltage_v"][k])
+    for k, (_, data, _) in enumerate(messages["/antenna/wrench"]):
+        m = store.deserialize_cdr(data, TYPES["/antenna/wrench"])
+        assert [m.wrench.force.x, m.wrench.force.y, m.wrench.force.z] == list(s["force_n"][k])
+        assert [m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z] == list(s["torque_nm"][k])
+    for k, (_, data, _) in enumerate(messages["/tf"]):
+        (tf,) = store.deserialize_cdr(data, TYPES["/tf"]).transforms
+        r = tf.transform.rotation
+        assert np.allclose(_quaternion_matrix(r.x, r.y, r.z, r.w), _rotation(*s["encoder_rad"][k]), atol=1e-12)
+    for k, (_, data, _) in enumerate(messages[STATE_TOPIC]):
+        m = store.deserialize_cdr(data, TYPES[STATE_TOPIC])
+        assert m.header.frame_id == "base_link"
+        assert m.tick == s["tick"][k] and np.array_equal(m.tip_position_m, s["tip_position_m"][k], equal_nan=True)
+        assert m.task_phase == s["task_phase"][k]
+    # The codes, as the message's constants.
+    state_type = store.types[TYPES[STATE_TOPIC]]
+    assert (state_type.PHASE_PRESS, state_type.CONTROL_MODE_COMPLETE, state_type.SAFETY_PANIC) == (5, 1, 8)
+
+
+def test_the_shipped_message_file_is_the_schema_the_logs_carry(log_path: Path) -> None:
+    shipped = MSG.read_text()
+    with log_path.open("rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None
+    (channel,) = [c for c in summary.channels.values() if c.topic == STATE_TOPIC]
+    schema = summary.schemas[channel.schema_id]
+    text = schema.data.decode()
+    assert schema.name == "antenna_msgs/msg/AntennaState" and text == state_message_definition()
+    main, _, dependencies = text.partition("\n" + "=" * 80 + "\nMSG: std_msgs/Header\n")
+    assert main == shipped
+    assert dependencies.startswith("builtin_interfaces/Time stamp\nstring frame_id\n")
+    assert "std_msgs/Header header\nuint32 version\n" in shipped
+    assert "uint32 CONTROL_MODE_COMPLETE=1\n" in shipped and "uint32 PHASE_PRESS=5\n" in shipped
+    package = (MSG.parent.parent / "CMakeLists.txt").read_text()
+    assert "rosidl_generate_interfaces" in package and '"msg/AntennaState.msg"' in package
+
+
+def test_a_run_written_as_a_bag_is_read_by_rosbags_as_a_rosbag2_bag(tmp_path: Path) -> None:
+    bag = tmp_path / "move_bag"
+    run = _moving_run(bag=bag)
+    n = len(run.states)
+    assert (bag / "metadata.yaml").is_file() and (bag / "move_bag_0.mcap").is_file()
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    with Reader(bag) as reader:
+        found = {c.topic: (c.msgtype, c.msgcount) for c in reader.connections}
+        assert found == {t: (ty, 1 if t == "/tf_static" else n) for t, ty in TYPES.items()}
+        assert reader.message_count == 4 * n + 1
+        latched = next(c for c in reader.connections if c.topic == "/tf_static")
+        assert latched.ext.offered_qos_profiles[0].durability.name == "TRANSIENT_LOCAL"  # type: ignore[union-attr]
+        joints = [c for c in reader.connections if c.topic == "/joint_states"]
+        k = 0
+        for connection, _, data in reader.messages(connections=joints):
+            m = store.deserialize_cdr(data, connection.msgtype)
+            assert np.array_equal(m.position, run.states["encoder_rad"][k])
+            k += 1
+        assert k == n
+        first = run.states["time_s"][0]
+        assert reader.duration - 1 == round((run.states["time_s"][-1] - first) * 1e9)
+    # The bag's MCAP file is an antenna log too: its states read back, bit for bit.
+    log = read_log(bag / "move_bag_0.mcap")
+    assert log.states.tobytes() == run.states.tobytes() and "/antenna/events" not in log
+
+
+def test_a_log_of_the_version_before_without_headers_is_still_read(tmp_path: Path) -> None:
+    run = _moving_run()
+    path = tmp_path / "version-1.mcap"
+    with path.open("wb") as f:
+        w = Writer(f)
+        w.start(profile="", library="antenna (version 1 logs)")
+        schema = w.register_schema("antenna_msgs/msg/AntennaState", "ros2msg", _legacy_definition().encode())
+        channel = w.register_channel(STATE_TOPIC, "cdr", schema)
+        for k, row in enumerate(run.states):
+            w.add_message(channel, log_time=k, data=b"\x00\x01\x00\x00" + row.tobytes(), publish_time=k)
+        w.finish()  # type: ignore[no-untyped-call]
+    assert read_log(path).states.tobytes() == run.states.tobytes()
+    info = antenna._engine.describe_log(path)
+    assert f"{len(run.states)} messages" in info
