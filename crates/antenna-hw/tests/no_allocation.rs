@@ -208,3 +208,57 @@ fn the_robot_drivers_allocate_nothing_on_the_tick_and_fault_paths() {
         );
     }
 }
+
+/// The live Foxglove view's feed on the tick: a full queue (a view that fell behind, or one
+/// that never reads) drops the state and counts it, without waiting and without allocating;
+/// a view that ended (its queue's other end gone) costs the same.
+#[cfg(feature = "foxglove")]
+#[test]
+fn the_live_views_feed_drops_on_a_full_queue_without_waiting_or_allocating() {
+    use antenna_core::config::Config;
+    use antenna_core::engine::Engine;
+    use antenna_hw::runtime::{RunnerConfig, SafetyMonitor, SimulatedClock, TimingStats, run};
+    use antenna_hw::telemetry::foxglove::Feed;
+    let config = Config::default();
+    let runner = RunnerConfig {
+        period_ns: 1_000_000,
+        max_ticks: Some(5_000),
+        max_overruns: 100,
+    };
+    let ticks = |feed: &mut Feed| {
+        let mut engine = Engine::holding(&config).unwrap();
+        let mut t = plant(config.clone());
+        let (monitor, stats) = (SafetyMonitor::new(&config), TimingStats::new());
+        let stop = std::sync::atomic::AtomicBool::new(false);
+        let before = allocations();
+        let report = run(
+            &mut t,
+            &mut engine,
+            &mut SimulatedClock::new(),
+            &runner,
+            &monitor,
+            &stats,
+            &stop,
+            (),
+            &mut *feed,
+        );
+        let allocated = allocations() - before;
+        assert_eq!(report.timing.ticks, 5_000);
+        allocated
+    };
+    // Nobody reads the queue: were a full queue to wait, this run would never end.
+    let (mut feed, queue) = Feed::bounded(64);
+    assert_eq!(ticks(&mut feed), 0, "allocations in the feed");
+    assert_eq!((feed.queued, feed.dropped), (64, 5_000 - 64));
+    let kept: Vec<u64> = queue.try_iter().map(|s| s.tick[0]).collect();
+    assert_eq!(
+        kept,
+        (0..64).collect::<Vec<u64>>(),
+        "the first states are kept, whole"
+    );
+    // The view is gone.
+    let (mut feed, queue) = Feed::bounded(64);
+    drop(queue);
+    assert_eq!(ticks(&mut feed), 0, "allocations in the feed");
+    assert_eq!((feed.queued, feed.dropped), (0, 5_000));
+}

@@ -5,7 +5,10 @@
 //!   runner's source that takes the operators' commands (one a tick) before the engine steps.
 //!   Neither allocates; iceoryx2 0.10's loan allocates one small block per published sample
 //!   (counted by the no-allocation tests).
+//! - [`foxglove`] (feature `foxglove`): the live view in Foxglove, served off the tick's thread.
 
+#[cfg(feature = "foxglove")]
+pub mod foxglove;
 pub mod ipc;
 
 use crate::protocol::command::CommandReply;
