@@ -6,6 +6,7 @@
 //! each kind of error into its exit status (see `antenna --help`).
 
 use std::io::Write;
+use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -21,6 +22,7 @@ use antenna_hw::robot::DeviceCounts;
 use antenna_hw::runtime::inject::Injection;
 use antenna_hw::runtime::{RunReport, SimulatedClock, Stuck, StuckHandler, signals};
 use antenna_hw::session::{self, ClockChoice, Drive, LogOutcome, Outcome, SessionError, Settings};
+use antenna_hw::telemetry::foxglove;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 const EXIT_CODES: &str = "\
@@ -33,7 +35,8 @@ Exit status:
   3  a configuration that cannot be read or is not physical (its key is named)
   4  a log that cannot be read, is not an antenna log, or cannot be replayed
   5  a device, a service or a file that could not be opened: the hardware, the iceoryx2
-     prefix (another engine runs under it), the log to write, the signal handlers";
+     prefix (another engine runs under it), the log to write, the signal handlers, the
+     Foxglove view's address (taken or refused)";
 
 /// Print a line to standard output. A reader that went away (`antenna info x.mcap | head`)
 /// ends the printing, not the command: its outcome is in the exit status and `--stats-json`.
@@ -177,6 +180,17 @@ struct RunArgs {
     /// Publish nothing and take no commands.
     #[arg(long)]
     no_publish: bool,
+    /// Serve the live view in Foxglove (its WebSocket protocol) on ADDR:PORT, or a port alone
+    /// on 127.0.0.1 (default 127.0.0.1:8765): open it with Foxglove's "Open connection" and the
+    /// layout of foxglove/. The tick never waits for a viewer.
+    #[arg(
+        long,
+        value_name = "ADDR:PORT",
+        num_args = 0..=1,
+        default_missing_value = foxglove::DEFAULT_ADDR,
+        value_parser = foxglove::parse_addr
+    )]
+    foxglove: Option<SocketAddr>,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -276,8 +290,10 @@ impl Failure {
 fn session_code(e: &SessionError) -> u8 {
     match e {
         SessionError::Drive(_) | SessionError::RecordWithoutPublishing => 2,
+        SessionError::NoLiveView => 2,
         SessionError::ThreadPanicked(_) => 1,
         SessionError::Ipc(_) | SessionError::Log(_) | SessionError::Record(_) => 5,
+        SessionError::LiveView(_) => 5,
     }
 }
 
@@ -333,7 +349,11 @@ fn run_command(args: &RunArgs, explore: bool) -> Result<ExitCode, Failure> {
         keep_states: false,
         warn: |w| tell!("antenna: warning: {w}"),
         on_stuck: Some(StuckHandler(&on_stuck)),
+        foxglove: args.foxglove,
     };
+    if let Some(addr) = args.foxglove {
+        tell!("antenna: serving the live view on ws://{addr} (Foxglove)");
+    }
     let drive = if explore { Drive::Explore } else { Drive::Hold };
     let outcome = session::run(
         &mut hardware,
@@ -421,6 +441,14 @@ fn print_outcome(outcome: &Outcome) -> bool {
             "antenna: warning: {} of {} states could not be published",
             outcome.publish_failures,
             outcome.published + outcome.publish_failures
+        );
+    }
+    if let Some(v) = &outcome.live_view {
+        say!(
+            "antenna: live view on ws://{}: {} states queued, {} dropped (the view was behind)",
+            v.addr,
+            v.queued,
+            v.dropped
         );
     }
     let mut log_failed = false;
@@ -552,6 +580,14 @@ fn write_stats(
         "publish_failures": outcome.publish_failures,
         "dead_nodes_cleaned": outcome.dead_nodes_cleaned,
         "stuck": outcome.stuck.as_ref().map(stuck_json),
+        "live_view": outcome.live_view.map(|v| serde_json::json!({
+            "addr": v.addr.to_string(),
+            "queued": v.queued,
+            "dropped": v.dropped,
+            "signals": v.signals,
+            "scenes": v.scenes,
+            "events": v.events,
+        })),
         "recording": recording,
         "devices": devices.map(|d| serde_json::to_value(d).expect("plain counters")),
     });

@@ -9,9 +9,13 @@
 //!   the configuration asks for, and its log is written by a recorder thread subscribed to the
 //!   published state, so the tick never waits for the disk. A simulated run ticks on the
 //!   caller's thread, as fast as it goes, and writes its log there.
+//! - A live Foxglove view ([`Settings::foxglove`], feature `foxglove`) is one more observer:
+//!   it hands each state to the view's bounded queue and never waits (see
+//!   [`crate::telemetry::foxglove`]), on a paced run and a simulated one alike.
 //! - Every tick's state can be kept ([`Settings::keep_states`]): the record of a simulated
 //!   experiment is the sequence of states the robot publishes.
 
+use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
@@ -226,6 +230,9 @@ pub struct Settings<'a> {
     /// Told once when a paced run's tick thread is stuck (see [`watchdog`]); the binary ends
     /// the process there. Without one the run goes on, and [`Outcome::stuck`] says so.
     pub on_stuck: Option<StuckHandler<'a>>,
+    /// Serve the live view in Foxglove on this address (feature `foxglove`; port 0: any free
+    /// port, [`Outcome::live_view`] says which).
+    pub foxglove: Option<SocketAddr>,
 }
 
 impl<'a> Settings<'a> {
@@ -241,6 +248,7 @@ impl<'a> Settings<'a> {
             keep_states: true,
             warn: |_| {},
             on_stuck: None,
+            foxglove: None,
         }
     }
 }
@@ -258,6 +266,10 @@ pub enum SessionError {
     Record(#[from] RecordError),
     #[error("a paced run records the published state: it cannot record without publishing")]
     RecordWithoutPublishing,
+    #[error("the live view: {0}")]
+    LiveView(String),
+    #[error("this build has no live Foxglove view (the `foxglove` feature of antenna-hw)")]
+    NoLiveView,
     #[error("the {0} thread panicked outside the runner")]
     ThreadPanicked(&'static str),
 }
@@ -302,6 +314,77 @@ pub struct Outcome {
     pub log: Option<Result<LogOutcome, SessionError>>,
     /// The watchdog found the tick thread stuck (a paced run whose handler let it go on).
     pub stuck: Option<Stuck>,
+    /// The live Foxglove view, when one was served.
+    pub live_view: Option<LiveViewSummary>,
+}
+
+/// How a run's live view came out: where it was served, the states its queue took and
+/// dropped (full: the view was behind), and what its thread sent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LiveViewSummary {
+    pub addr: SocketAddr,
+    pub queued: u64,
+    pub dropped: u64,
+    pub signals: u64,
+    pub scenes: u64,
+    pub events: u64,
+}
+
+#[cfg(feature = "foxglove")]
+mod live {
+    use super::{LiveViewSummary, SessionError};
+    use crate::telemetry::foxglove::{Feed, LiveView};
+    use antenna_core::config::Config;
+    use std::net::SocketAddr;
+
+    pub(super) struct Live(LiveView);
+    pub(super) type LiveFeed = Feed;
+
+    pub(super) fn start(
+        addr: SocketAddr,
+        config: &Config,
+    ) -> Result<(LiveFeed, Live), SessionError> {
+        LiveView::start(addr, config)
+            .map(|(feed, view)| (feed, Live(view)))
+            .map_err(|e| SessionError::LiveView(e.to_string()))
+    }
+
+    pub(super) fn finish(live: Live, feed: LiveFeed) -> LiveViewSummary {
+        let r = live.0.finish(feed);
+        LiveViewSummary {
+            addr: r.addr,
+            queued: r.queued,
+            dropped: r.dropped,
+            signals: r.view.signals,
+            scenes: r.view.scenes,
+            events: r.view.events,
+        }
+    }
+}
+
+#[cfg(not(feature = "foxglove"))]
+mod live {
+    use super::{LiveViewSummary, SessionError};
+    use crate::runtime::{Tick, TickObserver};
+    use antenna_core::config::Config;
+    use std::net::SocketAddr;
+
+    pub(super) enum Live {}
+    pub(super) enum LiveFeed {}
+
+    impl TickObserver for LiveFeed {
+        fn observe(&mut self, _: &Tick<'_>) {
+            match *self {}
+        }
+    }
+
+    pub(super) fn start(_: SocketAddr, _: &Config) -> Result<(LiveFeed, Live), SessionError> {
+        Err(SessionError::NoLiveView)
+    }
+
+    pub(super) fn finish(live: Live, _: LiveFeed) -> LiveViewSummary {
+        match live {}
+    }
 }
 
 /// Keeps every tick's state.
@@ -374,6 +457,37 @@ pub fn run<H: Hardware + Send>(
     extra: impl TickObserver + Send,
 ) -> Result<Outcome, SessionError> {
     drive.check()?;
+    // Listening before the first tick, so that a viewer can be there from the start.
+    let (mut feed, live) = match settings.foxglove {
+        Some(addr) => {
+            let (feed, live) = live::start(addr, settings.config)?;
+            (Some(feed), Some(live))
+        }
+        None => (None, None),
+    };
+    let outcome = run_observed(
+        hardware,
+        engine,
+        drive,
+        settings,
+        stop,
+        (extra, feed.as_mut()),
+    );
+    let summary = live.zip(feed).map(|(live, feed)| live::finish(live, feed));
+    outcome.map(|mut o| {
+        o.live_view = summary;
+        o
+    })
+}
+
+fn run_observed<H: Hardware + Send>(
+    hardware: &mut H,
+    engine: &mut Engine,
+    drive: Drive<'_>,
+    settings: &Settings<'_>,
+    stop: &AtomicBool,
+    extra: impl TickObserver + Send,
+) -> Result<Outcome, SessionError> {
     let meta = RunMeta::new(settings.config, settings.backend);
     let paced = settings.clock.paced();
     let record_in_thread = settings.log.is_some() && paced;
@@ -637,6 +751,7 @@ impl Ticked {
             warnings: self.warnings,
             log,
             stuck,
+            live_view: None,
         }
     }
 }

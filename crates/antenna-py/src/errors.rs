@@ -277,7 +277,9 @@ pub(crate) fn session_class(e: &SessionError) -> Class {
         SessionError::Ipc(i) => ipc_class(i),
         SessionError::Log(l) => log_class(l),
         SessionError::Record(r) => record_class(r),
-        SessionError::ThreadPanicked(_) => Class::Antenna,
+        // The view's server could not listen (its address taken or refused): communication.
+        SessionError::LiveView(_) => Class::Ipc,
+        SessionError::ThreadPanicked(_) | SessionError::NoLiveView => Class::Antenna,
     }
 }
 
@@ -584,6 +586,8 @@ mod tests {
                 Class::Ipc,
             ),
             (SessionError::ThreadPanicked("tick"), Class::Antenna),
+            (SessionError::LiveView("address in use".into()), Class::Ipc),
+            (SessionError::NoLiveView, Class::Antenna),
         ];
         for (e, class) in &sessions {
             assert_eq!(session_class(e), *class, "{e}");
