@@ -526,6 +526,7 @@ class Twin:
         truth: Sequence[str] | None = None,
         log: str | PathLike[str] | None = None,
         prefix: str | None = None,
+        foxglove: str | None = None,
     ) -> Run:
         """Run the engine on the twin through the robot's runner, on a simulated clock.
 
@@ -558,6 +559,11 @@ class Twin:
             Write the run to this MCAP file, as the robot's recorder would.
         prefix : str, optional
             Publish the run on iceoryx2 under this prefix.
+        foxglove : str, optional
+            Serve the live view in Foxglove (its WebSocket protocol) on ``"ADDR:PORT"`` or a
+            port alone on 127.0.0.1, for the run's length, as ``antenna run --foxglove`` does.
+            A simulated run goes faster than real time: the view drops the states it cannot
+            keep up with (``run.report["live_view"]`` counts them).
 
         Returns
         -------
@@ -573,7 +579,8 @@ class Twin:
         StorageError
             When the log cannot be written; its ``run`` holds the run.
         IpcError
-            When the prefix's services cannot be created.
+            When the prefix's services cannot be created, or the live view cannot listen on
+            ``foxglove``'s address.
         """
 
 @final

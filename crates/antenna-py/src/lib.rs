@@ -623,8 +623,9 @@ impl Twin {
     /// engine of the twin's configuration). `truth` names the twin's signals recorded beside
     /// the states (default: every signal no sensor sees; `[]` for none) and `points` the arc
     /// lengths whose world positions are recorded. `log` writes the run to an MCAP file as the
-    /// robot's recorder would; `prefix` publishes it on iceoryx2. Releases the GIL.
-    #[pyo3(signature = (seconds = None, *, engine = None, reference = None, mode_switches = None, explore = false, points = None, truth = None, log = None, prefix = None))]
+    /// robot's recorder would; `prefix` publishes it on iceoryx2; `foxglove` ("ADDR:PORT" or a
+    /// port) serves the live view in Foxglove for the run's length. Releases the GIL.
+    #[pyo3(signature = (seconds = None, *, engine = None, reference = None, mode_switches = None, explore = false, points = None, truth = None, log = None, prefix = None, foxglove = None))]
     #[allow(clippy::too_many_arguments)]
     fn run<'py>(
         &mut self,
@@ -638,7 +639,12 @@ impl Twin {
         #[pyo3(from_py_with = limits::optional_names)] truth: Option<Vec<String>>,
         log: Option<PathBuf>,
         prefix: Option<String>,
+        foxglove: Option<String>,
     ) -> PyResult<run::Run> {
+        let foxglove = foxglove
+            .map(|a| antenna_hw::telemetry::foxglove::parse_addr(&a))
+            .transpose()
+            .map_err(|e| errors::for_argument("foxglove", input(e)))?;
         let tick_s = self.plant.config().simulation.tick_s;
         if let Some(s) = seconds
             && !(s.is_finite() && s > 0.0 && s <= MAX_RUN_S)
@@ -706,6 +712,7 @@ impl Twin {
             max_ticks: Some(ticks),
             publish: prefix.as_deref(),
             log,
+            foxglove,
             ..Settings::simulated(&config)
         };
         let plant = &mut self.plant;

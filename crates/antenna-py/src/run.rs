@@ -403,6 +403,16 @@ pub(crate) fn run_of(
         taps.append(tap_dict(py, t, truth.as_ref())?)?;
     }
     let report = report_dict(py, &outcome.report, engine)?;
+    if let Some(v) = &outcome.live_view {
+        let d = pyo3::types::PyDict::new(py);
+        d.set_item("addr", v.addr.to_string())?;
+        d.set_item("queued", v.queued)?;
+        d.set_item("dropped", v.dropped)?;
+        d.set_item("signals", v.signals)?;
+        d.set_item("scenes", v.scenes)?;
+        d.set_item("events", v.events)?;
+        report.set_item("live_view", d)?;
+    }
     let truth = match truth {
         Some(t) => recording_to_dict(py, t.recording)?.into_any().unbind(),
         None => py.None(),
