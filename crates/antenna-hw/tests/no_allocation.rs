@@ -230,11 +230,13 @@ fn the_live_views_feed_drops_on_a_full_queue_without_waiting_or_allocating() {
         let mut t = plant(config.clone());
         let (monitor, stats) = (SafetyMonitor::new(&config), TimingStats::new());
         let stop = std::sync::atomic::AtomicBool::new(false);
+        // (A simulated clock's time line is shared: made before the count.)
+        let mut clock = SimulatedClock::new();
         let before = allocations();
         let report = run(
             &mut t,
             &mut engine,
-            &mut SimulatedClock::new(),
+            &mut clock,
             &runner,
             &monitor,
             &stats,
