@@ -26,7 +26,7 @@
 
 use std::net::SocketAddr;
 use std::sync::Arc;
-use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
+use std::sync::mpsc::{self, Receiver, SyncSender, TryRecvError, TrySendError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -51,10 +51,13 @@ pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
 pub const QUEUE_STATES: usize = 1024;
 /// The scene's and the frames' rate (Hz of wall time).
 pub const SCENE_HZ: f64 = 50.0;
+/// How long the view's thread sleeps when its queue is empty: a viewer's latency, not a tick's.
+const POLL: Duration = Duration::from_millis(2);
 /// Points of the beam's line strip (base and tip included).
 pub const BEAM_POINTS: usize = 21;
-/// Messages the SDK queues for each client before it drops that client's oldest.
-const CLIENT_BACKLOG: usize = 4096;
+/// Messages the SDK queues for each client before it drops that client's oldest: about a third
+/// of a second of the signals, so that a viewer that falls behind sees gaps, not a growing lag.
+const CLIENT_BACKLOG: usize = 1024;
 
 pub const STATE_TOPIC: &str = "/antenna/state";
 pub const JOINTS_TOPIC: &str = "/antenna/joint_states";
@@ -532,8 +535,18 @@ impl View {
 
     fn serve(&mut self, rx: &Receiver<AntennaState>) {
         let period = Duration::from_secs_f64(1.0 / SCENE_HZ);
-        // Until the feed is dropped (the run ended) and the queue is empty.
-        while let Ok(s) = rx.recv() {
+        // Polled, not waited on: a receiver blocked in `recv` would make every tick's
+        // `try_send` wake it, a system call on the tick. Until the feed is dropped (the run
+        // ended) and the queue is empty.
+        loop {
+            let s = match rx.try_recv() {
+                Ok(s) => s,
+                Err(TryRecvError::Empty) => {
+                    std::thread::sleep(POLL);
+                    continue;
+                }
+                Err(TryRecvError::Disconnected) => break,
+            };
             self.counts.states += 1;
             let now = Timestamp::now();
             self.signals(&s, &now);
