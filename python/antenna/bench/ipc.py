@@ -21,6 +21,14 @@ built with ``cargo build --release -p antenna-cli`` and ``-p antenna-hw --exampl
   the state and writes the MCAP log: the log's size per hour (``record_mb_per_hour``) and the
   recorder thread's CPU time as a share of one core (``record_cpu_share``), with the samples it
   lost.
+- The live Foxglove view's cost: ``antenna run`` (the twin at 1 kHz in real time, 20 s; 5 s with
+  ``--quick``) once alone and once with ``--foxglove`` and a viewer connected for the whole run
+  (:mod:`antenna.bench.foxglove`: the Foxglove WebSocket protocol, the joint states and the
+  scene subscribed and decoded with their advertised schemas, as Foxglove would). The tick's
+  work at p99.9 with the viewer over the run alone (``live_view_work_ratio``), the overruns of
+  both, and the viewer's end-to-end latency from the tick's wake-up (CLOCK_MONOTONIC, in each
+  message) to the decoded message on the same host, for the joint states (full rate) and the
+  scene (50 Hz).
 
 The goals are printed beside the figures: a median latency under 2 us and at least 10x below
 the baseline's, and recording under 5 % of one core.
@@ -118,6 +126,68 @@ def _record(antenna: Path, seconds: float, folder: Path) -> dict[str, Any]:
     return recording
 
 
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _percentile(values: list[float], q: float) -> float:
+    if not values:
+        return float("nan")
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
+
+
+def _live_view(antenna: Path, seconds: float, folder: Path) -> dict[str, Any]:
+    """``antenna run`` alone, then with ``--foxglove`` and a viewer: both runs' statistics and
+    the viewer's latencies (us) from the tick's wake-up to the decoded message."""
+    from antenna.bench import foxglove
+
+    config = folder / "live.toml"
+    config.write_text(BENCH_CONFIG)
+    runs: dict[str, dict[str, Any]] = {}
+    latency: dict[str, list[float]] = {"joints": [], "scene": []}
+    for name in ("alone", "viewed"):
+        stats = folder / f"live-{name}.json"
+        args = ["run", "--config", str(config), "--duration", str(seconds), "--no-publish"]
+        args += ["--stats-json", str(stats)]
+        port = _free_port()
+        if name == "viewed":
+            args += ["--foxglove", f"127.0.0.1:{port}"]
+        process = subprocess.Popen([str(antenna), *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            if name == "viewed":
+                # What a Python viewer decodes in time: one 1 kHz signal and the 50 Hz scene (the
+                # whole state as JSON at 1 kHz too is more than it parses on a loaded machine).
+                topics = ["/antenna/joint_states", "/antenna/scene"]
+                session = foxglove.watch_blocking(f"ws://127.0.0.1:{port}", topics, seconds + 5)
+                for m in session.on("/antenna/joint_states"):
+                    latency["joints"].append((m.decoded_ns - int(m.message["wake_ns"])) / 1e3)
+                for m in session.on("/antenna/scene"):
+                    meta = {kv.key: kv.value for kv in m.message.entities[0].metadata}
+                    latency["scene"].append((m.decoded_ns - int(meta["wake_ns"])) / 1e3)
+            _finish(process, f"antenna run ({name})", seconds + SLACK_S)
+        finally:
+            if process.poll() is None:
+                process.kill()
+                process.wait()
+        runs[name] = json.loads(stats.read_text())
+    alone, viewed = runs["alone"], runs["viewed"]
+    return {
+        "alone": {k: alone[k] for k in ("ticks", "overruns", "tick_work_p50_us", "tick_work_p999_us", "fault")},
+        "viewed": {k: viewed[k] for k in ("ticks", "overruns", "tick_work_p50_us", "tick_work_p999_us", "fault")},
+        "live_view": viewed.get("live_view"),
+        "work_ratio": viewed["tick_work_p999_us"] / max(alone["tick_work_p999_us"], 1e-3),
+        "joints_latency_us": {q: _percentile(latency["joints"], f) for q, f in (("p50", 0.5), ("p99", 0.99))},
+        "scene_latency_us": {q: _percentile(latency["scene"], f) for q, f in (("p50", 0.5), ("p99", 0.99))},
+        "joints_messages": len(latency["joints"]),
+        "scene_messages": len(latency["scene"]),
+    }
+
+
 def _mark(met: bool) -> str:
     return "met" if met else "NOT met"
 
@@ -128,14 +198,17 @@ def bench(quick: bool = False) -> dict[str, Any]:
     Parameters
     ----------
     quick
-        3 s per transport and 30 s of recording instead of 20 s and 60 s (noisier figures).
+        3 s per transport, 30 s of recording and 5 s per live-view run instead of 20 s, 60 s
+        and 20 s (noisier figures).
 
     Returns
     -------
     dict
         The figures: ``latency_us_p50`` (and p99, p99.9), ``publish_call_us_p50``, the samples
         lost, ``ratio`` (UDP's median latency over iceoryx2's), ``record_mb_per_hour``,
-        ``record_cpu_share``, the ``goals`` and whether each was met (``goals_met``).
+        ``record_cpu_share``, ``live_view`` (both runs' tick work and overruns, the viewer's
+        latencies, the view's queue) and ``live_view_work_ratio`` (the tick's p99.9 work with a
+        viewer over without), the ``goals`` and whether each was met (``goals_met``).
 
     Raises
     ------
@@ -144,6 +217,7 @@ def bench(quick: bool = False) -> dict[str, Any]:
     """
     seconds = 3.0 if quick else 20.0
     record_seconds = 30.0 if quick else 60.0
+    live_seconds = 5.0 if quick else 20.0
     antenna, bench_binary = binaries.find(binaries.ANTENNA), binaries.find(binaries.IPC_BENCH)
     print(
         f"bench ipc: AntennaState (480 B) from one process to another at 1 kHz, {seconds:.0f} s per transport "
@@ -155,6 +229,7 @@ def bench(quick: bool = False) -> dict[str, Any]:
         shm = _pair(bench_binary, "iceoryx2", seconds, folder)
         udp = _pair(bench_binary, "udp", seconds, folder)
         rec = _record(antenna, record_seconds, folder)
+        live = _live_view(antenna, live_seconds, folder)
     load_after = os.getloadavg()[0]
     states = max(int(rec["states"]), 1)
     result: dict[str, Any] = {
@@ -186,6 +261,8 @@ def bench(quick: bool = False) -> dict[str, Any]:
         "iceoryx2": shm,
         "udp": udp,
         "recording": rec,
+        "live_view": live,
+        "live_view_work_ratio": live["work_ratio"],
     }
     result["goals_met"] = {
         "latency_us_p50": result["latency_us_p50"] < GOALS["latency_us_p50_below"],
@@ -209,6 +286,16 @@ def bench(quick: bool = False) -> dict[str, Any]:
         f"  recorder: {result['record_mb_per_hour']:.1f} MB per hour, {100 * result['record_cpu_share']:.2f} % of "
         f"one core (goal < {100 * GOALS['record_cpu_share_below']:.0f} %: {_mark(met['record_cpu_share'])}), "
         f"{rec['states']} states, {rec['lost_samples']} lost; the run's overruns: {rec['overruns']}{fault}"
+    )
+    a, v = live["alone"], live["viewed"]
+    dropped = (live["live_view"] or {}).get("dropped")
+    print(
+        f"  live view ({live_seconds:.0f} s): tick work p99.9 {v['tick_work_p999_us']:.1f} us with a viewer against "
+        f"{a['tick_work_p999_us']:.1f} us alone ({live['work_ratio']:.2f}x); overruns {v['overruns']} against "
+        f"{a['overruns']}; the viewer's latency from the tick: joint states (1 kHz) p50 "
+        f"{live['joints_latency_us']['p50']:.0f} us, p99 {live['joints_latency_us']['p99']:.0f} us; scene (50 Hz) "
+        f"p50 {live['scene_latency_us']['p50']:.0f} us, p99 {live['scene_latency_us']['p99']:.0f} us; "
+        f"{dropped} states dropped by the view's queue"
     )
     print(f"  the machine: {os.cpu_count()} CPUs, 1-minute load {load_before:.2f} before, {load_after:.2f} after")
     return result
