@@ -26,8 +26,19 @@ MESSAGE_DATA = 0x01
 
 @dataclass
 class Received:
-    """One decoded message: its channel's topic, the server's log time (ns since the epoch),
-    CLOCK_MONOTONIC when it was decoded (ns), and the message (a dict, or a protobuf message)."""
+    """One decoded message.
+
+    Parameters
+    ----------
+    topic : str
+        Its channel's topic.
+    log_time_ns : int
+        The server's log time (ns since the epoch).
+    decoded_ns : int
+        CLOCK_MONOTONIC when it was decoded (ns).
+    message : Any
+        The message: a dict (JSON) or a protobuf message.
+    """
 
     topic: str
     log_time_ns: int
@@ -37,7 +48,19 @@ class Received:
 
 @dataclass
 class Session:
-    """What a connection saw: the server's info, the advertised channels by id, the messages."""
+    """What a connection saw.
+
+    Parameters
+    ----------
+    subprotocol : str
+        The subprotocol the server chose.
+    server_info : dict
+        The server's ``serverInfo``.
+    channels : dict
+        The advertised channels by id.
+    messages : list of Received
+        The decoded messages, in order.
+    """
 
     subprotocol: str = ""
     server_info: dict[str, Any] = field(default_factory=dict)
@@ -45,11 +68,36 @@ class Session:
     messages: list[Received] = field(default_factory=list)
 
     def on(self, topic: str) -> list[Received]:
+        """The messages of one topic.
+
+        Parameters
+        ----------
+        topic : str
+            The channel's topic.
+
+        Returns
+        -------
+        list of Received
+            Its messages, in order.
+        """
         return [m for m in self.messages if m.topic == topic]
 
 
 def protobuf_class(schema_name: str, schema_b64: str) -> Any:
-    """The message class of ``schema_name`` from a base64 ``FileDescriptorSet``."""
+    """The message class of a protobuf schema as the protocol advertises it.
+
+    Parameters
+    ----------
+    schema_name : str
+        The message's full name (``foxglove.SceneUpdate``).
+    schema_b64 : str
+        The base64 ``FileDescriptorSet`` of the advertisement.
+
+    Returns
+    -------
+    type
+        The message class (its ``FromString`` decodes).
+    """
     from google.protobuf import descriptor_pb2, descriptor_pool, message_factory  # type: ignore[import-untyped]
 
     files = descriptor_pb2.FileDescriptorSet.FromString(base64.b64decode(schema_b64))
@@ -100,10 +148,27 @@ async def watch(
     wait_s: float = 20.0,
     stall_s: float = 0.0,
 ) -> Session:
-    """Connect to ``url`` (retrying for ``wait_s``), subscribe to ``topics`` once advertised,
-    and decode every message for ``seconds`` or until the server closes. With ``stall_s``, stop
-    reading for that long right after subscribing (a viewer that hangs): the socket's buffers
-    fill and the server must drop, not wait."""
+    """Watch a server as Foxglove does: subscribe once advertised, decode every message.
+
+    Parameters
+    ----------
+    url : str
+        The server (``ws://127.0.0.1:8765``).
+    topics : list of str
+        The topics to subscribe to.
+    seconds : float
+        How long to watch (less if the server closes).
+    wait_s : float
+        How long to retry connecting.
+    stall_s : float
+        Stop reading for that long right after subscribing (a viewer that hangs): the socket's
+        buffers fill and the server must drop, not wait.
+
+    Returns
+    -------
+    Session
+        The server's info, its channels and the decoded messages.
+    """
     from websockets.exceptions import ConnectionClosed
 
     session = Session()
@@ -152,5 +217,22 @@ async def watch(
 
 
 def watch_blocking(url: str, topics: list[str], seconds: float, **options: Any) -> Session:
-    """:func:`watch` on an event loop of its own (for a thread or a plain caller)."""
+    """:func:`watch` on an event loop of its own (for a thread or a plain caller).
+
+    Parameters
+    ----------
+    url : str
+        The server.
+    topics : list of str
+        The topics to subscribe to.
+    seconds : float
+        How long to watch.
+    **options : Any
+        :func:`watch`'s ``wait_s`` and ``stall_s``.
+
+    Returns
+    -------
+    Session
+        What :func:`watch` saw.
+    """
     return asyncio.run(watch(url, topics, seconds, **options))
