@@ -527,6 +527,7 @@ class Twin:
         log: str | PathLike[str] | None = None,
         prefix: str | None = None,
         bag: str | PathLike[str] | None = None,
+        foxglove: str | None = None,
     ) -> Run:
         """Run the engine on the twin through the robot's runner, on a simulated clock.
 
@@ -563,6 +564,11 @@ class Twin:
             Write the run as a rosbag2 directory instead of ``log`` (made if missing):
             ``metadata.yaml`` and the MCAP file ``NAME_0.mcap``, the log without its JSON
             events.
+        foxglove : str, optional
+            Serve the live view in Foxglove (its WebSocket protocol) on ``"ADDR:PORT"`` or a
+            port alone on 127.0.0.1, for the run's length, as ``antenna run --foxglove`` does.
+            A simulated run goes faster than real time: the view drops the states it cannot
+            keep up with (``run.report["live_view"]`` counts them).
 
         Returns
         -------
@@ -579,7 +585,8 @@ class Twin:
         StorageError
             When the log cannot be written; its ``run`` holds the run.
         IpcError
-            When the prefix's services cannot be created.
+            When the prefix's services cannot be created, or the live view cannot listen on
+            ``foxglove``'s address.
         """
 
 @final

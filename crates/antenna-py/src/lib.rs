@@ -624,8 +624,10 @@ impl Twin {
     /// the states (default: every signal no sensor sees; `[]` for none) and `points` the arc
     /// lengths whose world positions are recorded. `log` writes the run to an MCAP file as the
     /// robot's recorder would, `bag` as a rosbag2 directory (`metadata.yaml` and the MCAP file,
-    /// without the JSON events; not both); `prefix` publishes it on iceoryx2. Releases the GIL.
-    #[pyo3(signature = (seconds = None, *, engine = None, reference = None, mode_switches = None, explore = false, points = None, truth = None, log = None, prefix = None, bag = None))]
+    /// without the JSON events; not both); `prefix` publishes it on iceoryx2; `foxglove`
+    /// ("ADDR:PORT" or a port) serves the live view in Foxglove for the run's length. Releases
+    /// the GIL.
+    #[pyo3(signature = (seconds = None, *, engine = None, reference = None, mode_switches = None, explore = false, points = None, truth = None, log = None, prefix = None, bag = None, foxglove = None))]
     #[allow(clippy::too_many_arguments)]
     fn run<'py>(
         &mut self,
@@ -640,10 +642,15 @@ impl Twin {
         log: Option<PathBuf>,
         prefix: Option<String>,
         bag: Option<PathBuf>,
+        foxglove: Option<String>,
     ) -> PyResult<run::Run> {
         if log.is_some() && bag.is_some() {
             return Err(input("a run writes a log or a bag, not both"));
         }
+        let foxglove = foxglove
+            .map(|a| antenna_hw::telemetry::foxglove::parse_addr(&a))
+            .transpose()
+            .map_err(|e| errors::for_argument("foxglove", input(e)))?;
         let tick_s = self.plant.config().simulation.tick_s;
         if let Some(s) = seconds
             && !(s.is_finite() && s > 0.0 && s <= MAX_RUN_S)
@@ -712,6 +719,7 @@ impl Twin {
             publish: prefix.as_deref(),
             log_as_bag: bag.is_some(),
             log: log.or(bag),
+            foxglove,
             ..Settings::simulated(&config)
         };
         let plant = &mut self.plant;
