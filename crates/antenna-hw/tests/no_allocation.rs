@@ -190,11 +190,15 @@ fn the_robot_drivers_allocate_nothing_on_the_tick_and_fault_paths() {
         rig.done.store(true, Ordering::Relaxed);
         rig.board.join().unwrap();
         rig.sensor.join().unwrap();
+        // The garbage goes stale; on a loaded machine, whose tick thread falls behind the
+        // fake's stream, the same garbage may first be a flood. Either is the fault path.
         assert!(
             matches!(
                 report.fault,
                 Some(SafetyFault::Hardware(
-                    HardwareError::Stale { .. } | HardwareError::CommandsDropped { .. }
+                    HardwareError::Stale { .. }
+                        | HardwareError::Flooded { .. }
+                        | HardwareError::CommandsDropped { .. }
                 ))
             ),
             "{:?}",
