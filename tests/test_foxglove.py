@@ -128,7 +128,8 @@ def test_a_foxglove_client_decodes_the_beam_the_joints_and_the_wrench_of_a_live_
     assert math.hypot(*mean) == pytest.approx(weight, rel=0.1)
 
     frames = session.on("/tf")[-1].message.transforms
-    assert [(t.parent_frame_id, t.child_frame_id) for t in frames] == [("world", "base"), ("base", "sensor")]
+    pairs = [(t.parent_frame_id, t.child_frame_id) for t in frames]
+    assert pairs == [("world", "base_link"), ("base_link", "sensor_link")]
     assert stats["live_view"]["queued"] + stats["live_view"]["dropped"] == stats["ticks"] == 5000
 
 

@@ -1,12 +1,13 @@
 """The logs in ROS 2's conventions (issue 21): the ``ros2`` profile, every message decoded by
 ``mcap-ros2-support`` and the standard ones by the ``rosbags`` type store with the values
-``read_log`` reads, the frames' rotation against an independent one, the shipped message
-package equal to the schema the logs carry, a rosbag2 bag read by ``rosbags``, and logs of the
-version before still read."""
+``read_log`` reads, the frames' rotation against an independent one, the 3D scene against the
+states it was drawn from, the shipped message package equal to the schema the logs carry, a
+rosbag2 bag read by ``rosbags``, and logs of the version before still read."""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -17,6 +18,7 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 import antenna
+from antenna import exploration
 from antenna.logs import STATE_TOPIC, _legacy_definition, read_log, state_message_definition
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -27,7 +29,10 @@ TYPES = {
     "/antenna/wrench": "geometry_msgs/msg/WrenchStamped",
     "/tf": "tf2_msgs/msg/TFMessage",
     "/tf_static": "tf2_msgs/msg/TFMessage",
+    "/antenna/scene": "foxglove_msgs/msg/SceneUpdate",
 }
+#: One scene every 20 ms of log time (50 Hz), and one at the last tick.
+SCENE_TICKS = 20
 
 
 def _moving_run(**kwargs: object) -> antenna.Run:
@@ -89,7 +94,7 @@ def test_every_message_of_a_log_decodes_with_mcap_ros2_support_to_the_values_rea
     s = log.states
     n = len(s)
     assert n == 1500 and np.ptp(s["encoder_rad"][:, 0]) > 0.25 and np.ptp(s["encoder_rad"][:, 1]) > 0.15
-    assert all(len(messages[t]) == n for t in TYPES if t != "/tf_static")
+    assert all(len(messages[t]) == n for t in TYPES if t not in ("/tf_static", "/antenna/scene"))
     times = log[STATE_TOPIC]["log_time_ns"]
     for topic in ("/joint_states", "/antenna/wrench", "/tf"):
         assert np.array_equal(log[topic]["log_time_ns"], times)
@@ -182,8 +187,10 @@ def test_a_run_written_as_a_bag_is_read_by_rosbags_as_a_rosbag2_bag(tmp_path: Pa
     store = get_typestore(Stores.ROS2_HUMBLE)
     with Reader(bag) as reader:
         found = {c.topic: (c.msgtype, c.msgcount) for c in reader.connections}
-        assert found == {t: (ty, 1 if t == "/tf_static" else n) for t, ty in TYPES.items()}
-        assert reader.message_count == 4 * n + 1
+        scenes = -(-n // SCENE_TICKS) + (1 if (n - 1) % SCENE_TICKS else 0)
+        counts = {"/tf_static": 1, "/antenna/scene": scenes}
+        assert found == {t: (ty, counts.get(t, n)) for t, ty in TYPES.items()}
+        assert reader.message_count == 4 * n + 1 + scenes
         latched = next(c for c in reader.connections if c.topic == "/tf_static")
         assert latched.ext.offered_qos_profiles[0].durability.name == "TRANSIENT_LOCAL"  # type: ignore[union-attr]
         joints = [c for c in reader.connections if c.topic == "/joint_states"]
@@ -214,3 +221,109 @@ def test_a_log_of_the_version_before_without_headers_is_still_read(tmp_path: Pat
     assert read_log(path).states.tobytes() == run.states.tobytes()
     info = antenna._engine.describe_log(path)
     assert f"{len(run.states)} messages" in info
+
+
+@pytest.fixture(scope="module")
+def tapping_log(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, antenna.Config]:
+    """A fast exploration of the slotted cylinder: taps, so contacts, in the log."""
+    path = tmp_path_factory.mktemp("scene") / "taps.mcap"
+    exploration.explore("20mm", "complete", seed=0, log=path, protocol="fast")
+    return path, exploration.config_for("20mm", "complete", seed=0, protocol="fast")
+
+
+def _scene_store(schema_text: str) -> object:
+    """A rosbags type store that knows ``foxglove_msgs`` from the log's own schema (no ROS 2
+    here to install the package), for a second, independent CDR decoder."""
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    main, *dependencies = schema_text.split("\n" + "=" * 80 + "\nMSG: ")
+    types = dict(get_types_from_msg(main, "foxglove_msgs/msg/SceneUpdate"))
+    for part in dependencies:
+        name, _, definition = part.partition("\n")
+        package, _, kind = name.partition("/")
+        full = f"{package}/msg/{kind}"
+        if full not in store.types:
+            types.update(get_types_from_msg(definition, full))
+    store.register(types)
+    return store
+
+
+def test_the_scene_draws_the_beam_the_contacts_and_the_object_of_the_states_it_is_stamped_with(
+    tapping_log: tuple[Path, antenna.Config],
+) -> None:
+    path, config = tapping_log
+    log = read_log(path)
+    s = log.states
+    by_tick = {int(t): k for k, t in enumerate(s["tick"])}
+    times = log[STATE_TOPIC]["log_time_ns"]
+    scenes = _messages(path)["/antenna/scene"]
+    n = len(s)
+    assert len(scenes) == -(-n // SCENE_TICKS) + (1 if (n - 1) % SCENE_TICKS else 0)
+    assert np.array_equal(log["/antenna/scene"]["log_time_ns"], [t for t, _, _ in scenes])
+    length = config.to_dict()["beam"]["length_m"]
+    # The twin's object (explore places it), as the log's configuration records it.
+    (slotted,) = log.config.to_dict()["objects"]
+    assert slotted["kind"] == "slotted_cylinder" and slotted["radius_m"] == exploration.CYLINDER_RADIUS_M
+    contacts = 0
+    for t, _, m in scenes:
+        entities = {e.id: e for e in m.entities}
+        assert list(entities) == ["beam", "observed_tip", "contact", "objects"]
+        assert all(e.frame_id == "world" and e.timestamp.sec * 10**9 + e.timestamp.nanosec == t for e in m.entities)
+        meta = {kv.key: kv.value for kv in entities["beam"].metadata}
+        k = by_tick[int(meta["tick"])]
+        assert times[k] == t and int(meta["wake_ns"]) == s["wake_ns"][k]
+        (strip,) = entities["beam"].lines
+        points = np.array([[p.x, p.y, p.z] for p in strip.points])
+        assert strip.type == 0 and points.shape == (21, 3)
+        assert np.allclose(points[0], 0.0, atol=1e-12)
+        assert np.allclose(points[-1], s["tip_position_m"][k], atol=1e-9)
+        # Eq. (19) keeps the beam's arc length: the strip's chords are one beam long.
+        assert np.linalg.norm(np.diff(points, axis=0), axis=1).sum() == pytest.approx(length, rel=1e-3)
+        (tip,) = entities["observed_tip"].spheres
+        assert [tip.pose.position.x, tip.pose.position.y, tip.pose.position.z] == list(s["observed_tip_position_m"][k])
+        contact = entities["contact"]
+        # A contact is drawn once the engine has located it (its point is NaN until then).
+        if s["contact_state"][k] == 0 or not np.isfinite(s["contact_point_m"][k]).all():
+            assert not contact.arrows and not contact.spheres
+        else:
+            contacts += 1
+            (arrow,) = contact.arrows
+            p, q = arrow.pose.position, arrow.pose.orientation
+            assert [p.x, p.y, p.z] == list(s["contact_point_m"][k])
+            # The arrow (its X) along the sensor's force turned into the world frame.
+            force = _rotation(*s["encoder_rad"][k]) @ s["force_n"][k]
+            along = _quaternion_matrix(q.x, q.y, q.z, q.w)[:, 0]
+            assert np.allclose(along, force / np.linalg.norm(force), atol=1e-9)
+            assert arrow.shaft_length == pytest.approx(min(0.1 * np.linalg.norm(force), 0.3), rel=1e-12)
+        # The slotted cylinder: three coaxial cylinders, the slot's one narrower by its depth.
+        drawn = entities["objects"].cylinders
+        assert [c.size.x for c in drawn] == pytest.approx(
+            [2 * slotted["radius_m"], 2 * (slotted["radius_m"] - slotted["slot_depth_m"]), 2 * slotted["radius_m"]]
+        )
+        assert sum(c.size.z for c in drawn) == pytest.approx(slotted["length_m"])
+    assert contacts >= 3, "the taps are drawn"
+    # The last scene is the run's last tick.
+    last = {kv.key: kv.value for kv in scenes[-1][2].entities[0].metadata}
+    assert int(last["tick"]) == s["tick"][-1]
+
+
+def test_the_scene_decodes_in_the_rosbags_type_store_as_mcap_ros2_support_decodes_it(
+    tapping_log: tuple[Path, antenna.Config],
+) -> None:
+    path, _ = tapping_log
+    with path.open("rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None
+    (channel,) = [c for c in summary.channels.values() if c.topic == "/antenna/scene"]
+    schema = summary.schemas[channel.schema_id]
+    assert schema.name == "foxglove_msgs/msg/SceneUpdate"
+    store: Any = _scene_store(schema.data.decode())
+    scenes = _messages(path)["/antenna/scene"]
+    for _, data, expected in scenes[:: max(1, len(scenes) // 40)]:
+        m = store.deserialize_cdr(data, "foxglove_msgs/msg/SceneUpdate")
+        assert [e.id for e in m.entities] == [e.id for e in expected.entities]
+        beam, want = m.entities[0].lines[0], expected.entities[0].lines[0]
+        assert [(p.x, p.y, p.z) for p in beam.points] == [(p.x, p.y, p.z) for p in want.points]
+        assert len(m.entities[3].cylinders) == 3
+        assert [(a.shaft_length, a.pose.position.x) for a in m.entities[2].arrows] == [
+            (a.shaft_length, a.pose.position.x) for a in expected.entities[2].arrows
+        ]

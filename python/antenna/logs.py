@@ -4,8 +4,10 @@ A log (written by ``antenna run --record``, ``antenna record`` or ``Twin.run(log
 the channel ``/antenna/state`` (one :class:`AntennaState` per tick behind a ``std_msgs/Header``,
 CDR with a ``ros2msg`` schema), the standard ROS 2 messages ``/joint_states``,
 ``/antenna/wrench``, ``/tf`` and ``/tf_static`` (the same values; :func:`read_log` gives their
-log times), ``/antenna/events`` (JSON with a JSON Schema) and the metadata ``antenna`` (software
-version, configuration TOML, backend, start time).
+log times), the 3D scene ``/antenna/scene`` (``foxglove_msgs/msg/SceneUpdate`` at 50 Hz: the
+beam of eq. (19), the contact and the objects, for Foxglove's 3D panel), ``/antenna/events``
+(JSON with a JSON Schema) and the metadata ``antenna`` (software version, configuration TOML,
+backend, start time).
 
 :func:`read_log` reads every chunk of a log that verifies, as the Rust reader does (see
 ``antenna._mcap_walk``): a file cut short (a crash, a full disk) is read up to its last whole
@@ -66,9 +68,9 @@ STATE_TOPIC = "/antenna/state"
 EVENTS_TOPIC = "/antenna/events"
 STATE_SCHEMA_NAME = "antenna_msgs/msg/AntennaState"
 CDR_HEADER = b"\x00\x01\x00\x00"
-#: The standard messages beside the state: their values are the state's, so only their log times
-#: are kept (decode them with ``mcap-ros2-support``).
-STANDARD_TOPICS = frozenset({"/joint_states", "/antenna/wrench", "/tf", "/tf_static"})
+#: The standard messages beside the state, and the 3D scene drawn from it: their values are the
+#: state's, so only their log times are kept (decode them with ``mcap-ros2-support``).
+STANDARD_TOPICS = frozenset({"/joint_states", "/antenna/wrench", "/tf", "/tf_static", "/antenna/scene"})
 _ROS2 = {ctypes.c_double: "float64", ctypes.c_uint64: "uint64", ctypes.c_uint32: "uint32"}
 # ROS 2 primitives <-> numpy, for the twin's recordings (``write_runs``).
 _ROS2_NUMPY = {

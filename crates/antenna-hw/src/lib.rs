@@ -9,6 +9,8 @@
 //!   record of one tick), operator commands, the run's metadata.
 //! - [`telemetry`]: the iceoryx2 services (state, meta, command).
 //! - [`logging`]: MCAP logs.
+//! - [`scene`]: the antenna as a 3D scene (the beam, the contact, the objects, the frames),
+//!   which the logs and the live view encode each in their own way.
 //! - [`replay`]: a log's sensor readings played back through a new engine.
 //! - [`session`]: a run assembled once (hardware, clock, sources, publisher, recorder, log),
 //!   for the binary, the Python bindings and replay alike.
@@ -30,6 +32,7 @@ pub mod protocol;
 pub mod replay;
 pub mod robot;
 pub mod runtime;
+pub mod scene;
 pub mod session;
 pub mod telemetry;
 

@@ -40,13 +40,16 @@ pub struct BagInfo {
     /// The first message's log time (ns since the Unix epoch).
     pub start_ns: u64,
     pub duration_ns: u64,
-    /// States written: one message a state on each channel but `/tf_static` (one in all).
+    /// States written: one message a state on each channel but `/tf_static` (one in all) and
+    /// the scene's.
     pub states: u64,
+    /// Scenes written, None when the log has no scene channel.
+    pub scenes: Option<u64>,
 }
 
-/// The topics of a bag, with their types and QoS.
-pub fn topics() -> [(&'static str, &'static str, &'static str); 5] {
-    [
+/// The topics of a bag, with their types and QoS; the scene's when `scene`.
+pub fn topics(scene: bool) -> Vec<(&'static str, &'static str, &'static str)> {
+    let mut topics = vec![
         (STATE_TOPIC, STATE_SCHEMA_NAME, QOS_VOLATILE),
         (
             ros2::JOINT_STATES_TOPIC,
@@ -56,7 +59,11 @@ pub fn topics() -> [(&'static str, &'static str, &'static str); 5] {
         (ros2::WRENCH_TOPIC, ros2::WRENCH_TYPE, QOS_VOLATILE),
         (ros2::TF_TOPIC, ros2::TF_TYPE, QOS_VOLATILE),
         (ros2::TF_STATIC_TOPIC, ros2::TF_TYPE, QOS_LATCHED),
-    ]
+    ];
+    if scene {
+        topics.push((ros2::SCENE_TOPIC, ros2::SCENE_TYPE, QOS_VOLATILE));
+    }
+    topics
 }
 
 fn quoted(s: &str) -> String {
@@ -68,9 +75,11 @@ pub fn metadata_yaml(info: &BagInfo) -> String {
     let count = |topic: &str| match (topic, info.states) {
         (_, 0) => 0,
         (ros2::TF_STATIC_TOPIC, _) => 1,
+        (ros2::SCENE_TOPIC, _) => info.scenes.unwrap_or(0),
         _ => info.states,
     };
-    let total: u64 = topics().iter().map(|t| count(t.0)).sum();
+    let topics = topics(info.scenes.is_some());
+    let total: u64 = topics.iter().map(|t| count(t.0)).sum();
     let mut y = String::from("rosbag2_bagfile_information:\n");
     y += "  version: 5\n  storage_identifier: mcap\n";
     y += &format!("  duration:\n    nanoseconds: {}\n", info.duration_ns);
@@ -79,7 +88,7 @@ pub fn metadata_yaml(info: &BagInfo) -> String {
         info.start_ns
     );
     y += &format!("  message_count: {total}\n  topics_with_message_count:\n");
-    for (topic, ty, qos) in topics() {
+    for (topic, ty, qos) in topics {
         y += &format!(
             "    - topic_metadata:\n        name: {}\n        type: {}\n        \
              serialization_format: cdr\n        offered_qos_profiles: {}\n      \

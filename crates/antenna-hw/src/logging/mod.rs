@@ -8,6 +8,8 @@
 //!   `std_msgs/Header` then the struct's bytes, behind the 4-byte CDR header (Foxglove and
 //!   `mcap-ros2-support` decode it, numpy reads it as a structured array at a fixed offset);
 //! - the standard messages of [`ros2`]: `/joint_states`, `/antenna/wrench`, `/tf`, `/tf_static`;
+//! - `/antenna/scene`: the beam, the contact and the objects as a `foxglove_msgs/msg/SceneUpdate`
+//!   at [`scene::SCENE_HZ`] of log time and at the last tick ([`crate::scene`] draws them);
 //! - `/antenna/events`: what happened, as JSON with a JSON Schema (task phases, taps,
 //!   contacts the task acted on, detector latches it did not, commands, faults, lost samples),
 //!   derived from the states as they are written ([`events`]);
@@ -24,6 +26,7 @@ pub mod recorder;
 pub mod ros2;
 
 use std::collections::BTreeMap;
+use std::fmt::Write as _;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -39,6 +42,7 @@ use crate::protocol::meta::RunMeta;
 use crate::protocol::state::{
     AntennaState, STATE_SCHEMA_NAME, STATE_TYPE_NAME, STATE_VERSION, legacy_message_definition,
 };
+use crate::scene::{self, BeamScene, SceneBuilder};
 
 pub const STATE_TOPIC: &str = "/antenna/state";
 pub const EVENTS_TOPIC: &str = "/antenna/events";
@@ -125,6 +129,22 @@ pub struct LogSummary {
     pub bytes: u64,
 }
 
+/// The scene's channel of a log and what draws it.
+struct SceneLog {
+    channel: u16,
+    builder: SceneBuilder,
+    objects: ros2::SceneObjects,
+    /// Redrawn at each scene, its buffers reused.
+    scene: BeamScene,
+    /// The log time the next scene is due at (ns).
+    next_ns: u64,
+    /// The sequence number of the last state drawn.
+    drawn: Option<u64>,
+    count: u64,
+    tick: String,
+    wake_ns: String,
+}
+
 /// Writes an antenna log (see the module's docs).
 pub struct LogWriter {
     writer: Writer<BufWriter<File>>,
@@ -136,6 +156,9 @@ pub struct LogWriter {
     wrench_channel: u16,
     tf_channel: u16,
     tf_static_channel: u16,
+    /// None when the run's configuration does not parse (a log from a foreign writer's
+    /// metadata): the states are logged all the same.
+    scene: Option<SceneLog>,
     /// The rosbag2 directory whose `metadata.yaml` [`Self::finish`] writes.
     bag_dir: Option<PathBuf>,
     first_log_time: Option<u64>,
@@ -258,6 +281,29 @@ impl LogWriter {
             bag::QOS_LATCHED,
         )
         .map_err(mcap_err)?;
+        let scene = match antenna_core::config::Config::from_toml_str(&meta.config_toml)
+            .ok()
+            .and_then(|c| SceneBuilder::from_config(&c).ok())
+        {
+            Some(builder) => Some(SceneLog {
+                channel: add(
+                    ros2::SCENE_TYPE,
+                    &ros2::scene_schema(),
+                    ros2::SCENE_TOPIC,
+                    bag::QOS_VOLATILE,
+                )
+                .map_err(mcap_err)?,
+                objects: ros2::SceneObjects::new(builder.objects()),
+                builder,
+                scene: BeamScene::default(),
+                next_ns: 0,
+                drawn: None,
+                count: 0,
+                tick: String::new(),
+                wake_ns: String::new(),
+            }),
+            None => None,
+        };
         let events_channel = if bag_dir.is_none() {
             let events_schema = writer
                 .add_schema("antenna.Event", "jsonschema", EVENTS_SCHEMA.as_bytes())
@@ -279,6 +325,7 @@ impl LogWriter {
             wrench_channel,
             tf_channel,
             tf_static_channel,
+            scene,
             bag_dir,
             first_log_time: None,
             last_log_time: 0,
@@ -323,6 +370,9 @@ impl LogWriter {
         self.write_message(self.wrench_channel, sequence, log_time)?;
         ros2::encode_tf(&mut self.message, state, log_time);
         self.write_message(self.tf_channel, sequence, log_time)?;
+        if self.scene.as_ref().is_some_and(|s| log_time >= s.next_ns) {
+            self.write_scene(state, log_time)?;
+        }
         self.states += 1;
         self.previous = Some(*state);
         let last = *self.last_flush_ns.get_or_insert(log_time);
@@ -331,6 +381,32 @@ impl LogWriter {
             self.last_flush_ns = Some(log_time);
         }
         Ok(())
+    }
+
+    /// The scene of `state`, and the next one due [`scene::SCENE_HZ`] later.
+    fn write_scene(&mut self, state: &AntennaState, log_time: u64) -> Result<(), LogError> {
+        let Some(s) = self.scene.as_mut() else {
+            return Ok(());
+        };
+        s.builder.update(state, &mut s.scene);
+        s.tick.clear();
+        s.wake_ns.clear();
+        // Writing to a String cannot fail.
+        let _ = write!(s.tick, "{}", state.tick[0]);
+        let _ = write!(s.wake_ns, "{}", state.wake_ns[0]);
+        ros2::encode_scene(
+            &mut self.message,
+            &s.scene,
+            &s.objects,
+            log_time,
+            &s.tick,
+            &s.wake_ns,
+        );
+        s.next_ns = log_time + (1e9 / scene::SCENE_HZ) as u64;
+        s.drawn = Some(state.sequence[0]);
+        let (channel, sequence) = (s.channel, s.count as u32);
+        s.count += 1;
+        self.write_message(channel, sequence, log_time)
     }
 
     /// `self.message` on `channel`.
@@ -385,6 +461,15 @@ impl LogWriter {
 
     /// Close the last chunk and write the summary.
     pub fn finish(mut self) -> Result<LogSummary, LogError> {
+        // The last tick's scene, so that a player shows where the run ended.
+        if let Some(last) = self.previous
+            && self
+                .scene
+                .as_ref()
+                .is_some_and(|s| s.drawn != Some(last.sequence[0]))
+        {
+            self.write_scene(&last, self.last_log_time)?;
+        }
         self.writer.finish().map_err(|e| self.mcap_err(e))?;
         let mut inner = self.writer.into_inner();
         inner.flush().map_err(|source| LogError::Io {
@@ -399,6 +484,7 @@ impl LogWriter {
                 start_ns: first,
                 duration_ns: self.last_log_time.saturating_sub(first),
                 states: self.states,
+                scenes: self.scene.as_ref().map(|s| s.count),
             });
             let path = dir.join("metadata.yaml");
             std::fs::write(&path, metadata).map_err(|source| LogError::Io { path, source })?;

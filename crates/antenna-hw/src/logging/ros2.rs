@@ -16,32 +16,36 @@
 //!   (the engine's world frame has its origin at the beam's base; a robot mounted elsewhere
 //!   republishes this one).
 //!
+//! - `/antenna/scene` (`foxglove_msgs/msg/SceneUpdate`, [`scene::SCENE_HZ`] of the run's
+//!   time, and the last tick): the beam of eq. (19) as a line strip, the observer's tip, the
+//!   contact point with the sensor's force as an arrow, and the configuration's objects, all in
+//!   [`WORLD_FRAME`] (the [`scene`] module draws them). Every update carries the objects, so a
+//!   player that seeks shows them from the last update before the seek. Foxglove draws it; a
+//!   ROS 2 system types it with the `foxglove_msgs` package.
+//!
 //! Each message is CDR with its `ros2msg` schema, dependencies concatenated after `=` lines
 //! and `MSG:` names as rosbag2's MCAP storage writes them.
 
-use antenna_core::frames;
 use byteorder::LittleEndian;
-use nalgebra::{Rotation3, UnitQuaternion};
 use serde::Serialize;
 
 use crate::protocol::state::{AntennaState, ros2_message_definition};
+use crate::scene::{self, BeamScene, Primitive, Rgba, Solid};
+pub use crate::scene::{BASE_FRAME, SENSOR_FRAME, WORLD_FRAME, sensor_rotation};
 
 pub const PROFILE: &str = "ros2";
-pub const WORLD_FRAME: &str = "world";
-/// The frame of the state's positions: the engine's world frame, at the beam's base. Its
-/// length matters: the header it is in then ends on an 8-byte boundary (see [`STATE_PREFIX`]).
-pub const BASE_FRAME: &str = "base_link";
-pub const SENSOR_FRAME: &str = "sensor_link";
 pub const JOINT_NAMES: [&str; 2] = ["azimuth", "attitude"];
 
 pub const JOINT_STATES_TOPIC: &str = "/joint_states";
 pub const WRENCH_TOPIC: &str = "/antenna/wrench";
 pub const TF_TOPIC: &str = "/tf";
 pub const TF_STATIC_TOPIC: &str = "/tf_static";
+pub const SCENE_TOPIC: &str = "/antenna/scene";
 
 pub const JOINT_STATE_TYPE: &str = "sensor_msgs/msg/JointState";
 pub const WRENCH_TYPE: &str = "geometry_msgs/msg/WrenchStamped";
 pub const TF_TYPE: &str = "tf2_msgs/msg/TFMessage";
+pub const SCENE_TYPE: &str = "foxglove_msgs/msg/SceneUpdate";
 
 /// The CDR body of a state message before the state's bytes: its header (stamp 8 bytes, the
 /// frame id's length 4, [`BASE_FRAME`] and its NUL) padded to the first field's alignment.
@@ -264,13 +268,6 @@ pub fn encode_wrench(message: &mut Vec<u8>, state: &AntennaState, stamp_ns: u64)
     encode(message, &value);
 }
 
-/// The rotation of the sensor frame in the base frame, as a unit quaternion (x, y, z, w).
-pub fn sensor_rotation(encoder_rad: [f64; 2]) -> [f64; 4] {
-    let m = frames::rotated_to_world(encoder_rad[0], encoder_rad[1]);
-    let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m));
-    [q.i, q.j, q.k, q.w]
-}
-
 fn transform(
     stamp_ns: u64,
     parent: &'static str,
@@ -319,6 +316,316 @@ pub fn encode_tf_static(message: &mut Vec<u8>, stamp_ns: u64) {
         message,
         &TfMessage {
             transforms: &transforms,
+        },
+    );
+}
+
+const DURATION: &str = "int32 sec\nuint32 nanosec\n";
+const POSE: &str = "Point position\nQuaternion orientation\n";
+const QUATERNION: &str = "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n";
+const COLOR: &str = "float64 r\nfloat64 g\nfloat64 b\nfloat64 a\n";
+
+/// The schema of `/antenna/scene`: `foxglove_msgs/msg/SceneUpdate` with its dependencies, the
+/// fields of the `foxglove_msgs` package's definitions (its comments left out).
+pub fn scene_schema() -> String {
+    with_dependencies(
+        "foxglove_msgs/SceneEntityDeletion[] deletions\nfoxglove_msgs/SceneEntity[] entities\n",
+        &[
+            (
+                "foxglove_msgs/SceneEntityDeletion",
+                "builtin_interfaces/Time timestamp\nuint8 MATCHING_ID=0\nuint8 ALL=1\nuint8 type\n\
+                 string id\n",
+            ),
+            ("builtin_interfaces/Time", TIME),
+            (
+                "foxglove_msgs/SceneEntity",
+                "builtin_interfaces/Time timestamp\nstring frame_id\nstring id\n\
+                 builtin_interfaces/Duration lifetime\nbool frame_locked\n\
+                 foxglove_msgs/KeyValuePair[] metadata\nfoxglove_msgs/ArrowPrimitive[] arrows\n\
+                 foxglove_msgs/CubePrimitive[] cubes\nfoxglove_msgs/SpherePrimitive[] spheres\n\
+                 foxglove_msgs/CylinderPrimitive[] cylinders\n\
+                 foxglove_msgs/LinePrimitive[] lines\n\
+                 foxglove_msgs/TriangleListPrimitive[] triangles\n\
+                 foxglove_msgs/TextPrimitive[] texts\nfoxglove_msgs/ModelPrimitive[] models\n",
+            ),
+            ("builtin_interfaces/Duration", DURATION),
+            ("foxglove_msgs/KeyValuePair", "string key\nstring value\n"),
+            (
+                "foxglove_msgs/ArrowPrimitive",
+                "geometry_msgs/Pose pose\nfloat64 shaft_length\nfloat64 shaft_diameter\n\
+                 float64 head_length\nfloat64 head_diameter\nfoxglove_msgs/Color color\n",
+            ),
+            ("geometry_msgs/Pose", POSE),
+            ("geometry_msgs/Point", VECTOR3),
+            ("geometry_msgs/Quaternion", QUATERNION),
+            ("foxglove_msgs/Color", COLOR),
+            (
+                "foxglove_msgs/CubePrimitive",
+                "geometry_msgs/Pose pose\ngeometry_msgs/Vector3 size\nfoxglove_msgs/Color color\n",
+            ),
+            ("geometry_msgs/Vector3", VECTOR3),
+            (
+                "foxglove_msgs/SpherePrimitive",
+                "geometry_msgs/Pose pose\ngeometry_msgs/Vector3 size\nfoxglove_msgs/Color color\n",
+            ),
+            (
+                "foxglove_msgs/CylinderPrimitive",
+                "geometry_msgs/Pose pose\ngeometry_msgs/Vector3 size\nfloat64 bottom_scale\n\
+                 float64 top_scale\nfoxglove_msgs/Color color\n",
+            ),
+            (
+                "foxglove_msgs/LinePrimitive",
+                "uint8 LINE_STRIP=0\nuint8 LINE_LOOP=1\nuint8 LINE_LIST=2\nuint8 type\n\
+                 geometry_msgs/Pose pose\nfloat64 thickness\nbool scale_invariant\n\
+                 geometry_msgs/Point[] points\nfoxglove_msgs/Color color\n\
+                 foxglove_msgs/Color[] colors\nuint32[] indices\n",
+            ),
+            (
+                "foxglove_msgs/TriangleListPrimitive",
+                "geometry_msgs/Pose pose\ngeometry_msgs/Point[] points\nfoxglove_msgs/Color color\n\
+                 foxglove_msgs/Color[] colors\nuint32[] indices\n",
+            ),
+            (
+                "foxglove_msgs/TextPrimitive",
+                "geometry_msgs/Pose pose\nbool billboard\nfloat64 font_size\nbool scale_invariant\n\
+                 foxglove_msgs/Color color\nstring text\n",
+            ),
+            (
+                "foxglove_msgs/ModelPrimitive",
+                "geometry_msgs/Pose pose\ngeometry_msgs/Vector3 scale\nfoxglove_msgs/Color color\n\
+                 bool override_color\nstring url\nstring media_type\nuint8[] data\n",
+            ),
+        ],
+    )
+}
+
+/// The primitives the scene never draws (triangles, texts, models): always empty, and so of a
+/// type with no values.
+#[derive(Serialize)]
+enum Unused {}
+
+#[derive(Serialize)]
+struct Duration {
+    sec: i32,
+    nanosec: u32,
+}
+
+#[derive(Serialize)]
+struct PoseMsg {
+    position: [f64; 3],
+    orientation: [f64; 4],
+}
+
+impl From<scene::Pose> for PoseMsg {
+    fn from(p: scene::Pose) -> Self {
+        Self {
+            position: p.position,
+            orientation: p.orientation,
+        }
+    }
+}
+
+/// A cube or a sphere.
+#[derive(Serialize)]
+struct SolidMsg {
+    pose: PoseMsg,
+    size: [f64; 3],
+    color: Rgba,
+}
+
+#[derive(Serialize)]
+struct CylinderMsg {
+    pose: PoseMsg,
+    size: [f64; 3],
+    bottom_scale: f64,
+    top_scale: f64,
+    color: Rgba,
+}
+
+#[derive(Serialize)]
+struct ArrowMsg {
+    pose: PoseMsg,
+    shaft_length: f64,
+    shaft_diameter: f64,
+    head_length: f64,
+    head_diameter: f64,
+    color: Rgba,
+}
+
+#[derive(Serialize)]
+struct LineMsg<'a> {
+    #[serde(rename = "type")]
+    kind: u8,
+    pose: PoseMsg,
+    thickness: f64,
+    scale_invariant: bool,
+    /// geometry_msgs/Point[]: three float64 each, as an array of three encodes in CDR.
+    points: &'a [[f64; 3]],
+    color: Rgba,
+    colors: &'a [Rgba],
+    indices: &'a [u32],
+}
+
+#[derive(Serialize)]
+struct KeyValue<'a> {
+    key: &'a str,
+    value: &'a str,
+}
+
+#[derive(Serialize)]
+struct Entity<'a> {
+    timestamp: Time,
+    frame_id: &'a str,
+    id: &'a str,
+    lifetime: Duration,
+    frame_locked: bool,
+    metadata: &'a [KeyValue<'a>],
+    arrows: &'a [ArrowMsg],
+    cubes: &'a [SolidMsg],
+    spheres: &'a [SolidMsg],
+    cylinders: &'a [CylinderMsg],
+    lines: &'a [LineMsg<'a>],
+    triangles: &'a [Unused],
+    texts: &'a [Unused],
+    models: &'a [Unused],
+}
+
+#[derive(Serialize)]
+struct SceneUpdateMsg<'a> {
+    deletions: &'a [Unused],
+    entities: &'a [Entity<'a>],
+}
+
+/// The configuration's objects, encoded once for every scene of a log.
+pub struct SceneObjects {
+    cubes: Vec<SolidMsg>,
+    spheres: Vec<SolidMsg>,
+    cylinders: Vec<CylinderMsg>,
+}
+
+impl SceneObjects {
+    pub fn new(objects: &[Primitive]) -> Self {
+        let mut out = Self {
+            cubes: Vec::new(),
+            spheres: Vec::new(),
+            cylinders: Vec::new(),
+        };
+        for p in objects {
+            let solid = || SolidMsg {
+                pose: p.pose.into(),
+                size: p.size,
+                color: p.color,
+            };
+            match p.solid {
+                Solid::Cube => out.cubes.push(solid()),
+                Solid::Sphere => out.spheres.push(solid()),
+                Solid::Cylinder => out.cylinders.push(CylinderMsg {
+                    pose: p.pose.into(),
+                    size: p.size,
+                    bottom_scale: 1.0,
+                    top_scale: 1.0,
+                    color: p.color,
+                }),
+            }
+        }
+        out
+    }
+}
+
+/// A scene update of `scene` and `objects`, stamped `stamp_ns`: the entities `beam`,
+/// `observed_tip`, `contact` and `objects`, each always sent (empty when there is nothing to
+/// draw), so that a contact that ended leaves no arrow behind. `tick` and `wake_ns` are the
+/// texts of the entities' metadata, buffers the caller reuses.
+pub fn encode_scene(
+    message: &mut Vec<u8>,
+    scene: &BeamScene,
+    objects: &SceneObjects,
+    stamp_ns: u64,
+    tick: &str,
+    wake_ns: &str,
+) {
+    let metadata = [
+        KeyValue {
+            key: "tick",
+            value: tick,
+        },
+        KeyValue {
+            key: "wake_ns",
+            value: wake_ns,
+        },
+    ];
+    let entity = |id: &'static str| Entity {
+        timestamp: Time::of(stamp_ns),
+        frame_id: WORLD_FRAME,
+        id,
+        lifetime: Duration { sec: 0, nanosec: 0 },
+        frame_locked: false,
+        metadata: &metadata,
+        arrows: &[],
+        cubes: &[],
+        spheres: &[],
+        cylinders: &[],
+        lines: &[],
+        triangles: &[],
+        texts: &[],
+        models: &[],
+    };
+    let strip = [LineMsg {
+        kind: 0, // LINE_STRIP
+        pose: scene::Pose::at([0.0; 3]).into(),
+        thickness: scene::BEAM_THICKNESS_M,
+        scale_invariant: false,
+        points: &scene.beam,
+        color: scene::BEAM_COLOR,
+        colors: &[],
+        indices: &[],
+    }];
+    let sphere = |p: &Primitive| SolidMsg {
+        pose: p.pose.into(),
+        size: p.size,
+        color: p.color,
+    };
+    let tip = scene.observed_tip.as_ref().map(sphere);
+    let (mark, arrow) = match &scene.contact {
+        Some(c) => (
+            Some(sphere(&c.point)),
+            Some(ArrowMsg {
+                pose: c.force.pose.into(),
+                shaft_length: c.force.shaft_length,
+                shaft_diameter: c.force.shaft_diameter,
+                head_length: c.force.head_length,
+                head_diameter: c.force.head_diameter,
+                color: c.force.color,
+            }),
+        ),
+        None => (None, None),
+    };
+    let entities = [
+        Entity {
+            lines: if scene.beam.is_empty() { &[] } else { &strip },
+            ..entity("beam")
+        },
+        Entity {
+            spheres: tip.as_slice(),
+            ..entity("observed_tip")
+        },
+        Entity {
+            arrows: arrow.as_slice(),
+            spheres: mark.as_slice(),
+            ..entity("contact")
+        },
+        Entity {
+            cubes: &objects.cubes,
+            spheres: &objects.spheres,
+            cylinders: &objects.cylinders,
+            ..entity("objects")
+        },
+    ];
+    encode(
+        message,
+        &SceneUpdateMsg {
+            deletions: &[],
+            entities: &entities,
         },
     );
 }

@@ -13,10 +13,12 @@
 //! - [`JOINTS_TOPIC`]: the two motors' angles, velocities (the encoders' finite difference
 //!   between the states received), references and voltages;
 //! - [`WRENCH_TOPIC`]: the force/torque sensor's wrench in the sensor frame;
-//! - [`SCENE_TOPIC`]: a `foxglove.SceneUpdate`: the estimated beam (eq. 19 from the state's
-//!   encoder angles and coupling torques) as a line strip, the observer's tip, the contact
-//!   point with the sensor's force as an arrow, and the configuration's objects;
-//! - [`FRAMES_TOPIC`]: `foxglove.FrameTransforms` world -> base -> sensor;
+//! - [`SCENE_TOPIC`]: a `foxglove.SceneUpdate` of the scene [`crate::scene`] draws (the one the
+//!   logs carry): the estimated beam (eq. 19 from the state's encoder angles and coupling
+//!   torques) as a line strip, the observer's tip, the contact point with the sensor's force
+//!   as an arrow, and the configuration's objects;
+//! - [`FRAMES_TOPIC`]: `foxglove.FrameTransforms` world -> base_link -> sensor_link, the logs'
+//!   frames;
 //! - [`EVENTS_TOPIC`]: `foxglove.Log`: detectors latching, taps, task phases, faults, commands.
 //!
 //! Rates: the signals at the tick's full rate (1 kHz) while the view keeps up, since contact
@@ -30,31 +32,28 @@ use std::sync::mpsc::{self, Receiver, SyncSender, TryRecvError, TrySendError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use antenna_core::config::{Config, ObjectConfig};
-use antenna_core::estimation::position::BeamPositionEstimator;
-use antenna_core::frames;
+use antenna_core::config::Config;
 use foxglove::schemas::{
     ArrowPrimitive, Color, CubePrimitive, CylinderPrimitive, FrameTransform, FrameTransforms,
     KeyValuePair, LinePrimitive, Log, Pose, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive,
     Timestamp, Vector3 as FgVector3, line_primitive, log,
 };
 use foxglove::{Channel, ChannelBuilder, Context, RawChannel, Schema, WebSocketServer};
-use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 use serde_json::{Map, Value, json};
 
 use crate::protocol::state::{AntennaState, FieldType, STATE_FIELDS};
 use crate::runtime::{Tick, TickObserver};
+use crate::scene::{self, BeamScene, Primitive, SceneBuilder, Solid};
 
 /// Where `antenna run --foxglove` serves without an address (Foxglove's default).
 pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
 /// States the queue holds: a second at 1 kHz, room for the view's thread to be descheduled.
 pub const QUEUE_STATES: usize = 1024;
-/// The scene's and the frames' rate (Hz of wall time).
-pub const SCENE_HZ: f64 = 50.0;
+/// The scene's and the frames' rate (Hz of wall time; the logs draw it at the same rate of
+/// their log time).
+pub use crate::scene::SCENE_HZ;
 /// How long the view's thread sleeps when its queue is empty: a viewer's latency, not a tick's.
 const POLL: Duration = Duration::from_millis(2);
-/// Points of the beam's line strip (base and tip included).
-pub const BEAM_POINTS: usize = 21;
 /// Messages the SDK queues for each client before it drops that client's oldest: about a third
 /// of a second of the signals, so that a viewer that falls behind sees gaps, not a growing lag.
 const CLIENT_BACKLOG: usize = 1024;
@@ -66,10 +65,8 @@ pub const SCENE_TOPIC: &str = "/antenna/scene";
 pub const FRAMES_TOPIC: &str = "/tf";
 pub const EVENTS_TOPIC: &str = "/antenna/events";
 
-/// The frames of the transforms and the scene.
-pub const WORLD_FRAME: &str = "world";
-pub const BASE_FRAME: &str = "base";
-pub const SENSOR_FRAME: &str = "sensor";
+/// The frames of the transforms and the scene: the logs' (ROS 2's) names.
+pub use crate::scene::{BASE_FRAME, SENSOR_FRAME, WORLD_FRAME};
 
 /// Why the live view could not start.
 #[derive(Debug, thiserror::Error)]
@@ -148,8 +145,8 @@ pub struct ViewReport {
 impl LiveView {
     /// Serve the view of runs of `config` on `addr` (port 0: any free port), with its feed.
     pub fn start(addr: SocketAddr, config: &Config) -> Result<(Feed, LiveView), LiveViewError> {
-        let estimator = BeamPositionEstimator::from_config(config)
-            .map_err(|e| LiveViewError::Beam(e.to_string()))?;
+        let builder =
+            SceneBuilder::from_config(config).map_err(|e| LiveViewError::Beam(e.to_string()))?;
         // A context of its own: two runs of one process (Python) never share channels.
         let ctx = Context::new();
         let channels = Channels::new(&ctx)?;
@@ -165,11 +162,11 @@ impl LiveView {
             })?;
         let bound = SocketAddr::new(addr.ip(), server.port());
         let (feed, rx) = Feed::bounded(QUEUE_STATES);
-        let objects = objects_entity(&config.objects);
+        let objects = objects_entity(builder.objects());
         let thread = std::thread::Builder::new()
             .name("foxglove-view".into())
             .spawn(move || {
-                let mut view = View::new(channels, estimator, objects);
+                let mut view = View::new(channels, builder, objects);
                 view.serve(&rx);
                 view.counts
             })
@@ -373,145 +370,65 @@ pub fn state_json(s: &AntennaState) -> Value {
     Value::Object(out)
 }
 
-fn v3(x: f64, y: f64, z: f64) -> FgVector3 {
+fn v3([x, y, z]: [f64; 3]) -> FgVector3 {
     FgVector3 { x, y, z }
 }
 
-fn quat(q: &UnitQuaternion<f64>) -> Quaternion {
-    Quaternion {
-        x: q.i,
-        y: q.j,
-        z: q.k,
-        w: q.w,
-    }
-}
-
-fn pose(p: &Vector3<f64>, q: &UnitQuaternion<f64>) -> Pose {
+fn pose(p: &scene::Pose) -> Pose {
+    let [x, y, z, w] = p.orientation;
     Pose {
-        position: Some(v3(p.x, p.y, p.z)),
-        orientation: Some(quat(q)),
+        position: Some(v3(p.position)),
+        orientation: Some(Quaternion { x, y, z, w }),
     }
 }
 
-fn color(r: f64, g: f64, b: f64, a: f64) -> Color {
+fn color([r, g, b, a]: scene::Rgba) -> Color {
     Color { r, g, b, a }
 }
 
-/// The rotation that turns `from` onto `to` (a half turn about a perpendicular when opposite).
-fn turn(from: &Vector3<f64>, to: &Vector3<f64>) -> UnitQuaternion<f64> {
-    UnitQuaternion::rotation_between(from, to).unwrap_or_else(|| {
-        let axis = if from.x.abs() < 0.9 {
-            Vector3::x()
-        } else {
-            Vector3::y()
-        };
-        UnitQuaternion::from_axis_angle(
-            &nalgebra::Unit::new_normalize(from.cross(&axis)),
-            std::f64::consts::PI,
-        )
-    })
+fn solid(p: &Primitive) -> (Option<Pose>, Option<FgVector3>, Option<Color>) {
+    (Some(pose(&p.pose)), Some(v3(p.size)), Some(color(p.color)))
 }
 
-fn unit_or_z(v: &[f64; 3]) -> Vector3<f64> {
-    let v = Vector3::from(*v);
-    let n = v.norm();
-    if n > 0.0 && n.is_finite() {
-        v / n
-    } else {
-        Vector3::z()
+fn sphere(p: &Primitive) -> SpherePrimitive {
+    let (pose, size, color) = solid(p);
+    SpherePrimitive { pose, size, color }
+}
+
+/// The scene's primitives into `entity`, each by its kind.
+fn add_primitives(entity: &mut SceneEntity, primitives: &[Primitive]) {
+    for p in primitives {
+        let (pose, size, color) = solid(p);
+        match p.solid {
+            Solid::Cube => entity.cubes.push(CubePrimitive { pose, size, color }),
+            Solid::Sphere => entity.spheres.push(SpherePrimitive { pose, size, color }),
+            Solid::Cylinder => entity.cylinders.push(CylinderPrimitive {
+                pose,
+                size,
+                bottom_scale: 1.0,
+                top_scale: 1.0,
+                color,
+            }),
+        }
     }
 }
 
-/// The configuration's objects as scene primitives (in the world frame).
-fn objects_entity(objects: &[ObjectConfig]) -> SceneEntity {
-    let grey = color(0.6, 0.6, 0.65, 0.6);
+/// The configuration's objects as one entity, in the world frame.
+fn objects_entity(objects: &[Primitive]) -> SceneEntity {
     let mut e = SceneEntity {
         frame_id: WORLD_FRAME.into(),
         id: "objects".into(),
         ..Default::default()
     };
-    let mut cylinder = |base: &[f64; 3], axis: &Vector3<f64>, radius: f64, from: f64, to: f64| {
-        let centre = Vector3::from(*base) + axis * (0.5 * (from + to));
-        e.cylinders.push(CylinderPrimitive {
-            pose: Some(pose(&centre, &turn(&Vector3::z(), axis))),
-            size: Some(v3(2.0 * radius, 2.0 * radius, to - from)),
-            bottom_scale: 1.0,
-            top_scale: 1.0,
-            color: Some(grey),
-        });
-    };
-    let mut cubes = Vec::new();
-    let mut spheres = Vec::new();
-    for o in objects {
-        match o {
-            ObjectConfig::Plane { point_m, normal } => {
-                // A plane drawn as a thin square slab, 2 m wide, its top face on the plane.
-                let n = unit_or_z(normal);
-                let centre = Vector3::from(*point_m) - n * 0.0005;
-                cubes.push(CubePrimitive {
-                    pose: Some(pose(&centre, &turn(&Vector3::z(), &n))),
-                    size: Some(v3(2.0, 2.0, 0.001)),
-                    color: Some(color(0.5, 0.5, 0.5, 0.3)),
-                });
-            }
-            ObjectConfig::Cylinder {
-                base_m,
-                axis,
-                radius_m,
-                length_m,
-            } => cylinder(base_m, &unit_or_z(axis), *radius_m, 0.0, *length_m),
-            ObjectConfig::SlottedCylinder {
-                base_m,
-                axis,
-                radius_m,
-                length_m,
-                slot_bottom_m,
-                slot_top_m,
-                slot_depth_m,
-            } => {
-                let a = unit_or_z(axis);
-                cylinder(base_m, &a, *radius_m, 0.0, *slot_bottom_m);
-                cylinder(
-                    base_m,
-                    &a,
-                    radius_m - slot_depth_m,
-                    *slot_bottom_m,
-                    *slot_top_m,
-                );
-                cylinder(base_m, &a, *radius_m, *slot_top_m, *length_m);
-            }
-            ObjectConfig::Sphere { center_m, radius_m } => spheres.push(SpherePrimitive {
-                pose: Some(pose(&Vector3::from(*center_m), &UnitQuaternion::identity())),
-                size: Some(v3(2.0 * radius_m, 2.0 * radius_m, 2.0 * radius_m)),
-                color: Some(grey),
-            }),
-            ObjectConfig::Box {
-                center_m,
-                half_extents_m,
-                yaw_rad,
-                pitch_rad,
-            } => {
-                // Yaw about Z, then pitch about the new Y: intrinsic rotations, composed so.
-                let q = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), *yaw_rad)
-                    * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), *pitch_rad);
-                let h = half_extents_m;
-                cubes.push(CubePrimitive {
-                    pose: Some(pose(&Vector3::from(*center_m), &q)),
-                    size: Some(v3(2.0 * h[0], 2.0 * h[1], 2.0 * h[2])),
-                    color: Some(grey),
-                });
-            }
-        }
-    }
-    e.cubes = cubes;
-    e.spheres = spheres;
+    add_primitives(&mut e, objects);
     e
 }
 
 /// The view's thread: the queue's states to the channels.
 struct View {
     ch: Channels,
-    estimator: BeamPositionEstimator,
+    builder: SceneBuilder,
+    scene: BeamScene,
     objects: SceneEntity,
     last: Option<AntennaState>,
     next_scene: Instant,
@@ -522,10 +439,11 @@ const NAMES: [&str; 2] = ["azimuth", "attitude"];
 const DETECTORS: [&str; 4] = ["r", "dr", "s", "ds"];
 
 impl View {
-    fn new(ch: Channels, estimator: BeamPositionEstimator, objects: SceneEntity) -> Self {
+    fn new(ch: Channels, builder: SceneBuilder, objects: SceneEntity) -> Self {
         Self {
             ch,
-            estimator,
+            builder,
+            scene: BeamScene::default(),
             objects,
             last: None,
             next_scene: Instant::now(),
@@ -681,22 +599,22 @@ impl View {
     }
 
     fn scene(&mut self, s: &AntennaState, now: &Timestamp) {
-        let r = frames::rotated_to_world(s.encoder_rad[0], s.encoder_rad[1]);
-        let to_sensor = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
+        self.builder.update(s, &mut self.scene);
+        let drawn = &self.scene;
         if self.ch.frames.has_sinks() {
-            let tf = |parent: &str, child: &str, q: UnitQuaternion<f64>| FrameTransform {
+            let tf = |parent: &str, child: &str, [x, y, z, w]: [f64; 4]| FrameTransform {
                 timestamp: Some(*now),
                 parent_frame_id: parent.into(),
                 child_frame_id: child.into(),
-                translation: Some(v3(0.0, 0.0, 0.0)),
-                rotation: Some(quat(&q)),
+                translation: Some(v3([0.0; 3])),
+                rotation: Some(Quaternion { x, y, z, w }),
             };
             self.ch.frames.log(&FrameTransforms {
                 transforms: vec![
                     // The base sits at the world's origin (frames.rs); the sensor frame turns
                     // with the motors about it.
-                    tf(WORLD_FRAME, BASE_FRAME, UnitQuaternion::identity()),
-                    tf(BASE_FRAME, SENSOR_FRAME, to_sensor),
+                    tf(WORLD_FRAME, BASE_FRAME, [0.0, 0.0, 0.0, 1.0]),
+                    tf(BASE_FRAME, SENSOR_FRAME, drawn.sensor_rotation),
                 ],
             });
             self.counts.scenes += 1;
@@ -707,13 +625,15 @@ impl View {
         let meta = vec![
             KeyValuePair {
                 key: "tick".into(),
-                value: s.tick[0].to_string(),
+                value: drawn.tick.to_string(),
             },
             KeyValuePair {
                 key: "wake_ns".into(),
-                value: s.wake_ns[0].to_string(),
+                value: drawn.wake_ns.to_string(),
             },
         ];
+        // Every entity in every update, empty when there is nothing to draw: an entity left
+        // out would stay drawn as it was (a contact that ended would keep its arrow).
         let entity = |id: &str| SceneEntity {
             timestamp: Some(*now),
             frame_id: WORLD_FRAME.into(),
@@ -721,73 +641,43 @@ impl View {
             metadata: meta.clone(),
             ..Default::default()
         };
-        let mut entities = Vec::with_capacity(4);
-        let length = self.estimator.tip_length_m();
-        let points: Vec<_> = (0..BEAM_POINTS)
-            .filter_map(|i| {
-                // Clamped: the last point's product may round past the tip, off the beam.
-                let x = (length * i as f64 / (BEAM_POINTS - 1) as f64).min(length);
-                self.estimator
-                    .estimate(x, s.encoder_rad, s.coupling_torque_nm)
-                    .map(|e| foxglove::schemas::Point3 {
-                        x: e.position_m[0],
-                        y: e.position_m[1],
-                        z: e.position_m[2],
-                    })
-            })
-            .collect();
         let mut beam = entity("beam");
-        beam.lines.push(LinePrimitive {
-            r#type: line_primitive::Type::LineStrip as i32,
-            pose: Some(pose(&Vector3::zeros(), &UnitQuaternion::identity())),
-            thickness: 0.004,
-            scale_invariant: false,
-            points,
-            color: Some(color(0.1, 0.6, 1.0, 1.0)),
-            ..Default::default()
-        });
-        entities.push(beam);
-        let observed = Vector3::from(s.observed_tip_position_m);
-        if observed.iter().all(|v| v.is_finite()) {
-            let mut tip = entity("observed_tip");
-            tip.spheres.push(SpherePrimitive {
-                pose: Some(pose(&observed, &UnitQuaternion::identity())),
-                size: Some(v3(0.015, 0.015, 0.015)),
-                color: Some(color(1.0, 0.6, 0.1, 0.9)),
+        if !drawn.beam.is_empty() {
+            beam.lines.push(LinePrimitive {
+                r#type: line_primitive::Type::LineStrip as i32,
+                pose: Some(pose(&scene::Pose::at([0.0; 3]))),
+                thickness: scene::BEAM_THICKNESS_M,
+                scale_invariant: false,
+                points: drawn
+                    .beam
+                    .iter()
+                    .map(|&[x, y, z]| foxglove::schemas::Point3 { x, y, z })
+                    .collect(),
+                color: Some(color(scene::BEAM_COLOR)),
+                ..Default::default()
             });
-            entities.push(tip);
         }
-        let point = Vector3::from(s.contact_point_m);
-        if s.contact_state[0] != 0 && point.iter().all(|v| v.is_finite()) {
-            // The sensor reads the beam's push on it: in a quasi-static contact, the object's
-            // push on the beam (less the beam's weight). Drawn at 0.1 m per N, at most 0.3 m.
-            let force = r * Vector3::from(s.force_n);
-            let n = force.norm();
-            if n.is_finite() && n > 0.0 {
-                let shaft = (0.1 * n).min(0.3);
-                let mut contact = entity("contact");
-                contact.arrows.push(ArrowPrimitive {
-                    pose: Some(pose(&point, &turn(&Vector3::x(), &(force / n)))),
-                    shaft_length: shaft,
-                    shaft_diameter: 0.004,
-                    head_length: 0.02,
-                    head_diameter: 0.012,
-                    color: Some(color(1.0, 0.2, 0.2, 1.0)),
-                });
-                contact.spheres.push(SpherePrimitive {
-                    pose: Some(pose(&point, &UnitQuaternion::identity())),
-                    size: Some(v3(0.01, 0.01, 0.01)),
-                    color: Some(color(1.0, 0.2, 0.2, 1.0)),
-                });
-                entities.push(contact);
-            }
+        let mut tip = entity("observed_tip");
+        tip.spheres.extend(drawn.observed_tip.as_ref().map(sphere));
+        let mut contact = entity("contact");
+        if let Some(c) = &drawn.contact {
+            let a = &c.force;
+            contact.arrows.push(ArrowPrimitive {
+                pose: Some(pose(&a.pose)),
+                shaft_length: a.shaft_length,
+                shaft_diameter: a.shaft_diameter,
+                head_length: a.head_length,
+                head_diameter: a.head_diameter,
+                color: Some(color(a.color)),
+            });
+            contact.spheres.push(sphere(&c.point));
         }
         let mut objects = self.objects.clone();
         objects.timestamp = Some(*now);
-        entities.push(objects);
+        objects.metadata = meta.clone();
         self.ch.scene.log(&SceneUpdate {
             deletions: Vec::new(),
-            entities,
+            entities: vec![beam, tip, contact, objects],
         });
         self.counts.scenes += 1;
     }
