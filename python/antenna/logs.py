@@ -471,7 +471,10 @@ def read_log(path: str | PathLike[str]) -> Log:
                 out[channel.topic] = {"log_time_ns": log_time, "data": np.array(decoded, dtype=object)}
         else:
             out[channel.topic] = {"log_time_ns": log_time, "data": np.array(data, dtype=object)}
-    return Log(out, metadata, schema_of, whole_chunks, truncated, damaged, raw_states)
+    # The state first and the events second, then the rest in the log's order (a stable sort):
+    # what a reader looks for first, whatever order the chunks defined the channels in.
+    order = sorted(out, key=lambda topic: (topic != STATE_TOPIC, topic != EVENTS_TOPIC))
+    return Log({t: out[t] for t in order}, metadata, schema_of, whole_chunks, truncated, damaged, raw_states)
 
 
 def _json(data: bytes) -> Any:
