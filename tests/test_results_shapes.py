@@ -9,6 +9,7 @@ from typing import Any, get_type_hints, is_typeddict
 
 import numpy as np
 import pytest
+from mcap.reader import make_reader
 
 import antenna
 from antenna import _engine, results
@@ -84,7 +85,14 @@ def test_a_runs_report_taps_and_log_have_their_types_keys(exploration) -> None:
 def test_reading_recovering_and_replaying_a_damaged_log_have_their_types_keys(exploration, tmp_path) -> None:
     _, path = exploration
     raw = bytearray(path.read_bytes())
-    raw[len(raw) // 3 : len(raw) // 3 + 64] = b"\xff" * 64
+    # Inside the second chunk's compressed records (damage between chunks, in the message
+    # indexes, costs no state and so stops no replay).
+    with path.open("rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None and len(summary.chunk_indexes) > 2
+    chunk = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)[1]
+    middle = chunk.chunk_start_offset + chunk.chunk_length // 2
+    raw[middle : middle + 64] = b"\xff" * 64
     damaged = tmp_path / "damaged.mcap"
     damaged.write_bytes(raw)
     recovered = antenna.recover_log(damaged, tmp_path / "recovered.mcap")
