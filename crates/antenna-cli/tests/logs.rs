@@ -239,8 +239,16 @@ fn run_records_a_rosbag2_directory_with_its_metadata_and_refuses_two_logs() {
         "{yaml}"
     );
     assert!(yaml.contains("storage_identifier: mcap\n"), "{yaml}");
+    // Four topics a tick, /tf_static once, and the scene every 20 ticks and at the last one.
+    let scenes = 500_usize.div_ceil(20) + usize::from(499 % 20 != 0);
     assert!(
-        yaml.contains(&format!("  message_count: {}\n", 4 * 500 + 1)),
+        yaml.contains(&format!("  message_count: {}\n", 4 * 500 + 1 + scenes)),
+        "{yaml}"
+    );
+    assert!(
+        yaml.contains(
+            "name: \"/antenna/scene\"\n        type: \"foxglove_msgs/msg/SceneUpdate\"\n"
+        ),
         "{yaml}"
     );
     assert!(
