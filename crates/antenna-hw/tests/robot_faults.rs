@@ -42,12 +42,15 @@ struct Ran {
     commands: Vec<BoardCommand>,
     /// Good records the fake sensor sent (a restart's and a flood's included).
     good_records: u64,
+    /// The first tick at which a fake had turned (None: none did).
+    turned_tick: Option<u64>,
 }
 
 fn run_on(rig: Rig) -> Ran {
     let mut hw = SerialNetFtHardware::open(&rig.config).unwrap();
     let mut engine = Engine::holding(&rig.config).unwrap();
-    let switch = rig.switch.clone();
+    let (switch, turned) = (rig.switch.clone(), rig.turned.clone());
+    let mut turned_tick = None;
     let report = run(
         &mut hw,
         &mut engine,
@@ -66,6 +69,9 @@ fn run_on(rig: Rig) -> Ran {
             if t.info.index == SWITCH {
                 switch.store(true, Ordering::Relaxed);
             }
+            if turned_tick.is_none() && turned.load(Ordering::Relaxed) {
+                turned_tick = Some(t.info.index);
+            }
         }),
     );
     rig.done.store(true, Ordering::Relaxed);
@@ -76,15 +82,18 @@ fn run_on(rig: Rig) -> Ran {
         hw,
         commands,
         good_records,
+        turned_tick,
     }
 }
 
-/// The run's fault came after the switch, within the stale time (and the slack).
+/// The run's fault came after the switch, within the stale time (and the slack) of the tick at
+/// which the fake had turned: on a loaded machine a fake's thread may see the switch late.
 fn fault_within(ran: &Ran, ticks: u64) -> &HardwareError {
     let tick = ran.report.fault_tick.expect("a fault");
+    let turned = ran.turned_tick.unwrap_or(SWITCH).max(SWITCH);
     assert!(
-        (SWITCH..=SWITCH + ticks + SLACK).contains(&tick),
-        "fault at tick {tick}: {:?}",
+        (SWITCH..=turned + ticks + SLACK).contains(&tick),
+        "fault at tick {tick} (the fake turned by tick {turned}): {:?}",
         ran.report.fault
     );
     match &ran.report.fault {
@@ -169,15 +178,19 @@ fn an_over_range_torque_after_a_sequence_restart_cuts_the_motors_within_a_few_ti
 fn a_flood_of_valid_records_is_read_a_bounded_amount_a_tick_and_faults() {
     let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let ran = run_on(rig_of(Sensor::Flood, false));
-    let e = fault_within(&ran, STALE_TICKS);
+    // A flood is a queue that never empties for the stale time. A starved fake thread pauses
+    // its flood and the queue empties, which starts the time again: when the flood comes is
+    // the scheduler's, so the fault is timed by its own age, not by ticks from the switch.
+    let e = fault_within(&ran, 2_000 - SLACK);
     assert!(
         matches!(
             e,
             HardwareError::Flooded {
                 device: Device::ForceTorque,
                 per_tick: 32,
-                ..
-            }
+                age_s,
+                limit_s,
+            } if *age_s >= *limit_s && (*limit_s - STALE_S).abs() < 1e-12
         ),
         "{e}"
     );
@@ -255,6 +268,7 @@ fn a_good_run_ends_with_the_stop_confirmed_and_every_record_data() {
             hw,
             commands: rig.board.join().unwrap(),
             good_records: rig.sensor.join().unwrap(),
+            turned_tick: None,
         }
     };
     assert!(ran.report.fault.is_none(), "{:?}", ran.report.fault);

@@ -40,6 +40,9 @@ pub struct Rig {
     pub switch: Arc<AtomicBool>,
     /// Set it to end them (after the run).
     pub done: Arc<AtomicBool>,
+    /// Set by the fake that turns, once it has: a starved fake thread sees the switch late, so
+    /// a test times the fault from here, not from the switch.
+    pub turned: Arc<AtomicBool>,
     /// Every command the board decoded, in order.
     pub board: thread::JoinHandle<Vec<BoardCommand>>,
     /// The good records the sensor sent.
@@ -59,8 +62,9 @@ pub fn rig(sensor_mode: Sensor, board_stops_reading: bool, stale_after_s: f64) -
     config.validate().unwrap();
     let switch = Arc::new(AtomicBool::new(false));
     let done = Arc::new(AtomicBool::new(false));
+    let turned = Arc::new(AtomicBool::new(false));
 
-    let (sw, end) = (switch.clone(), done.clone());
+    let (sw, end, board_turned) = (switch.clone(), done.clone(), turned.clone());
     // The fake board: a state every millisecond; it decodes every command it reads.
     let board = thread::spawn(move || {
         let fd = master.as_raw_fd();
@@ -92,6 +96,7 @@ pub fn rig(sensor_mode: Sensor, board_stops_reading: bool, stale_after_s: f64) -
             // SAFETY: frame[..n] is valid; fd is open.
             unsafe { libc::write(fd, frame.as_ptr().cast(), n) };
             if board_stops_reading && sw.load(Ordering::Relaxed) {
+                board_turned.store(true, Ordering::Relaxed);
                 // Full, and kept full: the board reads nothing.
                 let fd = filler.get_or_insert_with(|| fill(&port));
                 top_up(fd.as_raw_fd());
@@ -106,7 +111,7 @@ pub fn rig(sensor_mode: Sensor, board_stops_reading: bool, stale_after_s: f64) -
         commands
     });
 
-    let (sw, end) = (switch.clone(), done.clone());
+    let (sw, end, sensor_turned) = (switch.clone(), done.clone(), turned.clone());
     // The fake Net F/T: a record every millisecond once asked, then what the mode says.
     let sensor = thread::spawn(move || {
         let mut buf = [0u8; 64];
@@ -131,6 +136,9 @@ pub fn rig(sensor_mode: Sensor, board_stops_reading: bool, stale_after_s: f64) -
         let mut restarted = 0;
         while !end.load(Ordering::Relaxed) {
             let mode = if sw.load(Ordering::Relaxed) {
+                if sensor_mode != Sensor::Good {
+                    sensor_turned.store(true, Ordering::Relaxed);
+                }
                 sensor_mode
             } else {
                 Sensor::Good
@@ -182,6 +190,7 @@ pub fn rig(sensor_mode: Sensor, board_stops_reading: bool, stale_after_s: f64) -
         config,
         switch,
         done,
+        turned,
         board,
         sensor,
     }
