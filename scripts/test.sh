@@ -3,4 +3,5 @@
 set -euo pipefail
 . "$(dirname "${BASH_SOURCE[0]}")/setup.sh"
 cargo test --workspace --locked
-python -m pytest
+# The slowest tests, named in every log: where the suite's time goes.
+python -m pytest --durations=15
