@@ -429,6 +429,20 @@ impl Plant {
         }
         Ok(dispatch!(self, t => t.point_position(arc_length_m)))
     }
+    /// [`Plant::point_position`] of each of `arc_lengths_m` into `out` (zipped: the shorter
+    /// sets the count), in one pass along the beam when they ascend.
+    pub fn point_positions(
+        &self,
+        arc_lengths_m: &[f64],
+        out: &mut [[f64; 3]],
+    ) -> Result<(), TwinError> {
+        if let Some(&bad) = arc_lengths_m.iter().find(|s| !s.is_finite()) {
+            return Err(TwinError::NonFiniteArcLength(bad));
+        }
+        let n = arc_lengths_m.len().min(out.len());
+        dispatch!(self, t => t.point_positions(&arc_lengths_m[..n], &mut out[..n]));
+        Ok(())
+    }
     pub fn natural_frequencies(&self) -> Vec<f64> {
         dispatch!(self, t => t.beam().natural_frequencies().to_vec())
     }

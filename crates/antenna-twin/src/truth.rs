@@ -31,6 +31,50 @@ impl<B: BeamModel> Twin<B> {
         [p.x, p.y, p.z]
     }
 
+    /// [`Twin::point_position`] of each of `arc_lengths_m` into `out` (as many), bit for bit, in
+    /// one pass along the beam when the arc lengths ascend (the foreshortening is integrated
+    /// once, not once a point); otherwise point by point.
+    pub fn point_positions(&self, arc_lengths_m: &[f64], out: &mut [[f64; 3]]) {
+        let l = self.beam.length();
+        let clamp = |s: f64| if s.is_finite() { s.clamp(0.0, l) } else { l };
+        let ascending = arc_lengths_m.windows(2).all(|w| clamp(w[0]) <= clamp(w[1]));
+        if !ascending {
+            for (p, &s) in out.iter_mut().zip(arc_lengths_m) {
+                *p = self.point_position(s);
+            }
+            return;
+        }
+        let (qy, qz) = (&self.planes[0].q, &self.planes[1].q);
+        let rotation = frames::rotated_to_world(self.theta[0], self.theta[1]);
+        let bounds = self.beam.segment_bounds();
+        let gauss = [0.5 - 0.5 / 3f64.sqrt(), 0.5 + 0.5 / 3f64.sqrt()];
+        // The shortening over [a, b], added to `total` in point_position's order.
+        let add = |total: &mut f64, a: f64, b: f64| {
+            for gp in gauss {
+                let it = self.beam.interpolate(a + gp * (b - a));
+                let (vy, vz) = (it.slope_of(qy), it.slope_of(qz));
+                *total += 0.25 * (b - a) * (vy * vy + vz * vz);
+            }
+        };
+        // Whole segments before the current point, and the segment the point is in.
+        let (mut whole, mut segment) = (0.0, 0usize);
+        for (p, &s) in out.iter_mut().zip(arc_lengths_m) {
+            let s = clamp(s);
+            while segment + 2 < bounds.len() && bounds[segment + 1] < s {
+                add(&mut whole, bounds[segment], bounds[segment + 1]);
+                segment += 1;
+            }
+            let mut shortening = whole;
+            if segment + 1 < bounds.len() && s > bounds[segment] {
+                add(&mut shortening, bounds[segment], bounds[segment + 1].min(s));
+            }
+            let it = self.beam.interpolate(s);
+            let local = Vector3::new(s - shortening, it.deflection(qy), it.deflection(qz));
+            let w = rotation * local;
+            *p = [w.x, w.y, w.z];
+        }
+    }
+
     /// The ground truth of the last tick. The tip's world position and spherical angles cost
     /// three transcendental calls a tick that a sweep recording only the sensors does not
     /// need, so they are computed here, from the state, rather than in every tick.

@@ -143,3 +143,41 @@ fn bad_batches_and_unknown_signals_are_refused() {
         "{err}"
     );
 }
+
+#[test]
+fn points_read_in_one_pass_along_the_beam_are_each_points_own_position_bit_for_bit() {
+    for plant in [PlantKind::Modal, PlantKind::FiniteElement] {
+        let mut config = Config::default();
+        config.simulation.plant = plant;
+        let length = config.beam.length_m;
+        let mut twin = Plant::new(config).unwrap();
+        let [theta, rate, accel] = swing(400);
+        let batch = Batch::Prescribed {
+            theta: &theta,
+            rate: &rate,
+            accel: &accel,
+        };
+        twin.run(batch, &[], Signals::truth()).1.unwrap();
+        // Ascending, with repeats, the base, the tip and points on and between the segments'
+        // bounds; then the same unordered (taken point by point).
+        let mut ascending: Vec<f64> = (0..=20).map(|i| length * i as f64 / 20.0).collect();
+        ascending.extend([0.0, 0.1234, 0.1234, length / 3.0, length]);
+        ascending.sort_by(f64::total_cmp);
+        let mut unordered = ascending.clone();
+        unordered.reverse();
+        for points in [&ascending, &unordered] {
+            let mut out = vec![[f64::NAN; 3]; points.len()];
+            twin.point_positions(points, &mut out).unwrap();
+            for (s, p) in points.iter().zip(&out) {
+                assert_eq!(*p, twin.point_position(*s).unwrap(), "{plant:?} at {s}");
+            }
+        }
+        // The beam is bent and turned: the points are not on a straight line from the base.
+        let tip = twin.point_position(length).unwrap();
+        assert!(tip[1].abs() > 1e-3 || tip[2].abs() > 1e-3);
+        assert!(matches!(
+            twin.point_positions(&[0.1, f64::NAN], &mut [[0.0; 3]; 2]),
+            Err(TwinError::NonFiniteArcLength(_))
+        ));
+    }
+}
