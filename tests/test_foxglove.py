@@ -88,6 +88,7 @@ def test_a_foxglove_client_decodes_the_beam_the_joints_and_the_wrench_of_a_live_
     assert len(states) > 1000 and len(joints) > 1000 and len(wrenches) > 1000
     assert 25 < len(scenes) < 250
 
+    told = 0
     for m in scenes:
         entities = {e.id: e for e in m.message.entities}
         strip = entities["beam"].lines[0]
@@ -102,6 +103,14 @@ def test_a_foxglove_client_decodes_the_beam_the_joints_and_the_wrench_of_a_live_
             tip = states[tick]["tip_position_m"]
             assert math.dist((points[-1].x, points[-1].y, points[-1].z), tip) < 1e-9
         assert "objects" in entities
+        # The twin's true beam beside the estimate: at rest, eq. (19) reads the sag the twin has.
+        true_points = [(p.x, p.y, p.z) for line in entities["true_beam"].lines for p in line.points]
+        if true_points:
+            told += 1
+            assert len(true_points) == 21 and true_points[0] == (0.0, 0.0, 0.0)
+            assert math.dist(true_points[-1], (points[-1].x, points[-1].y, points[-1].z)) < 5e-3
+    # A scene misses its true beam only when the view is a second behind the tick.
+    assert told >= 0.9 * len(scenes)
 
     for m in joints:
         j = m.message
@@ -136,7 +145,7 @@ def test_a_foxglove_client_decodes_the_beam_the_joints_and_the_wrench_of_a_live_
 def test_a_viewer_that_stops_reading_leaves_the_run_and_its_tick_statistics_unchanged(antenna_binary: Path) -> None:
     # On the simulated clock the run's whole report, its timing included, is a function of the
     # configuration: a run that waited for the viewer would differ (or never end).
-    simulated, seconds = "paced = false\n", 300.0
+    simulated, seconds = "paced = false\n", 60.0
     alone = Path(tempfile.mkdtemp())
     baseline = _finish(_engine(antenna_binary, alone, seconds, None, simulated), alone)
 
@@ -149,9 +158,12 @@ def test_a_viewer_that_stops_reading_leaves_the_run_and_its_tick_statistics_unch
 
     viewer = threading.Thread(target=stalled_viewer, daemon=True)
     viewer.start()
-    deadline = time.monotonic() + 60
-    while engine.poll() is None and time.monotonic() < deadline:
+    started = time.monotonic()
+    while engine.poll() is None and time.monotonic() < started + 60:
         time.sleep(0.05)
+    # The run's end does not wait for the viewer to read its close (it stalls 120 s; an end
+    # that waited for the close took 50 s): a liveness bound, not a speed.
+    assert engine.poll() is not None and time.monotonic() - started < 30
     watched = _finish(engine, folder)
 
     view = watched.pop("live_view")
@@ -159,7 +171,7 @@ def test_a_viewer_that_stops_reading_leaves_the_run_and_its_tick_statistics_unch
     assert watched == baseline
     assert watched["end"] == "max_ticks" and watched["overruns"] == 0
     # Every tick handed its state over or dropped it: none waited.
-    assert view["queued"] + view["dropped"] == watched["ticks"] == 300_000
+    assert view["queued"] + view["dropped"] == watched["ticks"] == 60_000
     assert view["dropped"] > 0
 
 

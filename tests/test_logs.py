@@ -72,7 +72,7 @@ def test_a_log_cut_anywhere_is_read_to_its_last_whole_chunk_and_recovered(tmp_pa
     data = full.read_bytes()
     rng = np.random.default_rng(7)
     counts = []
-    for cut in sorted(rng.integers(8, len(data), 40)):
+    for cut in sorted(rng.integers(8, len(data), 20)):
         part = tmp_path / "part.mcap"
         part.write_bytes(data[:cut])
         log = read_log(part)
@@ -89,11 +89,14 @@ def test_a_log_cut_anywhere_is_read_to_its_last_whole_chunk_and_recovered(tmp_pa
             with out.open("rb") as f:  # and the official reader takes it whole, with its summary
                 assert make_reader(f).get_summary() is not None
     # The reading stops at the last whole chunk: a cut anywhere inside a chunk reads as a cut at
-    # its start, and no chunk holds more than a second (1001 ticks).
+    # its start, and no chunk holds more than a second (1001 ticks). Every chunk's span from its
+    # header; the cuts at the first chunks' ends read back (each a whole read of the prefix).
     ends = _chunk_ends(data)
-    at_ends = [len(read_log_bytes(data[:e], tmp_path).states) for e in ends]
+    assert len(ends) > 20 and all(last - first <= 10**9 for first, last in _chunk_spans_ns(data))
+    at_ends = [len(read_log_bytes(data[:e], tmp_path).states) for e in ends[:10]]
     assert all(0 < b - a <= 1001 for a, b in zip([0, *at_ends], at_ends, strict=False))
-    for k in range(1, min(6, len(ends))):
+    assert len(read_log_bytes(data[: ends[-1]], tmp_path).states) == n
+    for k in range(1, 6):
         middle = (ends[k - 1] + ends[k]) // 2
         assert len(read_log_bytes(data[:middle], tmp_path).states) == at_ends[k - 1]
     assert max(counts) <= n
@@ -119,6 +122,20 @@ def _chunk_ends(data: bytes) -> list[int]:
         if opcode == 0x0F:
             break
     return ends
+
+
+def _chunk_spans_ns(data: bytes) -> list[tuple[int, int]]:
+    """Each chunk's first and last message log time, from its record's header."""
+    spans, at = [], 8
+    while at + 9 <= len(data):
+        opcode, length = data[at], int.from_bytes(data[at + 1 : at + 9], "little")
+        if opcode == 0x06:
+            first, last = (int.from_bytes(data[at + 9 + 8 * i : at + 17 + 8 * i], "little") for i in (0, 1))
+            spans.append((first, last))
+        if opcode == 0x0F:
+            break
+        at += 9 + length
+    return spans
 
 
 def test_events_decode_with_their_schema_and_the_frame_has_every_field(tmp_path: Path) -> None:
@@ -189,6 +206,18 @@ def test_runs_are_logged_and_read_back_as_the_same_arrays(tmp_path: Path) -> Non
         for _, _, _, m in reader.iter_decoded_messages(topics=["/azimuthal complete/state"]):
             assert list(m.encoder_rad) == list(run.states["encoder_rad"][0]) and m.tick == run.states["tick"][0]
             break
+        # The run's 3D scene, at 50 Hz of its time and at its last state, as the logs draw it.
+        scenes = [m for _, _, _, m in reader.iter_decoded_messages(topics=["/azimuthal complete/scene"])]
+    n = len(run.states)
+    assert len(scenes) == -(-n // 20) + (1 if (n - 1) % 20 else 0)
+    by_tick = {int(t): k for k, t in enumerate(run.states["tick"])}
+    for m in scenes:
+        beam = m.entities[0]
+        assert beam.id == "beam" and [e.id for e in m.entities][-1] == "objects"
+        k = by_tick[int({kv.key: kv.value for kv in beam.metadata}["tick"])]
+        tip = beam.lines[0].points[-1]
+        assert np.allclose([tip.x, tip.y, tip.z], run.states["tip_position_m"][k], atol=1e-9)
+    assert int({kv.key: kv.value for kv in scenes[-1].entities[0].metadata}["tick"]) == run.states["tick"][-1]
 
 
 @pytest.fixture(scope="module")

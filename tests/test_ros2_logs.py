@@ -30,16 +30,22 @@ TYPES = {
     "/tf": "tf2_msgs/msg/TFMessage",
     "/tf_static": "tf2_msgs/msg/TFMessage",
     "/antenna/scene": "foxglove_msgs/msg/SceneUpdate",
+    "/rosout": "rcl_interfaces/msg/Log",
 }
+#: Topics with a message a tick: all but the latched frame, the scene and the events.
+PER_TICK = [t for t in TYPES if t not in ("/tf_static", "/antenna/scene", "/rosout")]
 #: One scene every 20 ms of log time (50 Hz), and one at the last tick.
 SCENE_TICKS = 20
 
 
 def _moving_run(**kwargs: object) -> antenna.Run:
-    """Both motors moving, so that every angle and the frames' rotation change."""
+    """Both motors moving, so that every angle and the frames' rotation change, and an
+    operator's command (to the mode it is in) at tick 700, so that the log has an event."""
     config = antenna.Config()
     reference = antenna.joint_move([0.0, 0.0], [0.3, 0.2], 1.0, 1500, 0.05, config.tick_s)
-    return antenna.Twin(config).run(reference=reference, truth=[], **kwargs)  # type: ignore[arg-type]
+    kwargs.setdefault("truth", [])
+    twin = antenna.Twin(config)
+    return twin.run(reference=reference, mode_switches=[(700, "complete")], **kwargs)  # type: ignore[arg-type]
 
 
 @pytest.fixture(scope="module")
@@ -94,7 +100,9 @@ def test_every_message_of_a_log_decodes_with_mcap_ros2_support_to_the_values_rea
     s = log.states
     n = len(s)
     assert n == 1500 and np.ptp(s["encoder_rad"][:, 0]) > 0.25 and np.ptp(s["encoder_rad"][:, 1]) > 0.15
-    assert all(len(messages[t]) == n for t in TYPES if t not in ("/tf_static", "/antenna/scene"))
+    assert all(len(messages[t]) == n for t in PER_TICK)
+    assert len(messages["/rosout"]) == len(log["/antenna/events"]["kind"])
+    assert "command" in set(log["/antenna/events"]["kind"])
     times = log[STATE_TOPIC]["log_time_ns"]
     for topic in ("/joint_states", "/antenna/wrench", "/tf"):
         assert np.array_equal(log[topic]["log_time_ns"], times)
@@ -188,9 +196,19 @@ def test_a_run_written_as_a_bag_is_read_by_rosbags_as_a_rosbag2_bag(tmp_path: Pa
     with Reader(bag) as reader:
         found = {c.topic: (c.msgtype, c.msgcount) for c in reader.connections}
         scenes = -(-n // SCENE_TICKS) + (1 if (n - 1) % SCENE_TICKS else 0)
-        counts = {"/tf_static": 1, "/antenna/scene": scenes}
+        events = found["/rosout"][1]
+        counts = {"/tf_static": 1, "/antenna/scene": scenes, "/rosout": events}
         assert found == {t: (ty, counts.get(t, n)) for t, ty in TYPES.items()}
-        assert reader.message_count == 4 * n + 1 + scenes
+        assert reader.message_count == 4 * n + 1 + scenes + events
+        # The bag's events are its /rosout lines: among them the operator's command.
+        rosout = [c for c in reader.connections if c.topic == "/rosout"]
+        lines = [
+            (t, store.deserialize_cdr(d, "rcl_interfaces/msg/Log")) for _, t, d in reader.messages(connections=rosout)
+        ]
+        assert len(lines) == events >= 1
+        (command,) = [m for _, m in lines if m.msg.startswith("command: ")]
+        assert command.name == "antenna" and command.level == 20
+        assert all(t == m.stamp.sec * 10**9 + m.stamp.nanosec for t, m in lines)
         latched = next(c for c in reader.connections if c.topic == "/tf_static")
         assert latched.ext.offered_qos_profiles[0].durability.name == "TRANSIENT_LOCAL"  # type: ignore[union-attr]
         joints = [c for c in reader.connections if c.topic == "/joint_states"]
@@ -266,7 +284,8 @@ def test_the_scene_draws_the_beam_the_contacts_and_the_object_of_the_states_it_i
     contacts = 0
     for t, _, m in scenes:
         entities = {e.id: e for e in m.entities}
-        assert list(entities) == ["beam", "observed_tip", "contact", "objects"]
+        # The twin tells its true beam: the scene draws it after the rest.
+        assert list(entities) == ["beam", "observed_tip", "contact", "objects", "true_beam"]
         assert all(e.frame_id == "world" and e.timestamp.sec * 10**9 + e.timestamp.nanosec == t for e in m.entities)
         meta = {kv.key: kv.value for kv in entities["beam"].metadata}
         k = by_tick[int(meta["tick"])]
@@ -327,3 +346,67 @@ def test_the_scene_decodes_in_the_rosbags_type_store_as_mcap_ros2_support_decode
         assert [(a.shaft_length, a.pose.position.x) for a in m.entities[2].arrows] == [
             (a.shaft_length, a.pose.position.x) for a in expected.entities[2].arrows
         ]
+
+
+def test_the_events_are_ros_log_lines_on_rosout_decoded_alike_by_both_decoders(
+    tapping_log: tuple[Path, antenna.Config],
+) -> None:
+    path, _ = tapping_log
+    log = read_log(path)
+    events = log["/antenna/events"]
+    assert {"phase", "contact", "tap"} <= set(events["kind"])
+    lines = _messages(path)["/rosout"]
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    assert len(lines) == len(events["kind"])
+    levels = {"phase": 10, "tap": 20, "contact": 20}
+    for k, (t, data, m) in enumerate(lines):
+        expected = f"{events['kind'][k]}: {events['detail'][k]}"
+        assert (m.msg, m.name, t) == (expected, "antenna", events["log_time_ns"][k])
+        assert m.stamp.sec * 10**9 + m.stamp.nanosec == t
+        assert m.level == levels.get(events["kind"][k], m.level)
+        other = store.deserialize_cdr(data, "rcl_interfaces/msg/Log")
+        assert (other.msg, other.level, other.name) == (m.msg, m.level, m.name)
+    # read_log decodes them too (a bag has no other events).
+    rosout = log["/rosout"]
+    assert list(rosout["msg"]) == [m.msg for _, _, m in lines]
+    assert list(rosout["level"]) == [m.level for _, _, m in lines]
+
+
+@pytest.fixture(scope="module")
+def truth_log(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, antenna.Run, float]:
+    """The moving run with its true tip recorded beside the log."""
+    path = tmp_path_factory.mktemp("truth") / "move.mcap"
+    length = antenna.Config().to_dict()["beam"]["length_m"]
+    run = _moving_run(log=path, points=[length])
+    return path, run, length
+
+
+def test_the_scene_of_a_twin_draws_its_true_beam_at_the_instant_of_each_state(
+    truth_log: tuple[Path, antenna.Run, float],
+) -> None:
+    path, run, length = truth_log
+    s = read_log(path).states
+    assert s.tobytes() == run.states.tobytes()
+    assert run.truth is not None
+    true_tip = run.truth["point_positions_m"][:, 0, :]
+    by_tick = {int(t): k for k, t in enumerate(s["tick"])}
+    gaps = []
+    for _, _, m in _messages(path)["/antenna/scene"]:
+        entities = {e.id: e for e in m.entities}
+        k = by_tick[int({kv.key: kv.value for kv in entities["beam"].metadata}["tick"])]
+        (strip,) = entities["true_beam"].lines
+        points = np.array([[p.x, p.y, p.z] for p in strip.points])
+        assert points.shape == (21, 3)
+        # The base is clamped at the origin; the tip is the twin's own at that tick, bit for bit.
+        assert np.array_equal(points[0], [0.0, 0.0, 0.0])
+        assert np.array_equal(points[-1], true_tip[k])
+        (estimated,) = entities["beam"].lines
+        gaps.append(
+            np.linalg.norm(
+                np.array([estimated.points[-1].x, estimated.points[-1].y, estimated.points[-1].z]) - points[-1]
+            )
+        )
+    # Two beams, not one drawn twice: eq. (19) reads the deflection from the sensor's torque, the
+    # twin integrates it; in this move they agree to a small part of the tip's travel.
+    travel = np.linalg.norm(true_tip[-1] - true_tip[0])
+    assert 0.0 < np.median(gaps) and max(gaps) < 0.05 * travel

@@ -40,6 +40,7 @@ __all__ = [
     "log_contents",
     "recover_log",
     "replay_log",
+    "scene_messages",
     "Config",
     "Twin",
     "Engine",
@@ -557,13 +558,14 @@ class Twin:
             The twin's signals recorded beside the states (default: every signal no sensor
             sees; ``[]`` for none).
         log : str or os.PathLike, optional
-            Write the run to this MCAP file, as the robot's recorder would.
+            Write the run to this MCAP file, as the robot's recorder would; its 3D scenes
+            draw the twin's true beam beside the estimated one.
         prefix : str, optional
             Publish the run on iceoryx2 under this prefix.
         bag : str or os.PathLike, optional
             Write the run as a rosbag2 directory instead of ``log`` (made if missing):
             ``metadata.yaml`` and the MCAP file ``NAME_0.mcap``, the log without its JSON
-            events.
+            events (its events are its ``/rosout`` lines).
         foxglove : str, optional
             Serve the live view in Foxglove (its WebSocket protocol) on ``"ADDR:PORT"`` or a
             port alone on 127.0.0.1, for the run's length, as ``antenna run --foxglove`` does.
@@ -1581,6 +1583,28 @@ def recover_log(path: str | PathLike[str], out: str | PathLike[str]) -> RecoverR
         When a file cannot be read or written.
     LogError
         When it is not an antenna log.
+    """
+
+def scene_messages(config: Config, states: bytes) -> tuple[str, list[tuple[int, bytes]]]:
+    """The 3D scene of a run's states as a log carries it (``write_runs`` exports it).
+
+    Parameters
+    ----------
+    config : Config
+        The run's configuration: its beam (eq. 19) and its objects.
+    states : bytes
+        The bytes of an ``AntennaState`` array (``Run.states.tobytes()``).
+
+    Returns
+    -------
+    tuple of str and list of tuple of int and bytes
+        The schema text of ``foxglove_msgs/msg/SceneUpdate``, and each scene's log time (ns,
+        from the states' ``time_s``) and CDR bytes, at 50 Hz of that time and at the last state.
+
+    Raises
+    ------
+    InputError
+        When ``states`` is not whole states, or the configuration's beam cannot be estimated.
     """
 
 def replay_log(path: str | PathLike[str], config: Config | None = None) -> ReplayReport:

@@ -5,9 +5,10 @@ the channel ``/antenna/state`` (one :class:`AntennaState` per tick behind a ``st
 CDR with a ``ros2msg`` schema), the standard ROS 2 messages ``/joint_states``,
 ``/antenna/wrench``, ``/tf`` and ``/tf_static`` (the same values; :func:`read_log` gives their
 log times), the 3D scene ``/antenna/scene`` (``foxglove_msgs/msg/SceneUpdate`` at 50 Hz: the
-beam of eq. (19), the contact and the objects, for Foxglove's 3D panel), ``/antenna/events``
-(JSON with a JSON Schema) and the metadata ``antenna`` (software version, configuration TOML,
-backend, start time).
+beam of eq. (19) and, on the twin, the true beam, the contact and the objects, for Foxglove's 3D
+panel), ``/antenna/events`` (JSON with a JSON Schema), the same events as ROS 2 log lines on
+``/rosout`` (``rcl_interfaces/msg/Log``: a bag's only events) and the metadata ``antenna``
+(software version, configuration TOML, backend, start time).
 
 :func:`read_log` reads every chunk of a log that verifies, as the Rust reader does (see
 ``antenna._mcap_walk``): a file cut short (a crash, a full disk) is read up to its last whole
@@ -28,6 +29,7 @@ import json
 import os
 import re
 import stat
+import struct
 import zlib
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
@@ -62,10 +64,15 @@ __all__ = [
     "state_message_definition",
     "STATE_TOPIC",
     "EVENTS_TOPIC",
+    "ROSOUT_TOPIC",
 ]
 
 STATE_TOPIC = "/antenna/state"
 EVENTS_TOPIC = "/antenna/events"
+#: The events again, as ROS 2 log lines (``rcl_interfaces/msg/Log``, ``KIND: DETAIL``): a bag's
+#: only events (it has no JSON channel).
+ROSOUT_TOPIC = "/rosout"
+ROSOUT_SCHEMA_NAME = "rcl_interfaces/msg/Log"
 STATE_SCHEMA_NAME = "antenna_msgs/msg/AntennaState"
 CDR_HEADER = b"\x00\x01\x00\x00"
 #: The standard messages beside the state, and the 3D scene drawn from it: their values are the
@@ -126,7 +133,8 @@ class Log(Mapping[str, dict[str, npt.NDArray[Any]]]):
 
     ``/antenna/state`` has one array per field of :class:`AntennaState` (shape (n,) or (n, k))
     and ``log_time_ns``; ``/antenna/events`` has ``log_time_ns``, ``tick``, ``time_s``,
-    ``kind``, ``detail`` and ``values`` (dicts); any other channel has ``log_time_ns`` and
+    ``kind``, ``detail`` and ``values`` (dicts); ``/rosout`` has ``log_time_ns``, ``level``,
+    ``name`` and ``msg`` (``KIND: DETAIL``); any other channel has ``log_time_ns`` and
     ``data`` (the raw bytes, or the decoded JSON for a JSON channel). A channel of CDR messages
     with a ROS 2 schema of fixed-size fields (the twin's recordings :func:`write_runs` writes)
     has one array per field and ``log_time_ns``.
@@ -442,6 +450,14 @@ def read_log(path: str | PathLike[str]) -> Log:
             out[channel.topic] = columns
         elif channel.topic in STANDARD_TOPICS:
             out[channel.topic] = {"log_time_ns": log_time}
+        elif channel.topic == ROSOUT_TOPIC and schema is not None and schema.name == ROSOUT_SCHEMA_NAME:
+            lines = [_rosout(d) for d in data]
+            out[channel.topic] = {
+                "log_time_ns": log_time,
+                "level": np.array([line[0] for line in lines], dtype=np.uint8),
+                "name": np.array([line[1] for line in lines], dtype=object),
+                "msg": np.array([line[2] for line in lines], dtype=object),
+            }
         elif channel.message_encoding == "cdr" and schema is not None and schema.encoding == "ros2msg":
             layout = _dtype_of_definition(schema.data.decode("utf-8", "replace"))
             size = len(CDR_HEADER) + layout[0].itemsize if layout else 0
@@ -592,11 +608,12 @@ def write_runs(
     """Write runs to one MCAP log, one message per tick, with the configuration as metadata.
 
     An engine's run (a :class:`antenna.Run`) goes on ``/NAME/state`` (its ``AntennaState``
-    sequence, with the schema the robot's logs carry) and ``/NAME/truth`` (the twin's truth
-    beside it); a twin's open-loop recording (the dict ``Twin.run_voltages`` and
-    ``Twin.run_prescribed`` return, which has ``time_s``) on ``/twin/NAME``. Both are CDR with a
-    ROS 2 schema (Foxglove plots them); :func:`read_log` reads them back as the same arrays.
-    The messages are stamped with the runs' ``time_s`` (ns, as log and publish time).
+    sequence, with the schema the robot's logs carry), ``/NAME/truth`` (the twin's truth
+    beside it) and, with a ``config``, ``/NAME/scene`` (its 3D scene as the logs draw it:
+    ``foxglove_msgs/msg/SceneUpdate`` at 50 Hz of the run's time); a twin's open-loop recording
+    (the dict ``Twin.run_voltages`` and ``Twin.run_prescribed`` return, which has ``time_s``) on
+    ``/twin/NAME``. Both are CDR with a ROS 2 schema (Foxglove plots them); :func:`read_log` reads
+    them back as the same arrays. The messages are stamped with the runs' ``time_s`` (ns, as log and publish time).
 
     Parameters
     ----------
@@ -608,7 +625,8 @@ def write_runs(
         ``OUTER_INNER`` names, and only numeric and bool arrays of one or two dimensions are
         written).
     config : antenna.Config, optional
-        The configuration, written as the metadata's ``config_toml`` (none when None).
+        The configuration, written as the metadata's ``config_toml`` and drawn in the runs'
+        scenes (neither when None).
     description : str, default ""
         The metadata's ``description``.
 
@@ -635,7 +653,7 @@ def write_runs(
         # The states' bytes alone, as in a log of version 1 (the twin's recordings are read as
         # arrays of fixed-size fields, and no ROS 2 tool needs their headers).
         definition = _legacy_definition().encode()
-        state_schema = None
+        state_schema = scene_schema = None
         for name, run in runs.items():
             if isinstance(run, _engine.Run):
                 states = run.states
@@ -643,6 +661,15 @@ def write_runs(
                     state_schema = writer.register_schema(STATE_SCHEMA_NAME, "ros2msg", definition)
                 channel = writer.register_channel(f"/{name}/state", "cdr", state_schema)
                 _write_rows(writer, channel, states.tobytes(), states.dtype.itemsize, states["time_s"])
+                if config is not None:
+                    schema_text, scenes = _engine.scene_messages(config, states.tobytes())
+                    if scene_schema is None:
+                        scene_schema = writer.register_schema(
+                            "foxglove_msgs/msg/SceneUpdate", "ros2msg", schema_text.encode()
+                        )
+                    scene_channel = writer.register_channel(f"/{name}/scene", "cdr", scene_schema)
+                    for t, data in scenes:
+                        writer.add_message(scene_channel, log_time=t, data=data, publish_time=t)
                 if run.truth is not None and "time_s" in run.truth:
                     truth = _columns(run.truth)
                     _write_columns(writer, f"/{name}/truth", "Truth" + _message_name(name), truth, run.truth["time_s"])
@@ -653,6 +680,27 @@ def write_runs(
             _write_columns(writer, f"/twin/{name}", "Twin" + _message_name(name), columns, columns["time_s"])
         writer.finish()  # type: ignore[no-untyped-call]
     return Path(path)
+
+
+def _rosout(payload: bytes) -> tuple[int, str, str]:
+    """A ``rcl_interfaces/msg/Log`` line's level, node name and text (its CDR: the stamp, the
+    level, then strings as a 4-aligned length with the NUL and the bytes); a line that does not
+    decode is level 0 with its problem as its text, so that one bad line loses no other."""
+    body = payload[len(CDR_HEADER) :]
+    if not payload.startswith(CDR_HEADER) or len(body) < 9:
+        return 0, "", f"a /rosout message of {len(payload)} bytes is no log line"
+    level = body[8]
+    at, strings = 9, []
+    for _ in range(2):
+        at = (at + 3) // 4 * 4
+        if at + 4 > len(body):
+            return 0, "", "a /rosout message cut inside its strings"
+        (n,) = struct.unpack_from("<I", body, at)
+        if n == 0 or at + 4 + n > len(body):
+            return 0, "", f"a /rosout string of {n} bytes past the message's end"
+        strings.append(body[at + 4 : at + 3 + n].decode("utf-8", "replace"))
+        at += 4 + n
+    return level, strings[0], strings[1]
 
 
 def _state_problem(payload: bytes) -> str | None:

@@ -361,7 +361,8 @@ fn run_command(args: &RunArgs, explore: bool) -> Result<ExitCode, Failure> {
         tell!("antenna: serving the live view on ws://{addr} (Foxglove)");
     }
     let drive = if explore { Drive::Explore } else { Drive::Hold };
-    let outcome = session::run(
+    // On the twin, the scenes of the log and the live view draw its true beam too.
+    let outcome = session::run_telling_truth(
         &mut hardware,
         &mut engine,
         drive,
@@ -640,7 +641,7 @@ fn record_command(
                 std::thread::sleep(Duration::from_millis(10));
             }
         });
-        let r = recorder::record(&subscriber, log, false, None, &stop);
+        let r = recorder::record(&subscriber, log, false, None, None, &stop);
         stop.store(true, Ordering::Relaxed);
         let _ = watch.join();
         r

@@ -201,3 +201,19 @@ pub trait Hardware {
     /// The control period (s).
     fn tick_s(&self) -> f64;
 }
+
+/// Hardware lent to a wrapper (a probe, a fault injector) for one run.
+impl<H: Hardware + ?Sized> Hardware for &mut H {
+    fn read_sensors(&mut self) -> Result<SensorFrame, HardwareError> {
+        (**self).read_sensors()
+    }
+    fn write_command(&mut self, command: &MotorCommand) -> Result<(), HardwareError> {
+        (**self).write_command(command)
+    }
+    fn stop_motors(&mut self) -> Result<(), HardwareError> {
+        (**self).stop_motors()
+    }
+    fn tick_s(&self) -> f64 {
+        (**self).tick_s()
+    }
+}

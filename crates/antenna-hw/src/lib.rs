@@ -14,6 +14,7 @@
 //! - [`replay`]: a log's sensor readings played back through a new engine.
 //! - [`session`]: a run assembled once (hardware, clock, sources, publisher, recorder, log),
 //!   for the binary, the Python bindings and replay alike.
+//! - [`truth`]: the twin's true beam, tapped at each read of its sensors for the scene.
 //! - [`backend`]: the hardware a configuration names (the twin, the robot, comedi), as one type.
 //! - [`drivers`], [`robot`]: the serial board, the Net F/T, comedi.
 //! - [`files`]: the files a user names, read without trusting them.
@@ -35,6 +36,7 @@ pub mod runtime;
 pub mod scene;
 pub mod session;
 pub mod telemetry;
+pub mod truth;
 
 pub use antenna_core::hardware::{
     Hardware, HardwareError, LimitSwitches, MotorCommand, SensorFrame, Wrench,

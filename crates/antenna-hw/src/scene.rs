@@ -1,6 +1,7 @@
-//! The antenna as a 3D scene, in plain geometry: the beam of eq. (19) as points along it, the
-//! observer's tip, the contact point with the sensor's force, the configuration's objects, and
-//! the frames world -> base -> sensor. World frame, metres, quaternions (x, y, z, w).
+//! The antenna as a 3D scene, in plain geometry: the beam of eq. (19) as points along it, on the
+//! twin its true beam beside it ([`crate::truth`]), the observer's tip, the contact point with
+//! the sensor's force, the configuration's objects, and the frames world -> base -> sensor.
+//! World frame, metres, quaternions (x, y, z, w).
 //!
 //! One scene, two encodings: the logs write it as `foxglove_msgs/msg/SceneUpdate` in CDR
 //! (`logging::ros2`), the live view as `foxglove.SceneUpdate` in protobuf
@@ -12,6 +13,7 @@ use antenna_core::frames;
 use nalgebra::{Matrix3, Rotation3, Unit, UnitQuaternion, Vector3};
 
 use crate::protocol::state::AntennaState;
+use crate::truth::TruthTap;
 
 /// The engine's world frame (its origin at the beam's base; a robot mounted elsewhere
 /// republishes world -> base).
@@ -34,6 +36,9 @@ pub const FORCE_SHAFT_MAX_M: f64 = 0.3;
 
 pub type Rgba = [f64; 4];
 pub const BEAM_COLOR: Rgba = [0.1, 0.6, 1.0, 1.0];
+/// The twin's true beam: thinner than the estimate, so that both show where they overlap.
+pub const TRUE_BEAM_COLOR: Rgba = [0.2, 0.85, 0.3, 1.0];
+pub const TRUE_BEAM_THICKNESS_M: f64 = 0.002;
 pub const OBSERVED_TIP_COLOR: Rgba = [1.0, 0.6, 0.1, 0.9];
 pub const CONTACT_COLOR: Rgba = [1.0, 0.2, 0.2, 1.0];
 pub const OBJECT_COLOR: Rgba = [0.6, 0.6, 0.65, 0.6];
@@ -106,10 +111,33 @@ pub struct BeamScene {
     /// The beam of eq. (19), base first; empty when the state's angles or torques are not
     /// finite (a sensor fault).
     pub beam: Vec<[f64; 3]>,
+    /// Whether the run tells its true beam (the twin's does): the scene then has the entity
+    /// `true_beam`, with the points of [`BeamScene::true_beam`].
+    pub tells_truth: bool,
+    /// The true beam at the state's instant, base first ([`BEAM_POINTS`] points); empty when
+    /// the run tells no truth, or its truth for this tick was not kept.
+    pub true_beam: Vec<[f64; 3]>,
     pub observed_tip: Option<Primitive>,
     pub contact: Option<ContactMark>,
     /// The sensor frame in the base frame.
     pub sensor_rotation: [f64; 4],
+}
+
+impl BeamScene {
+    /// The true beam of `state` from `tap` (a run that tells its truth), or none; its buffer
+    /// is reused.
+    pub fn take_truth(&mut self, tap: Option<&TruthTap>, state: &AntennaState) {
+        self.tells_truth = tap.is_some();
+        match tap {
+            Some(t) => {
+                let found = t.find(state.tick[0], state.time_s[0], &mut self.true_beam);
+                if found && !self.true_beam.iter().flatten().all(|v| v.is_finite()) {
+                    self.true_beam.clear();
+                }
+            }
+            None => self.true_beam.clear(),
+        }
+    }
 }
 
 /// Draws the scenes of runs of one configuration.

@@ -18,7 +18,7 @@
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc;
+use std::sync::{Arc, mpsc};
 
 use antenna_core::config::{Config, ControlMode};
 use antenna_core::engine::{Engine, ReferenceSource};
@@ -39,6 +39,7 @@ use crate::runtime::{
 };
 use crate::telemetry::ipc::{EngineEndpoint, IpcError, MAX_SUBSCRIBER_BUFFER, StateSubscriber};
 use crate::telemetry::{Commands, Publish};
+use crate::truth::{Probed, TellsTruth, TruthTap};
 
 /// What drives the engine through a run.
 #[derive(Debug, Clone, Copy)]
@@ -337,8 +338,10 @@ pub struct LiveViewSummary {
 mod live {
     use super::{LiveViewSummary, SessionError};
     use crate::telemetry::foxglove::{Feed, LiveView};
+    use crate::truth::TruthTap;
     use antenna_core::config::Config;
     use std::net::SocketAddr;
+    use std::sync::Arc;
 
     pub(super) struct Live(LiveView);
     pub(super) type LiveFeed = Feed;
@@ -346,8 +349,9 @@ mod live {
     pub(super) fn start(
         addr: SocketAddr,
         config: &Config,
+        truth: Option<Arc<TruthTap>>,
     ) -> Result<(LiveFeed, Live), SessionError> {
-        LiveView::start(addr, config)
+        LiveView::start(addr, config, truth)
             .map(|(feed, view)| (feed, Live(view)))
             .map_err(|e| SessionError::LiveView(e.to_string()))
     }
@@ -369,8 +373,10 @@ mod live {
 mod live {
     use super::{LiveViewSummary, SessionError};
     use crate::runtime::{Tick, TickObserver};
+    use crate::truth::TruthTap;
     use antenna_core::config::Config;
     use std::net::SocketAddr;
+    use std::sync::Arc;
 
     pub(super) enum Live {}
     pub(super) enum LiveFeed {}
@@ -381,7 +387,11 @@ mod live {
         }
     }
 
-    pub(super) fn start(_: SocketAddr, _: &Config) -> Result<(LiveFeed, Live), SessionError> {
+    pub(super) fn start(
+        _: SocketAddr,
+        _: &Config,
+        _: Option<Arc<TruthTap>>,
+    ) -> Result<(LiveFeed, Live), SessionError> {
         Err(SessionError::NoLiveView)
     }
 
@@ -459,11 +469,43 @@ pub fn run<H: Hardware + Send>(
     stop: &AtomicBool,
     extra: impl TickObserver + Send,
 ) -> Result<Outcome, SessionError> {
+    run_with_truth(hardware, engine, drive, settings, stop, extra, None)
+}
+
+/// [`run`], with the true beam of hardware that tells it (the twin) drawn in the scenes of the
+/// log and the live view beside the estimated one ([`crate::truth`]). Hardware that does not
+/// tell it, or a run with neither a log nor a live view, runs as [`run`] does.
+pub fn run_telling_truth<H: Hardware + TellsTruth + Send>(
+    hardware: &mut H,
+    engine: &mut Engine,
+    drive: Drive<'_>,
+    settings: &Settings<'_>,
+    stop: &AtomicBool,
+    extra: impl TickObserver + Send,
+) -> Result<Outcome, SessionError> {
+    let drawn = settings.log.is_some() || settings.foxglove.is_some();
+    if !drawn || hardware.true_length_m().is_none() {
+        return run(hardware, engine, drive, settings, stop, extra);
+    }
+    let tap = TruthTap::new();
+    let mut probed = Probed::new(&mut *hardware, tap.clone());
+    run_with_truth(&mut probed, engine, drive, settings, stop, extra, Some(tap))
+}
+
+fn run_with_truth<H: Hardware + Send>(
+    hardware: &mut H,
+    engine: &mut Engine,
+    drive: Drive<'_>,
+    settings: &Settings<'_>,
+    stop: &AtomicBool,
+    extra: impl TickObserver + Send,
+    truth: Option<Arc<TruthTap>>,
+) -> Result<Outcome, SessionError> {
     drive.check()?;
     // Listening before the first tick, so that a viewer can be there from the start.
     let (mut feed, live) = match settings.foxglove {
         Some(addr) => {
-            let (feed, live) = live::start(addr, settings.config)?;
+            let (feed, live) = live::start(addr, settings.config, truth.clone())?;
             (Some(feed), Some(live))
         }
         None => (None, None),
@@ -475,6 +517,7 @@ pub fn run<H: Hardware + Send>(
         settings,
         stop,
         (extra, feed.as_mut()),
+        truth,
     );
     let summary = live.zip(feed).map(|(live, feed)| live::finish(live, feed));
     outcome.map(|mut o| {
@@ -490,6 +533,7 @@ fn run_observed<H: Hardware + Send>(
     settings: &Settings<'_>,
     stop: &AtomicBool,
     extra: impl TickObserver + Send,
+    truth: Option<Arc<TruthTap>>,
 ) -> Result<Outcome, SessionError> {
     let meta = RunMeta::new(settings.config, settings.backend);
     let paced = settings.clock.paced();
@@ -500,7 +544,13 @@ fn run_observed<H: Hardware + Send>(
     // A simulated run writes its log in the tick thread: nothing there is real time, and no
     // sample can be outrun.
     let direct_log = match (&settings.log, paced) {
-        (Some(path), false) => Some(LogWriter::create_as(path, &meta, settings.log_as_bag)?),
+        (Some(path), false) => {
+            let log = LogWriter::create_as(path, &meta, settings.log_as_bag)?;
+            Some(match &truth {
+                Some(tap) => log.with_truth(tap.clone()),
+                None => log,
+            })
+        }
         _ => None,
     };
     // Shared with the watchdog of a paced run, which reads the ticks from another thread.
@@ -535,9 +585,17 @@ fn run_observed<H: Hardware + Send>(
             let path = settings.log.clone().expect("record_in_thread");
             let prefix = settings.publish.expect("checked above").to_string();
             let (meta, done, bag) = (meta.clone(), &recorder_done, settings.log_as_bag);
+            let truth = truth.clone();
             s.spawn(move || {
                 let target = (path.as_path(), bag);
-                record_published(&prefix, target, meta, done, ready_rx, subscribed_tx)
+                record_published(
+                    &prefix,
+                    target,
+                    (meta, truth),
+                    done,
+                    ready_rx,
+                    subscribed_tx,
+                )
             })
         });
         let sync = record_in_thread.then_some((ready_tx, subscribed_rx));
@@ -584,7 +642,7 @@ fn run_observed<H: Hardware + Send>(
 fn record_published(
     prefix: &str,
     (path, bag): (&std::path::Path, bool),
-    meta: RunMeta,
+    (meta, truth): (RunMeta, Option<Arc<TruthTap>>),
     done: &AtomicBool,
     ready: mpsc::Receiver<bool>,
     subscribed: mpsc::Sender<Result<(), RecordError>>,
@@ -614,7 +672,7 @@ fn record_published(
         }
     };
     let _ = subscribed.send(Ok(()));
-    recorder::record(&subscriber, path, bag, Some(meta), done)
+    recorder::record(&subscriber, path, bag, Some(meta), truth, done)
 }
 
 /// The tick thread's part of a run.

@@ -211,8 +211,8 @@ fn a_damaged_first_chunk_leaves_the_channels_to_the_summary_or_says_why_chunks_a
     // The first chunk holds the schemas and channels; the summary repeats them.
     let c = read(&bytes);
     assert_eq!(sequences(&c), all_but(&w, &[0]));
-    // The state, the events, the four standard topics and the scene.
-    assert_eq!(c.channels.len(), 7);
+    // The state, the events, the four standard topics, the scene and /rosout.
+    assert_eq!(c.channels.len(), 8);
     assert_eq!(c.damaged.len(), 1);
     // Cut before the summary, the chunks' channels are lost: each chunk is reported.
     bytes.truncate(w.summary.start - 20);

@@ -725,7 +725,7 @@ impl Twin {
         let plant = &mut self.plant;
         let done = py.detach(|| {
             let mut twin = TruthRecorder::new(plant, &points, signals, ticks as usize)?;
-            let outcome = session::run(
+            let outcome = session::run_telling_truth(
                 &mut twin,
                 core,
                 drive,
@@ -962,6 +962,7 @@ fn _engine(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(logs::log_contents, m)?)?;
     m.add_function(wrap_pyfunction!(logs::recover_log, m)?)?;
     m.add_function(wrap_pyfunction!(logs::replay_log, m)?)?;
+    m.add_function(wrap_pyfunction!(logs::scene_messages, m)?)?;
     m.add_class::<run::Engine>()?;
     m.add_class::<run::Run>()?;
     m.add_function(wrap_pyfunction!(run::state_layout_dtype, m)?)?;

@@ -227,3 +227,51 @@ pub(crate) fn replay_log<'py>(
     }
     Ok(d)
 }
+
+/// A scene message: its log time (ns) and its CDR bytes.
+type SceneMessage<'py> = (u64, Bound<'py, PyBytes>);
+
+/// The 3D scene of a run's states as a log carries it (`write_runs` exports it beside the
+/// states): the schema text of `foxglove_msgs/msg/SceneUpdate`, and each scene's log time
+/// (ns, from the states' `time_s`) and CDR bytes, at 50 Hz of that time and at the last state.
+/// `states` is the bytes of an `AntennaState` array.
+#[pyfunction]
+pub(crate) fn scene_messages<'py>(
+    py: Python<'py>,
+    config: &Config,
+    states: &[u8],
+) -> PyResult<(String, Vec<SceneMessage<'py>>)> {
+    if !states.len().is_multiple_of(AntennaState::SIZE) {
+        return Err(errors::input(format!(
+            "states of {} bytes are not whole AntennaStates of {} bytes",
+            states.len(),
+            AntennaState::SIZE
+        )));
+    }
+    let Some(mut drawer) = logging::SceneDrawer::new(&config.inner) else {
+        return Err(errors::input(
+            "the configuration's beam cannot be estimated: no scene to draw",
+        ));
+    };
+    let stamp = |s: &AntennaState| (s.time_s[0].max(0.0) * 1e9).round() as u64;
+    let mut message = Vec::new();
+    let mut out = Vec::new();
+    let mut last = None;
+    for bytes in states.chunks_exact(AntennaState::SIZE) {
+        let s = AntennaState::from_bytes(bytes).expect("a chunk of the state's size");
+        let t = stamp(&s);
+        if drawer.due(t) {
+            drawer.encode(&s, t, &mut message);
+            out.push((t, PyBytes::new(py, &message)));
+        }
+        last = Some(s);
+    }
+    if let Some(s) = last
+        && drawer.wants_last(&s)
+    {
+        let t = stamp(&s);
+        drawer.encode(&s, t, &mut message);
+        out.push((t, PyBytes::new(py, &message)));
+    }
+    Ok((logging::ros2::scene_schema(), out))
+}

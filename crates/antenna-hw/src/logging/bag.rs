@@ -45,6 +45,8 @@ pub struct BagInfo {
     pub states: u64,
     /// Scenes written, None when the log has no scene channel.
     pub scenes: Option<u64>,
+    /// Events written (on `/rosout`).
+    pub events: u64,
 }
 
 /// The topics of a bag, with their types and QoS; the scene's when `scene`.
@@ -59,6 +61,7 @@ pub fn topics(scene: bool) -> Vec<(&'static str, &'static str, &'static str)> {
         (ros2::WRENCH_TOPIC, ros2::WRENCH_TYPE, QOS_VOLATILE),
         (ros2::TF_TOPIC, ros2::TF_TYPE, QOS_VOLATILE),
         (ros2::TF_STATIC_TOPIC, ros2::TF_TYPE, QOS_LATCHED),
+        (ros2::ROSOUT_TOPIC, ros2::LOG_TYPE, QOS_VOLATILE),
     ];
     if scene {
         topics.push((ros2::SCENE_TOPIC, ros2::SCENE_TYPE, QOS_VOLATILE));
@@ -73,6 +76,7 @@ fn quoted(s: &str) -> String {
 /// `metadata.yaml` of a bag.
 pub fn metadata_yaml(info: &BagInfo) -> String {
     let count = |topic: &str| match (topic, info.states) {
+        (ros2::ROSOUT_TOPIC, _) => info.events,
         (_, 0) => 0,
         (ros2::TF_STATIC_TOPIC, _) => 1,
         (ros2::SCENE_TOPIC, _) => info.scenes.unwrap_or(0),

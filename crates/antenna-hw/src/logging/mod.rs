@@ -8,16 +8,18 @@
 //!   `std_msgs/Header` then the struct's bytes, behind the 4-byte CDR header (Foxglove and
 //!   `mcap-ros2-support` decode it, numpy reads it as a structured array at a fixed offset);
 //! - the standard messages of [`ros2`]: `/joint_states`, `/antenna/wrench`, `/tf`, `/tf_static`;
-//! - `/antenna/scene`: the beam, the contact and the objects as a `foxglove_msgs/msg/SceneUpdate`
-//!   at [`scene::SCENE_HZ`] of log time and at the last tick ([`crate::scene`] draws them);
+//! - `/antenna/scene`: the beam (on the twin, its true beam too), the contact and the objects as
+//!   a `foxglove_msgs/msg/SceneUpdate` at [`scene::SCENE_HZ`] of log time and at the last tick
+//!   ([`crate::scene`] draws them);
 //! - `/antenna/events`: what happened, as JSON with a JSON Schema (task phases, taps,
 //!   contacts the task acted on, detector latches it did not, commands, faults, lost samples),
 //!   derived from the states as they are written ([`events`]);
+//! - `/rosout`: the events as `rcl_interfaces/msg/Log` lines, which bags carry too;
 //! - metadata `antenna`: the software version, the configuration (TOML) and the run.
 //!
 //! Chunks are zstd-compressed and closed at least every second of log time, so a crash loses
 //! at most the last second. [`LogWriter::create_bag`] writes the same as a rosbag2 directory
-//! (`metadata.yaml` and the MCAP file, without the JSON events, which no ROS 2 type carries).
+//! (`metadata.yaml` and the MCAP file, without the JSON events: its events are on `/rosout`).
 
 pub mod bag;
 pub mod events;
@@ -30,6 +32,7 @@ use std::fmt::Write as _;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use mcap::records::{MessageHeader, Metadata, Record};
 use mcap::{Compression, WriteOptions, Writer};
@@ -43,6 +46,7 @@ use crate::protocol::state::{
     AntennaState, STATE_SCHEMA_NAME, STATE_TYPE_NAME, STATE_VERSION, legacy_message_definition,
 };
 use crate::scene::{self, BeamScene, SceneBuilder};
+use crate::truth::TruthTap;
 
 pub const STATE_TOPIC: &str = "/antenna/state";
 pub const EVENTS_TOPIC: &str = "/antenna/events";
@@ -129,13 +133,15 @@ pub struct LogSummary {
     pub bytes: u64,
 }
 
-/// The scene's channel of a log and what draws it.
-struct SceneLog {
-    channel: u16,
+/// The scenes of a log, drawn at [`scene::SCENE_HZ`] of log time and at the last state: the
+/// log writer's, and `write_runs`' (Python) for the runs it exports.
+pub struct SceneDrawer {
     builder: SceneBuilder,
     objects: ros2::SceneObjects,
     /// Redrawn at each scene, its buffers reused.
     scene: BeamScene,
+    /// Where a run of the twin leaves its true beam ([`LogWriter::with_truth`]).
+    truth: Option<Arc<TruthTap>>,
     /// The log time the next scene is due at (ns).
     next_ns: u64,
     /// The sequence number of the last state drawn.
@@ -145,6 +151,69 @@ struct SceneLog {
     wake_ns: String,
 }
 
+impl SceneDrawer {
+    /// The drawer of runs of `config`; None when its beam cannot be estimated.
+    pub fn new(config: &antenna_core::config::Config) -> Option<Self> {
+        let builder = SceneBuilder::from_config(config).ok()?;
+        Some(Self {
+            objects: ros2::SceneObjects::new(builder.objects()),
+            builder,
+            scene: BeamScene::default(),
+            truth: None,
+            next_ns: 0,
+            drawn: None,
+            count: 0,
+            tick: String::new(),
+            wake_ns: String::new(),
+        })
+    }
+
+    /// Whether a state logged at `log_time` gets a scene.
+    pub fn due(&self, log_time: u64) -> bool {
+        log_time >= self.next_ns
+    }
+
+    /// Whether `last`, the log's last state, still needs its scene (one that shows where the
+    /// run ended).
+    pub fn wants_last(&self, last: &AntennaState) -> bool {
+        self.drawn != Some(last.sequence[0])
+    }
+
+    /// The scene of `state` into `message` (CDR), and the next one due [`scene::SCENE_HZ`]
+    /// later.
+    pub fn encode(&mut self, state: &AntennaState, log_time: u64, message: &mut Vec<u8>) {
+        self.builder.update(state, &mut self.scene);
+        self.scene.take_truth(self.truth.as_deref(), state);
+        self.tick.clear();
+        self.wake_ns.clear();
+        // Writing to a String cannot fail.
+        let _ = write!(self.tick, "{}", state.tick[0]);
+        let _ = write!(self.wake_ns, "{}", state.wake_ns[0]);
+        ros2::encode_scene(
+            message,
+            &self.scene,
+            &self.objects,
+            log_time,
+            &self.tick,
+            &self.wake_ns,
+        );
+        self.next_ns = log_time + (1e9 / scene::SCENE_HZ) as u64;
+        self.drawn = Some(state.sequence[0]);
+        self.count += 1;
+    }
+
+    /// Scenes drawn.
+    pub fn count(&self) -> u64 {
+        self.count
+    }
+}
+
+/// The scene's channel of a log and what draws it.
+struct SceneLog {
+    channel: u16,
+    drawer: SceneDrawer,
+}
+
 /// Writes an antenna log (see the module's docs).
 pub struct LogWriter {
     writer: Writer<BufWriter<File>>,
@@ -152,6 +221,7 @@ pub struct LogWriter {
     state_channel: u16,
     /// None in a rosbag2 bag.
     events_channel: Option<u16>,
+    rosout_channel: u16,
     joint_channel: u16,
     wrench_channel: u16,
     tf_channel: u16,
@@ -283,9 +353,9 @@ impl LogWriter {
         .map_err(mcap_err)?;
         let scene = match antenna_core::config::Config::from_toml_str(&meta.config_toml)
             .ok()
-            .and_then(|c| SceneBuilder::from_config(&c).ok())
+            .and_then(|c| SceneDrawer::new(&c))
         {
-            Some(builder) => Some(SceneLog {
+            Some(drawer) => Some(SceneLog {
                 channel: add(
                     ros2::SCENE_TYPE,
                     &ros2::scene_schema(),
@@ -293,17 +363,17 @@ impl LogWriter {
                     bag::QOS_VOLATILE,
                 )
                 .map_err(mcap_err)?,
-                objects: ros2::SceneObjects::new(builder.objects()),
-                builder,
-                scene: BeamScene::default(),
-                next_ns: 0,
-                drawn: None,
-                count: 0,
-                tick: String::new(),
-                wake_ns: String::new(),
+                drawer,
             }),
             None => None,
         };
+        let rosout_channel = add(
+            ros2::LOG_TYPE,
+            &ros2::log_schema(),
+            ros2::ROSOUT_TOPIC,
+            bag::QOS_VOLATILE,
+        )
+        .map_err(mcap_err)?;
         let events_channel = if bag_dir.is_none() {
             let events_schema = writer
                 .add_schema("antenna.Event", "jsonschema", EVENTS_SCHEMA.as_bytes())
@@ -321,6 +391,7 @@ impl LogWriter {
             path,
             state_channel,
             events_channel,
+            rosout_channel,
             joint_channel,
             wrench_channel,
             tf_channel,
@@ -344,6 +415,15 @@ impl LogWriter {
             path: self.path.clone(),
             source,
         }
+    }
+
+    /// Draw the true beam from `tap` in the scenes (a run of the twin, whose hardware is
+    /// [`crate::truth::Probed`] on `tap`).
+    pub fn with_truth(mut self, tap: Arc<TruthTap>) -> Self {
+        if let Some(s) = self.scene.as_mut() {
+            s.drawer.truth = Some(tap);
+        }
+        self
     }
 
     /// One tick's state, and the events it brings.
@@ -370,7 +450,7 @@ impl LogWriter {
         self.write_message(self.wrench_channel, sequence, log_time)?;
         ros2::encode_tf(&mut self.message, state, log_time);
         self.write_message(self.tf_channel, sequence, log_time)?;
-        if self.scene.as_ref().is_some_and(|s| log_time >= s.next_ns) {
+        if self.scene.as_ref().is_some_and(|s| s.drawer.due(log_time)) {
             self.write_scene(state, log_time)?;
         }
         self.states += 1;
@@ -383,29 +463,14 @@ impl LogWriter {
         Ok(())
     }
 
-    /// The scene of `state`, and the next one due [`scene::SCENE_HZ`] later.
+    /// The scene of `state`.
     fn write_scene(&mut self, state: &AntennaState, log_time: u64) -> Result<(), LogError> {
         let Some(s) = self.scene.as_mut() else {
             return Ok(());
         };
-        s.builder.update(state, &mut s.scene);
-        s.tick.clear();
-        s.wake_ns.clear();
-        // Writing to a String cannot fail.
-        let _ = write!(s.tick, "{}", state.tick[0]);
-        let _ = write!(s.wake_ns, "{}", state.wake_ns[0]);
-        ros2::encode_scene(
-            &mut self.message,
-            &s.scene,
-            &s.objects,
-            log_time,
-            &s.tick,
-            &s.wake_ns,
-        );
-        s.next_ns = log_time + (1e9 / scene::SCENE_HZ) as u64;
-        s.drawn = Some(state.sequence[0]);
-        let (channel, sequence) = (s.channel, s.count as u32);
-        s.count += 1;
+        let sequence = s.drawer.count() as u32;
+        s.drawer.encode(state, log_time, &mut self.message);
+        let channel = s.channel;
         self.write_message(channel, sequence, log_time)
     }
 
@@ -435,26 +500,39 @@ impl LogWriter {
         detail: &str,
         values: serde_json::Value,
     ) -> Result<(), LogError> {
-        let Some(events_channel) = self.events_channel else {
-            return Ok(());
+        let level = match kind {
+            "fault" | "cut" => ros2::level::ERROR,
+            "lost_samples" => ros2::level::WARN,
+            "command" if state.command_refusal[0] != 0 => ros2::level::WARN,
+            "phase" => ros2::level::DEBUG,
+            _ => ros2::level::INFO,
         };
-        let event = serde_json::json!({
-            "tick": state.tick[0],
-            "time_s": state.time_s[0],
-            "kind": kind,
-            "detail": detail,
-            "values": values,
-        });
-        let data = serde_json::to_vec(&event).expect("an event serialises");
-        let header = MessageHeader {
-            channel_id: events_channel,
-            sequence: self.events as u32,
+        ros2::encode_log(
+            &mut self.message,
             log_time,
-            publish_time: log_time,
-        };
-        self.writer
-            .write_to_known_channel(&header, &data)
-            .map_err(|e| self.mcap_err(e))?;
+            level,
+            &format!("{kind}: {detail}"),
+        );
+        self.write_message(self.rosout_channel, self.events as u32, log_time)?;
+        if let Some(events_channel) = self.events_channel {
+            let event = serde_json::json!({
+                "tick": state.tick[0],
+                "time_s": state.time_s[0],
+                "kind": kind,
+                "detail": detail,
+                "values": values,
+            });
+            let data = serde_json::to_vec(&event).expect("an event serialises");
+            let header = MessageHeader {
+                channel_id: events_channel,
+                sequence: self.events as u32,
+                log_time,
+                publish_time: log_time,
+            };
+            self.writer
+                .write_to_known_channel(&header, &data)
+                .map_err(|e| self.mcap_err(e))?;
+        }
         self.events += 1;
         Ok(())
     }
@@ -466,7 +544,7 @@ impl LogWriter {
             && self
                 .scene
                 .as_ref()
-                .is_some_and(|s| s.drawn != Some(last.sequence[0]))
+                .is_some_and(|s| s.drawer.wants_last(&last))
         {
             self.write_scene(&last, self.last_log_time)?;
         }
@@ -484,7 +562,8 @@ impl LogWriter {
                 start_ns: first,
                 duration_ns: self.last_log_time.saturating_sub(first),
                 states: self.states,
-                scenes: self.scene.as_ref().map(|s| s.count),
+                scenes: self.scene.as_ref().map(|s| s.drawer.count()),
+                events: self.events,
             });
             let path = dir.join("metadata.yaml");
             std::fs::write(&path, metadata).map_err(|source| LogError::Io { path, source })?;

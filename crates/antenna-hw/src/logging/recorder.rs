@@ -2,12 +2,14 @@
 //! thread (its own thread in `antenna run --record`, its own process in `antenna record`).
 
 use std::path::Path;
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use super::{LogError, LogSummary, LogWriter};
 use crate::protocol::meta::RunMeta;
 use crate::telemetry::ipc::{IpcError, MAX_SUBSCRIBER_BUFFER, StateSubscriber};
+use crate::truth::TruthTap;
 
 /// How often the recorder drains its buffer when it is empty.
 pub const POLL: Duration = Duration::from_millis(10);
@@ -68,13 +70,15 @@ pub fn attach(prefix: &str, wait: Duration) -> Result<StateSubscriber, RecordErr
 }
 
 /// Record from `subscriber` into `path` (a rosbag2 directory when `bag`) until `stop` is set
-/// (then drain what is buffered) or the engine's publisher has gone and nothing is left. `meta` is the run's, when known; else
-/// the recorder waits for it on the meta service.
+/// (then drain what is buffered) or the engine's publisher has gone and nothing is left.
+/// `meta` is the run's, when known; else the recorder waits for it on the meta service.
+/// `truth` is the tap of a twin's true beam in the same process (none in `antenna record`).
 pub fn record(
     subscriber: &StateSubscriber,
     path: &Path,
     bag: bool,
     meta: Option<RunMeta>,
+    truth: Option<Arc<TruthTap>>,
     stop: &AtomicBool,
 ) -> Result<RecordReport, RecordError> {
     let start = Instant::now();
@@ -95,6 +99,9 @@ pub fn record(
         },
     };
     let mut log = LogWriter::create_as(path, &meta, bag)?;
+    if let Some(tap) = truth {
+        log = log.with_truth(tap);
+    }
     let mut refused = 0u64;
     let mut seen_any = false;
     loop {

@@ -23,6 +23,11 @@
 //!   player that seeks shows them from the last update before the seek. Foxglove draws it; a
 //!   ROS 2 system types it with the `foxglove_msgs` package.
 //!
+//! - `/rosout` (`rcl_interfaces/msg/Log`, at each event): the log's events (see `events`) as
+//!   ROS 2 log lines, `KIND: DETAIL`, from node [`NODE_NAME`], so that a bag, which has no JSON
+//!   channel, carries them too and `ros2 bag play` republishes them where every console shows
+//!   them.
+//!
 //! Each message is CDR with its `ros2msg` schema, dependencies concatenated after `=` lines
 //! and `MSG:` names as rosbag2's MCAP storage writes them.
 
@@ -41,11 +46,23 @@ pub const WRENCH_TOPIC: &str = "/antenna/wrench";
 pub const TF_TOPIC: &str = "/tf";
 pub const TF_STATIC_TOPIC: &str = "/tf_static";
 pub const SCENE_TOPIC: &str = "/antenna/scene";
+pub const ROSOUT_TOPIC: &str = "/rosout";
 
 pub const JOINT_STATE_TYPE: &str = "sensor_msgs/msg/JointState";
 pub const WRENCH_TYPE: &str = "geometry_msgs/msg/WrenchStamped";
 pub const TF_TYPE: &str = "tf2_msgs/msg/TFMessage";
 pub const SCENE_TYPE: &str = "foxglove_msgs/msg/SceneUpdate";
+pub const LOG_TYPE: &str = "rcl_interfaces/msg/Log";
+/// The node name of the engine's `/rosout` messages.
+pub const NODE_NAME: &str = "antenna";
+
+/// The severity levels of `rcl_interfaces/msg/Log`.
+pub mod level {
+    pub const DEBUG: u8 = 10;
+    pub const INFO: u8 = 20;
+    pub const WARN: u8 = 30;
+    pub const ERROR: u8 = 40;
+}
 
 /// The CDR body of a state message before the state's bytes: its header (stamp 8 bytes, the
 /// frame id's length 4, [`BASE_FRAME`] and its NUL) padded to the first field's alignment.
@@ -122,6 +139,41 @@ pub fn tf_schema() -> String {
             ),
         ],
     )
+}
+
+/// The schema of `/rosout`, as `rcl_interfaces/msg/Log` defines it.
+pub fn log_schema() -> String {
+    with_dependencies(
+        "byte DEBUG=10\nbyte INFO=20\nbyte WARN=30\nbyte ERROR=40\nbyte FATAL=50\n\n\
+         builtin_interfaces/Time stamp\nuint8 level\nstring name\nstring msg\nstring file\n\
+         string function\nuint32 line\n",
+        &[("builtin_interfaces/Time", TIME)],
+    )
+}
+
+#[derive(Serialize)]
+struct LogMsg<'a> {
+    stamp: Time,
+    level: u8,
+    name: &'a str,
+    msg: &'a str,
+    file: &'a str,
+    function: &'a str,
+    line: u32,
+}
+
+/// A `/rosout` line of [`NODE_NAME`] at `level`, stamped `stamp_ns`.
+pub fn encode_log(message: &mut Vec<u8>, stamp_ns: u64, level: u8, text: &str) {
+    let value = LogMsg {
+        stamp: Time::of(stamp_ns),
+        level,
+        name: NODE_NAME,
+        msg: text,
+        file: "",
+        function: "",
+        line: 0,
+    };
+    encode(message, &value);
 }
 
 #[derive(Serialize)]
@@ -533,9 +585,10 @@ impl SceneObjects {
 }
 
 /// A scene update of `scene` and `objects`, stamped `stamp_ns`: the entities `beam`,
-/// `observed_tip`, `contact` and `objects`, each always sent (empty when there is nothing to
-/// draw), so that a contact that ended leaves no arrow behind. `tick` and `wake_ns` are the
-/// texts of the entities' metadata, buffers the caller reuses.
+/// `observed_tip`, `contact`, `objects` and, on a run that tells its truth, `true_beam`, each
+/// always sent (empty when there is nothing to draw), so that a contact that ended leaves no
+/// arrow behind. `tick` and `wake_ns` are the texts of the entities' metadata, buffers the
+/// caller reuses.
 pub fn encode_scene(
     message: &mut Vec<u8>,
     scene: &BeamScene,
@@ -580,6 +633,16 @@ pub fn encode_scene(
         colors: &[],
         indices: &[],
     }];
+    let true_strip = [LineMsg {
+        kind: 0, // LINE_STRIP
+        pose: scene::Pose::at([0.0; 3]).into(),
+        thickness: scene::TRUE_BEAM_THICKNESS_M,
+        scale_invariant: false,
+        points: &scene.true_beam,
+        color: scene::TRUE_BEAM_COLOR,
+        colors: &[],
+        indices: &[],
+    }];
     let sphere = |p: &Primitive| SolidMsg {
         pose: p.pose.into(),
         size: p.size,
@@ -620,12 +683,26 @@ pub fn encode_scene(
             cylinders: &objects.cylinders,
             ..entity("objects")
         },
+        Entity {
+            lines: if scene.true_beam.is_empty() {
+                &[]
+            } else {
+                &true_strip
+            },
+            ..entity("true_beam")
+        },
     ];
+    // The true beam only where the run tells it (the twin's): the robot's scenes have none.
+    let drawn = if scene.tells_truth {
+        &entities[..]
+    } else {
+        &entities[..entities.len() - 1]
+    };
     encode(
         message,
         &SceneUpdateMsg {
             deletions: &[],
-            entities: &entities,
+            entities: drawn,
         },
     );
 }

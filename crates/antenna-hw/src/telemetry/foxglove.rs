@@ -44,6 +44,7 @@ use serde_json::{Map, Value, json};
 use crate::protocol::state::{AntennaState, FieldType, STATE_FIELDS};
 use crate::runtime::{Tick, TickObserver};
 use crate::scene::{self, BeamScene, Primitive, SceneBuilder, Solid};
+use crate::truth::TruthTap;
 
 /// Where `antenna run --foxglove` serves without an address (Foxglove's default).
 pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
@@ -57,6 +58,8 @@ const POLL: Duration = Duration::from_millis(2);
 /// Messages the SDK queues for each client before it drops that client's oldest: about a third
 /// of a second of the signals, so that a viewer that falls behind sees gaps, not a growing lag.
 const CLIENT_BACKLOG: usize = 1024;
+/// How long the end of a run waits for the viewers' connections to close.
+const SHUTDOWN_WAIT: Duration = Duration::from_secs(1);
 
 pub const STATE_TOPIC: &str = "/antenna/state";
 pub const JOINTS_TOPIC: &str = "/antenna/joint_states";
@@ -143,8 +146,13 @@ pub struct ViewReport {
 }
 
 impl LiveView {
-    /// Serve the view of runs of `config` on `addr` (port 0: any free port), with its feed.
-    pub fn start(addr: SocketAddr, config: &Config) -> Result<(Feed, LiveView), LiveViewError> {
+    /// Serve the view of runs of `config` on `addr` (port 0: any free port), with its feed;
+    /// `truth` is the tap of a twin's true beam, drawn beside the estimated one.
+    pub fn start(
+        addr: SocketAddr,
+        config: &Config,
+        truth: Option<Arc<TruthTap>>,
+    ) -> Result<(Feed, LiveView), LiveViewError> {
         let builder =
             SceneBuilder::from_config(config).map_err(|e| LiveViewError::Beam(e.to_string()))?;
         // A context of its own: two runs of one process (Python) never share channels.
@@ -166,7 +174,7 @@ impl LiveView {
         let thread = std::thread::Builder::new()
             .name("foxglove-view".into())
             .spawn(move || {
-                let mut view = View::new(channels, builder, objects);
+                let mut view = View::new(channels, builder, objects, truth);
                 view.serve(&rx);
                 view.counts
             })
@@ -193,7 +201,21 @@ impl LiveView {
         let (queued, dropped) = (feed.queued, feed.dropped);
         drop(feed);
         let view = self.thread.join().unwrap_or_default();
-        self.server.stop().wait_blocking();
+        // A graceful close takes milliseconds; a viewer that stopped reading holds its close
+        // frame until TCP gives up (tens of seconds), and the run's end must not wait for it.
+        let shutdown = self.server.stop();
+        let (done, closed) = mpsc::channel();
+        let waiter = std::thread::Builder::new()
+            .name("foxglove-close".into())
+            .spawn(move || {
+                shutdown.wait_blocking();
+                let _ = done.send(());
+            });
+        if waiter.is_ok() {
+            // Past the bound the closing thread is left to finish on its own (the process's
+            // exit ends it).
+            let _ = closed.recv_timeout(SHUTDOWN_WAIT);
+        }
         ViewReport {
             addr: self.addr,
             queued,
@@ -430,6 +452,7 @@ struct View {
     builder: SceneBuilder,
     scene: BeamScene,
     objects: SceneEntity,
+    truth: Option<Arc<TruthTap>>,
     last: Option<AntennaState>,
     next_scene: Instant,
     counts: ViewCounts,
@@ -439,12 +462,18 @@ const NAMES: [&str; 2] = ["azimuth", "attitude"];
 const DETECTORS: [&str; 4] = ["r", "dr", "s", "ds"];
 
 impl View {
-    fn new(ch: Channels, builder: SceneBuilder, objects: SceneEntity) -> Self {
+    fn new(
+        ch: Channels,
+        builder: SceneBuilder,
+        objects: SceneEntity,
+        truth: Option<Arc<TruthTap>>,
+    ) -> Self {
         Self {
             ch,
             builder,
             scene: BeamScene::default(),
             objects,
+            truth,
             last: None,
             next_scene: Instant::now(),
             counts: ViewCounts::default(),
@@ -600,6 +629,7 @@ impl View {
 
     fn scene(&mut self, s: &AntennaState, now: &Timestamp) {
         self.builder.update(s, &mut self.scene);
+        self.scene.take_truth(self.truth.as_deref(), s);
         let drawn = &self.scene;
         if self.ch.frames.has_sinks() {
             let tf = |parent: &str, child: &str, [x, y, z, w]: [f64; 4]| FrameTransform {
@@ -641,21 +671,25 @@ impl View {
             metadata: meta.clone(),
             ..Default::default()
         };
+        let strip = |points: &[[f64; 3]], thickness: f64, rgba: scene::Rgba| LinePrimitive {
+            r#type: line_primitive::Type::LineStrip as i32,
+            pose: Some(pose(&scene::Pose::at([0.0; 3]))),
+            thickness,
+            scale_invariant: false,
+            points: points
+                .iter()
+                .map(|&[x, y, z]| foxglove::schemas::Point3 { x, y, z })
+                .collect(),
+            color: Some(color(rgba)),
+            ..Default::default()
+        };
         let mut beam = entity("beam");
         if !drawn.beam.is_empty() {
-            beam.lines.push(LinePrimitive {
-                r#type: line_primitive::Type::LineStrip as i32,
-                pose: Some(pose(&scene::Pose::at([0.0; 3]))),
-                thickness: scene::BEAM_THICKNESS_M,
-                scale_invariant: false,
-                points: drawn
-                    .beam
-                    .iter()
-                    .map(|&[x, y, z]| foxglove::schemas::Point3 { x, y, z })
-                    .collect(),
-                color: Some(color(scene::BEAM_COLOR)),
-                ..Default::default()
-            });
+            beam.lines.push(strip(
+                &drawn.beam,
+                scene::BEAM_THICKNESS_M,
+                scene::BEAM_COLOR,
+            ));
         }
         let mut tip = entity("observed_tip");
         tip.spheres.extend(drawn.observed_tip.as_ref().map(sphere));
@@ -675,9 +709,22 @@ impl View {
         let mut objects = self.objects.clone();
         objects.timestamp = Some(*now);
         objects.metadata = meta.clone();
+        let mut entities = vec![beam, tip, contact, objects];
+        // The true beam only where the run tells it (the twin's), as in the logs.
+        if drawn.tells_truth {
+            let mut truth = entity("true_beam");
+            if !drawn.true_beam.is_empty() {
+                truth.lines.push(strip(
+                    &drawn.true_beam,
+                    scene::TRUE_BEAM_THICKNESS_M,
+                    scene::TRUE_BEAM_COLOR,
+                ));
+            }
+            entities.push(truth);
+        }
         self.ch.scene.log(&SceneUpdate {
             deletions: Vec::new(),
-            entities: vec![beam, tip, contact, objects],
+            entities,
         });
         self.counts.scenes += 1;
     }
