@@ -78,6 +78,44 @@ fn the_runners_tick_loop_does_not_allocate() {
     assert_eq!(after - before, 0, "allocations in the runner's loop");
 }
 
+#[test]
+fn the_twins_truth_probe_taps_every_tick_without_allocating() {
+    use antenna_core::config::Config;
+    use antenna_core::engine::Engine;
+    use antenna_hw::runtime::{RunnerConfig, SafetyMonitor, SimulatedClock, TimingStats, run};
+    use antenna_hw::truth::{Probed, TruthTap};
+    let config = Config::default();
+    let mut engine = Engine::new(&config).unwrap();
+    let mut t = plant(config.clone());
+    let tap = TruthTap::new();
+    let mut probed = Probed::new(&mut t, tap.clone());
+    let monitor = SafetyMonitor::new(&config);
+    let stats = TimingStats::new();
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let runner = RunnerConfig {
+        period_ns: 1_000_000,
+        max_ticks: Some(2_000),
+        max_overruns: 100,
+    };
+    let mut clock = SimulatedClock::new();
+    let before = allocations();
+    let report = run(
+        &mut probed,
+        &mut engine,
+        &mut clock,
+        &runner,
+        &monitor,
+        &stats,
+        &stop,
+        (),
+        (),
+    );
+    let after = allocations();
+    assert!(report.fault.is_none());
+    assert_eq!((tap.written(), tap.skipped()), (2_000, 0));
+    assert_eq!(after - before, 0, "allocations in the probed runner's loop");
+}
+
 /// Publishing every tick's state and polling for commands, through the runner as the robot
 /// does: iceoryx2 0.10's loan allocates one small reference-counted block per published sample
 /// (its `ChunkMutSharedState`), exactly one, served by the allocator's thread cache, and a new
