@@ -34,6 +34,7 @@ from antenna.results import (
 )
 
 __all__ = [
+    "_restore",
     "layouts",
     "state_dtype",
     "describe_log",
@@ -133,6 +134,29 @@ def beam_theory(config: Config, modes: int = 3) -> list[tuple[float, float, floa
     list of tuple of float
         Per mode: natural frequency (rad/s), coupling residue (N m/rad) and rotational modal
         inertia (kg m^2); empty for 0 modes.
+    """
+
+def _restore(kind: str, state: bytes) -> Any:
+    """The engine value of ``kind`` pickled as ``state`` (what the values' ``__reduce__`` names).
+
+    Parameters
+    ----------
+    kind : str
+        ``"Twin"``, ``"Controller"``, ``"ContactDetector"``, ``"BeamObserver"`` or
+        ``"BeamPositionEstimator"``.
+    state : bytes
+        The state: a header (the kind, the engine's version, a CRC-32) and the value's fields.
+
+    Returns
+    -------
+    Twin or Controller or ContactDetector or BeamObserver or BeamPositionEstimator
+        The value, as it was when pickled.
+
+    Raises
+    ------
+    InputError
+        When the state is damaged, cut, another kind's, another engine version's, or not an
+        engine state at all.
     """
 
 def point_to_point(start: float, end: float, duration: float, times: npt.ArrayLike) -> npt.NDArray[np.float64]:

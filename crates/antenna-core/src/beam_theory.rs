@@ -26,7 +26,7 @@ pub fn clamped_free_beta_l(k: usize) -> f64 {
 }
 
 /// A uniform beam: flexural rigidity, linear density, length.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct UniformBeam {
     /// E I (N m^2).
     pub flexural_rigidity: f64,

@@ -5,7 +5,7 @@ use std::f64::consts::PI;
 
 /// One second-order section, direct form II transposed:
 /// `y = (b0 + b1 z^-1 + b2 z^-2) / (1 + a1 z^-1 + a2 z^-2) u`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Biquad {
     pub b: [f64; 3],
     pub a: [f64; 2],

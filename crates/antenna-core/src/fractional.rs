@@ -68,7 +68,7 @@ pub enum FractionalError {
 }
 
 /// `gain ((1 + zero_time_constant_s s) / (1 + pole_time_constant_s s))^order`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FractionalLag {
     pub gain: f64,
     pub zero_time_constant_s: f64,
@@ -362,7 +362,7 @@ fn convolve(a: &[f64], b: &[f64], n: usize) -> Vec<f64> {
 }
 
 /// The generating function that replaces s in the binomial series.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Generating {
     /// s = (1 - z^-1)/Ts: the classic Gruenwald-Letnikov scheme; its phase lags by about
     /// order * omega Ts / 2 at high frequencies.
@@ -372,7 +372,7 @@ pub enum Generating {
 }
 
 /// How to realise the operator in discrete time.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Discretisation {
     /// Truncated binomial series (FIR) of `memory` samples.
     GrunwaldLetnikov {
@@ -406,7 +406,7 @@ impl Discretisation {
 }
 
 /// The realisation of a discretised operator.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 enum Form {
     Fir(Fir),
     Sections(SecondOrderSections),
@@ -414,7 +414,7 @@ enum Form {
 
 /// A finite impulse response filter over a doubled ring buffer, so that the history is always
 /// one contiguous slice (newest first) for the dot product.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 struct Fir {
     taps: Vec<f64>,
     history: Vec<f64>,
@@ -455,7 +455,7 @@ impl Fir {
 
 /// A discretised fractional-order operator, ready for real time: `step` neither allocates nor
 /// branches on the data.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FractionalFilter {
     operator: FractionalLag,
     method: Discretisation,

@@ -4,7 +4,7 @@
 
 /// A force and a torque, the wrench the beam applies to the force/torque sensor, expressed at
 /// the beam's base in the rotated frame X', Y', Z' (see `antenna_core::frames`).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 #[repr(C)]
 pub struct Wrench {
     pub force_n: [f64; 3],
@@ -21,7 +21,7 @@ impl Wrench {
 }
 
 /// Limit switches, closed when a motor reaches the end of its travel.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub struct LimitSwitches {
     pub azimuth_min: bool,
     pub azimuth_max: bool,
@@ -44,7 +44,7 @@ impl LimitSwitches {
 }
 
 /// Everything the sensors report at one tick.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct SensorFrame {
     pub tick: u64,
     pub time_s: f64,
@@ -96,7 +96,7 @@ impl std::fmt::Display for Device {
 }
 
 /// Why a simulated antenna stopped itself: its state left the range its model holds in.
-#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error, serde::Serialize, serde::Deserialize)]
 pub enum Divergence {
     #[error("its state is not finite")]
     NonFinite,

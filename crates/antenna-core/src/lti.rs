@@ -195,7 +195,7 @@ pub mod poly {
 
 /// A SISO transfer function num/den, continuous (`sample_time_s = None`, in s) or discrete
 /// (in z).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TransferFunction {
     pub num: Vec<f64>,
     pub den: Vec<f64>,
@@ -562,7 +562,7 @@ impl StateSpace {
 }
 
 /// A cascade of biquads with an overall gain: the real-time form of a discrete SISO model.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SecondOrderSections {
     pub gain: f64,
     pub sections: Vec<Biquad>,

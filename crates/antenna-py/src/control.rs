@@ -193,6 +193,12 @@ pub(crate) struct Controller {
     pub(crate) inner: CoreController,
 }
 
+/// A pickled controller (see `pickling`).
+pub(crate) fn restore(py: Python<'_>, state: &[u8]) -> PyResult<Py<PyAny>> {
+    let inner = crate::pickling::load("Controller", state)?;
+    Ok(Py::new(py, Controller { inner })?.into_any())
+}
+
 #[pymethods]
 impl Controller {
     #[new]
@@ -224,6 +230,11 @@ impl Controller {
     #[getter]
     fn tick_s(&self) -> f64 {
         self.inner.tick_s()
+    }
+
+    /// Pickles its whole state (filters, latches, mode): the copy goes on as this one would.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<crate::pickling::Reduced<'py>> {
+        crate::pickling::reduce(py, "Controller", &self.inner)
     }
 
     fn __repr__(&self) -> String {

@@ -62,6 +62,11 @@ impl BeamPositionEstimator {
         self.inner.gravity_coefficient()
     }
 
+    /// Pickles its whole state: the copy goes on as this one would.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<crate::pickling::Reduced<'py>> {
+        crate::pickling::reduce(py, "BeamPositionEstimator", &self.inner)
+    }
+
     fn __repr__(&self) -> String {
         let model = match self.inner.model() {
             DeflectionModel::FirstMode => "first_mode",
@@ -268,6 +273,21 @@ impl ContactDetector {
     #[getter]
     fn thresholds(&self) -> [f64; 4] {
         self.inner.settings().thresholds
+    }
+
+    /// Pickles its whole state: the copy goes on as this one would.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<crate::pickling::Reduced<'py>> {
+        let parts = (
+            &self.inner,
+            [
+                self.mass_kg,
+                self.length_m,
+                self.flexural_rigidity_nm2,
+                self.gravity_m_s2,
+            ],
+            &self.noise,
+        );
+        crate::pickling::reduce(py, "ContactDetector", &parts)
     }
 
     fn __repr__(&self) -> String {
@@ -554,6 +574,11 @@ impl BeamObserver {
             .map_err(observer)
     }
 
+    /// Pickles its whole state: the copy goes on as this one would.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<crate::pickling::Reduced<'py>> {
+        crate::pickling::reduce(py, "BeamObserver", &self.inner)
+    }
+
     fn __repr__(&self) -> &'static str {
         "BeamObserver(three Euler-Bernoulli modes per bending plane, steady-state Kalman gains)"
     }
@@ -669,4 +694,42 @@ impl BeamObserver {
         });
         Ok(times.into_pyarray(py))
     }
+}
+
+/// A pickled estimator or detector (see `pickling`).
+pub(crate) fn restore(py: Python<'_>, kind: &str, state: &[u8]) -> PyResult<Py<PyAny>> {
+    use crate::pickling::load;
+    Ok(match kind {
+        "BeamPositionEstimator" => Py::new(
+            py,
+            BeamPositionEstimator {
+                inner: load(kind, state)?,
+            },
+        )?
+        .into_any(),
+        "ContactDetector" => {
+            let (inner, [mass_kg, length_m, flexural_rigidity_nm2, gravity_m_s2], noise) =
+                load(kind, state)?;
+            let detector = ContactDetector {
+                inner,
+                mass_kg,
+                length_m,
+                flexural_rigidity_nm2,
+                gravity_m_s2,
+                noise,
+            };
+            Py::new(py, detector)?.into_any()
+        }
+        "BeamObserver" => Py::new(
+            py,
+            BeamObserver {
+                inner: load(kind, state)?,
+            },
+        )?
+        .into_any(),
+        _ => {
+            let message = format!("no engine value is pickled as a {kind:?}");
+            return Err(crate::errors::new_err(crate::errors::Class::Input, message));
+        }
+    })
 }

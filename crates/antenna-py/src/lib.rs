@@ -8,6 +8,7 @@ mod estimation;
 mod exploration;
 mod limits;
 mod logs;
+mod pickling;
 mod run;
 
 use std::borrow::Cow;
@@ -225,6 +226,12 @@ impl Config {
             .map_err(errors::config)
     }
 
+    /// Pickles as its TOML, which reads back as the same configuration, to the bit.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, (String,))> {
+        let load = py.get_type::<Config>().getattr("from_toml")?;
+        Ok((load, (self.to_toml(),)))
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "Config(plant={:?}, elements={}, objects={})",
@@ -388,6 +395,11 @@ impl Twin {
         Config {
             inner: self.plant.config().clone(),
         }
+    }
+
+    /// Pickles its whole state: the unpickled twin goes on bit for bit as this one would.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<pickling::Reduced<'py>> {
+        pickling::reduce(py, "Twin", &self.plant)
     }
 
     fn __repr__(&self) -> String {
@@ -931,10 +943,24 @@ fn point_to_point<'py>(
     data.into_pyarray(py).reshape([t.len(), 5])
 }
 
+/// The value a `__reduce__` pickled: see `pickling`.
+#[pyfunction]
+fn _restore(py: Python<'_>, kind: &str, state: &[u8]) -> PyResult<Py<PyAny>> {
+    match kind {
+        "Twin" => {
+            let plant = pickling::load(kind, state)?;
+            Ok(Py::new(py, Twin { plant })?.into_any())
+        }
+        "Controller" => control::restore(py, state),
+        _ => estimation::restore(py, kind, state),
+    }
+}
+
 #[pymodule]
 fn _engine(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Config>()?;
     m.add_class::<Twin>()?;
+    m.add_function(wrap_pyfunction!(_restore, m)?)?;
     m.add_function(wrap_pyfunction!(paper_eq2_modes, m)?)?;
     m.add_function(wrap_pyfunction!(point_to_point, m)?)?;
     m.add_function(wrap_pyfunction!(beam_theory, m)?)?;

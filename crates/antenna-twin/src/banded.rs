@@ -28,7 +28,7 @@ fn mat_t_mul(m: &Mat2, x: [f64; 2]) -> [f64; 2] {
 
 /// A symmetric block-tridiagonal matrix: diagonal blocks D_i and couplings E_i between node i
 /// (rows) and node i + 1 (columns).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BlockTridiagonal {
     diag: Vec<Sym2>,
     off: Vec<Mat2>,
@@ -254,7 +254,7 @@ pub struct NotPositiveDefinite {
 
 /// The block LDL^T factor: Schur complement inverses S_i^-1, L_{i,i-1} = E^T S^-1 and its
 /// transpose.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BlockFactor {
     schur_inv: Vec<Sym2>,
     lower: Vec<Mat2>,

@@ -18,7 +18,17 @@ use std::ops::{Deref, DerefMut};
 
 /// Storage for a model's vectors: `Vec<f64>` for a mesh of any size, or [`Fixed`] when the
 /// size is a constant, so that the step's loops over it unroll and lose their bounds checks.
-pub trait Storage: Deref<Target = [f64]> + DerefMut + Clone + Debug + Default + Send {}
+pub trait Storage:
+    Deref<Target = [f64]>
+    + DerefMut
+    + Clone
+    + Debug
+    + Default
+    + Send
+    + serde::Serialize
+    + serde::de::DeserializeOwned
+{
+}
 
 impl Storage for Vec<f64> {}
 
@@ -49,8 +59,26 @@ impl<const N: usize> DerefMut for Fixed<N> {
 
 impl<const N: usize> Storage for Fixed<N> {}
 
+// serde implements arrays up to 32 only, not `[f64; N]`: a fixed vector is a sequence of N.
+impl<const N: usize> serde::Serialize for Fixed<N> {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_seq(self.0.iter())
+    }
+}
+
+impl<'de, const N: usize> serde::Deserialize<'de> for Fixed<N> {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let values = Vec::<f64>::deserialize(deserializer)?;
+        let len = values.len();
+        values
+            .try_into()
+            .map(Self)
+            .map_err(|_| serde::de::Error::invalid_length(len, &"the model's coordinate count"))
+    }
+}
+
 /// Which coordinates carry the deflection at one arc length, and with which weights.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Interpolation {
     pub dofs: [usize; 4],
     pub value: [f64; 4],
@@ -74,7 +102,7 @@ impl Interpolation {
 }
 
 /// Step sizes for which a model keeps its Newmark iteration matrix factorised.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum StepSlot {
     /// One whole tick.
     Tick = 0,
@@ -83,7 +111,7 @@ pub enum StepSlot {
 }
 
 /// A discretised beam in one bending plane.
-pub trait BeamModel: Send + 'static {
+pub trait BeamModel: Send + 'static + serde::Serialize + serde::de::DeserializeOwned {
     /// A vector of one plane's coordinates.
     type Coordinates: Storage;
     /// The unknowns of a step, both planes' motor and coordinates: 2 dofs + 2.

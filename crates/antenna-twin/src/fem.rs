@@ -15,7 +15,7 @@ const MODES_COMPUTED: usize = 6;
 const DAMPED_MODES: usize = 3;
 
 /// The finite-element beam of one plane.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct FiniteElementBeam {
     elements: usize,
     element_length: f64,
@@ -47,7 +47,7 @@ pub struct FiniteElementBeam {
 }
 
 /// S = B + U E U^T with B banded; S^-1 r = y - Z W U^T y where y = B^-1 r.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 struct StepMatrix {
     banded: BlockFactor,
     /// Z = B^-1 U row by row (zero-padded) and W (3 x 3, zero-padded).

@@ -102,7 +102,7 @@ const GROUP: usize = 8;
 pub const MAX_DEFLECTION_FRACTION: f64 = 0.5;
 
 /// The state of a motor's friction.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 enum MotorMode {
     /// The angle is imposed (prescribed motion, or a stuck motor held by friction).
     Prescribed(f64),
@@ -111,7 +111,7 @@ enum MotorMode {
 }
 
 /// Motor angles, rates and accelerations imposed at the end of a tick.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct PrescribedMotion {
     pub theta_rad: [f64; 2],
     pub rate_rad_s: [f64; 2],
@@ -120,14 +120,14 @@ pub struct PrescribedMotion {
 
 /// What drives a tick: motor voltages, or the motor motion at the tick's end (its start is
 /// the twin's state).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 enum Drive {
     Voltage([f64; 2]),
     Prescribed(PrescribedMotion),
 }
 
 /// Beam-side parameters of one motor.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 struct MotorModel {
     inertia: f64,
     viscous: f64,
@@ -138,7 +138,7 @@ struct MotorModel {
 }
 
 /// The ground truth of a contact.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct ContactTruth {
     pub active: bool,
     /// Index of the object touched (of the largest force), -1 when none.
@@ -162,7 +162,7 @@ pub struct ContactTruth {
 }
 
 /// What the twin knows that no sensor sees.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct GroundTruth {
     pub tick: u64,
     pub time_s: f64,
@@ -188,7 +188,7 @@ pub struct GroundTruth {
     pub contact: ContactTruth,
 }
 
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 struct PlaneState<V> {
     q: V,
     qd: V,
@@ -206,7 +206,7 @@ impl<V: Storage> PlaneState<V> {
 }
 
 /// One column of the contact update: a direction in the transverse plane at an arc length.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
 struct Column {
     interp: Option<Interpolation>,
     arc: f64,
@@ -225,7 +225,7 @@ struct Column {
     point: usize,
 }
 
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
 struct ContactPoint {
     object: usize,
     arc: f64,
@@ -247,7 +247,7 @@ struct ContactPoint {
 
 /// When and where a contact began: the first substep with force, and its point of largest
 /// force (object, arc length, position in the rotated frame).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 struct Onset {
     tick: u64,
     time_s: f64,
@@ -257,7 +257,7 @@ struct Onset {
 }
 
 /// A copy of the state, to take a tick back (allocated once).
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 struct Backup<V> {
     theta: [[f64; 2]; 3],
     stuck: [bool; 2],
@@ -295,7 +295,8 @@ impl<V: Storage> Backup<V> {
 
 /// The vectors of one substep's solve: right-hand side, the arrow solve's solution, the
 /// accelerations, and the contact columns.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+#[serde(bound = "")]
 struct StepBuffers<B: BeamModel> {
     rhs: B::Unknowns,
     sol: B::Unknowns,
@@ -304,7 +305,8 @@ struct StepBuffers<B: BeamModel> {
 }
 
 /// Preallocated work space: a step allocates nothing.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+#[serde(bound = "")]
 struct Scratch<B: BeamModel> {
     /// Out (None) only while a substep runs.
     step: Option<Box<StepBuffers<B>>>,
@@ -326,8 +328,10 @@ struct Scratch<B: BeamModel> {
 }
 
 /// The twin over a beam model `B`.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+#[serde(bound = "")]
 pub struct Twin<B: BeamModel> {
+    #[serde(with = "antenna_core::config::as_toml")]
     config: Config,
     beam: B,
     objects: Vec<Object>,
@@ -362,7 +366,7 @@ pub struct Twin<B: BeamModel> {
 }
 
 /// The twin with either beam model, chosen by `simulation.plant`.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub enum Plant {
     FiniteElement(Box<Twin<FiniteElementBeam>>),
     Modal(Box<Twin<ModalBeam>>),

@@ -15,7 +15,7 @@ pub const MODES: usize = 3;
 const TABLE_INTERVALS: usize = 256;
 const SEGMENTS: usize = 24;
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct ModalBeam {
     length: f64,
     omega: [f64; MODES],

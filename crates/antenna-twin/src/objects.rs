@@ -14,7 +14,7 @@ pub struct SurfaceDistance {
     pub normal: Vector3<f64>,
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Object {
     Plane {
         point: Vector3<f64>,
@@ -38,7 +38,7 @@ pub enum Object {
     },
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Cylinder {
     pub base: Vector3<f64>,
     pub axis: Vector3<f64>,

@@ -9,7 +9,7 @@ use rand_distr::{Distribution, StandardNormal};
 
 use antenna_core::hardware::Wrench;
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct SensorModel {
     encoder: EncoderConfig,
     ft: ForceTorqueConfig,

@@ -2173,3 +2173,21 @@ mod malformed_input {
         );
     }
 }
+
+/// A `Config` field of a value that serde writes in a non-self-describing format (a pickled
+/// twin's postcard): its TOML text, since the objects' internally tagged enum and the skipped
+/// empty options need a format that describes itself. Read back as written, unvalidated (the
+/// value it belongs to was built from it).
+pub mod as_toml {
+    use super::Config;
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(config: &Config, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_str(&config.to_toml_string())
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(deserializer: D) -> Result<Config, D::Error> {
+        let text = String::deserialize(deserializer)?;
+        toml::from_str(&text).map_err(serde::de::Error::custom)
+    }
+}

@@ -69,7 +69,7 @@ pub enum InnerDesignError {
 }
 
 /// The six parameters of eq. (4) (Table 3).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct InnerLoopGains {
     pub a0: f64,
     pub a1: f64,
@@ -164,7 +164,7 @@ impl InnerLoopGains {
 }
 
 /// A discrete inner-loop controller: C1(z) and C2(z), sharing the poles 1 and eta.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct DiscreteInnerDesign {
     pub c1: TransferFunction,
     pub c2: TransferFunction,
@@ -285,7 +285,7 @@ pub struct InnerLoopCoefficients {
 }
 
 /// One discrete inner loop (one motor), at a fixed sample time.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct InnerLoop {
     gains: InnerLoopGains,
     design: DiscreteInnerDesign,
@@ -509,7 +509,7 @@ impl InnerLoop {
 /// Velocity above which the friction compensation learns (rad/s): moves, not corrections.
 pub const MOVING_RAD_S: f64 = 0.05;
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FrictionCompensator {
     estimate_v: f64,
     initial_v: f64,

@@ -51,7 +51,7 @@ pub enum ControlError {
 }
 
 /// Why a controller stopped driving the motors. Latched until [`Controller::start_at`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum ControlFault {
     /// A reference, an encoder angle or a torque was NaN or infinite.
     NonFiniteInput,
@@ -97,7 +97,7 @@ pub struct ControlOutput {
 
 /// M(s) = p^2 / (s + p)^2 in state form (angle, rate), zero-order hold: the model reference
 /// whose velocity drives the friction feedforward.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 struct ReferenceModel {
     a: Matrix2<f64>,
     b: Vector2<f64>,
@@ -155,7 +155,7 @@ pub struct ControllerCoefficients {
 }
 
 /// Both axes' inner and outer loops.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Controller {
     mode: ControlMode,
     inner: [InnerLoop; 2],

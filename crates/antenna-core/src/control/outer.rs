@@ -13,7 +13,7 @@ use crate::lti::{LtiError, SecondOrderSections, TransferFunction};
 use crate::trajectory::ReferenceSample;
 
 /// One axis's outer loop.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct OuterLoop {
     first_mode_rad_s: f64,
     feedforward_torque_nm_s2_per_rad: f64,

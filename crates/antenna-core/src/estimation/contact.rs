@@ -42,7 +42,7 @@ pub enum DetectorError {
 }
 
 /// The four detectors, in the order of every array here.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Detector {
     Residual = 0,
     ResidualRate = 1,
@@ -58,7 +58,7 @@ pub const DETECTORS: [Detector; 4] = [
 ];
 
 /// Parameters of the detectors.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct DetectorSettings {
     /// Thresholds of r, dr, s, ds (N m, N m/s, N m, N m/s).
     pub thresholds: [f64; 4],
@@ -141,14 +141,14 @@ pub struct DetectorOutput {
     pub fault: bool,
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 struct Latch {
     latched: Option<u64>,
     quiet_ticks: u64,
 }
 
 /// The four contact detectors of the paper.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ContactDetector {
     settings: DetectorSettings,
     observer: [SecondOrderSections; 2],

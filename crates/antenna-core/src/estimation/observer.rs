@@ -96,7 +96,7 @@ pub struct ObserverInput {
 }
 
 /// The observer's state at one tick: enough to evaluate any point with [`ModalShapes`].
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct ObserverOutput {
     /// Modal coupling torques Gamma_ik (plane i, mode k) now (N m).
     pub modal_torque_nm: [[f64; OBSERVED_MODES]; 2],
@@ -133,7 +133,7 @@ impl ObserverOutput {
 }
 
 /// A point of the observed beam.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct ObservedPoint {
     /// Deflections along Y' and Z' (m) and their rates (m/s).
     pub deflection_m: [f64; 2],
@@ -145,7 +145,7 @@ pub struct ObservedPoint {
 
 /// The beam's mode shapes and static shapes: evaluates an [`ObserverOutput`] at any point.
 /// Plain data (it is copied into the exploration task).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ModalShapes {
     beam: UniformBeam,
     /// psi_k''(0) EI per mode (N m per unit modal amplitude).
@@ -290,7 +290,7 @@ impl ModalShapes {
 }
 
 /// One mode's parameters.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 struct Mode {
     omega: f64,
     zeta: f64,
@@ -298,7 +298,7 @@ struct Mode {
 }
 
 /// The motor filter of one axis: state (theta, omega), eq. (1) on the beam side.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 struct MotorFilter {
     transition: SMatrix<f64, 2, 2>,
     input: SVector<f64, 2>,
@@ -356,7 +356,7 @@ impl MotorFilter {
 }
 
 /// The beam observer. See the module's docs.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BeamObserver {
     shapes: ModalShapes,
     modes: [Mode; OBSERVED_MODES],

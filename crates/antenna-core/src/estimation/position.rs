@@ -57,7 +57,7 @@ pub enum EstimatorError {
 }
 
 /// The model behind the deflection coefficient.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum DeflectionModel {
     /// Eq. (14)/(19): distributed mass, first mode.
     FirstMode,
@@ -68,7 +68,7 @@ pub enum DeflectionModel {
 }
 
 /// How the gravity correction of eq. (13) spreads along the beam.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum GravityShape {
     /// Eq. (14) as printed: mu x cos(theta2).
     Linear,
@@ -80,7 +80,7 @@ pub enum GravityShape {
 const TABLE_INTERVALS: usize = 200;
 
 /// Estimates of one tick.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct BeamEstimate {
     /// Deflections (azimuthal along Y', attitude along Z') at the requested point (m).
     pub deflection_m: [f64; 2],
@@ -89,7 +89,7 @@ pub struct BeamEstimate {
 }
 
 /// The beam position estimator of eq. (14).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BeamPositionEstimator {
     beam: UniformBeam,
     model: DeflectionModel,

@@ -70,7 +70,7 @@ pub struct BeamForWrench {
 
 /// The standard deviations of the mean wrench's components (the sensor's noise over the
 /// samples averaged).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct WrenchNoise {
     pub force_std_n: f64,
     pub torque_std_nm: f64,
