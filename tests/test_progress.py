@@ -79,6 +79,18 @@ def test_on_a_terminal_progress_rewrites_one_line_and_ends_it_once() -> None:
     assert "demo: 3/3 runs, 0.5/s, took 6s" in out
 
 
+def test_progress_that_counts_failures_shows_them_beside_the_steps_done() -> None:
+    stream, clock = io.StringIO(), FakeClock()
+    with progress(10, "sweep move", unit="runs", stream=stream, clock=clock, failed=True) as bar:
+        for _ in range(5):
+            clock.now += 11.0  # a line per step: more than 10 s apart
+            bar.update(2, failed=1)
+    lines = stream.getvalue().splitlines()
+    assert lines[0] == "sweep move: 0/10 runs, 0 failed"
+    assert lines[1] == "sweep move: 2/10 runs, 1 failed, 0.18/s, 44s left"
+    assert lines[-1] == "sweep move: 10/10 runs, 5 failed, 0.18/s, took 55s"
+
+
 def test_disabled_progress_writes_nothing() -> None:
     stream = io.StringIO()
     with progress(10, "quiet", stream=stream, enabled=False) as bar:

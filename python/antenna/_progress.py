@@ -1,6 +1,7 @@
 """Progress of a long run, on stderr: ``with progress(total, "table5") as bar: bar.update()``.
 
-On a terminal it is one line rewritten with ``\\r``: done/total, the rate and the time left.
+On a terminal it is one line rewritten with ``\\r``: done/total, the rate and the time left (and,
+when asked, how many of the steps failed).
 Elsewhere (a log, a pipe, CI) it writes plain lines, at most one per tenth of the work or per
 10 s, never ``\\r``, so a log stays readable. Disabled, it writes nothing.
 
@@ -47,6 +48,8 @@ class Progress:
         Where to write; ``sys.stderr`` when None. Rewritten in place when it is a terminal.
     clock
         Seconds, monotonic; ``time.monotonic`` when None (tests pass their own).
+    failed
+        Count the steps that failed too (``update(failed=...)``), shown after the counts.
 
     Raises
     ------
@@ -63,6 +66,7 @@ class Progress:
         enabled: bool = True,
         stream: TextIO | None = None,
         clock: Callable[[], float] | None = None,
+        failed: bool = False,
     ) -> None:
         if total < 0:
             raise ValueError(f"a progress total must be at least 0, got {total}")
@@ -73,6 +77,8 @@ class Progress:
         self.stream = stream if stream is not None else sys.stderr
         self.clock = clock or time.monotonic
         self.done = 0
+        self.count_failed = failed
+        self.failed = 0
         isatty = getattr(self.stream, "isatty", None)
         self.terminal = bool(isatty is not None and isatty())
         self._start = self.clock()
@@ -87,10 +93,13 @@ class Progress:
         Returns
         -------
         str
-            For example ``"table5: 12/40 hits, 0.8/s, 35s left"``.
+            For example ``"table5: 12/40 hits, 0.8/s, 35s left"``, or counting failures
+            ``"sweep: 12/40 runs, 1 failed, 0.8/s, 35s left"``.
         """
         unit = f" {self.unit}" if self.unit else ""
         line = f"{self.label}: {self.done}/{self.total}{unit}"
+        if self.count_failed:
+            line += f", {self.failed} failed"
         elapsed = self.clock() - self._start
         if self.done and elapsed > 0:
             rate = self.done / elapsed
@@ -124,15 +133,18 @@ class Progress:
             self._write()
         return self
 
-    def update(self, steps: int = 1) -> None:
+    def update(self, steps: int = 1, failed: int = 0) -> None:
         """Count ``steps`` more steps done and write the line when it is time to.
 
         Parameters
         ----------
         steps
             Steps finished since the last call.
+        failed
+            How many of them failed (counted when the reporter counts failures).
         """
         self.done = min(self.total, self.done + steps)
+        self.failed += failed
         if not self.enabled or self._closed or self.done == self.total:
             return
         since = self.clock() - self._last_time
@@ -166,6 +178,7 @@ def progress(
     enabled: bool = True,
     stream: TextIO | None = None,
     clock: Callable[[], float] | None = None,
+    failed: bool = False,
 ) -> Progress:
     """A progress reporter for ``total`` steps, used as ``with progress(...) as bar: bar.update()``.
 
@@ -183,6 +196,8 @@ def progress(
         Where to write; stderr when None.
     clock
         Seconds, monotonic; for tests.
+    failed
+        Count failed steps too: ``update(steps, failed=n)``, shown as ``"n failed"``.
 
     Returns
     -------
@@ -194,4 +209,4 @@ def progress(
     ValueError
         When ``total`` is negative.
     """
-    return Progress(total, label, unit=unit, enabled=enabled, stream=stream, clock=clock)
+    return Progress(total, label, unit=unit, enabled=enabled, stream=stream, clock=clock, failed=failed)
