@@ -24,7 +24,7 @@ import antenna
 from antenna.bench import binaries, runtime
 
 ROOT = Path(__file__).resolve().parents[1]
-EXTRAS = {"plots", "live", "bench", "analysis", "all"}
+EXTRAS = {"plots", "live", "bench", "analysis", "sweep", "ray", "all"}
 
 
 def _workspace_version() -> str:
@@ -90,6 +90,9 @@ def test_each_extra_brings_its_packages_and_all_brings_every_extra() -> None:
     assert names["live"] == {"iceoryx2"}
     assert names["bench"] == {"threadpoolctl", "scipy"}
     assert names["analysis"] == {"scipy", "pandas", "mcap", "zstandard", "mcap-ros2-support"}
+    assert names["sweep"] == {"pandas", "pyarrow", "tomli"}  # tomli only before Python 3.11
+    # Ray's extra brings the sweep's with it.
+    assert names["ray"] == {"antenna", "ray"} and any("antenna[sweep]" in r for r in extras["ray"])
     # `all` names the package itself with the other extras.
     (everything,) = extras["all"]
     assert _name(everything) == "antenna"

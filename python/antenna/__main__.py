@@ -1,4 +1,4 @@
-"""Command line: ``python -m antenna {demo,move,recognize,reproduce,bench,view,info} ...``.
+"""Command line: ``python -m antenna {demo,move,recognize,reproduce,sweep,bench,view,info} ...``.
 
 Every command imports what it needs when it runs, so ``--help`` stays quick and a headless
 install without the plotting extra still answers. A user's mistake (a missing file, a directory
@@ -25,7 +25,10 @@ exit status:
   4  a log that cannot be read or is not an antenna log
   5  a file, a folder, a device or a service that could not be opened or written
   6  a package the command needs is not installed (the message names the extra)
-  130 interrupted (Ctrl-C)"""
+  130 interrupted (Ctrl-C)
+sweep: 2, 3, 5 and 6 are said before any run starts; after the sweep the status is its
+  number of failed runs, as GNU parallel counts failed jobs: 0 when every run succeeded,
+  1 to 100 that many failed, 101 more than 100"""
 
 
 class UsageError(Exception):
@@ -186,12 +189,41 @@ def build_parser() -> argparse.ArgumentParser:
                 help=f"trials per case (default {entry.default_trials})",
             )
 
+    sweep = sub.add_parser(
+        "sweep",
+        help="run a sweep of experiments in parallel (a spec file), its table written as it comes",
+        description="Run the experiment of a spec file at every point of its design, on local processes "
+        "or on Ray; each chunk of runs is written to the folder as a Parquet file as it completes, and "
+        "a sweep started again on its folder runs only what is missing. See antenna.sweep.spec for the "
+        "spec's format; sweeps/ holds examples. The exit status is the number of failed runs (see below).",
+        epilog=EXIT_CODES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sweep.add_argument("spec", help="the sweep's spec file (TOML)")
+    sweep.add_argument("--out", help="folder of the table (default sweeps/<spec's name> here)")
+    sweep.add_argument("--workers", type=_positive_int, help="processes, or a local Ray's CPUs (default: all CPUs)")
+    sweep.add_argument(
+        "--ray",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="ADDRESS",
+        help="run on Ray: a cluster's address, or none for a local cluster of --workers CPUs",
+    )
+    sweep.add_argument("--no-progress", action="store_true", help="no progress lines on stderr")
+    sweep.add_argument(
+        "--plot",
+        action="store_true",
+        help="draw the experiment's figure beside the table (a spec's plot key draws its own without it)",
+    )
+    _format_option(sweep)
+
     bench = sub.add_parser(
         "bench",
         help="run a benchmark against its baseline",
         description="A benchmark of the engine, printed as a ratio against a baseline run beside it.",
     )
-    bench.add_argument("name", choices=["twin", "control", "estimation", "exploration", "runtime", "ipc"])
+    bench.add_argument("name", choices=["twin", "control", "estimation", "exploration", "runtime", "ipc", "sweep"])
     bench.add_argument("--json", dest="json_path", help="write the figures as JSON")
     bench.add_argument("--quick", action="store_true", help="shorter runs (noisier figures)")
     bench.add_argument("--minutes", type=_positive_float, default=10.0, help="bench runtime: minutes per case")
@@ -256,6 +288,51 @@ def _bench(args: argparse.Namespace) -> int:
     return 0
 
 
+# The status of a sweep with more failed runs than this: GNU parallel's convention.
+MAX_FAILED_STATUS = 100
+
+
+def sweep_status(failed: int) -> int:
+    """A sweep's exit status: 0 when every run succeeded, else the failed runs up to 100, then 101."""
+    return failed if failed <= MAX_FAILED_STATUS else MAX_FAILED_STATUS + 1
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    import time
+
+    from antenna import sweep
+
+    spec = sweep.load_spec(args.spec)
+    if args.plot and spec.figure is None:
+        raise UsageError(f"--plot: the spec names no plot (plot = one of {', '.join(sweep.spec.PLOTS)})")
+    if args.plot or spec.plot:
+        from antenna.extras import require
+
+        # Before the sweep, not after its hours: the figure needs matplotlib.
+        require("matplotlib.figure", extra="plots", feature="a sweep's figure")
+    out = _output_folder(args.out or str(Path("sweeps") / Path(args.spec).stem))
+    start = time.monotonic()
+    table = spec.run(
+        out=out,
+        workers=args.workers,
+        backend="ray" if args.ray is not None else "local",
+        address=args.ray or None,
+        progress=not args.no_progress,
+    )
+    failed = int(table["error"].notna().sum())
+    if args.plot or spec.plot:
+        from antenna import plots
+
+        draw = {"thresholds": sweep.plot_thresholds, "damping": sweep.plot_damping}[spec.figure or ""]
+        for path in plots.save(draw(table), out / (spec.figure or ""), args.formats):
+            print(f"wrote {path}")
+    print(
+        f"sweep {spec.experiment}: {len(table)} runs, {failed} failed, {time.monotonic() - start:.1f} s; "
+        f"the table: {out}/ (antenna.sweep.read)"
+    )
+    return sweep_status(failed)
+
+
 def _dispatch(args: argparse.Namespace) -> int:
     if args.command == "demo":
         from antenna import demo
@@ -276,6 +353,8 @@ def _dispatch(args: argparse.Namespace) -> int:
         return recognition.main(args.object, args.config, args.seed, args.strategy, args.json_path, out)
     if args.command == "reproduce":
         return _reproduce(args)
+    if args.command == "sweep":
+        return _sweep(args)
     if args.command == "bench":
         return _bench(args)
     if args.command == "view":
