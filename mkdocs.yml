@@ -45,6 +45,7 @@ nav:
   - Notebooks: notebooks.md
   - Reproductions of the paper: reproductions.md
   - Beyond the paper: beyond-the-paper.md
+  - Sweeps: sweeps.md
   - The digital twin: twin.md
   - The control system: control.md
   - On the robot: robot.md
@@ -68,5 +69,6 @@ nav:
       - antenna.ipc: api/ipc.md
       - antenna.live: api/live.md
       - antenna.reproduce: api/reproduce.md
+      - antenna.sweep: api/sweep.md
       - antenna.bench: api/bench.md
       - antenna.demo, move, plots: api/demo.md
