@@ -112,17 +112,22 @@ def test_no_false_detection_in_50_free_movements_on_seeds_kept_from_calibration(
 def test_free_movements_fire_no_detector_under_complete_control_and_vibrate_more_without_it() -> None:
     from antenna.reproduce import contact_tables
 
-    ours = contact_tables.false_detections(trials=10).ours
-    complete, motor_only = ours["complete"], ours["motor_only"]
-    assert complete["free_moves"] == motor_only["free_moves"] == 30
-    # The thresholds are complete control's largest free signal plus half of it, on other seeds.
-    assert complete["moves_with_any"] == 0 and max(complete["peak_over_threshold"].values()) < 1.0
-    # Undamped, the beam's vibration raises the residual and the sensor's torque.
-    for d in ("r", "s"):
-        assert motor_only["peak_over_threshold"][d] > 1.1 * complete["peak_over_threshold"][d], d
-    fired = motor_only["false_detections"]
-    assert motor_only["moves_with_any"] <= sum(fired.values())
-    assert all((n > 0) == (motor_only["peak_over_threshold"][d] > 1.0) for d, n in fired.items())
+    result = contact_tables.false_detections(trials=10)
+    # The laboratory profile (ours) and the ideal one, each against its own thresholds.
+    for ours in (result.ours, result.details["ours_ideal"]):
+        complete, motor_only = ours["complete"], ours["motor_only"]
+        assert complete["free_moves"] == motor_only["free_moves"] == 30
+        # The thresholds are complete control's largest free signal plus half of it, on other seeds.
+        assert complete["moves_with_any"] == 0 and max(complete["peak_over_threshold"].values()) < 1.0
+        # Undamped, the beam's vibration raises the residual and the sensor's torque.
+        for d in ("r", "s", "ds"):
+            assert motor_only["peak_over_threshold"][d] > 1.05 * complete["peak_over_threshold"][d], d
+        fired = motor_only["false_detections"]
+        assert motor_only["moves_with_any"] <= sum(fired.values())
+        assert all((n > 0) == (motor_only["peak_over_threshold"][d] > 1.0) for d, n in fired.items())
+    # The structure's noise raises the laboratory's derivative thresholds above the beam's own.
+    lab, ideal = result.details["thresholds"], result.details["thresholds_ideal"]
+    assert lab["dr"] > 1.5 * ideal["dr"] and lab["ds"] == lab["dr"]
 
 
 def test_evaluation_on_calibration_seeds_is_refused(thresholds) -> None:

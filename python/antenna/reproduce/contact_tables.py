@@ -371,6 +371,28 @@ PAPER_FALSE: dict[str, dict[str, Any]] = {
 }
 
 
+def _free_move_counts(profile: str, seeds: list[int], bar: Any) -> tuple[dict[str, Any], list[float]]:
+    """Each mode's free moves on ``profile`` against its thresholds (calibrated under complete
+    control): the counts by detector, the moves with any, the largest signal over threshold."""
+    config = exploration.profile_config(profile)
+    thresholds = thresholds_and_print(profile)
+    counts: dict[str, Any] = {}
+    for mode in ("complete", "motor_only"):
+        # Seed by seed for the progress: the peaks are each move's own, the same in one call.
+        rows = []
+        for s in seeds:
+            rows.append(contact.free_movement_peaks([s], mode, config))
+            bar.update()
+        over = np.vstack(rows) / np.asarray(thresholds)
+        counts[mode] = {
+            "free_moves": len(over),
+            "false_detections": {d: int((over[:, i] > 1.0).sum()) for i, d in enumerate(contact.DETECTORS)},
+            "moves_with_any": int((over > 1.0).any(axis=1).sum()),
+            "peak_over_threshold": {d: float(over[:, i].max()) for i, d in enumerate(contact.DETECTORS)},
+        }
+    return counts, thresholds
+
+
 def false_detections(
     out: Path | None = None,
     seed: int = 0,
@@ -381,7 +403,8 @@ def false_detections(
     """Free movements (the three 45 degree moves of Fig. 7, no object) under complete control
     and under motor control only, on ``trials`` evaluation seeds, against the thresholds
     calibrated under complete control: how many moves each detector fires in, and its largest
-    signal over its threshold.
+    signal over its threshold. ``ours`` is the laboratory profile (the paper's experiments);
+    ``ours_ideal`` the ideal one (its finite-element model), each with its own thresholds.
 
     Parameters
     ----------
@@ -400,8 +423,8 @@ def false_detections(
     -------
     Reproduction
         ``paper`` and ``ours`` by mode: false_detections (ours by detector, with the moves,
-        the moves with any, the largest signal over its threshold); details: what is not
-        reproduced, seeds, thresholds.
+        the moves with any, the largest signal over its threshold); details: ``ours_ideal`` in
+        the same shape, what is not reproduced, seeds, thresholds.
 
     Raises
     ------
@@ -411,55 +434,44 @@ def false_detections(
     check_arguments(seed=seed, trials=trials)
     seeds = list(range(seed, seed + trials))
     contact.check_evaluation_seeds(seeds)
-    lab = exploration.profile_config("lab")
-    thresholds = thresholds_and_print("lab")
-    ours: dict[str, Any] = {}
-    by_mode: dict[str, np.ndarray] = {}
     label = "false_detections, free movements"
-    with progress_bar(2 * len(seeds), label, unit="seeds", enabled=progress) as bar:
-        for mode in ("complete", "motor_only"):
-            # Seed by seed for the progress: the peaks are each move's own, the same in one call.
-            rows = []
-            for s in seeds:
-                rows.append(contact.free_movement_peaks([s], mode, lab))
-                bar.update()
-            by_mode[mode] = np.vstack(rows)
-    for mode in ("complete", "motor_only"):
-        peaks = by_mode[mode]
-        over = peaks / np.asarray(thresholds)
-        ours[mode] = {
-            "free_moves": len(peaks),
-            "false_detections": {d: int((over[:, i] > 1.0).sum()) for i, d in enumerate(contact.DETECTORS)},
-            "moves_with_any": int((over > 1.0).any(axis=1).sum()),
-            "peak_over_threshold": {d: float(over[:, i].max()) for i, d in enumerate(contact.DETECTORS)},
-        }
-    print(
-        f"False detections in free movements ({len(seeds)} seeds x {len(control.MOVEMENTS)} moves, no object),"
-        " laboratory profile"
-    )
-    for mode, row in ours.items():
-        counts = ", ".join(f"{d} {n}" for d, n in row["false_detections"].items())
-        largest = ", ".join(f"{d} {x:.2f}" for d, x in row["peak_over_threshold"].items())
-        paper = PAPER_FALSE[mode]["false_detections"]
-        print(
-            f"{mode:>11}: {row['moves_with_any']}/{row['free_moves']} moves fire ({counts}); largest signal"
-            f" over its threshold: {largest}   (paper: {paper})"
-        )
+    columns: dict[str, dict[str, Any]] = {}
+    thresholds: dict[str, list[float]] = {}
+    with progress_bar(4 * len(seeds), label, unit="seeds", enabled=progress) as bar:
+        for key, profile in (("ours", "lab"), ("ours_ideal", "ideal")):
+            columns[key], thresholds[profile] = _free_move_counts(profile, seeds, bar)
+    ours = columns["ours"]
+    moves = f"{len(seeds)} seeds x {len(control.MOVEMENTS)} moves, no object"
+    for key, name in (("ours", "laboratory"), ("ours_ideal", "ideal")):
+        print(f"False detections in free movements ({moves}), {name} profile")
+        for mode, row in columns[key].items():
+            counts = ", ".join(f"{d} {n}" for d, n in row["false_detections"].items())
+            largest = ", ".join(f"{d} {x:.2f}" for d, x in row["peak_over_threshold"].items())
+            paper = PAPER_FALSE[mode]["false_detections"]
+            print(
+                f"{mode:>11}: {row['moves_with_any']}/{row['free_moves']} moves fire ({counts}); largest signal"
+                f" over its threshold: {largest}   (paper: {paper})"
+            )
     notes = []
     if ours["motor_only"]["moves_with_any"] == 0:
+        ideal = columns["ours_ideal"]["motor_only"]
         notes.append(
-            "false detections under motor control only: the structure's noise, which sets the derivative"
-            " detectors' thresholds, is the same under either control, and r's first-mode observer follows the"
-            " undamped beam's first mode, so the larger vibration stays below thresholds with a 50 % margin"
+            "false detections under motor control only on the laboratory profile: the structure's noise, which"
+            " sets the derivative detectors' thresholds, is the same under either control, and r's first-mode"
+            " observer follows the undamped beam's first mode, so the larger vibration stays below thresholds"
+            f" with a 50 % margin (the ideal profile, whose thresholds the beam alone sets, fires in"
+            f" {ideal['moves_with_any']}/{ideal['free_moves']})"
         )
     for note in notes:
         print(f"not reproduced: {note}")
     details = {
+        "ours_ideal": columns["ours_ideal"],
         "not_reproduced": notes,
         "profile": "lab",
         "seeds": seeds,
         "calibration_seeds": list(contact.CALIBRATION_SEEDS),
-        "thresholds": dict(zip(contact.DETECTORS, thresholds, strict=True)),
+        "thresholds": dict(zip(contact.DETECTORS, thresholds["lab"], strict=True)),
+        "thresholds_ideal": dict(zip(contact.DETECTORS, thresholds["ideal"], strict=True)),
     }
     return Reproduction("false_detections", TITLES["false_detections"], PAPER_FALSE, ours, details)
 
