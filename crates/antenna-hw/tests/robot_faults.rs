@@ -240,10 +240,14 @@ fn a_board_that_stops_reading_faults_and_the_run_does_not_claim_the_motors_stopp
     assert!(ran.commands.iter().all(|c| c.enabled));
 }
 
+/// The good run's stale time: it times nothing, and with both cores busy (`under_load.sh`) a
+/// fake was once starved past the faults' 50 ms (52 ms), which faulted a run nothing was wrong in.
+const GOOD_RUN_STALE_S: f64 = 1.0;
+
 #[test]
 fn a_good_run_ends_with_the_stop_confirmed_and_every_record_data() {
     let _one = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let rig = rig_of(Sensor::Good, false);
+    let rig = rig(Sensor::Good, false, GOOD_RUN_STALE_S);
     let ran = {
         let mut hw = SerialNetFtHardware::open(&rig.config).unwrap();
         let mut engine = Engine::holding(&rig.config).unwrap();
