@@ -23,9 +23,10 @@ use antenna_hw::runtime::{
 };
 use fakes::{Rig, Sensor, rig};
 
-/// The stale time of these runs: long beside a busy machine's scheduling delays of the fakes.
-const STALE_S: f64 = 0.05;
-const STALE_TICKS: u64 = 50;
+/// The stale time of these runs: long beside a busy machine's scheduling delays of the fakes
+/// (with both cores kept busy one was starved for 52 ms, before it had turned).
+const STALE_S: f64 = 0.15;
+const STALE_TICKS: u64 = 150;
 /// The tick at which the fakes turn bad.
 const SWITCH: u64 = 200;
 /// Ticks a fake may take to see the switch, and the bad data to reach the driver.
@@ -240,8 +241,7 @@ fn a_board_that_stops_reading_faults_and_the_run_does_not_claim_the_motors_stopp
     assert!(ran.commands.iter().all(|c| c.enabled));
 }
 
-/// The good run's stale time: it times nothing, and with both cores busy (`under_load.sh`) a
-/// fake was once starved past the faults' 50 ms (52 ms), which faulted a run nothing was wrong in.
+/// The good run's stale time: it times nothing, so no starved fake may fault it.
 const GOOD_RUN_STALE_S: f64 = 1.0;
 
 #[test]
