@@ -63,6 +63,7 @@ __all__ = [
     "tustin",
     "zoh",
     "joint_move",
+    "experiment",
     "BeamObserver",
     "BeamPositionEstimator",
     "ContactDetector",
@@ -889,7 +890,7 @@ class Controller:
             The nanoseconds of each tick (ticks,) and the voltages commanded (ticks, 2).
         """
 
-_Plant = str | Config
+_Plant = str | Config | Mapping[str, Any]
 
 def inner_loop_gains(config: Config, axis: int) -> InnerGains:
     """The inner-loop design of eq. (4) by pole placement, for one motor (Table 3).
@@ -920,9 +921,10 @@ def outer_loop_analysis(controller: _LagIn | None = None, plant: _Plant | None =
     ----------
     controller : dict of str to float, optional
         R(s) as :meth:`Controller.fractional_controller` gives it (default eq. 8).
-    plant : {"paper"} or Config, optional
-        ``"paper"`` for eq. (2) (the default), or a configuration (its beam's first three
-        modes).
+    plant : {"paper"}, Config or dict, optional
+        ``"paper"`` for eq. (2) (the default), a configuration (its beam's first three
+        modes), or identified modes ``{"modes": [(omega_n_rad_s, damping_ratio, residue),
+        ...], "inner_pole_rad_s": p}``.
 
     Returns
     -------
@@ -1158,6 +1160,35 @@ def joint_move(
     ------
     InputError
         On a non-finite value, a duration that is not positive or too many ticks.
+    """
+
+def experiment(config: Config, kind: str) -> dict[str, Any]:
+    """A bring-up experiment of ``config``'s ``[identification]``, as ``antenna run
+    --experiment KIND`` follows it on the robot.
+
+    Parameters
+    ----------
+    config : Config
+        The antenna and its ``[identification]`` section.
+    kind : {"identify", "free_moves"}
+        ``"identify"``: each motor's chirp and point-to-point moves under motor control only;
+        ``"free_moves"``: the 45 degree moves out and back and the rests at several attitudes
+        under complete control.
+
+    Returns
+    -------
+    dict
+        ``kind``; ``reference``, shape (ticks, 2, 5): per axis the tip angle and its four
+        derivatives (tick 0 first, for :meth:`Twin.run`); ``mode``, the control mode from tick
+        0; ``segments``: dicts of ``name`` (``settle``, ``chirp``, ``moves``, ``free_move``,
+        ``rest``), ``axis`` (int or None), ``start_tick`` and ``end_tick``.
+
+    Raises
+    ------
+    ConfigError
+        On an ``[identification]`` key that is not physical (named).
+    InputError
+        On an unknown kind, or an experiment longer than three hours.
     """
 
 def calibrate_gravity_coefficient(config: Config) -> float:

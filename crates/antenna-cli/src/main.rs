@@ -14,6 +14,7 @@ use std::time::Duration;
 
 use antenna_core::config::{Config, ConfigError};
 use antenna_core::engine::{Engine, EngineError};
+use antenna_core::experiments::{Experiment, ExperimentError, ExperimentKind, UnknownExperiment};
 use antenna_hw::backend::{Backend, BackendError, Drill};
 use antenna_hw::logging::recorder::{self, RecordError};
 use antenna_hw::logging::{self, LogError, LogSummary};
@@ -83,8 +84,15 @@ enum Command {
         #[command(flatten)]
         run: RunArgs,
         /// Run the exploration task of the configuration; the run ends with it.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "experiment")]
         explore: bool,
+        /// Follow a bring-up experiment of the configuration's `[identification]` and end
+        /// with it: `identify` (each motor's chirp and moves, motor control only: what
+        /// `python -m antenna identify LOG` fits) or `free_moves` (the 45 degree moves and the
+        /// rests under complete control: what `python -m antenna calibrate LOG` reads). Record
+        /// it with --record.
+        #[arg(long, value_name = "KIND", value_parser = experiment_kind)]
+        experiment: Option<ExperimentKind>,
     },
     /// Run the exploration task of the configuration to its end and print its taps.
     #[command(after_help = EXIT_CODES)]
@@ -247,6 +255,7 @@ enum Failure {
     Session(SessionError),
     Record(RecordError),
     Signals(std::io::Error),
+    Experiment(ExperimentError),
 }
 
 #[derive(Debug)]
@@ -269,6 +278,7 @@ impl std::fmt::Display for Failure {
             Failure::Session(e) => write!(f, "{e}"),
             Failure::Record(e) => write!(f, "{e}"),
             Failure::Signals(e) => write!(f, "the signal handlers: {e}"),
+            Failure::Experiment(e) => write!(f, "{e}"),
         }
     }
 }
@@ -277,7 +287,7 @@ impl Failure {
     /// The exit status of this kind of failure (see [`EXIT_CODES`]).
     fn exit_code(&self) -> u8 {
         match self {
-            Failure::Config { .. } | Failure::Engine(_) => 3,
+            Failure::Config { .. } | Failure::Engine(_) | Failure::Experiment(_) => 3,
             Failure::Log(_) => 4,
             Failure::Replay(e) => match e {
                 ReplayError::Config(_) | ReplayError::Engine(_) => 3,
@@ -311,7 +321,15 @@ fn load(path: &Path) -> Result<Config, Failure> {
     Config::from_toml_str(&text).map_err(|e| err(ConfigSource::Invalid(e)))
 }
 
-fn run_command(args: &RunArgs, explore: bool) -> Result<ExitCode, Failure> {
+fn experiment_kind(s: &str) -> Result<ExperimentKind, String> {
+    s.parse().map_err(|e: UnknownExperiment| e.to_string())
+}
+
+fn run_command(
+    args: &RunArgs,
+    explore: bool,
+    experiment: Option<ExperimentKind>,
+) -> Result<ExitCode, Failure> {
     let config = match &args.config {
         Some(path) => load(path)?,
         None => Config::default(),
@@ -360,7 +378,25 @@ fn run_command(args: &RunArgs, explore: bool) -> Result<ExitCode, Failure> {
     if let Some(addr) = args.foxglove {
         tell!("antenna: serving the live view on ws://{addr} (Foxglove)");
     }
-    let drive = if explore { Drive::Explore } else { Drive::Hold };
+    let experiment = experiment
+        .map(|kind| Experiment::new(kind, &config))
+        .transpose()
+        .map_err(|e| match e {
+            ExperimentError::Config(source) => Failure::Config {
+                path: args.config.clone().unwrap_or_default(),
+                source: ConfigSource::Invalid(source),
+            },
+            too_long => Failure::Experiment(too_long),
+        })?;
+    let switches = experiment.as_ref().map(|e| [(0, e.mode)]);
+    let drive = match (&experiment, &switches) {
+        (Some(e), Some(switches)) => Drive::Follow {
+            reference: &e.reference,
+            mode_switches: switches,
+        },
+        _ if explore => Drive::Explore,
+        _ => Drive::Hold,
+    };
     // On the twin, the scenes of the log and the live view draw its true beam too.
     let outcome = session::run_telling_truth(
         &mut hardware,
@@ -718,8 +754,12 @@ fn replay_command(log: &Path, config: Option<&Path>) -> Result<ExitCode, Failure
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
-        Command::Run { run, explore } => run_command(run, *explore),
-        Command::Explore { run } => run_command(run, true),
+        Command::Run {
+            run,
+            explore,
+            experiment,
+        } => run_command(run, *explore, *experiment),
+        Command::Explore { run } => run_command(run, true, None),
         Command::Check { config } => check_command(config),
         Command::Record {
             log,

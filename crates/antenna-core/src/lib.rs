@@ -11,6 +11,7 @@
 //! - [`filters`]: small discrete filters (biquads, Butterworth band-pass design).
 //! - [`trajectory`]: smooth point-to-point references with analytic derivatives.
 //! - [`control`], [`estimation`]: the controllers and the estimators of sections 3-4.
+//! - [`experiments`]: the bring-up experiments (identification, free moves) as references.
 //! - [`exploration`]: the tapping task of section 6.4 and the profile it maps.
 //! - [`perception`]: surface normals, the approach planner, shape fitting and recognition.
 //! - [`engine`]: all of them stepped together, one tick at a time.
@@ -25,6 +26,7 @@ pub mod config;
 pub mod control;
 pub mod engine;
 pub mod estimation;
+pub mod experiments;
 pub mod exploration;
 pub mod filters;
 pub mod fractional;

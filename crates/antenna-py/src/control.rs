@@ -141,12 +141,59 @@ fn plant_from(obj: Option<&Bound<'_, PyAny>>) -> PyResult<OuterLoopPlant> {
                     "plant must be 'paper' or a Config, got {s:?}"
                 )));
             }
-            let c: PyRef<'_, Config> = o
-                .extract()
-                .map_err(|_| input("plant must be 'paper' or a Config"))?;
+            if let Ok(d) = o.cast::<PyDict>() {
+                return plant_of_modes(d);
+            }
+            let c: PyRef<'_, Config> = o.extract().map_err(|_| {
+                input("plant must be 'paper', a Config or a dict of identified modes")
+            })?;
             Ok(OuterLoopPlant::from_config(&c.inner))
         }
     }
+}
+
+/// `{"modes": [(omega_n, zeta, residue), ...], "inner_pole_rad_s": p}`: identified modes
+/// (an antenna whose modes are not a uniform rod's, a tip mass's, say).
+fn plant_of_modes(d: &Bound<'_, PyDict>) -> PyResult<OuterLoopPlant> {
+    const WHAT: &str = "plant {\"modes\": [(omega_n_rad_s, damping_ratio, residue), ...], \
+                        \"inner_pole_rad_s\": p}";
+    for key in d.keys() {
+        let k: String = key.extract()?;
+        if k != "modes" && k != "inner_pole_rad_s" {
+            return Err(input(format!("{WHAT}: unknown key {k:?}")));
+        }
+    }
+    let modes: Vec<(f64, f64, f64)> = d
+        .get_item("modes")?
+        .ok_or_else(|| input(format!("{WHAT}: `modes` is missing")))?
+        .extract()
+        .map_err(|_| {
+            input(format!(
+                "{WHAT}: `modes` must be a list of 3-tuples of floats"
+            ))
+        })?;
+    let inner: f64 = d
+        .get_item("inner_pole_rad_s")?
+        .ok_or_else(|| input(format!("{WHAT}: `inner_pole_rad_s` is missing")))?
+        .extract()?;
+    if modes.is_empty() || modes.len() > 12 {
+        return Err(input(format!("{WHAT}: 1 to 12 modes, got {}", modes.len())));
+    }
+    errors::positive("inner_pole_rad_s", inner)?;
+    let modes = modes
+        .iter()
+        .enumerate()
+        .map(|(i, &(w, z, r))| {
+            if !(w.is_finite() && w > 0.0 && (0.0..1.0).contains(&z) && r.is_finite()) {
+                return Err(input(format!(
+                    "{WHAT}: mode {i} must have omega_n > 0, zeta in [0, 1) and a finite \
+                     residue, got ({w}, {z}, {r})"
+                )));
+            }
+            Ok([w, z, r])
+        })
+        .collect::<PyResult<Vec<_>>>()?;
+    Ok(OuterLoopPlant::from_modes(&modes, inner))
 }
 
 fn report_to_dict<'py>(py: Python<'py>, r: &LoopReport) -> PyResult<Bound<'py, PyDict>> {
@@ -701,4 +748,47 @@ pub(crate) fn joint_move<'py>(
         })
         .collect();
     data.into_pyarray(py).reshape([ticks, 2, 5])
+}
+
+/// The bring-up experiment `kind` ("identify" or "free_moves") of `config`: its reference, the
+/// control mode it runs in from tick 0, and its segments, as `antenna run --experiment KIND`
+/// follows them on the robot.
+#[pyfunction]
+pub(crate) fn experiment<'py>(
+    py: Python<'py>,
+    config: &Config,
+    kind: &str,
+) -> PyResult<Bound<'py, PyDict>> {
+    use antenna_core::experiments::{Experiment, ExperimentError, ExperimentKind};
+    let kind: ExperimentKind = kind.parse().map_err(|e| input(format!("{e}")))?;
+    let e = py
+        .detach(|| Experiment::new(kind, &config.inner))
+        .map_err(|e| match e {
+            ExperimentError::Config(c) => errors::config(c),
+            too_long => input(too_long.to_string()),
+        })?;
+    let ticks = e.reference.len();
+    let data: Vec<f64> = e
+        .reference
+        .iter()
+        .flat_map(|r| {
+            r.iter()
+                .flat_map(|s| [s.position, s.velocity, s.acceleration, s.jerk, s.snap])
+        })
+        .collect();
+    let d = PyDict::new(py);
+    d.set_item("kind", kind.name())?;
+    d.set_item("reference", data.into_pyarray(py).reshape([ticks, 2, 5])?)?;
+    d.set_item("mode", mode_str(e.mode))?;
+    let segments = PyList::empty(py);
+    for s in &e.segments {
+        let x = PyDict::new(py);
+        x.set_item("name", s.kind.name())?;
+        x.set_item("axis", s.axis)?;
+        x.set_item("start_tick", s.start_tick)?;
+        x.set_item("end_tick", s.end_tick)?;
+        segments.append(x)?;
+    }
+    d.set_item("segments", segments)?;
+    Ok(d)
 }

@@ -982,6 +982,7 @@ fn _engine(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(control::tustin, m)?)?;
     m.add_function(wrap_pyfunction!(control::zoh, m)?)?;
     m.add_function(wrap_pyfunction!(control::joint_move, m)?)?;
+    m.add_function(wrap_pyfunction!(control::experiment, m)?)?;
     m.add_function(wrap_pyfunction!(exploration::profile, m)?)?;
     m.add_function(wrap_pyfunction!(logs::layouts, m)?)?;
     m.add_function(wrap_pyfunction!(logs::describe_log, m)?)?;

@@ -103,6 +103,19 @@ impl FiniteElementBeam {
                 }
             }
         }
+        // The tip mass: a point mass on the last node's deflection, so it enters the mass
+        // matrix, the rigid-body couplings (at arm l) and the weight (as rho times a load
+        // vector, which carries m / rho at the tip).
+        let m_tip = beam.tip_mass_kg;
+        let tip = 2 * (elements - 1);
+        let l = beam.length_m;
+        mass.add(tip, tip, m_tip);
+        rigid_coupling[tip] += m_tip * l;
+        translation_coupling[tip] += m_tip;
+        unit_load[tip] += m_tip / rho;
+        total_mass += m_tip;
+        first_moment += m_tip * l;
+        rigid_inertia += m_tip * l * l;
         let stiffness_factor = stiffness
             .factor()
             .map_err(|e| FemError::NotPositiveDefinite {

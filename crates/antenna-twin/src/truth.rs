@@ -120,12 +120,18 @@ impl<B: BeamModel> Twin<B> {
         ];
         let beam = &self.beam;
         let l = beam.length();
-        let mass = self.config.beam.mass_kg();
+        let mass = self.config.beam.total_mass_kg();
+        let tip_mass = self.config.beam.tip_mass_kg;
         let grav = self.config.simulation.gravity_m_s2;
         let r_beam = self.config.beam.radius_m;
-        // Applied loads in the rotated frame: gravity, then the contact points.
+        // Applied loads in the rotated frame: gravity (the rod's and the tip mass's), then the
+        // contact points.
         let mut f_ext = Vector3::new(-mass * grav * s2, 0.0, -mass * grav * c2);
-        let mut moment = [0.0, -mass * grav * c2 * l / 2.0];
+        let rod_mass = self.config.beam.mass_kg();
+        let mut moment = [
+            0.0,
+            -rod_mass * grav * c2 * l / 2.0 - tip_mass * grav * c2 * l,
+        ];
         let mut torsion = 0.0;
         let contact = if self.active_points > 0 {
             let mut contact = NO_CONTACT;

@@ -42,6 +42,7 @@ pub struct Config {
     pub detection: DetectionConfig,
     pub exploration: ExplorationConfig,
     pub recognition: RecognitionConfig,
+    pub identification: IdentificationConfig,
     pub runtime: RuntimeConfig,
     pub hardware: HardwareConfig,
     /// Rigid objects placed in the world frame (used by the twin).
@@ -58,6 +59,9 @@ pub struct BeamConfig {
     pub density_kg_per_m: f64,
     pub young_modulus_pa: f64,
     pub second_moment_m4: f64,
+    /// A point mass at the tip (kg): a ball, a sensor, glue. The finite-element twin carries
+    /// it; the modal plant's modes are the uniform beam's and refuse it.
+    pub tip_mass_kg: f64,
     pub damping: DampingConfig,
 }
 
@@ -78,6 +82,7 @@ impl Default for BeamConfig {
                 &targets,
             ),
             second_moment_m4: paper::BEAM_SECOND_MOMENT_M4,
+            tip_mass_kg: 0.0,
             damping: DampingConfig::default(),
         }
     }
@@ -87,8 +92,20 @@ impl BeamConfig {
     pub fn flexural_rigidity(&self) -> f64 {
         self.young_modulus_pa * self.second_moment_m4
     }
+    /// The rod's mass, without the tip mass.
     pub fn mass_kg(&self) -> f64 {
         self.density_kg_per_m * self.length_m
+    }
+    /// The rod and its tip mass.
+    pub fn total_mass_kg(&self) -> f64 {
+        self.mass_kg() + self.tip_mass_kg
+    }
+    /// The moment of the straight beam's weight about its base (N m) under `gravity_m_s2`:
+    /// rho g l^2 / 2 + m_tip g l. Without a tip mass it is bit for bit the half mass times
+    /// gravity times the length that every gravity torque used before the tip mass.
+    pub fn weight_moment_nm(&self, gravity_m_s2: f64) -> f64 {
+        0.5 * self.mass_kg() * gravity_m_s2 * self.length_m
+            + self.tip_mass_kg * gravity_m_s2 * self.length_m
     }
     pub fn uniform(&self) -> beam_theory::UniformBeam {
         beam_theory::UniformBeam {
@@ -332,6 +349,11 @@ pub struct ControlConfig {
     pub max_saturation_s: f64,
     /// Time constant over which a mode switch blends the motor references (s).
     pub switch_time_constant_s: f64,
+    /// The modes of Gamma/theta identified on this antenna, `[omega_n (rad/s), damping ratio,
+    /// residue (N m/rad)]` each (`python -m antenna identify` writes them): the outer loop's
+    /// plant for its design and its integer-order equivalent. Empty: the configured rod's
+    /// beam theory for the design, eq. (2) for the integer equivalent (the paper's).
+    pub plant_modes: Vec<[f64; 3]>,
 }
 
 impl Default for ControlConfig {
@@ -355,6 +377,7 @@ impl Default for ControlConfig {
             gravity_compensation: true,
             max_saturation_s: 0.25,
             switch_time_constant_s: 0.05,
+            plant_modes: Vec::new(),
         }
     }
 }
@@ -409,6 +432,13 @@ pub struct DetectionConfig {
     /// for `rearm_s`.
     pub rearm_fraction: f64,
     pub rearm_s: f64,
+    /// The first mode of Gamma/theta that eq. (15)'s observer predicts the free beam's torque
+    /// with: r s^2 / (s^2 + 2 sigma s + omega^2). The paper's eq. (2) by default (its first mode
+    /// rounded as the paper's observer takes it); `python -m antenna identify` writes an
+    /// antenna's own.
+    pub observer_residue_nm_per_rad: f64,
+    pub observer_two_sigma_per_s: f64,
+    pub observer_omega_rad_s: f64,
 }
 
 impl Default for DetectionConfig {
@@ -418,6 +448,9 @@ impl Default for DetectionConfig {
             filter_time_constant_s: 0.004,
             rearm_fraction: 0.5,
             rearm_s: 0.2,
+            observer_residue_nm_per_rad: paper::EQ2_MODES[0].residue_nm_per_rad,
+            observer_two_sigma_per_s: 0.3,
+            observer_omega_rad_s: 16.4,
         }
     }
 }
@@ -691,6 +724,189 @@ impl Default for ExplorationConfig {
             tapping: Tapping::Press,
             goal: Goal::Profile,
         }
+    }
+}
+
+/// The bring-up experiments (`antenna run --experiment identify|free_moves`,
+/// [`crate::experiments`]): what an antenna is identified and calibrated from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct IdentificationConfig {
+    /// Rest before and after each axis's chirp (s).
+    pub settle_s: f64,
+    /// The chirp of each motor in turn (section 3.1.2: 0.2 to 80 Hz in 80 s): a logarithmic
+    /// sweep whose amplitude is `chirp_amplitude_rad` at low frequency and keeps the rate near
+    /// `chirp_rate_rad_s` above, faded in and out over `chirp_taper_s`.
+    pub chirp_duration_s: f64,
+    pub chirp_f0_hz: f64,
+    pub chirp_f1_hz: f64,
+    pub chirp_amplitude_rad: f64,
+    pub chirp_rate_rad_s: f64,
+    pub chirp_taper_s: f64,
+    /// Then each motor's point-to-point moves, 0 -> +step -> 0 -> -step -> 0 at each duration
+    /// (fast ones load the inertia, slow ones the friction), each followed by a hold (s).
+    pub step_rad: f64,
+    pub step_durations_s: Vec<f64>,
+    pub step_hold_s: f64,
+    /// The free movements the detectors' thresholds are calibrated on (section 5.2): the 45
+    /// degree moves out and back under complete control, each followed by a rest (s).
+    pub free_move_rad: f64,
+    pub free_move_duration_s: f64,
+    pub rest_s: f64,
+    /// Then rests at these attitudes (rad), where the beam's weight is weighed (mu of eq. 13).
+    pub rest_attitudes_rad: Vec<f64>,
+}
+
+impl Default for IdentificationConfig {
+    fn default() -> Self {
+        Self {
+            settle_s: 1.0,
+            chirp_duration_s: 80.0,
+            chirp_f0_hz: 0.2,
+            chirp_f1_hz: 80.0,
+            // Small enough that the engine's deflection guard (10 % of the length) holds across
+            // the first resonance under motor control only (the paper's chirp, 0.008 rad,
+            // swings the tip 83 mm there), large enough for a 7e-5 rad encoder.
+            chirp_amplitude_rad: 0.004,
+            chirp_rate_rad_s: 0.17,
+            chirp_taper_s: 2.0,
+            // Moves slow against the first mode (a 0.6 s move of 0.2 rad deflects the paper's
+            // beam by 10 cm under motor control only).
+            step_rad: 0.15,
+            step_durations_s: vec![1.5, 1.0, 0.8],
+            step_hold_s: 1.5,
+            free_move_rad: std::f64::consts::FRAC_PI_4,
+            free_move_duration_s: 1.2,
+            rest_s: 2.0,
+            rest_attitudes_rad: vec![-0.4, 0.0, 0.4, 0.8],
+        }
+    }
+}
+
+impl IdentificationConfig {
+    /// Durations positive, the chirp's band below the tick's Nyquist frequency.
+    fn validate(&self, tick_s: f64) -> Result<(), ConfigError> {
+        let c = self;
+        let key = |f: &str| format!("identification.{f}");
+        for (name, v) in [
+            ("settle_s", c.settle_s),
+            ("chirp_duration_s", c.chirp_duration_s),
+            ("step_hold_s", c.step_hold_s),
+            ("free_move_duration_s", c.free_move_duration_s),
+            ("rest_s", c.rest_s),
+        ] {
+            within(&key(name), v, 0.0..=3600.0, "an hour at most")?;
+        }
+        positive_up_to(
+            &key("chirp_duration_s"),
+            c.chirp_duration_s,
+            3600.0,
+            "an hour at most",
+        )?;
+        let nyquist = 0.5 / tick_s;
+        positive_up_to(
+            &key("chirp_f0_hz"),
+            c.chirp_f0_hz,
+            nyquist,
+            "a frequency below Nyquist",
+        )?;
+        if !(c.chirp_f1_hz > c.chirp_f0_hz && c.chirp_f1_hz < nyquist) {
+            return Err(ConfigError::at(
+                key("chirp_f1_hz"),
+                format!(
+                    "must lie between chirp_f0_hz ({}) and the tick's Nyquist frequency ({nyquist} \
+                     Hz), got {}",
+                    c.chirp_f0_hz, c.chirp_f1_hz
+                ),
+            ));
+        }
+        within(
+            &key("chirp_taper_s"),
+            c.chirp_taper_s,
+            0.0..=0.5 * c.chirp_duration_s,
+            "a fade of at most half the chirp",
+        )?;
+        positive_up_to(
+            &key("chirp_amplitude_rad"),
+            c.chirp_amplitude_rad,
+            0.2,
+            "a small angle",
+        )?;
+        positive_up_to(
+            &key("chirp_rate_rad_s"),
+            c.chirp_rate_rad_s,
+            10.0,
+            "a modest rate",
+        )?;
+        if c.step_durations_s.len() > 16 {
+            return Err(ConfigError::at(
+                key("step_durations_s"),
+                format!("at most 16 durations, got {}", c.step_durations_s.len()),
+            ));
+        }
+        for (i, d) in c.step_durations_s.iter().enumerate() {
+            within(
+                &format!("identification.step_durations_s[{i}]"),
+                *d,
+                10.0 * tick_s..=60.0,
+                "ten ticks to a minute",
+            )?;
+        }
+        positive_up_to(
+            &key("free_move_duration_s"),
+            c.free_move_duration_s,
+            60.0,
+            "a minute at most",
+        )?;
+        if c.rest_attitudes_rad.len() > 16 {
+            return Err(ConfigError::at(
+                key("rest_attitudes_rad"),
+                format!("at most 16 attitudes, got {}", c.rest_attitudes_rad.len()),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Every angle of the experiments within the motors' travel: checked when an experiment is
+    /// built, not with the configuration (an antenna of narrow travel runs everything else).
+    pub fn check_travel(&self, motors: &MotorsConfig) -> Result<(), ConfigError> {
+        let c = self;
+        let key = |f: &str| format!("identification.{f}");
+        // The travel on both sides of 0, where every experiment starts.
+        let travel = |m: &MotorConfig| m.limit_min_rad.abs().min(m.limit_max_rad.abs());
+        for (name, v, limit) in [
+            (
+                "chirp_amplitude_rad",
+                c.chirp_amplitude_rad,
+                travel(&motors.azimuth).min(travel(&motors.attitude)),
+            ),
+            (
+                "step_rad",
+                c.step_rad,
+                travel(&motors.azimuth).min(travel(&motors.attitude)),
+            ),
+            (
+                "free_move_rad",
+                c.free_move_rad,
+                travel(&motors.azimuth).min(motors.attitude.limit_max_rad),
+            ),
+        ] {
+            positive_up_to(&key(name), v, limit, "an angle within both motors' travel")?;
+        }
+        for (i, a) in c.rest_attitudes_rad.iter().enumerate() {
+            let k = format!("identification.rest_attitudes_rad[{i}]");
+            finite(&k, *a)?;
+            if !(*a > motors.attitude.limit_min_rad && *a < motors.attitude.limit_max_rad) {
+                return Err(ConfigError::at(
+                    k,
+                    format!(
+                        "must lie within the attitude's travel ({}, {}), got {a}",
+                        motors.attitude.limit_min_rad, motors.attitude.limit_max_rad
+                    ),
+                ));
+            }
+        }
+        Ok(())
     }
 }
 
@@ -982,6 +1198,13 @@ impl Config {
             "up to ten Earth gravities",
         )?;
         self.beam.validate(self.simulation.gravity_m_s2)?;
+        if self.simulation.plant == PlantKind::Modal && self.beam.tip_mass_kg > 0.0 {
+            return Err(ConfigError::at(
+                "beam.tip_mass_kg",
+                "the modal plant's modes are the uniform rod's: a tip mass needs \
+                 simulation.plant = \"finite_element\"",
+            ));
+        }
         self.motors.validate()?;
         self.sensors.validate()?;
         self.control.validate(&self.motors, tick_s)?;
@@ -990,6 +1213,7 @@ impl Config {
         self.exploration.validate(self.beam.length_m, tick_s)?;
         self.recognition
             .validate(&self.motors, self.exploration.goal)?;
+        self.identification.validate(tick_s)?;
         self.runtime.validate(tick_s)?;
         self.hardware.validate(&self.runtime, tick_s)?;
         self.simulation
@@ -1048,9 +1272,17 @@ impl BeamConfig {
                 return Err(ConfigError::at(key, format!("must be in [0, 1), got {z}")));
             }
         }
-        // A cantilever under its weight w sags w L^4 / (8 E I) at the tip.
-        let sag =
-            b.density_kg_per_m * gravity_m_s2 * b.length_m.powi(4) / (8.0 * b.flexural_rigidity());
+        within(
+            "beam.tip_mass_kg",
+            b.tip_mass_kg,
+            0.0..=10.0 * b.mass_kg(),
+            "none, or up to ten times the rod's mass (beyond, the rod is a spring, not an antenna)",
+        )?;
+        // A cantilever under its weight w sags w L^4 / (8 E I) at the tip, and P L^3 / (3 E I)
+        // more under a tip weight P.
+        let sag = b.density_kg_per_m * gravity_m_s2 * b.length_m.powi(4)
+            / (8.0 * b.flexural_rigidity())
+            + b.tip_mass_kg * gravity_m_s2 * b.length_m.powi(3) / (3.0 * b.flexural_rigidity());
         if sag > MAX_SAG_FRACTION * b.length_m {
             return Err(ConfigError::at(
                 "beam.young_modulus_pa",
@@ -1215,6 +1447,32 @@ impl ControlConfig {
     /// well below the sampling rate (`simulation.tick_s`), as must the mode Q(s) cancels.
     fn validate(&self, motors: &MotorsConfig, tick_s: f64) -> Result<(), ConfigError> {
         let c = self;
+        if c.plant_modes.len() > MAX_PLANT_MODES {
+            return Err(ConfigError::at(
+                "control.plant_modes",
+                format!(
+                    "at most {MAX_PLANT_MODES} modes, got {}",
+                    c.plant_modes.len()
+                ),
+            ));
+        }
+        for (i, [w, z, r]) in c.plant_modes.iter().enumerate() {
+            let key = |j: usize| format!("control.plant_modes[{i}][{j}]");
+            positive_up_to(&key(0), *w, 1e5, "a mode's natural frequency (rad/s)")?;
+            finite(&key(1), *z)?;
+            if !(0.0..1.0).contains(z) {
+                return Err(ConfigError::at(
+                    key(1),
+                    format!("a damping ratio in [0, 1), got {z}"),
+                ));
+            }
+            positive_up_to(
+                &key(2),
+                *r,
+                1e3,
+                "a mode's residue of Gamma/theta (N m/rad)",
+            )?;
+        }
         positive_up_to(
             "control.inner_pole_rad_s",
             c.inner_pole_rad_s,
@@ -1356,6 +1614,24 @@ impl DetectionConfig {
             0.0..=3600.0,
             "an hour at most",
         )?;
+        positive_up_to(
+            "detection.observer_residue_nm_per_rad",
+            d.observer_residue_nm_per_rad,
+            1e3,
+            "a mode's residue of Gamma/theta (N m/rad)",
+        )?;
+        within(
+            "detection.observer_two_sigma_per_s",
+            d.observer_two_sigma_per_s,
+            0.0..=2.0 * d.observer_omega_rad_s.abs(),
+            "twice the pole's real part, an underdamped mode's: 0 to 2 omega",
+        )?;
+        positive_up_to(
+            "detection.observer_omega_rad_s",
+            d.observer_omega_rad_s,
+            1e4,
+            "the first mode's frequency (rad/s)",
+        )?;
         Ok(())
     }
 }
@@ -1390,6 +1666,8 @@ impl RuntimeConfig {
     }
 }
 
+/// The most identified modes a plant may list.
+const MAX_PLANT_MODES: usize = 12;
 /// The CPUs Linux's `cpu_set_t` holds (CPU_SETSIZE).
 const MAX_CPUS: usize = 1024;
 

@@ -83,9 +83,28 @@ impl OuterLoopPlant {
         }
     }
 
-    /// The first three modes of a configured beam (beam theory with its E, rho, l and modal
-    /// damping) and its inner pole.
+    /// Identified modes, `[omega_n, damping ratio, residue]` each, and an inner pole.
+    pub fn from_modes(modes: &[[f64; 3]], inner_pole_rad_s: f64) -> Self {
+        Self {
+            modes: modes
+                .iter()
+                .map(|&[w, z, r]| IdentifiedMode {
+                    pole_sigma: z * w,
+                    pole_omega_d: w * (1.0 - z * z).sqrt(),
+                    residue_nm_per_rad: r,
+                })
+                .collect(),
+            inner_pole_rad_s,
+        }
+    }
+
+    /// A configuration's plant: its identified modes (`control.plant_modes`) when it lists
+    /// some, else the first three modes of its beam (beam theory with its E, rho, l and modal
+    /// damping); and its inner pole.
     pub fn from_config(config: &Config) -> Self {
+        if !config.control.plant_modes.is_empty() {
+            return Self::from_modes(&config.control.plant_modes, config.control.inner_pole_rad_s);
+        }
         let beam = config.beam.uniform();
         let zetas = if config.beam.damping.enabled {
             config.beam.damping.mode_damping_ratios

@@ -203,9 +203,15 @@ impl Controller {
         let integer = match (c.integer_gain_rad_per_nm, c.integer_time_constant_s) {
             (Some(k), Some(t)) => FractionalLag::new(k, 0.0, t, 1.0)?,
             _ => {
-                // Designed on eq. (2) with this configuration's inner pole, as in the paper.
-                let mut plant = OuterLoopPlant::paper();
-                plant.inner_pole_rad_s = c.inner_pole_rad_s;
+                // Designed on the identified modes, or on eq. (2) as in the paper, with this
+                // configuration's inner pole.
+                let plant = if c.plant_modes.is_empty() {
+                    let mut paper = OuterLoopPlant::paper();
+                    paper.inner_pole_rad_s = c.inner_pole_rad_s;
+                    paper
+                } else {
+                    OuterLoopPlant::from_modes(&c.plant_modes, c.inner_pole_rad_s)
+                };
                 design::integer_equivalent(&plant, &fractional)?
             }
         };
@@ -271,7 +277,8 @@ impl Controller {
             gravity_torque_nm: 0.5
                 * beam.density_kg_per_m
                 * config.simulation.gravity_m_s2
-                * beam.length_m.powi(2),
+                * beam.length_m.powi(2)
+                + beam.tip_mass_kg * config.simulation.gravity_m_s2 * beam.length_m,
             gravity_compensation: c.gravity_compensation,
             switch_offset: [0.0; 2],
             switch_decay: (-ts / c.switch_time_constant_s).exp(),

@@ -108,6 +108,11 @@ impl DetectorSettings {
             filter_time_constant_s: d.filter_time_constant_s,
             rearm_fraction: d.rearm_fraction,
             rearm_s: d.rearm_s,
+            observer_residue_nm_per_rad: d.observer_residue_nm_per_rad,
+            observer_two_sigma: d.observer_two_sigma_per_s,
+            observer_omega_squared: d.observer_omega_rad_s * d.observer_omega_rad_s,
+            gravity_torque_nm: b.weight_moment_nm(config.simulation.gravity_m_s2),
+            gravity_force_n: b.total_mass_kg() * config.simulation.gravity_m_s2,
             ..Self::paper(
                 b.mass_kg(),
                 b.length_m,

@@ -308,13 +308,16 @@ impl BeamPositionEstimator {
 }
 
 /// The mu of eq. (13) that makes the estimator exact for the static sag of `beam` under
-/// gravity: at the tip, with q = rho g, mu l = c(l) q l^2 / 2 - q l^4 / (8 EI) (the first-mode
-/// image of the gravity torque minus the sag).
+/// gravity: at the tip, with q = rho g and a tip weight P = m_tip g,
+/// mu l = c(l) (q l^2 / 2 + P l) - (q l^4 / (8 EI) + P l^3 / (3 EI)) (the first-mode image of
+/// the gravity torque minus the sag).
 pub fn static_gravity_coefficient(beam: &BeamConfig, gravity_m_s2: f64) -> f64 {
     let u = beam.uniform();
     let (l, ei) = (u.length, u.flexural_rigidity);
     let q = u.density * gravity_m_s2;
-    (u.first_mode_deflection_coefficient(l) * q * l * l / 2.0 - q * l.powi(4) / (8.0 * ei)) / l
+    let p = beam.tip_mass_kg * gravity_m_s2;
+    let c = u.first_mode_deflection_coefficient(l);
+    (c * q * l * l / 2.0 + c * p * l - q * l.powi(4) / (8.0 * ei) - p * l.powi(3) / (3.0 * ei)) / l
 }
 
 /// Least-squares mu of eq. (13) from samples of (attitude, Gamma_2, true tip deflection w_2):

@@ -400,7 +400,7 @@ impl DeflectionBound {
         let l = b.length_m;
         Self {
             lumped_coefficient: l * l / (3.0 * b.flexural_rigidity()),
-            gravity_torque_nm: 0.5 * b.mass_kg() * config.simulation.gravity_m_s2 * l,
+            gravity_torque_nm: b.weight_moment_nm(config.simulation.gravity_m_s2),
             filter: [[0.0; 2]; 2],
             started: false,
             gain: 1.0 - (-config.simulation.tick_s / DEFLECTION_FILTER_S).exp(),
