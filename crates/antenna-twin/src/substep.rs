@@ -74,7 +74,14 @@ impl<B: BeamModel> Twin<B> {
             g,
             cp: [c2, 1.0],
             e,
-            ext_theta: [0.0, q_gravity * l * l / 2.0],
+            // The weight's moment on the motor: the rod's, and the tip mass's at arm l.
+            ext_theta: [
+                0.0,
+                q_gravity * l * l / 2.0
+                    + q_gravity
+                        * (self.config.beam.tip_mass_kg / self.config.beam.density_kg_per_m)
+                        * l,
+            ],
             applied,
             prescribed,
         };
