@@ -95,7 +95,8 @@ def test_the_binarys_identification_run_is_the_python_twins_state_for_state(
         check=True,
     )
     exp = _engine.experiment(config, "identify")
-    run = antenna.Twin(config).run(reference=exp["reference"], mode_switches=[(0, exp["mode"])])
+    assert exp["config"] == config.updated({"control": {"friction_learning_rate_per_s": 0.0}})
+    run = antenna.Twin(exp["config"]).run(reference=exp["reference"], mode_switches=[(0, exp["mode"])])
     assert run.report["end"] == "source_done"
     from_binary = read_log(log).states
     assert len(from_binary) == len(exp["reference"])

@@ -1180,7 +1180,8 @@ def experiment(config: Config, kind: str) -> dict[str, Any]:
     dict
         ``kind``; ``reference``, shape (ticks, 2, 5): per axis the tip angle and its four
         derivatives (tick 0 first, for :meth:`Twin.run`); ``mode``, the control mode from tick
-        0; ``segments``: dicts of ``name`` (``settle``, ``chirp``, ``moves``, ``free_move``,
+        0; ``config``, the configuration the experiment runs under (``identify``: the friction
+        compensation's learning off); ``segments``: dicts of ``name`` (``settle``, ``chirp``, ``moves``, ``free_move``,
         ``rest``), ``axis`` (int or None), ``start_tick`` and ``end_tick``.
 
     Raises

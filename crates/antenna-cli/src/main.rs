@@ -344,6 +344,18 @@ fn run_command(
         ClockChoice::Simulated(c) => Some(c.clone()),
         _ => None,
     };
+    let experiment = experiment
+        .map(|kind| Experiment::new(kind, &config))
+        .transpose()
+        .map_err(|e| match e {
+            ExperimentError::Config(source) => Failure::Config {
+                path: args.config.clone().unwrap_or_default(),
+                source: ConfigSource::Invalid(source),
+            },
+            too_long => Failure::Experiment(too_long),
+        })?;
+    // An experiment runs under its own configuration (the engine, the twin and the log's).
+    let config = experiment.as_ref().map_or(config, |e| e.config.clone());
     let mut hardware = Backend::open(&config, args.inject, simulated).map_err(Failure::Backend)?;
     let mut engine = Engine::holding(&config).map_err(Failure::Engine)?;
     let on_stuck = |stuck: &Stuck| {
@@ -378,16 +390,6 @@ fn run_command(
     if let Some(addr) = args.foxglove {
         tell!("antenna: serving the live view on ws://{addr} (Foxglove)");
     }
-    let experiment = experiment
-        .map(|kind| Experiment::new(kind, &config))
-        .transpose()
-        .map_err(|e| match e {
-            ExperimentError::Config(source) => Failure::Config {
-                path: args.config.clone().unwrap_or_default(),
-                source: ConfigSource::Invalid(source),
-            },
-            too_long => Failure::Experiment(too_long),
-        })?;
     let switches = experiment.as_ref().map(|e| [(0, e.mode)]);
     let drive = match (&experiment, &switches) {
         (Some(e), Some(switches)) => Drive::Follow {

@@ -89,11 +89,15 @@ pub struct Segment {
 }
 
 /// An experiment's reference (one sample a tick, tick 0 first), the control mode it runs in
-/// from tick 0, and its segments.
+/// from tick 0, the configuration it runs under, and its segments.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Experiment {
     pub kind: ExperimentKind,
     pub mode: ControlMode,
+    /// The antenna's configuration as the experiment runs it: `identify` turns the friction
+    /// compensation's learning off (`control.friction_learning_rate_per_s = 0`), whose
+    /// estimate would chase the chirp and, fed back, sustain a swing of the first mode.
+    pub config: Config,
     pub reference: Vec<[ReferenceSample; 2]>,
     pub segments: Vec<Segment>,
 }
@@ -316,9 +320,14 @@ impl Experiment {
                 ControlMode::Complete
             }
         };
+        let mut run_config = config.clone();
+        if kind == ExperimentKind::Identify {
+            run_config.control.friction_learning_rate_per_s = 0.0;
+        }
         Ok(Self {
             kind,
             mode,
+            config: run_config,
             reference: b.reference,
             segments: b.segments,
         })
@@ -353,6 +362,10 @@ mod tests {
         let config = Config::default();
         let e = Experiment::new(ExperimentKind::Identify, &config).unwrap();
         assert_eq!(e.mode, ControlMode::MotorOnly);
+        assert_eq!(e.config.control.friction_learning_rate_per_s, 0.0);
+        let mut back = e.config.clone();
+        back.control.friction_learning_rate_per_s = config.control.friction_learning_rate_per_s;
+        assert_eq!(back, config, "nothing else changes");
         let c = &config.identification;
         let expected = Experiment::duration_s(ExperimentKind::Identify, c) / 0.001;
         assert!(

@@ -780,6 +780,7 @@ pub(crate) fn experiment<'py>(
     d.set_item("kind", kind.name())?;
     d.set_item("reference", data.into_pyarray(py).reshape([ticks, 2, 5])?)?;
     d.set_item("mode", mode_str(e.mode))?;
+    d.set_item("config", Config { inner: e.config })?;
     let segments = PyList::empty(py);
     for s in &e.segments {
         let x = PyDict::new(py);

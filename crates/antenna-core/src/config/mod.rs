@@ -768,7 +768,10 @@ impl Default for IdentificationConfig {
             // the first resonance under motor control only (the paper's chirp, 0.008 rad,
             // swings the tip 83 mm there), large enough for a 7e-5 rad encoder.
             chirp_amplitude_rad: 0.004,
-            chirp_rate_rad_s: 0.17,
+            // The inner loops follow a reference at the third mode (289 rad/s) twenty times
+            // smaller: at 0.17 rad/s (the paper's) the motor moves a third of an encoder count
+            // there and the mode is lost in the sensor's noise; 2 rad/s moves it two counts.
+            chirp_rate_rad_s: 2.0,
             chirp_taper_s: 2.0,
             // Moves slow against the first mode (a 0.6 s move of 0.2 rad deflects the paper's
             // beam by 10 cm under motor control only).
