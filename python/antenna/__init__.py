@@ -56,10 +56,19 @@ from antenna.extras import MissingExtra
 from antenna.recording import Recording
 
 if TYPE_CHECKING:
+    from antenna.bringup import calibrate, design, identify, verify
     from antenna.logs import Log, read_log
 
-# Imported on first use: the log reader needs mcap and zstandard (the ``analysis`` extra).
-_LAZY = {"Log": "antenna.logs", "read_log": "antenna.logs"}
+# Imported on first use: the log reader needs mcap and zstandard, the bring-up steps scipy (the
+# ``analysis`` extra).
+_LAZY = {
+    "Log": "antenna.logs",
+    "read_log": "antenna.logs",
+    "identify": "antenna.bringup",
+    "design": "antenna.bringup",
+    "calibrate": "antenna.bringup",
+    "verify": "antenna.bringup",
+}
 
 
 def __getattr__(name: str) -> Any:
@@ -75,6 +84,10 @@ def __getattr__(name: str) -> Any:
 __all__ = [
     "Log",
     "read_log",
+    "identify",
+    "design",
+    "calibrate",
+    "verify",
     "MissingExtra",
     "Recording",
     "describe_log",

@@ -1,4 +1,5 @@
-"""Command line: ``python -m antenna {demo,move,recognize,reproduce,sweep,bench,view,info} ...``.
+"""Command line: ``python -m antenna {demo,move,recognize,reproduce,sweep,bench,view,info,
+experiment,identify,design,calibrate,verify} ...``.
 
 Every command imports what it needs when it runs, so ``--help`` stays quick and a headless
 install without the plotting extra still answers. A user's mistake (a missing file, a directory
@@ -19,7 +20,8 @@ PROG = "python -m antenna"
 EXIT_CODES = """\
 exit status:
   0  the command did what it says
-  1  a run ended on a fault, or the twin's state left the range its model holds
+  1  a run ended on a fault, or the twin's state left the range its model holds;
+     verify: a check failed
   2  bad usage: an unknown command or flag, a bad value
   3  a configuration that cannot be read or is not physical (its key is named)
   4  a log that cannot be read or is not an antenna log
@@ -239,6 +241,58 @@ def build_parser() -> argparse.ArgumentParser:
 
     info = sub.add_parser("info", help="describe an MCAP log: channels, counts, duration, gaps")
     info.add_argument("log")
+
+    # Bring-up (antenna.bringup): experiment -> identify -> design -> calibrate -> verify.
+    experiment = sub.add_parser(
+        "experiment",
+        help="run a bring-up experiment on the twin and log it, as `antenna run --experiment` does on the robot",
+    )
+    experiment.add_argument("kind", choices=("identify", "free_moves"))
+    experiment.add_argument("--config", help="the antenna (TOML; default the paper's)")
+    experiment.add_argument("--log", required=True, help="the MCAP log to write")
+
+    identify = sub.add_parser(
+        "identify", help="identify an antenna from a log of its identify experiment and write its configuration"
+    )
+    identify.add_argument("log", help="the MCAP log of `antenna run --experiment identify`")
+    identify.add_argument("--out", default="antenna.toml", help="the configuration to write (default antenna.toml)")
+    identify.add_argument("--figures", help="a folder for the fit's figure")
+    _format_option(identify)
+
+    design = sub.add_parser(
+        "design", help="design an antenna's inner and outer loops and write them into its configuration"
+    )
+    design.add_argument("config", help="the antenna (TOML), identified")
+    design.add_argument("--phase-margin", type=_positive_float, default=60.0, help="degrees (default 60)")
+    design.add_argument(
+        "--crossover", type=_positive_float, default=None, help="rad/s (default 0.8 times the first mode)"
+    )
+    design.add_argument(
+        "--inner-pole",
+        type=_positive_float,
+        default=None,
+        help="rad/s (default the configuration's, or 60/16.4 times the first mode if below 3 times it)",
+    )
+    design.add_argument("--out", help="the configuration to write (default: the input, updated)")
+    design.add_argument("--figures", help="a folder for the report and the Bode and Nyquist plots")
+    _format_option(design)
+
+    calibrate = sub.add_parser(
+        "calibrate", help="the detectors' thresholds and mu of eq. (13) from a log of the free moves"
+    )
+    calibrate.add_argument("log", help="the MCAP log of `antenna run --experiment free_moves`")
+    calibrate.add_argument("--out", default="antenna.toml", help="the configuration to write (default antenna.toml)")
+
+    verify = sub.add_parser("verify", help="the paper's checks on the configuration's twin, pass or fail")
+    verify.add_argument("config", help="the antenna (TOML)")
+    verify.add_argument(
+        "--limit",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a limit (repeatable), e.g. max_residual_mm=1.5 (see antenna.bringup.Limits)",
+    )
+    verify.add_argument("--json", dest="json_path", help="write the checks as JSON")
     return parser
 
 
@@ -333,6 +387,86 @@ def _sweep(args: argparse.Namespace) -> int:
     return sweep_status(failed)
 
 
+BRINGUP = ("experiment", "identify", "design", "calibrate", "verify")
+
+
+def _limits(pairs: list[str]) -> dict[str, Any]:
+    """``NAME=VALUE`` pairs as a dict of numbers (a movement list for ``movements``)."""
+    limits: dict[str, Any] = {}
+    for pair in pairs:
+        name, sep, value = pair.partition("=")
+        if not sep or not name:
+            raise UsageError(f"--limit {pair!r}: write NAME=VALUE")
+        if name in ("movements",):
+            limits[name] = tuple(v for v in value.split(",") if v)
+        elif name in ("detector",):
+            limits[name] = value
+        else:
+            try:
+                limits[name] = float(value)
+            except ValueError:
+                raise UsageError(f"--limit {pair!r}: {value!r} is not a number") from None
+    return limits
+
+
+def _bringup(args: argparse.Namespace) -> int:
+    import antenna
+    from antenna import bringup, plots
+
+    if args.command == "experiment":
+        log = _output_file(args.log)
+        config = antenna.Config.load(args.config) if args.config else antenna.Config()
+        run_experiment = {"identify": bringup.run_identification_experiment, "free_moves": bringup.run_free_moves}
+        run = run_experiment[args.kind](config, log)
+        print(f"{args.kind}: {len(run.states)} ticks ({run.report['end']}); wrote {log}")
+        return 0 if run.report["end"] == "source_done" else 1
+    if args.command == "identify":
+        out = _output_file(args.out)
+        figures = _output_folder(args.figures) if args.figures else None
+        found = bringup.identify(args.log)
+        print(found.report())
+        print(f"wrote {found.write(out)}")
+        if figures is not None:
+            for path in plots.save(found.figure(), figures / "identification", args.formats):
+                print(f"wrote {path}")
+        return 0
+    if args.command == "design":
+        out = _output_file(args.out or args.config)
+        config = antenna.Config.load(args.config)
+        result = bringup.design(
+            config,
+            phase_margin_deg=args.phase_margin,
+            crossover_rad_s=args.crossover,
+            inner_pole_rad_s=args.inner_pole,
+        )
+        print(result.report())
+        if args.figures:
+            for path in result.write(_output_folder(args.figures), args.formats):
+                print(f"wrote {path}")
+        out.write_text(result.config.to_toml())
+        print(f"wrote {out}")
+        return 0
+    if args.command == "calibrate":
+        out = _output_file(args.out)
+        calibration = bringup.calibrate(args.log)
+        print(calibration.report())
+        out.write_text(calibration.config.to_toml())
+        print(f"wrote {out}")
+        return 0
+    # verify
+    json_path = _output_file(args.json_path) if args.json_path else None
+    limits = bringup.Limits.from_dict(_limits(args.limit))
+    verification = bringup.verify(antenna.Config.load(args.config), limits=limits)
+    print(verification.report())
+    if json_path is not None:
+        import json
+
+        json_path.write_text(json.dumps(verification.to_dict(), indent=2) + "\n")
+        print(f"wrote {json_path}")
+    print("verify: " + ("pass" if verification.passed else "FAIL"))
+    return 0 if verification.passed else 1
+
+
 def _dispatch(args: argparse.Namespace) -> int:
     if args.command == "demo":
         from antenna import demo
@@ -361,6 +495,8 @@ def _dispatch(args: argparse.Namespace) -> int:
         from antenna import live
 
         return live.main(args.prefix, plot=args.plot, seconds=args.seconds, wait_s=args.wait)
+    if args.command in BRINGUP:
+        return _bringup(args)
     if args.command == "info":
         from antenna import _engine
 

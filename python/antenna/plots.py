@@ -84,3 +84,33 @@ def save(figure: Figure, stem: str | Path, formats: Sequence[str] = ("png",)) ->
         figure.savefig(path, dpi=DPI, format=fmt)
         paths.append(path)
     return paths
+
+
+def style_loop_axes(magnitude: Any, phase: Any, nyquist: Any, nyquist_title: str, bode_title: str) -> None:
+    """Label and scale the axes of an outer loop's Nyquist and Bode diagrams (Fig. 6's).
+
+    Parameters
+    ----------
+    magnitude, phase, nyquist : matplotlib.axes.Axes
+        |L| in dB and its phase against frequency, and L in the complex plane.
+    nyquist_title, bode_title : str
+        Their titles.
+    """
+    nyquist.set_xlim(-2.0, 1.5)
+    nyquist.set_ylim(-2.0, 1.75)
+    nyquist.set_aspect("equal")
+    nyquist.set_xlabel(r"Re $L(j\omega)$ (dimensionless)")
+    nyquist.set_ylabel(r"Im $L(j\omega)$ (dimensionless)")
+    nyquist.set_title(nyquist_title)
+    nyquist.grid(True, alpha=0.3)
+    nyquist.legend(fontsize=7, loc="lower left")
+    magnitude.axhline(0.0, color="k", lw=0.8)
+    magnitude.set_ylabel(r"$|L(j\omega)|$ (dB)")
+    magnitude.set_title(bode_title)
+    magnitude.set_ylim(-60, 40)
+    phase.axhline(-180.0, color="k", lw=0.8)
+    phase.set_ylabel(r"phase of $L(j\omega)$ (deg)")
+    for ax in (magnitude, phase):
+        ax.set_xlabel(r"frequency $\omega$ (rad/s)")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)

@@ -245,22 +245,11 @@ def draw(loops: Mapping[str, tuple[Mapping[str, Any], Mapping[str, Any]]]) -> Fi
             magnitude.plot([wm, wm], [-20 * np.log10(m), 0.0], color=colour, lw=3, alpha=0.6)
     nyquist.text(-1.0, 0.12, "-1", ha="center")
     nyquist.text(0.05, 1.62, "arrows: increasing frequency", fontsize=8, color="0.3")
-    nyquist.set_xlim(-2.0, 1.5)
-    nyquist.set_ylim(-2.0, 1.75)
-    nyquist.set_aspect("equal")
-    nyquist.set_xlabel(r"Re $L(j\omega)$ (dimensionless)")
-    nyquist.set_ylabel(r"Im $L(j\omega)$ (dimensionless)")
-    nyquist.set_title(r"Fig. 6: Nyquist diagram of the outer loop $L = G M R$, $0 < \omega < \infty$")
-    nyquist.grid(True, alpha=0.3)
-    nyquist.legend(fontsize=7, loc="lower left")
-    magnitude.axhline(0.0, color="k", lw=0.8)
-    magnitude.set_ylabel(r"$|L(j\omega)|$ (dB)")
-    magnitude.set_title("Bode diagram: crossovers dotted, the smallest gain margin as a bar")
-    magnitude.set_ylim(-60, 40)
-    phase.axhline(-180.0, color="k", lw=0.8)
-    phase.set_ylabel(r"phase of $L(j\omega)$ (deg)")
-    for ax in (magnitude, phase):
-        ax.set_xlabel(r"frequency $\omega$ (rad/s)")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
+    plots.style_loop_axes(
+        magnitude,
+        phase,
+        nyquist,
+        r"Fig. 6: Nyquist diagram of the outer loop $L = G M R$, $0 < \omega < \infty$",
+        "Bode diagram: crossovers dotted, the smallest gain margin as a bar",
+    )
     return fig
