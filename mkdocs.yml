@@ -46,6 +46,7 @@ nav:
   - Reproductions of the paper: reproductions.md
   - Beyond the paper: beyond-the-paper.md
   - Sweeps: sweeps.md
+  - Bring-up: bringup.md
   - The digital twin: twin.md
   - The control system: control.md
   - On the robot: robot.md
@@ -70,5 +71,6 @@ nav:
       - antenna.live: api/live.md
       - antenna.reproduce: api/reproduce.md
       - antenna.sweep: api/sweep.md
+      - antenna.bringup: api/bringup.md
       - antenna.bench: api/bench.md
       - antenna.demo, move, plots: api/demo.md
