@@ -56,7 +56,10 @@ from antenna.extras import MissingExtra
 from antenna.recording import Recording
 
 if TYPE_CHECKING:
-    from antenna.bringup import calibrate, design, identify, verify
+    from antenna.bringup.calibrate import calibrate
+    from antenna.bringup.design import design
+    from antenna.bringup.identify import identify
+    from antenna.bringup.verify import verify
     from antenna.logs import Log, read_log
 
 # Imported on first use: the log reader needs mcap and zstandard, the bring-up steps scipy (the
