@@ -7,8 +7,8 @@
 - the Python suite (``scripts/fuzz_api.py``): configuration dicts and hostile calls of the
   bindings, each in a worker process so that a crash of the interpreter is counted.
 
-The two run side by side, each for ``--seconds``. The release build of the example reuses the
-engine's release build (``maturin develop --release`` built the same crates). Writes the
+The two run side by side, each for ``--seconds``. The example is built by the tests' release
+build (``antenna.bench.binaries.RELEASE_BUILD``, with the robot's binary). Writes the
 report to ``--out`` (default ``target/fuzz/report.json``), prints a table of it, and exits 1 if
 any count of a crash, a hang, an unclear error or a lost or wrong state is above zero (or a
 suite did not report), 0 otherwise::
@@ -25,6 +25,8 @@ import sys
 import time
 from pathlib import Path
 from typing import Any
+
+from antenna.bench.binaries import RELEASE_BUILD
 
 ROOT = Path(__file__).resolve().parent.parent
 #: The counts that must be zero.
@@ -76,8 +78,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--seconds must be in (0, 1e5]")
     seed = args.seed if args.seed is not None else time.time_ns() % (1 << 32)
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    build = ["cargo", "build", "--release", "--locked", "-p", "antenna-hw", "--example", "fuzz"]
-    subprocess.run(build, cwd=ROOT, check=True)
+    # The tests' release build, the same command: nothing is built again after them.
+    subprocess.run(RELEASE_BUILD, cwd=ROOT, check=True)
     rust_json, python_json = args.out.with_suffix(".rust.json"), args.out.with_suffix(".python.json")
     for stale in (rust_json, python_json):
         stale.unlink(missing_ok=True)

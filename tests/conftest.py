@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import antenna
+from antenna.bench.binaries import RELEASE_BUILD
 
 
 @pytest.fixture
@@ -26,7 +27,7 @@ def smooth_move(twin: antenna.Twin, target: tuple[float, float], duration: float
 def antenna_binary() -> Path:
     """The robot's binary, built once (release: the tests run it at 1 kHz in real time)."""
     root = Path(__file__).resolve().parents[1]
-    subprocess.run(["cargo", "build", "--release", "--quiet", "--locked", "--bin", "antenna"], cwd=root, check=True)
+    subprocess.run([*RELEASE_BUILD, "--quiet"], cwd=root, check=True)
     return root / "target" / "release" / "antenna"
 
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from antenna._engine import AntennaError
 
-__all__ = ["ANTENNA", "IPC_BENCH", "Binary", "BinaryNotFound", "find"]
+__all__ = ["ANTENNA", "IPC_BENCH", "RELEASE_BUILD", "Binary", "BinaryNotFound", "find"]
 
 
 class BinaryNotFound(AntennaError, FileNotFoundError):
@@ -45,6 +45,10 @@ class Binary:
 
 
 ANTENNA = Binary("antenna", "ANTENNA_BIN", "antenna", "cargo build --release -p antenna-cli")
+#: The checkout's one release build of the robot's binary and the fuzz suite's example, which the
+#: tests and ``scripts/fuzz.py`` both run: built apart, cargo resolves their crates' features
+#: apart and builds every crate they share twice (some two minutes on two cores).
+RELEASE_BUILD = ("cargo", "build", "--release", "--locked", "--bin", "antenna", "--example", "fuzz")
 IPC_BENCH = Binary(
     name="ipc_bench",
     env="ANTENNA_IPC_BENCH_BIN",
