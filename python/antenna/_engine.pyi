@@ -126,7 +126,8 @@ def beam_theory(config: Config, modes: int = 3) -> list[tuple[float, float, floa
     Parameters
     ----------
     config : Config
-        The antenna whose beam (length, radius, density, Young modulus) is analysed.
+        The antenna whose beam (length, radius, density, Young modulus, tip mass) is analysed:
+        with a tip mass, the modes of the clamped beam that carries it at its free end.
     modes : int, default 3
         How many modes, from the first.
 

@@ -901,13 +901,14 @@ fn paper_eq2_modes() -> Vec<(f64, f64, f64)> {
         .collect()
 }
 
-/// Euler-Bernoulli theory for the configured beam, clamped at the base: for the first `modes`
-/// modes, (natural frequency rad/s, coupling residue N m/rad, rotational modal inertia kg m^2).
+/// Euler-Bernoulli theory for the configured beam, clamped at the base, with its tip mass: for
+/// the first `modes` modes, (natural frequency rad/s, coupling residue N m/rad, rotational
+/// modal inertia kg m^2).
 #[pyfunction]
 #[pyo3(signature = (config, modes = 3))]
 fn beam_theory(config: &Config, modes: usize) -> PyResult<Vec<(f64, f64, f64)>> {
     limits::sized("modes", modes as u128, 24)?;
-    let beam = config.inner.beam.uniform();
+    let beam = config.inner.beam.with_tip_mass();
     Ok((1..=modes)
         .map(|k| {
             (

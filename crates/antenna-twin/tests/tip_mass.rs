@@ -52,6 +52,12 @@ fn a_tip_mass_lowers_the_modes_as_the_frequency_equation_says() {
             f[k]
         );
         assert!(f[k] < bare[k], "mode {k}: a tip mass lowers it");
+        // The outer loop's plant (beam theory with the tip mass) solves the same equation.
+        let theory = c.beam.with_tip_mass().natural_frequency(k + 1);
+        assert!(
+            ((theory - exact) / exact).abs() < 1e-12,
+            "mode {k}: {theory}"
+        );
     }
     // Without a tip mass the equation is the bare cantilever's (beta_1 l = 1.8751).
     assert!((tip_mass_beta_l(0.0, 1)[0] - 1.875_104).abs() < 1e-5);

@@ -405,7 +405,8 @@ def _plant_of(
         zetas = damping["mode_damping_ratios"] if damping["enabled"] else [0.0, 0.0, 0.0]
         theory = _engine.beam_theory(config, 3)
         listed = [(w, float(z), r) for (w, r, _), z in zip(theory, zetas, strict=True)]
-        return config, "beam theory of the configured beam (its first three modes)", listed
+        carried = " with its tip mass" if float(beam["tip_mass_kg"]) > 0.0 else ""
+        return config, f"beam theory of the configured beam{carried} (its first three modes)", listed
     if isinstance(modes, str):
         if modes != "paper":
             raise antenna.InputError(

@@ -60,7 +60,8 @@ pub struct BeamConfig {
     pub young_modulus_pa: f64,
     pub second_moment_m4: f64,
     /// A point mass at the tip (kg): a ball, a sensor, glue. The finite-element twin carries
-    /// it; the modal plant's modes are the uniform beam's and refuse it.
+    /// it, and so does the outer loop's plant (beam theory with a tip mass); the modal plant's
+    /// modes are the uniform beam's and refuse it.
     pub tip_mass_kg: f64,
     pub damping: DampingConfig,
 }
@@ -112,6 +113,13 @@ impl BeamConfig {
             flexural_rigidity: self.flexural_rigidity(),
             density: self.density_kg_per_m,
             length: self.length_m,
+        }
+    }
+    /// The rod with its tip mass: the outer loop's plant when no modes are identified.
+    pub fn with_tip_mass(&self) -> beam_theory::TipMassBeam {
+        beam_theory::TipMassBeam {
+            rod: self.uniform(),
+            tip_mass: self.tip_mass_kg,
         }
     }
 }

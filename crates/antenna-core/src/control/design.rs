@@ -99,13 +99,13 @@ impl OuterLoopPlant {
     }
 
     /// A configuration's plant: its identified modes (`control.plant_modes`) when it lists
-    /// some, else the first three modes of its beam (beam theory with its E, rho, l and modal
-    /// damping); and its inner pole.
+    /// some, else the first three modes of its beam (beam theory with its E, rho, l, tip mass
+    /// and modal damping); and its inner pole.
     pub fn from_config(config: &Config) -> Self {
         if !config.control.plant_modes.is_empty() {
             return Self::from_modes(&config.control.plant_modes, config.control.inner_pole_rad_s);
         }
-        let beam = config.beam.uniform();
+        let beam = config.beam.with_tip_mass();
         let zetas = if config.beam.damping.enabled {
             config.beam.damping.mode_damping_ratios
         } else {
