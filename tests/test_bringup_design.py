@@ -25,6 +25,7 @@ EQ8_MARGINS = {
     "min_return_difference": 0.345,
 }
 YOUNG_MODULUS_PA = antenna.Config().to_dict()["beam"]["young_modulus_pa"]
+PAPER_MOTORS = antenna.Config().to_dict()["motors"]
 
 
 def first_mode_rad_s(config: antenna.Config) -> float:
@@ -40,6 +41,21 @@ OTHER_ANTENNAS = {
     # motor-only baseline of the move bends it 120 mm more: the limit is raised to measure it.
     "beam 1.2 m": ({"beam": {"length_m": 1.2}, "exploration": {"max_deflection": 0.3}}, None),
     "Young modulus x2": ({"beam": {"young_modulus_pa": 2.0 * YOUNG_MODULUS_PA}}, None),
+    # Its plant is beam theory with the tip mass (9.9, 80.1, 243.5 rad/s); the motor-only
+    # baseline of the move swings it past the safety's 10 %: the limit is raised to measure it.
+    "tip mass 2 g": ({"beam": {"tip_mass_kg": 0.002}, "exploration": {"max_deflection": 0.3}}, None),
+    "motors, twice the friction": (
+        {
+            "motors": {
+                name: {
+                    key: 2.0 * PAPER_MOTORS[name][key]
+                    for key in ("coulomb_friction_v", "viscous_friction_nm_s_per_rad")
+                }
+                for name in PAPER_MOTORS
+            }
+        },
+        None,
+    ),
 }
 
 
@@ -119,6 +135,22 @@ def test_designs_for_other_antennas_are_stable_and_spillover_free(name: str) -> 
     assert antenna.Controller(result.config).fractional_controller() == result.controller
 
 
+def test_a_tip_masss_design_plant_has_the_modes_its_twin_rings_at() -> None:
+    config = antenna.Config().updated({"beam": {"tip_mass_kg": 0.002}})
+    result = design(config)
+    assert "tip mass" in result.plant
+    fem = antenna.Twin(config.updated({"simulation": {"elements": 100}})).natural_frequencies()[:3]
+    np.testing.assert_allclose([w for w, _, _ in result.plant_modes], fem, rtol=1e-6)
+    # The tip's mass moves the first mode's share of the beam's inertia (the residue over
+    # omega^2) past the bare rod's: rho l^3 / 3 + m_tip l^2 in all.
+    bare = antenna.beam_theory(antenna.Config(), 1)[0]
+    first = antenna.beam_theory(config, 1)[0]
+    length, rod = config.to_dict()["beam"]["length_m"], antenna.Config().to_dict()["beam"]
+    total = rod["density_kg_per_m"] * length**3 / 3.0 + 0.002 * length**2
+    assert first[2] / total > bare[2] / (rod["density_kg_per_m"] * length**3 / 3.0)
+    assert result.controller != design(antenna.Config()).controller
+
+
 def verify_moves(config: antenna.Config, limits: Limits) -> list:
     checks, _ = verify_moves_and_free(config, limits)
     return checks
@@ -130,6 +162,11 @@ RESIDUAL_FAILURES = {
     "the azimuthal and combined moves; attitude 4.5 / 0.47 mm, 9.5 times",
     "beam 1.2 m": "azimuthal 13.9 and attitude 10.7 times, but combined 18.3 / 2.4 mm, 7.6 times: "
     "the 125 mm sag couples the axes, which the planar design leaves out",
+    "tip mass 2 g": "attitude 21 times, but azimuthal 10.6 / 1.27 mm, 8.4 times, and combined "
+    "14.8 / 2.08 mm, 7.1 times (moves of 1.99 s on its 9.9 rad/s first mode)",
+    "motors, twice the friction": "Coulomb friction of 0.96 V against a saturation of 1.2 V: the "
+    "azimuth motor saturates under motor control only in the 1.2 s moves (no baseline), and "
+    "under complete control the azimuthal move leaves 35.6 mm",
 }
 
 
