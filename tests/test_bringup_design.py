@@ -10,9 +10,10 @@ import pytest
 
 import antenna
 from antenna import _engine, contact, control
+from antenna._engine import joint_move
 from antenna.bringup.calibrate import Calibration, CalibrationRefused, calibrate, run_free_moves
 from antenna.bringup.design import Design, DesignError, design
-from antenna.bringup.verify import Limits, move_duration_s, verify
+from antenna.bringup.verify import Limits, fastest_move_s, move_duration_s, move_voltage_v, verify
 from antenna.bringup.verify import _move_checks as verify_moves_and_free
 from antenna.reproduce.table3 import PAPER as TABLE3
 
@@ -158,15 +159,16 @@ def verify_moves(config: antenna.Config, limits: Limits) -> list:
 
 # Measured with the moves scaled to the first mode (motor only / complete, mm).
 RESIDUAL_FAILURES = {
-    "beam 0.6 m": "moves of 0.45 s saturate the motors under complete control (p = 161 rad/s) on "
-    "the azimuthal and combined moves; attitude 4.5 / 0.47 mm, 9.5 times",
+    "beam 0.6 m": "moves of 0.60 s (0.45 s by its first mode take 95 % of the motors' voltage): "
+    "the azimuth motor still saturates under complete control (its inner pole, 161 rad/s) in the "
+    "azimuthal and combined moves; attitude 1.31 / 0.59 mm, 2.2 times",
     "beam 1.2 m": "azimuthal 13.9 and attitude 10.7 times, but combined 18.3 / 2.4 mm, 7.6 times: "
     "the 125 mm sag couples the axes, which the planar design leaves out",
     "tip mass 2 g": "attitude 21 times, but azimuthal 10.6 / 1.27 mm, 8.4 times, and combined "
     "14.8 / 2.08 mm, 7.1 times (moves of 1.99 s on its 9.9 rad/s first mode)",
-    "motors, twice the friction": "Coulomb friction of 0.96 V against a saturation of 1.2 V: the "
-    "azimuth motor saturates under motor control only in the 1.2 s moves (no baseline), and "
-    "under complete control the azimuthal move leaves 35.6 mm",
+    "motors, twice the friction": "Coulomb friction of 0.96 V against a saturation of 1.2 V: no "
+    "move fits the motors' headroom; in 1.2 s the azimuth motor saturates under motor control "
+    "only (no baseline), and under complete control the azimuthal move leaves 35.6 mm",
 }
 
 
@@ -186,7 +188,9 @@ def test_designed_controllers_leave_a_tenth_of_the_motor_only_residual(name: str
     result = other_antenna_design(name)
     limits = Limits()
     duration = move_duration_s(result.config, limits)
-    assert duration == pytest.approx(1.2 * 16.4 / result.plant_modes[0][0])
+    scaled = 1.2 * 16.4 / result.plant_modes[0][0]
+    fastest = fastest_move_s(result.config, limits)
+    assert duration == pytest.approx(max(scaled, fastest) if math.isfinite(fastest) else scaled)
     checks = verify_moves(result.config, limits)
     ratios = {c.name: c.value for c in checks if "motor only / complete" in c.name}
     print(name, f"alpha {result.order:.4f}, moves of {duration:.2f} s", ratios)
@@ -358,7 +362,7 @@ def test_verification_passes_on_the_papers_configuration() -> None:
     for movement in control.MOVEMENTS:
         assert any(n.startswith(movement) and "motor only / complete" in n for n in names)
     assert any("ds delay" in n for n in names) and any(n.startswith("tap") for n in names)
-    assert "verified: 12 of 12" in result.report()
+    assert "verified: 13 of 13" in result.report()
 
 
 def test_verification_fails_five_times_the_outer_gain_on_the_residual_checks() -> None:
@@ -379,6 +383,50 @@ def test_verification_takes_a_stop_of_the_twin_for_a_failed_check() -> None:
     name = "azimuthal: residual vibration, complete control"
     residual = next(c for c in result.checks if c.name == name)
     assert not residual.passed and math.isinf(residual.value)
+
+
+@pytest.mark.parametrize("movement", list(control.MOVEMENTS))
+def test_a_moves_voltage_by_eq1_is_what_the_twins_inner_loop_takes_less_the_vibration(movement: str) -> None:
+    # Eq. (1) inverted with the rigid beam: a lower bound of the voltage the twin's motors take
+    # (the beam's vibration and the inner loop's tracking come on top, by 15 to 26 % here).
+    config = antenna.Config().updated({"sensors": {"force_torque": {"noise_enabled": False}}})
+    for duration in (1.2, 0.8):
+        twin = antenna.Twin(config.updated({"control": {"mode": "complete"}}))
+        ticks = int(round((control.MOVE_START_S + duration + 2.0) / twin.tick_s))
+        reference = joint_move(
+            [0.0, 0.0], control.MOVEMENTS[movement], duration, ticks, control.MOVE_START_S, twin.tick_s
+        )
+        measured = np.abs(twin.run(reference=reference).states["voltage_v"]).max(axis=0)
+        predicted = move_voltage_v(config, movement, duration)
+        for axis in range(2):
+            assert predicted[axis] <= measured[axis], (duration, axis, predicted, measured)
+            if control.MOVEMENTS[movement][axis] != 0.0:
+                assert measured[axis] <= 1.3 * predicted[axis], (duration, axis, predicted, measured)
+
+
+def test_verify_slows_moves_the_motors_cannot_carry_and_says_when_none_fits() -> None:
+    short = antenna.Config().updated({"beam": {"length_m": 0.6}})
+    limits = Limits()
+    scaled = 1.2 * 16.4 / first_mode_rad_s(short)
+    assert move_voltage_v(short, "azimuthal", scaled)[0] > 0.9 * 1.2
+    fastest = fastest_move_s(short, limits)
+    assert fastest > scaled and move_duration_s(design(short).config, limits) == fastest
+    peak = max(max(move_voltage_v(short, m, fastest)) for m in control.MOVEMENTS)
+    assert peak == pytest.approx(0.75 * 1.2, rel=2e-3)
+    # The paper's moves fit in 1.2 s: verify keeps them.
+    assert fastest_move_s(antenna.Config(), limits) < 1.2
+    # Twice the friction: Coulomb's 0.96 V alone is past 75 % of 1.2 V.
+    motors = antenna.Config().to_dict()["motors"]
+    rough = antenna.Config().updated(
+        {"motors": {n: {"coulomb_friction_v": 2.0 * m["coulomb_friction_v"]} for n, m in motors.items()}}
+    )
+    assert math.isinf(fastest_move_s(rough, limits))
+    result = verify(rough, limits={"movements": ["azimuthal"]})
+    check = result.checks[0]
+    assert check.name == "motors: peak voltage of the moves" and not check.passed
+    assert "friction and the beam's weight" in check.detail
+    with pytest.raises(antenna.InputError, match="motor_headroom"):
+        Limits(motor_headroom=1.5)
 
 
 def test_limits_come_from_a_dict_and_refuse_unknown_keys() -> None:

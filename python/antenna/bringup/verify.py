@@ -2,6 +2,8 @@
 
 On the twin built from the configuration (the identified and designed antenna):
 
+- the motors' voltage: the moves' inverse dynamics (eq. 1 with the rigid beam's inertia and
+  weight) within a share of each motor's saturation, which also sets how fast the moves are;
 - the 45 degree moves (azimuthal, attitude, combined) under complete control: the residual
   vibration of the true tip (:func:`antenna.control.tip_peak_to_peak_mm`, 0.3 s to 2 s after the
   move) below a limit, and that many times smaller than under motor control only on the same
@@ -19,7 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -29,8 +31,10 @@ import antenna
 from antenna import contact, control
 from antenna._engine import joint_move
 
-__all__ = ["Check", "Limits", "Verification", "verify"]
+__all__ = ["Check", "Limits", "Verification", "fastest_move_s", "move_voltage_v", "verify"]
 
+#: The motors, in the order of the joints.
+AXES = ("azimuth", "attitude")
 # The residual window's end is 2 s after the move: the run goes on a little longer.
 HOLD_S = 2.1
 
@@ -59,8 +63,13 @@ class Limits:
     move_duration_s : float or None, default None
         How long each move takes (s). None: the paper's 1.2 s scaled by the first mode,
         ``1.2 * 16.4 / control.first_mode_rad_s``: the same number of the first mode's periods,
-        so the move excites the beam as the paper's excites its own. A slow move of a stiff
-        beam leaves it nothing to damp, and its residual is the sensor's noise alone.
+        so the move excites the beam as the paper's excites its own (a slow move of a stiff
+        beam leaves it nothing to damp, and its residual is the sensor's noise alone); longer
+        if the motors carry that move only past ``motor_headroom`` (:func:`fastest_move_s`).
+    motor_headroom : float, default 0.75
+        The share of each motor's saturation voltage that the moves' inverse dynamics may take
+        (:func:`move_voltage_v`); the rest is left to the outer loop's corrections and the
+        beam's vibration. The paper's 1.2 s moves take 53 % of its motors' 1.2 V.
     """
 
     max_residual_mm: float = 2.0
@@ -71,8 +80,12 @@ class Limits:
     contact_arc_fraction: float = 0.5
     movements: tuple[str, ...] = tuple(control.MOVEMENTS)
     move_duration_s: float | None = None
+    motor_headroom: float = 0.75
 
     def __post_init__(self) -> None:
+        headroom = self.motor_headroom
+        if not (isinstance(headroom, int | float) and 0.0 < headroom <= 1.0):
+            raise antenna.InputError(f"limit motor_headroom must be in (0, 1], got {headroom!r}")
         duration = self.move_duration_s
         if duration is not None and not (isinstance(duration, int | float) and 0.01 <= duration <= 60.0):
             raise antenna.InputError(f"limit move_duration_s must be 0.01 to 60 s, got {duration!r}")
@@ -248,12 +261,114 @@ class _Move:
 PAPER_FIRST_MODE_RAD_S = 16.4
 
 
+def move_voltage_v(config: antenna.Config, movement: str, duration_s: float) -> tuple[float, float]:
+    """The peak voltage of each motor (azimuth, attitude) that the 45 degree ``movement`` in
+    ``duration_s`` takes, by eq. (1) inverted with the rigid beam as the load.
+
+    u = (n^2 J theta'' + n^2 v theta' + Gamma) / (n K) + u_c sign(theta'), with Gamma the rigid
+    beam's inertia (its tip mass's included) times theta'' on both axes, the azimuthal one's
+    times cos^2(theta2), and the beam's weight on the attitude's, as the controller compensates
+    it. The beam's vibration and the outer loop's corrections come on top.
+
+    Parameters
+    ----------
+    config : antenna.Config
+        The antenna: its motors and its beam.
+    movement : str
+        One of :data:`antenna.control.MOVEMENTS`.
+    duration_s : float
+        How long the move takes (s).
+
+    Returns
+    -------
+    tuple of float
+        The largest |u| over the move of each motor (V); for a motor that does not move, what
+        holding the beam's weight takes.
+    """
+    settings = config.to_dict()
+    beam = settings["beam"]
+    length, tip = float(beam["length_m"]), float(beam["tip_mass_kg"])
+    beam_inertia = float(beam["density_kg_per_m"]) * length**3 / 3.0 + tip * length**2
+    gravity = float(settings["simulation"]["gravity_m_s2"])
+    weight = gravity * length * (0.5 * float(beam["density_kg_per_m"]) * length + tip)
+    tau = np.linspace(0.0, 1.0, 2001)
+    # The quintic's shape and its derivatives in tau = t / duration (antenna.point_to_point's).
+    shape = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+    speed = 30.0 * tau**2 * (1.0 - tau) ** 2
+    accel = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau)
+    target = control.MOVEMENTS[movement]
+    attitude = target[1] * shape
+    peaks = []
+    for axis, name in enumerate(AXES):
+        amplitude = float(target[axis])
+        m = settings["motors"][name]
+        n, gain = float(m["gear_ratio"]), float(m["gain_nm_per_v"])
+        if amplitude == 0.0:
+            # At rest it holds the beam's weight only (friction holds as much as it can).
+            held = weight * np.cos(attitude) if axis == 1 else np.zeros_like(tau)
+            peaks.append(float(np.max(np.abs(held))) / (n * gain))
+            continue
+        load = beam_inertia * (np.cos(attitude) ** 2 if axis == 0 else 1.0)
+        torque = (n * n * float(m["rotor_inertia_kg_m2"]) + load) * amplitude * accel / duration_s**2
+        torque = torque + n * n * float(m["viscous_friction_nm_s_per_rad"]) * amplitude * speed / duration_s
+        if axis == 1:
+            torque = torque + weight * np.cos(attitude)
+        voltage = torque / (n * gain) + float(m["coulomb_friction_v"]) * np.sign(amplitude)
+        peaks.append(float(np.max(np.abs(voltage))))
+    return peaks[0], peaks[1]
+
+
+def _voltage_share(config: antenna.Config, movements: Sequence[str], duration_s: float) -> float:
+    """The largest share of a motor's saturation that the movements take in ``duration_s``."""
+    motors = config.to_dict()["motors"]
+    saturation = [float(motors[name]["saturation_v"]) for name in AXES]
+    return max(v / s for m in movements for v, s in zip(move_voltage_v(config, m, duration_s), saturation, strict=True))
+
+
+#: The longest move :func:`fastest_move_s` looks for (s).
+SLOWEST_MOVE_S = 60.0
+
+
+def fastest_move_s(config: antenna.Config, limits: Limits) -> float:
+    """The shortest duration in which the motors carry every checked move within
+    ``limits.motor_headroom`` of their saturation (:func:`move_voltage_v`).
+
+    Parameters
+    ----------
+    config : antenna.Config
+        The antenna.
+    limits : Limits
+        Its movements and its headroom.
+
+    Returns
+    -------
+    float
+        The duration (s), to 1 ms; infinite if not even a move of :data:`SLOWEST_MOVE_S` fits
+        (the friction and the beam's weight alone take more than the headroom).
+    """
+    headroom = limits.motor_headroom
+    if _voltage_share(config, limits.movements, SLOWEST_MOVE_S) > headroom:
+        return math.inf
+    # The share falls as the move lengthens (its inertia and viscous terms go as 1/T^2, 1/T).
+    fast, slow = 1e-3, SLOWEST_MOVE_S
+    while slow - fast > 1e-3:
+        middle = 0.5 * (fast + slow)
+        if _voltage_share(config, limits.movements, middle) > headroom:
+            fast = middle
+        else:
+            slow = middle
+    return slow
+
+
 def move_duration_s(config: antenna.Config, limits: Limits) -> float:
-    """How long the checked moves take: the limit's, or the paper's scaled by the first mode."""
+    """How long the checked moves take: the limit's; or the paper's scaled by the first mode,
+    made longer when the motors carry it only past their headroom (:func:`fastest_move_s`)."""
     if limits.move_duration_s is not None:
         return float(limits.move_duration_s)
     first_mode = float(config.to_dict()["control"]["first_mode_rad_s"])
-    return control.MOVE_DURATION_S * PAPER_FIRST_MODE_RAD_S / first_mode
+    scaled = control.MOVE_DURATION_S * PAPER_FIRST_MODE_RAD_S / first_mode
+    fastest = fastest_move_s(config, limits)
+    return scaled if not math.isfinite(fastest) else max(scaled, fastest)
 
 
 def _move(movement: str, mode: str, config: antenna.Config, duration_s: float) -> _Move:
@@ -303,11 +418,24 @@ def _move(movement: str, mode: str, config: antenna.Config, duration_s: float) -
 Moves = list[tuple[str, _Move]]
 
 
+def _motor_check(config: antenna.Config, limits: Limits, duration_s: float) -> Check:
+    share = _voltage_share(config, limits.movements, duration_s)
+    detail = f"moves of {duration_s:.3g} s"
+    if share > limits.motor_headroom:
+        slowest = _voltage_share(config, limits.movements, SLOWEST_MOVE_S)
+        detail += (
+            f"; even moves of {SLOWEST_MOVE_S:g} s take {100 * slowest:.0f} % (friction and the beam's weight)"
+            if slowest > limits.motor_headroom
+            else f"; the motors carry them within the headroom from {fastest_move_s(config, limits):.3g} s"
+        )
+    return _check("motors: peak voltage of the moves", share, "<=", limits.motor_headroom, "of saturation", detail)
+
+
 def _move_checks(config: antenna.Config, limits: Limits) -> tuple[list[Check], Moves]:
-    checks = []
+    duration = move_duration_s(config, limits)
+    checks = [_motor_check(config, limits, duration)]
     free = []
     for movement in limits.movements:
-        duration = move_duration_s(config, limits)
         complete = _move(movement, "complete", config, duration)
         motor = _move(movement, "motor_only", config, duration)
         free.append((movement, complete))
