@@ -355,6 +355,20 @@ def test_a_log_of_a_plain_hold_is_refused_and_nothing_is_written(tmp_path: Path)
     assert not out.exists()
 
 
+def test_planes_whose_modes_disagree_are_refused_not_averaged(tmp_path: Path) -> None:
+    # The 0.6 m rod's chirp at 10 rad/s for 80 s: the azimuth's third mode stays in the noise and
+    # a side peak of its first (45 rad/s) passes for a mode. Averaged with the attitude's list,
+    # it once gave a "mode 3" at 275 rad/s (the fitted rod's: 771).
+    config = twin_config("a 0.6 m beam").updated(
+        {"identification": {"chirp_rate_rad_s": 10.0, "chirp_duration_s": 80.0, "step_durations_s": [0.5, 0.35, 0.25]}}
+    )
+    log = tmp_path / "short_rod.mcap"
+    run_identification_experiment(config, log=log)
+    with pytest.raises(IdentificationRefused, match="mode 2 is at .* in the azimuthal plane") as refused:
+        identify(log)
+    assert "missed in one plane" in str(refused.value)
+
+
 def test_an_experiment_whose_chirp_stops_below_the_third_mode_is_refused_naming_the_band(tmp_path: Path) -> None:
     config = antenna.Config().updated(EXPERIMENT).updated({"identification": {"chirp_f1_hz": 10.0}})
     log = tmp_path / "narrow.mcap"

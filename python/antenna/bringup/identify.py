@@ -172,6 +172,12 @@ MAX_DAMPING = 0.1
 #: modal form does not describe the beam.
 MAX_MODAL_RESIDUAL_FRACTION = 0.5
 
+#: How far one mode's frequency may differ between the two planes (relative). A round rod has
+#: the same modes in both (its sag stiffens the azimuthal first mode by about 0.1 %), and the
+#: engine's plant holds one list for both: a larger difference is a mode missed in one plane
+#: and a spurious one found in its place.
+MAX_PLANE_MISMATCH = 0.03
+
 #: The finite-element twin the beam is fitted with: 30 elements put its first three modes
 #: within 1e-5 of the 100 elements' at a tenth of the cost.
 BEAM_FIT_ELEMENTS = 30
@@ -654,6 +660,7 @@ def identify(source: Source, *, config: antenna.Config | None = None) -> Identif
         # The chirp and the rest after it: the record ends with the beam at rest.
         record = chirp if ring_down is None else slice(chirp.start, ring_down.stop)
         modes.append(_modal_fit(states, record, axis, tick_s, settings["identification"]))
+    _check_planes_agree(modes)
     weight = _gravity_moment(states, segments[("settle", None)], settings)
     beam = _beam_fit(config, modes, weight)
     identified = _identified_config(config, motors, beam, modes)
@@ -1247,6 +1254,23 @@ def _modal_covariance(
 
 
 # --- the beam -----------------------------------------------------------------------------------
+
+
+def _check_planes_agree(modes: Sequence[ModalFit]) -> None:
+    """Refuse modes whose frequencies differ between the planes by more than
+    :data:`MAX_PLANE_MISMATCH`: one plane's list has a spurious resonance for a missed mode."""
+    for k in range(MODES):
+        w = [m.natural_frequencies_rad_s[k].value for m in modes]
+        if abs(w[0] - w[1]) > MAX_PLANE_MISMATCH * min(w):
+            listed = "; ".join(
+                f"{AXES[m.axis]} " + ", ".join(f"{x.value:.4g}" for x in m.natural_frequencies_rad_s) for m in modes
+            )
+            raise IdentificationRefused(
+                f"mode {k + 1} is at {w[0]:.4g} rad/s in the azimuthal plane and {w[1]:.4g} in the "
+                f"attitude's, more than {100 * MAX_PLANE_MISMATCH:g} % apart (rad/s: {listed}): a mode is "
+                "missed in one plane and another resonance taken for it (excite more: "
+                "identification.chirp_rate_rad_s, chirp_duration_s)"
+            )
 
 
 def _combined(estimates: Sequence[Estimate]) -> Estimate:
