@@ -38,8 +38,21 @@ PAPERS = "the paper's antenna"
 #: The antennas identified, by name: each one's configuration beside the experiment's.
 TWINS: dict[str, dict[str, Any]] = {
     PAPERS: {},
-    # Its modes are at 44, 276 and 772 rad/s: the band must reach 0.8 f1 > 772 rad/s.
-    "a 0.6 m beam": {"beam": {"length_m": 0.6}, "identification": {"chirp_f1_hz": 160.0}},
+    # Its modes are at 44, 276 and 772 rad/s: the band must reach 0.8 f1 > 772 rad/s. Its beam's
+    # torque is 5 % of the motors' load (rigid inertia 3.4e-4 against 6.2e-3 kg m^2): faster
+    # moves ring it enough to tell the gain from the inertia (the default moves leave 1.3 to 2
+    # times the sensor's noise unexplained). At 117 Hz the inner loops move the motor 1/150 of
+    # the reference: three times the default chirp's rate, for 200 s, lifts its third mode out of
+    # the noise (at 80 s the azimuth's third is missed).
+    "a 0.6 m beam": {
+        "beam": {"length_m": 0.6},
+        "identification": {
+            "chirp_f1_hz": 160.0,
+            "chirp_rate_rad_s": 6.0,
+            "chirp_duration_s": 200.0,
+            "step_durations_s": [0.5, 0.35, 0.25],
+        },
+    },
     # The 0.8 s moves under motor control only bend it 109 mm (the deflection guard reads
     # 126 mm), past the guard's 10 % of its length; it also sags 125 mm under its weight. The
     # twin's linear beam holds to 50 %.
@@ -64,17 +77,27 @@ TWINS: dict[str, dict[str, Any]] = {
     },
 }
 
-#: Where a twin falls short of the issue's bounds: what was measured, and why.
-SHORT_OF_THE_BOUNDS = {
-    "a 0.6 m beam": (
-        "refused, rightly: the beam's torque is 5 % of the motor's in the moves (rigid inertia "
-        "3.4e-4 against 6.2e-3 kg m^2), and the part of it that the motion does not explain is "
-        "1.3 (azimuth) and 2 (attitude) times the sensor's noise, so the gain cannot be told "
-        "from the inertia (fitted anyway: gain +59 % and +30 %); the third mode (737 rad/s, "
-        "117 Hz) does not stand out either (significance 5.5 at most, 8 needed): the motor barely "
-        "moves at 117 Hz under motor control only"
+#: Where a twin falls short of a test's bounds, by (test, twin): what was measured, and why.
+SHORT_OF_THE_BOUNDS: dict[tuple[str, str], str] = {
+    ("damping", "a 0.6 m beam"): (
+        "the attitude plane's third mode (736 rad/s, 117 Hz) is damped 0.0132 +- 0.0025 against "
+        "0.0080 (+65 %; the azimuth's 0.0069, -13 %): it stands barely out of the noise "
+        "(significance 11), where the motor moves about an encoder count; a faster chirp "
+        "(10 rad/s) makes it 0.025"
+    ),
+    ("fitted beam", "a 0.6 m beam"): (
+        "the fitted rod's modes are 1.8, 1.2 and 2.9 % off the identified ones: the twin's "
+        "integrator rings its third mode 4.5 % below its natural frequency (772 rad/s), which "
+        "the rod's model cannot follow with E and rho alone"
     ),
 }
+
+
+def fall_short(request: pytest.FixtureRequest, test: str, twin: Identified) -> None:
+    """Mark the test a strict expected failure where :data:`SHORT_OF_THE_BOUNDS` says so."""
+    reason = SHORT_OF_THE_BOUNDS.get((test, twin.name))
+    if reason is not None:
+        request.applymarker(pytest.mark.xfail(strict=True, reason=reason))
 
 
 def ringing_frequencies(config: antenna.Config) -> np.ndarray:
@@ -132,13 +155,7 @@ def identified_twin(name: str, folder: Path) -> Identified:
     return _DONE[name]
 
 
-def _twin_param(name: str) -> Any:
-    if name in SHORT_OF_THE_BOUNDS:
-        return pytest.param(name, marks=pytest.mark.xfail(strict=True, reason=SHORT_OF_THE_BOUNDS[name]))
-    return name
-
-
-@pytest.fixture(scope="module", params=[_twin_param(name) for name in TWINS])
+@pytest.fixture(scope="module", params=list(TWINS))
 def twin(request: pytest.FixtureRequest, logs: Path) -> Identified:
     return identified_twin(request.param, logs)
 
@@ -156,7 +173,10 @@ def test_identification_recovers_the_first_three_frequencies_within_one_percent(
         np.testing.assert_allclose(w, truth, rtol=0.01, err_msg=f"{twin.name}, axis {modes.axis}")
 
 
-def test_identification_recovers_the_damping_ratios_within_thirty_percent(twin: Identified) -> None:
+def test_identification_recovers_the_damping_ratios_within_thirty_percent(
+    twin: Identified, request: pytest.FixtureRequest
+) -> None:
+    fall_short(request, "damping", twin)
     found = twin.identification()
     truth = np.array(twin.config.to_dict()["beam"]["damping"]["mode_damping_ratios"])
     for modes in found.modes:
@@ -264,16 +284,16 @@ def test_the_papers_antenna_identified_matches_eq2_within_the_bounds_of_fig4(pap
         np.testing.assert_allclose(r[:2], [m[1] for m in theory[:2]], rtol=0.05)
 
 
-def test_the_default_experiment_identifies_the_papers_third_mode(logs: Path) -> None:
+def test_the_default_experiment_identifies_the_papers_third_mode(paper: Identified) -> None:
+    # The paper's twin runs the default experiment.
     config = antenna.Config()
-    path = logs / "default.mcap"
-    run_identification_experiment(config, log=path)
-    found = identify(path)
-    for modes in found.modes:
+    assert paper.config == config
+    for modes in paper.identification().modes:
         assert modes.natural_frequencies_rad_s[2].value == pytest.approx(ringing_frequencies(config)[2], rel=0.01)
 
 
-def test_the_fitted_beam_has_the_identified_modes_and_inertia(twin: Identified) -> None:
+def test_the_fitted_beam_has_the_identified_modes_and_inertia(twin: Identified, request: pytest.FixtureRequest) -> None:
+    fall_short(request, "fitted beam", twin)
     found = twin.identification()
     beam = found.beam
     # Its length and radius are the ruler's; E, rho and the tip mass are fitted.
@@ -360,7 +380,7 @@ def test_planes_whose_modes_disagree_are_refused_not_averaged(tmp_path: Path) ->
     # a side peak of its first (45 rad/s) passes for a mode. Averaged with the attitude's list,
     # it once gave a "mode 3" at 275 rad/s (the fitted rod's: 771).
     config = twin_config("a 0.6 m beam").updated(
-        {"identification": {"chirp_rate_rad_s": 10.0, "chirp_duration_s": 80.0, "step_durations_s": [0.5, 0.35, 0.25]}}
+        {"identification": {"chirp_rate_rad_s": 10.0, "chirp_duration_s": 80.0}}
     )
     log = tmp_path / "short_rod.mcap"
     run_identification_experiment(config, log=log)
