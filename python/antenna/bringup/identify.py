@@ -1133,7 +1133,8 @@ def _modal_fit(
         raise IdentificationRefused(
             f"{where_name} does not show {MODES} modes in its band: "
             + "; ".join(problems)
-            + ": widen the chirp's band (identification.chirp_f1_hz) or excite more"
+            + ": widen the chirp's band (identification.chirp_f1_hz) or excite more (a faster, longer "
+            "chirp: identification.chirp_rate_rad_s, chirp_duration_s)"
         )
     unexplained = float(np.sqrt(residual @ residual / (fit.target @ fit.target)))
     if unexplained > MAX_MODAL_RESIDUAL_FRACTION:
